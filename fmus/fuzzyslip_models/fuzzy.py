@@ -1,0 +1,139 @@
+"""Adaptive fuzzy velocity controller (paper eq. 12-15 and 19-35; spec controllers.md, 3).
+
+Control law (eq. 27): ``Q = Gamma_hat^T P(x) + K s - delta`` with ``s = u_d - u_R``,
+adaptation (eq. 34) ``Gamma_hat += h P(x) s^T diag(gamma_v, gamma_omega)`` by forward
+Euler at every control step, robust term (eq. 35) with a boundary layer
+``-delta = (eps_M + Z) s / max(||s||, eps_delta)``. ``Q`` is ``[tau_left, tau_right]``
+directly (``paper`` mapping) or the generalised forces ``J^T tau`` (``consistent``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+
+from .component import require
+
+MAPPINGS = ("paper", "consistent")
+
+
+@dataclass(frozen=True)
+class MembershipGrid:
+    """Gaussian memberships per input and the full rule grid (product inference).
+
+    Attributes
+    ----------
+    centres, widths : tuple of tuple of float
+        Per input dimension, the centres c and widths sigma of
+        ``A(x; c, sigma) = exp(-(x - c)^2 / sigma^2)`` (eq. 15).
+    """
+
+    centres: tuple
+    widths: tuple
+
+    @property
+    def rule_count(self) -> int:
+        return math.prod(len(c) for c in self.centres)
+
+    def basis(self, x) -> np.ndarray:
+        """Normalised fuzzy basis functions p_j(x) (eq. 13), rules in row-major grid order.
+
+        Computed in the log domain so that inputs far outside every membership still give
+        a well-defined partition of unity instead of 0/0.
+        """
+        exponent = np.zeros(1)
+        for xi, c, w in zip(x, self.centres, self.widths):
+            e = -((xi - np.asarray(c)) / np.asarray(w)) ** 2
+            exponent = (exponent[:, None] + e[None, :]).ravel()
+        weights = np.exp(exponent - exponent.max())
+        return weights / weights.sum()
+
+    def rule_centres(self) -> list[tuple]:
+        return list(product(*self.centres))
+
+
+def generalised_to_torque(q1: float, q2: float, mapping: str, wheel_radius: float, track_width: float):
+    """Map the controller's 2-vector to (tau_left, tau_right) [N m]."""
+    if mapping == "paper":
+        return q1, q2
+    r = wheel_radius
+    return r * (q1 / 2.0 - q2 / track_width), r * (q1 / 2.0 + q2 / track_width)
+
+
+@dataclass(frozen=True)
+class FuzzyLawParams:
+    """Numerical parameters of the control law (see module docstring for the symbols)."""
+
+    gains: tuple          # diagonal of K, in the units of the chosen mapping
+    rates: tuple          # (gamma_v, gamma_omega)
+    robust_gain: float    # eps_M + Z
+    boundary_layer: float # eps_delta
+    compensation: bool
+    robust: bool
+    mapping: str
+    wheel_radius: float
+    track_width: float
+    grid: MembershipGrid
+
+    def __post_init__(self):
+        require(self.mapping in MAPPINGS, "torque_mapping", self.mapping, f"must be one of {', '.join(MAPPINGS)}")
+        require(self.boundary_layer > 0.0, "boundary_layer", self.boundary_layer, "must be > 0")
+        require(self.robust_gain >= 0.0, "robust_gain", self.robust_gain, "must be >= 0")
+
+
+@dataclass
+class LawOutput:
+    """One evaluation of the law: torques and their parts, all (left, right) [N m]."""
+
+    tau: tuple
+    fuzzy: tuple
+    proportional: tuple
+    robust: tuple
+    s: tuple
+
+
+class AdaptiveFuzzyLaw:
+    """Controller state ``Gamma_hat`` (N x 2) and the law. ``Gamma_hat(0) = 0``."""
+
+    def __init__(self, params: FuzzyLawParams):
+        self.params = params
+        self.gamma_hat = np.zeros((params.grid.rule_count, 2))
+
+    def evaluate(self, u_d, u_r, x) -> tuple[LawOutput, np.ndarray]:
+        """Torques for command ``u_d``, measurement ``u_r`` and premise ``x``; returns the FBFs too."""
+        p = self.params
+        s = (u_d[0] - u_r[0], u_d[1] - u_r[1])
+        basis = p.grid.basis(x)
+        if p.compensation:
+            fuzzy = self.gamma_hat.T @ basis
+            fuzzy = (float(fuzzy[0]), float(fuzzy[1]))
+        else:
+            fuzzy = (0.0, 0.0)
+        prop = (p.gains[0] * s[0], p.gains[1] * s[1])
+        if p.robust:
+            scale = p.robust_gain / max(math.hypot(*s), p.boundary_layer)
+            robust = (scale * s[0], scale * s[1])
+        else:
+            robust = (0.0, 0.0)
+
+        def to_torque(q):
+            return generalised_to_torque(q[0], q[1], p.mapping, p.wheel_radius, p.track_width)
+
+        parts = [to_torque(q) for q in (fuzzy, prop, robust)]
+        tau = tuple(parts[0][i] + parts[1][i] + parts[2][i] for i in range(2))
+        return LawOutput(tau, parts[0], parts[1], parts[2], s), basis
+
+    def adapt(self, basis: np.ndarray, s, h: float) -> None:
+        """Eq. 34 by forward Euler over one control period ``h`` (only with compensation on)."""
+        if self.params.compensation:
+            rates = self.params.rates
+            self.gamma_hat += h * np.outer(basis, (rates[0] * s[0], rates[1] * s[1]))
+
+
+def fuzzy_params_check(name: str, centres: tuple, widths: tuple) -> None:
+    """Memberships of one input: as many widths as centres, widths > 0."""
+    require(len(centres) == len(widths), f"widths_{name}", widths,
+            f"needs one width per centre ({len(centres)} centres in centres_{name})")
+    require(all(w > 0.0 for w in widths), f"widths_{name}", widths, "every width must be > 0")

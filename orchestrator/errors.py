@@ -1,0 +1,14 @@
+"""The one error type of fuzzyslip: a one-line message naming the place and the fix."""
+from __future__ import annotations
+
+import difflib
+
+
+class FuzzyslipError(Exception):
+    """Raised for every user-facing failure; the CLI prints it as ``error: <message>``."""
+
+
+def close_match_hint(word: str, candidates) -> str:
+    """``" (did you mean 'x'?)"`` for the closest candidate, or ``""``."""
+    match = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean '{match[0]}'?)" if match else ""

@@ -1,0 +1,178 @@
+"""The in-process oracle: the scenario run on the math-core components, without FMI.
+
+Same algorithm as the FMI master (docs/orchestrator.md): start values, initialization
+with an output exchange in the stepping order, then fixed steps ``t_k = t0 + k h`` in
+Gauss-Seidel or Jacobi order, events applied at communication points before the step.
+Kept deliberately simple: it is the reference the FMI run must match.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER, ParameterError
+from fuzzyslip_models.components import COMPONENTS
+
+from .errors import FuzzyslipError, close_match_hint
+from .manipulators import EventManipulator
+from .metrics import indices_from_signals
+from .scenario import Scenario
+
+
+@dataclass
+class RunResult:
+    """Logged communication points and signals (``"instance.variable"`` -> array)."""
+
+    scenario: Scenario
+    times: np.ndarray
+    signals: dict
+    indices: dict | None
+
+
+def coerce_start(variable, value, where: str):
+    """Convert a scenario start value to the variable's FMI type or explain the mismatch."""
+    kind = variable.type_name
+    if kind == "Real" and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if kind == "Integer" and isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if kind == "Boolean" and isinstance(value, bool):
+        return value
+    if kind == "String" and isinstance(value, str):
+        return value
+    raise FuzzyslipError(f"{where}: {variable.name} is {kind}, got {value!r}")
+
+
+def _make_components(scenario: Scenario) -> dict:
+    components = {}
+    for name in scenario.order:
+        spec = scenario.instances[name]
+        if spec.model is None:
+            raise FuzzyslipError(f"{scenario.source}: [instances.{name}] uses an FMU file; the in-process "
+                                 f"run needs 'model' = one of {', '.join(COMPONENTS)} (or drop --in-process)")
+        if spec.model not in COMPONENTS:
+            raise FuzzyslipError(f"{scenario.source}: [instances.{name}].model = {spec.model!r} is not one of "
+                                 f"{', '.join(COMPONENTS)}{close_match_hint(spec.model, COMPONENTS)}")
+        component = COMPONENTS[spec.model]()
+        declared = {v.name: v for v in component.variables}
+        for var, value in spec.start.items():
+            where = f"{scenario.source}: [instances.{name}.start]"
+            if var not in declared:
+                raise FuzzyslipError(f"{where}: {spec.model} has no variable '{var}'"
+                                     f"{close_match_hint(var, declared)}")
+            if declared[var].causality not in (PARAMETER, INPUT):
+                raise FuzzyslipError(f"{where}: '{var}' is an {declared[var].causality}; only parameters "
+                                     f"and inputs take start values")
+            component.set(var, coerce_start(declared[var], value, where))
+        components[name] = component
+    return components
+
+
+def _resolve_connections(scenario: Scenario, components: dict) -> dict:
+    """Per target instance, the list of (source component, source var, target var)."""
+    wiring = {name: [] for name in components}
+    driven = {}
+    for c in scenario.connections:
+        src_vars = {v.name: v for v in components[c.source].variables}
+        dst_vars = {v.name: v for v in components[c.target].variables}
+        for inst, var, table, causality in ((c.source, c.source_variable, src_vars, OUTPUT),
+                                            (c.target, c.target_variable, dst_vars, INPUT)):
+            if var not in table:
+                raise FuzzyslipError(f"{scenario.source}: connection '{c}': instance '{inst}' has no variable "
+                                     f"'{var}'{close_match_hint(var, table)}")
+            if table[var].causality != causality:
+                raise FuzzyslipError(f"{scenario.source}: connection '{c}': '{inst}.{var}' is an "
+                                     f"{table[var].causality}, a connection must go from an output to an input")
+        key = (c.target, c.target_variable)
+        if key in driven:
+            raise FuzzyslipError(f"{scenario.source}: input '{c.target}.{c.target_variable}' is driven twice "
+                                 f"(by '{driven[key]}' and '{c}')")
+        driven[key] = str(c)
+        wiring[c.target].append((components[c.source], c.source_variable, c.target_variable))
+    return wiring
+
+
+def exchange_and_call(order, algorithm: str, call) -> None:
+    """Copy connected outputs to inputs and ``call`` each component, in the algorithm's order.
+
+    Gauss-Seidel: each component reads its sources just before its call, so it sees the
+    outputs its upstream produced in this step. Jacobi: every input is read first.
+    """
+    if algorithm == "jacobi":
+        values = [[getattr(src, src_var) for src, src_var, _ in links] for _, _, links in order]
+        for (_, component, links), row in zip(order, values):
+            for (_, _, dst_var), value in zip(links, row):
+                setattr(component, dst_var, value)
+        for _, component, _ in order:
+            call(component)
+    else:
+        for _, component, links in order:
+            for source, src_var, dst_var in links:
+                setattr(component, dst_var, getattr(source, src_var))
+            call(component)
+
+
+def run_in_process(scenario: Scenario) -> RunResult:
+    """Run ``scenario`` on the math core and return every output at every logged point."""
+    components = _make_components(scenario)
+    wiring = _resolve_connections(scenario, components)
+    _check_event_targets(scenario, components)
+    order = [(name, components[name], wiring[name]) for name in scenario.order]
+    t0, h, n = scenario.start_time, scenario.step, scenario.steps
+    decimation = scenario.logging.decimation
+
+    outputs = [(name, comp, [v.name for v in comp.variables if v.causality == OUTPUT])
+               for name, comp, _ in order]
+    rows = n // decimation + 1
+    times = np.empty(rows)
+    table = {f"{name}.{var}": np.empty(rows) for name, _, outs in outputs for var in outs}
+    columns = [(comp, var, table[f"{name}.{var}"]) for name, comp, outs in outputs for var in outs]
+
+    def record(row: int, t: float) -> None:
+        times[row] = t
+        for comp, var, column in columns:
+            column[row] = getattr(comp, var)
+
+    events = EventManipulator(scenario.events, lambda inst, var: components[inst].get(var))
+    current = "initialization"
+    try:
+        for name, component, _ in order:
+            current = f"initialization of instance '{name}'"
+            component.enter_initialization(t0)
+        exchange_and_call(order, scenario.algorithm, lambda c: c.exit_initialization())
+        record(0, t0)
+        for k in range(n):
+            t = t0 + k * h
+            current = f"the step from t = {t}"
+            for inst, var, value in events.writes_at(t):
+                components[inst].set(var, value)
+            exchange_and_call(order, scenario.algorithm, lambda c: c.do_step(t, h))
+            if (k + 1) % decimation == 0:
+                record((k + 1) // decimation, t0 + (k + 1) * h)
+    except ParameterError as exc:
+        raise FuzzyslipError(f"{current}: {exc}") from None
+    return RunResult(scenario, times, table, scenario_indices(scenario, times, table))
+
+
+def _check_event_targets(scenario: Scenario, components: dict) -> None:
+    for event in scenario.events:
+        declared = {v.name: v for v in components[event.instance].variables}
+        target = f"{event.instance}.{event.variable}"
+        if event.variable not in declared:
+            raise FuzzyslipError(f"{scenario.source}: event at t = {event.time} targets unknown variable "
+                                 f"'{target}'{close_match_hint(event.variable, declared)}")
+        v = declared[event.variable]
+        if v.type_name != "Real" or not (v.causality == INPUT or (v.causality == PARAMETER and v.tunable)):
+            raise FuzzyslipError(f"{scenario.source}: event at t = {event.time} targets '{target}', which is "
+                                 f"not a Real input or tunable parameter")
+
+
+def scenario_indices(scenario: Scenario, times, signals: dict) -> dict | None:
+    """Quality indices from the trajectory and plant instances' signals, if both are present."""
+    plant, trajectory = scenario.role("plant"), scenario.role("trajectory")
+    if plant is None or trajectory is None:
+        return None
+    reference = {k: signals[f"{trajectory}.{k}"] for k in ("x_d", "y_d", "phi_d")}
+    pose = {k: signals[f"{plant}.{k}"] for k in ("x", "y", "phi")}
+    return indices_from_signals(times, reference, pose, scenario.start_time)

@@ -1,0 +1,292 @@
+"""Scenario files: plain TOML data describing one co-simulation (docs/scenarios.md).
+
+A scenario names FMU instances (one of our models or any FMU file), their start values,
+connections ``instance.variable -> instance.variable``, the algorithm, the time grid,
+events and logging. Nothing in it is executed. Every key is checked: a typo is an error
+naming the file, the key and the closest valid key.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import FuzzyslipError, close_match_hint
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+EVENT_ACTIONS = ("set", "bias", "ramp")
+ROLES = ("plant", "trajectory")
+DEFAULT_ROLES = {"RobotPlant": "plant", "ReducedPlant": "plant", "ReferenceTrajectory": "trajectory"}
+_CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
+
+
+@dataclass(frozen=True)
+class InstanceSpec:
+    """One FMU instance: ``model`` (our component name) or ``fmu`` (a file path)."""
+
+    name: str
+    model: str | None
+    fmu: Path | None
+    role: str | None
+    start: dict
+
+
+@dataclass(frozen=True)
+class Connection:
+    source: str
+    source_variable: str
+    target: str
+    target_variable: str
+
+    def __str__(self) -> str:
+        return f"{self.source}.{self.source_variable} -> {self.target}.{self.target_variable}"
+
+
+@dataclass(frozen=True)
+class Event:
+    """At ``time``, apply ``action`` to ``instance.variable``.
+
+    ``set``: the value becomes ``value``; ``bias``: ``value`` is added to the value at the
+    event; ``ramp``: the value moves linearly from its value at the event to ``value``
+    over ``duration`` seconds, updated at every communication point.
+    """
+
+    time: float
+    instance: str
+    variable: str
+    action: str
+    value: float
+    duration: float = 0.0
+
+
+@dataclass(frozen=True)
+class LoggingSpec:
+    decimation: int = 1
+    variables: tuple = ()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. ``source`` is the file it came from (for messages and paths)."""
+
+    name: str
+    source: Path
+    start_time: float
+    stop_time: float
+    step: float
+    algorithm: str
+    order: tuple
+    instances: dict
+    connections: tuple
+    events: tuple
+    logging: LoggingSpec
+    paper_case: int | None = None
+    description: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        """Number of communication steps n with t_n = start + n h = stop."""
+        return int(round((self.stop_time - self.start_time) / self.step))
+
+    def role(self, role: str) -> str | None:
+        """Instance name with the given role, if any."""
+        for spec in self.instances.values():
+            if spec.role == role:
+                return spec.name
+        return None
+
+    def with_overrides(self, stop_time=None, step=None, start_values=()) -> "Scenario":
+        """Copy with CLI overrides applied (``start_values``: ``(instance, variable, value)``)."""
+        instances = dict(self.instances)
+        for inst, var, value in start_values:
+            if inst not in instances:
+                raise FuzzyslipError(f"--set {inst}.{var}: no instance '{inst}' in {self.source}"
+                                     f"{close_match_hint(inst, instances)}")
+            spec = instances[inst]
+            instances[inst] = InstanceSpec(spec.name, spec.model, spec.fmu, spec.role,
+                                           {**spec.start, var: value})
+        scenario = dataclasses.replace(
+            self, instances=instances,
+            stop_time=self.stop_time if stop_time is None else float(stop_time),
+            step=self.step if step is None else float(step))
+        _check_time_grid(scenario, "command line")
+        return scenario
+
+
+class _Table:
+    """Reads one TOML table, remembering which keys were used, to reject the rest."""
+
+    def __init__(self, data, where: str, source: Path):
+        if not isinstance(data, dict):
+            raise FuzzyslipError(f"{source}: {where} must be a table")
+        self.data, self.where, self.source = data, where, source
+        self.allowed: set[str] = set()
+
+    def get(self, key, kind, default=None, required=False):
+        self.allowed.add(key)
+        if key not in self.data:
+            if required:
+                raise FuzzyslipError(f"{self.source}: {self.where} is missing the key '{key}'")
+            return default
+        value = self.data[key]
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+            names = kind.__name__ if isinstance(kind, type) else "/".join(k.__name__ for k in kind)
+            raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be of type {names}, "
+                                 f"got {value!r}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be a finite number, got {value!r}")
+        return value
+
+    def finish(self):
+        for key in self.data:
+            if key not in self.allowed:
+                raise FuzzyslipError(f"{self.source}: unknown key '{key}' in {self.where}"
+                                     f"{close_match_hint(key, self.allowed)}")
+
+
+def parse_connection(text: str, where: str) -> Connection:
+    match = _CONNECTION.match(text) if isinstance(text, str) else None
+    if not match:
+        raise FuzzyslipError(f"{where}: connection {text!r} must read 'instance.variable -> instance.variable'")
+    return Connection(*match.groups())
+
+
+def _check_time_grid(s: Scenario, where) -> None:
+    if s.step <= 0.0:
+        raise FuzzyslipError(f"{where}: step must be > 0, got {s.step}")
+    if s.stop_time <= s.start_time:
+        raise FuzzyslipError(f"{where}: stop_time ({s.stop_time}) must be after start_time ({s.start_time})")
+    n = (s.stop_time - s.start_time) / s.step
+    if abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise FuzzyslipError(f"{where}: stop_time - start_time ({s.stop_time - s.start_time}) must be a "
+                             f"whole number of steps of {s.step} s")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raises :class:`FuzzyslipError` with a one-line message."""
+    source = Path(path)
+    try:
+        text = source.read_text()
+    except FileNotFoundError:
+        raise FuzzyslipError(f"{source}: scenario file not found") from None
+    except OSError as exc:
+        raise FuzzyslipError(f"{source}: cannot read the scenario file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FuzzyslipError(f"{source}: invalid TOML: {exc}") from None
+    return scenario_from_dict(data, source)
+
+
+def scenario_from_dict(data: dict, source: Path) -> Scenario:
+    top = _Table(data, "the scenario", source)
+    name = top.get("name", str, source.stem)
+    description = top.get("description", str, "")
+
+    run = _Table(top.get("run", dict, required=True), "[run]", source)
+    start_time = run.get("start_time", float, 0.0)
+    stop_time = run.get("stop_time", float, required=True)
+    step = run.get("step", float, required=True)
+    algorithm = run.get("algorithm", str, "gauss-seidel")
+    if algorithm not in ALGORITHMS:
+        raise FuzzyslipError(f"{source}: [run].algorithm = {algorithm!r} must be one of "
+                             f"{', '.join(ALGORITHMS)}{close_match_hint(algorithm, ALGORITHMS)}")
+    order = run.get("order", list, None)
+    run.finish()
+
+    instances = {}
+    raw_instances = top.get("instances", dict, required=True)
+    for inst_name, raw in raw_instances.items():
+        t = _Table(raw, f"[instances.{inst_name}]", source)
+        model = t.get("model", str)
+        fmu = t.get("fmu", str)
+        role = t.get("role", str)
+        start = t.get("start", dict, {})
+        t.finish()
+        if (model is None) == (fmu is None):
+            raise FuzzyslipError(f"{source}: [instances.{inst_name}] needs exactly one of 'model' "
+                                 f"(one of our components) or 'fmu' (a path to an .fmu file)")
+        if role is not None and role not in ROLES:
+            raise FuzzyslipError(f"{source}: [instances.{inst_name}].role = {role!r} must be one of "
+                                 f"{', '.join(ROLES)}{close_match_hint(role, ROLES)}")
+        for key, value in start.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise FuzzyslipError(f"{source}: [instances.{inst_name}.start].{key} must be finite, got {value}")
+            if not isinstance(value, (bool, int, float, str)):
+                raise FuzzyslipError(f"{source}: [instances.{inst_name}.start].{key} must be a number, "
+                                     f"boolean or string, got {value!r}")
+        if role is None:
+            role = DEFAULT_ROLES.get(model)
+        fmu_path = (source.parent / fmu) if fmu is not None else None
+        instances[inst_name] = InstanceSpec(inst_name, model, fmu_path, role, dict(start))
+    if not instances:
+        raise FuzzyslipError(f"{source}: [instances] must define at least one instance")
+
+    if order is None:
+        order = list(instances)
+    for inst_name in order:
+        if inst_name not in instances:
+            raise FuzzyslipError(f"{source}: [run].order names unknown instance '{inst_name}'"
+                                 f"{close_match_hint(inst_name, instances)}")
+    if sorted(order) != sorted(instances):
+        missing = sorted(set(instances) - set(order))
+        raise FuzzyslipError(f"{source}: [run].order must list every instance exactly once "
+                             f"(missing or repeated: {', '.join(missing) or 'a repeated name'})")
+
+    connections = []
+    for i, text in enumerate(top.get("connections", list, [])):
+        c = parse_connection(text, f"{source}: connections[{i}]")
+        for inst in (c.source, c.target):
+            if inst not in instances:
+                raise FuzzyslipError(f"{source}: connection '{c}' names unknown instance '{inst}'"
+                                     f"{close_match_hint(inst, instances)}")
+        connections.append(c)
+
+    events = []
+    for i, raw in enumerate(top.get("events", list, [])):
+        t = _Table(raw, f"events[{i}]", source)
+        time = t.get("time", float, required=True)
+        target = t.get("variable", str, required=True)
+        action = t.get("action", str, "set")
+        value = t.get("value", float, required=True)
+        duration = t.get("duration", float, 0.0)
+        t.finish()
+        if action not in EVENT_ACTIONS:
+            raise FuzzyslipError(f"{source}: events[{i}].action = {action!r} must be one of "
+                                 f"{', '.join(EVENT_ACTIONS)}{close_match_hint(action, EVENT_ACTIONS)}")
+        if "." not in target:
+            raise FuzzyslipError(f"{source}: events[{i}].variable = {target!r} must read 'instance.variable'")
+        inst, var = target.split(".", 1)
+        if inst not in instances:
+            raise FuzzyslipError(f"{source}: events[{i}].variable names unknown instance '{inst}'"
+                                 f"{close_match_hint(inst, instances)}")
+        if action == "ramp" and duration <= 0.0:
+            raise FuzzyslipError(f"{source}: events[{i}] is a ramp and needs duration > 0")
+        if not start_time <= time < stop_time:
+            raise FuzzyslipError(f"{source}: events[{i}].time = {time} lies outside the run "
+                                 f"[{start_time}, {stop_time})")
+        events.append(Event(time, inst, var, action, value, duration))
+
+    log_table = _Table(top.get("logging", dict, {}), "[logging]", source)
+    decimation = log_table.get("decimation", int, 1)
+    variables = tuple(log_table.get("variables", list, []))
+    log_table.finish()
+    if decimation < 1:
+        raise FuzzyslipError(f"{source}: [logging].decimation must be >= 1, got {decimation}")
+
+    report = _Table(top.get("report", dict, {}), "[report]", source)
+    paper_case = report.get("paper_case", int)
+    report.finish()
+    top.finish()
+
+    scenario = Scenario(name, source, start_time, stop_time, step, algorithm, tuple(order), instances,
+                        tuple(connections), tuple(sorted(events, key=lambda e: e.time)),
+                        LoggingSpec(decimation, variables), paper_case, description)
+    _check_time_grid(scenario, str(source))
+    return scenario
