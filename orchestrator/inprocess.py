@@ -44,17 +44,17 @@ def coerce_start(variable, value, where: str):
     raise FuzzyslipError(f"{where}: {variable.name} is {kind}, got {value!r}")
 
 
-def _make_components(scenario: Scenario) -> dict:
+def _make_components(scenario: Scenario, registry: dict) -> dict:
     components = {}
     for name in scenario.order:
         spec = scenario.instances[name]
         if spec.model is None:
             raise FuzzyslipError(f"{scenario.source}: [instances.{name}] uses an FMU file; the in-process "
                                  f"run needs 'model' = one of {', '.join(COMPONENTS)} (or drop --in-process)")
-        if spec.model not in COMPONENTS:
+        if spec.model not in registry:
             raise FuzzyslipError(f"{scenario.source}: [instances.{name}].model = {spec.model!r} is not one of "
-                                 f"{', '.join(COMPONENTS)}{close_match_hint(spec.model, COMPONENTS)}")
-        component = COMPONENTS[spec.model]()
+                                 f"{', '.join(registry)}{close_match_hint(spec.model, registry)}")
+        component = registry[spec.model]()
         declared = {v.name: v for v in component.variables}
         for var, value in spec.start.items():
             where = f"{scenario.source}: [instances.{name}.start]"
@@ -113,9 +113,13 @@ def exchange_and_call(order, algorithm: str, call) -> None:
             call(component)
 
 
-def run_in_process(scenario: Scenario) -> RunResult:
-    """Run ``scenario`` on the math core and return every output at every logged point."""
-    components = _make_components(scenario)
+def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResult:
+    """Run ``scenario`` on the math core and return every output at every logged point.
+
+    ``registry`` maps model names to component classes (default: our five components);
+    tests use it to swap in a reference implementation under the same name.
+    """
+    components = _make_components(scenario, COMPONENTS if registry is None else registry)
     wiring = _resolve_connections(scenario, components)
     _check_event_targets(scenario, components)
     order = [(name, components[name], wiring[name]) for name in scenario.order]

@@ -113,21 +113,22 @@ class Scenario:
             self, instances=instances,
             stop_time=self.stop_time if stop_time is None else float(stop_time),
             step=self.step if step is None else float(step))
-        _check_time_grid(scenario, "command line")
+        _check_time_grid(scenario.start_time, scenario.stop_time, scenario.step, "command line")
         return scenario
 
 
 class _Table:
-    """Reads one TOML table, remembering which keys were used, to reject the rest."""
+    """One TOML table with its allowed keys; an unknown key is rejected at once."""
 
-    def __init__(self, data, where: str, source: Path):
+    def __init__(self, data, where: str, source: Path, keys: tuple):
         if not isinstance(data, dict):
             raise FuzzyslipError(f"{source}: {where} must be a table")
         self.data, self.where, self.source = data, where, source
-        self.allowed: set[str] = set()
+        for key in data:
+            if key not in keys:
+                raise FuzzyslipError(f"{source}: unknown key '{key}' in {where}{close_match_hint(key, keys)}")
 
     def get(self, key, kind, default=None, required=False):
-        self.allowed.add(key)
         if key not in self.data:
             if required:
                 raise FuzzyslipError(f"{self.source}: {self.where} is missing the key '{key}'")
@@ -143,12 +144,6 @@ class _Table:
             raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be a finite number, got {value!r}")
         return value
 
-    def finish(self):
-        for key in self.data:
-            if key not in self.allowed:
-                raise FuzzyslipError(f"{self.source}: unknown key '{key}' in {self.where}"
-                                     f"{close_match_hint(key, self.allowed)}")
-
 
 def parse_connection(text: str, where: str) -> Connection:
     match = _CONNECTION.match(text) if isinstance(text, str) else None
@@ -157,15 +152,15 @@ def parse_connection(text: str, where: str) -> Connection:
     return Connection(*match.groups())
 
 
-def _check_time_grid(s: Scenario, where) -> None:
-    if s.step <= 0.0:
-        raise FuzzyslipError(f"{where}: step must be > 0, got {s.step}")
-    if s.stop_time <= s.start_time:
-        raise FuzzyslipError(f"{where}: stop_time ({s.stop_time}) must be after start_time ({s.start_time})")
-    n = (s.stop_time - s.start_time) / s.step
+def _check_time_grid(start_time: float, stop_time: float, step: float, where: str) -> None:
+    if step <= 0.0:
+        raise FuzzyslipError(f"{where}: step must be > 0, got {step}")
+    if stop_time <= start_time:
+        raise FuzzyslipError(f"{where}: stop_time ({stop_time}) must be after start_time ({start_time})")
+    n = (stop_time - start_time) / step
     if abs(n - round(n)) > 1e-9 * max(1.0, n):
-        raise FuzzyslipError(f"{where}: stop_time - start_time ({s.stop_time - s.start_time}) must be a "
-                             f"whole number of steps of {s.step} s")
+        raise FuzzyslipError(f"{where}: stop_time - start_time ({stop_time - start_time}) must be a "
+                             f"whole number of steps of {step} s")
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -185,11 +180,13 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def scenario_from_dict(data: dict, source: Path) -> Scenario:
-    top = _Table(data, "the scenario", source)
+    top = _Table(data, "the scenario", source,
+                 ("name", "description", "run", "instances", "connections", "events", "logging", "report"))
     name = top.get("name", str, source.stem)
     description = top.get("description", str, "")
 
-    run = _Table(top.get("run", dict, required=True), "[run]", source)
+    run = _Table(top.get("run", dict, required=True), "[run]", source,
+               ("start_time", "stop_time", "step", "algorithm", "order"))
     start_time = run.get("start_time", float, 0.0)
     stop_time = run.get("stop_time", float, required=True)
     step = run.get("step", float, required=True)
@@ -198,17 +195,16 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
         raise FuzzyslipError(f"{source}: [run].algorithm = {algorithm!r} must be one of "
                              f"{', '.join(ALGORITHMS)}{close_match_hint(algorithm, ALGORITHMS)}")
     order = run.get("order", list, None)
-    run.finish()
+    _check_time_grid(start_time, stop_time, step, str(source))
 
     instances = {}
     raw_instances = top.get("instances", dict, required=True)
     for inst_name, raw in raw_instances.items():
-        t = _Table(raw, f"[instances.{inst_name}]", source)
+        t = _Table(raw, f"[instances.{inst_name}]", source, ("model", "fmu", "role", "start"))
         model = t.get("model", str)
         fmu = t.get("fmu", str)
         role = t.get("role", str)
         start = t.get("start", dict, {})
-        t.finish()
         if (model is None) == (fmu is None):
             raise FuzzyslipError(f"{source}: [instances.{inst_name}] needs exactly one of 'model' "
                                  f"(one of our components) or 'fmu' (a path to an .fmu file)")
@@ -250,13 +246,12 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
 
     events = []
     for i, raw in enumerate(top.get("events", list, [])):
-        t = _Table(raw, f"events[{i}]", source)
+        t = _Table(raw, f"events[{i}]", source, ("time", "variable", "action", "value", "duration"))
         time = t.get("time", float, required=True)
         target = t.get("variable", str, required=True)
         action = t.get("action", str, "set")
         value = t.get("value", float, required=True)
         duration = t.get("duration", float, 0.0)
-        t.finish()
         if action not in EVENT_ACTIONS:
             raise FuzzyslipError(f"{source}: events[{i}].action = {action!r} must be one of "
                                  f"{', '.join(EVENT_ACTIONS)}{close_match_hint(action, EVENT_ACTIONS)}")
@@ -273,20 +268,16 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
                                  f"[{start_time}, {stop_time})")
         events.append(Event(time, inst, var, action, value, duration))
 
-    log_table = _Table(top.get("logging", dict, {}), "[logging]", source)
+    log_table = _Table(top.get("logging", dict, {}), "[logging]", source, ("decimation", "variables"))
     decimation = log_table.get("decimation", int, 1)
     variables = tuple(log_table.get("variables", list, []))
-    log_table.finish()
     if decimation < 1:
         raise FuzzyslipError(f"{source}: [logging].decimation must be >= 1, got {decimation}")
 
-    report = _Table(top.get("report", dict, {}), "[report]", source)
+    report = _Table(top.get("report", dict, {}), "[report]", source, ("paper_case",))
     paper_case = report.get("paper_case", int)
-    report.finish()
-    top.finish()
 
     scenario = Scenario(name, source, start_time, stop_time, step, algorithm, tuple(order), instances,
                         tuple(connections), tuple(sorted(events, key=lambda e: e.time)),
                         LoggingSpec(decimation, variables), paper_case, description)
-    _check_time_grid(scenario, str(source))
     return scenario

@@ -144,14 +144,18 @@ class _PlantBase(Component):
         def f(X):
             return model.derivatives(X, torque_left, torque_right)
 
-        sub = h / self.params.substeps
-        state = self._state
-        for _ in range(self.params.substeps):
-            state = self._integrator.step(f, state, sub)
+        state = self._advance(f, self._state, h)
         if not np.all(np.isfinite(state)):
             raise FloatingPointError(f"plant state became non-finite in the step from t = {t}")
         self._state = state
         self._publish(torque_left, torque_right)
+
+    def _advance(self, f, state: np.ndarray, h: float) -> np.ndarray:
+        """Integrate ``X' = f(X)`` over one communication step with ``substeps`` ROS2 steps."""
+        sub = h / self.params.substeps
+        for _ in range(self.params.substeps):
+            state = self._integrator.step(f, state, sub)
+        return state
 
     def _publish_common(self, x, y, phi, v_x, v_y, om, spin_left, spin_right, th_left, th_right):
         p = self.params

@@ -18,6 +18,7 @@ WHEEL_Y_SIGN = (1.0, -1.0, 1.0, -1.0)
 LEFT_WHEELS = (0, 2)
 RIGHT_WHEELS = (1, 3)
 VELOCITY_STATES = (3, 4, 5, 6, 7)
+_VERTICAL_WEIGHT = 1e8
 STATE_NAMES = ("x", "y", "phi", "v_x", "v_y", "omega", "Omega_L", "Omega_R", "theta_L", "theta_R")
 
 
@@ -125,60 +126,91 @@ class SlipModel:
         self.cy = tuple(-s * m * p.cog_height / (2.0 * p.track_width) for s in WHEEL_Y_SIGN)
         self.omega_eps = p.slip_velocity_floor / p.wheel_radius
         self.i_s = p.side_spin_inertia
+        self._distributions = {}
 
     def contact(self, vx, vy, om, spin_left, spin_right) -> ContactState:
         """Slips, loads (with exact load-transfer solve) and forces at a velocity state."""
+        sx, sy, loads, fx, fy, ax, ay = self._contact(vx, vy, om, spin_left, spin_right)
+        return ContactState(sx, sy, loads, fx, fy, ax, ay)
+
+    def _contact(self, vx, vy, om, spin_left, spin_right):
+        # Scalar code on purpose: this runs ~7 times per step and numpy's per-call
+        # overhead on 4-element arrays would dominate.
         p = self.p
         two_mu_lam = 2.0 * p.peak_adhesion * p.peak_slip
         lam2 = p.peak_slip ** 2
-        rim_left, rim_right = p.wheel_radius * spin_left, p.wheel_radius * spin_right
-        rims = (rim_left, rim_right, rim_left, rim_right)
-        sx, sy, gx, gy = [0.0] * 4, [0.0] * 4, [0.0] * 4, [0.0] * 4
-        for i in range(4):
-            u = rims[i]
+        floor = p.slip_velocity_floor
+        ky = p.lateral_friction_ratio
+        r = p.wheel_radius
+        sx, sy, gx, gy = [], [], [], []
+        for i, rim in enumerate((r * spin_left, r * spin_right, r * spin_left, r * spin_right)):
             vxi = vx - om * self.wy[i]
             vyi = vy + om * self.wx[i]
-            ref = max(abs(u), math.hypot(vxi, vyi), p.slip_velocity_floor)
-            sx[i] = (u - vxi) / ref
-            sy[i] = -vyi / ref
-            k = two_mu_lam / (lam2 + sx[i] * sx[i] + sy[i] * sy[i])
-            gx[i] = k * sx[i]
-            gy[i] = p.lateral_friction_ratio * k * sy[i]
+            ref = max(abs(rim), math.sqrt(vxi * vxi + vyi * vyi), floor)
+            sxi = (rim - vxi) / ref
+            syi = -vyi / ref
+            k = two_mu_lam / (lam2 + sxi * sxi + syi * syi)
+            sx.append(sxi)
+            sy.append(syi)
+            gx.append(k * sxi)
+            gy.append(ky * k * syi)
         ax, ay, loads = self._load_transfer(gx, gy)
-        fx = tuple(loads[i] * gx[i] for i in range(4))
-        fy = tuple(loads[i] * gy[i] for i in range(4))
-        return ContactState(tuple(sx), tuple(sy), loads, fx, fy, ax, ay)
+        fx = (loads[0] * gx[0], loads[1] * gx[1], loads[2] * gx[2], loads[3] * gx[3])
+        fy = (loads[0] * gy[0], loads[1] * gy[1], loads[2] * gy[2], loads[3] * gy[3])
+        return tuple(sx), tuple(sy), loads, fx, fy, ax, ay
+
+    def _load_distribution(self, active: tuple):
+        """(N0, c_x, c_y) of ``N = N0 + c_x a_x + c_y a_y`` for the wheels in ``active``.
+
+        The loads are the minimum-norm solution of the vertical force and the pitch and roll
+        moment balances over the wheels in contact; with all four in contact this is exactly
+        the spec's formula, with three it is the statically determinate split. With two or
+        fewer the moments cannot all balance (the robot would tip, outside this planar model):
+        the vertical balance is kept (heavily weighted row) and the moments are met in the
+        least-squares sense.
+        """
+        if active not in self._distributions:
+            p = self.p
+            mask = np.array(active, dtype=float)
+            balance = np.vstack([_VERTICAL_WEIGHT * np.ones(4), self.wx, self.wy]) * mask
+            pinv = np.linalg.pinv(balance)
+            mh = self.m * p.cog_height
+            self._distributions[active] = (
+                tuple(pinv @ (_VERTICAL_WEIGHT * self.m * p.gravity, 0.0, 0.0)),
+                tuple(pinv @ (0.0, -mh, 0.0)),
+                tuple(pinv @ (0.0, 0.0, -mh)))
+        return self._distributions[active]
 
     def _load_transfer(self, gx, gy):
         """Solve loads and accelerations together; wheels that would lift carry 0 N."""
-        active = [True] * 4
+        n0, cx, cy = self.n0, self.cx, self.cy
+        active = (True, True, True, True)
         while True:
-            n0 = [self.n0[i] if active[i] else 0.0 for i in range(4)]
-            cx = [self.cx[i] if active[i] else 0.0 for i in range(4)]
-            cy = [self.cy[i] if active[i] else 0.0 for i in range(4)]
-            a11 = self.m - sum(cx[i] * gx[i] for i in range(4))
-            a12 = -sum(cy[i] * gx[i] for i in range(4))
-            a21 = -sum(cx[i] * gy[i] for i in range(4))
-            a22 = self.m - sum(cy[i] * gy[i] for i in range(4))
-            b1 = sum(n0[i] * gx[i] for i in range(4))
-            b2 = sum(n0[i] * gy[i] for i in range(4))
+            a11 = self.m - (cx[0] * gx[0] + cx[1] * gx[1] + cx[2] * gx[2] + cx[3] * gx[3])
+            a12 = -(cy[0] * gx[0] + cy[1] * gx[1] + cy[2] * gx[2] + cy[3] * gx[3])
+            a21 = -(cx[0] * gy[0] + cx[1] * gy[1] + cx[2] * gy[2] + cx[3] * gy[3])
+            a22 = self.m - (cy[0] * gy[0] + cy[1] * gy[1] + cy[2] * gy[2] + cy[3] * gy[3])
+            b1 = n0[0] * gx[0] + n0[1] * gx[1] + n0[2] * gx[2] + n0[3] * gx[3]
+            b2 = n0[0] * gy[0] + n0[1] * gy[1] + n0[2] * gy[2] + n0[3] * gy[3]
             det = a11 * a22 - a12 * a21
             ax = (b1 * a22 - a12 * b2) / det
             ay = (a11 * b2 - a21 * b1) / det
-            loads = tuple(n0[i] + cx[i] * ax + cy[i] * ay for i in range(4))
-            lifted = [i for i in range(4) if active[i] and loads[i] < 0.0]
-            if not lifted:
-                return ax, ay, tuple(max(n, 0.0) for n in loads)
-            for i in lifted:
-                active[i] = False
+            loads = tuple(n0[i] + cx[i] * ax + cy[i] * ay if active[i] else 0.0 for i in range(4))
+            if min(loads) >= 0.0:
+                return ax, ay, loads
+            active = tuple(active[i] and loads[i] > 0.0 for i in range(4))
+            if not any(active):
+                return ax, ay, (0.0, 0.0, 0.0, 0.0)
+            n0, cx, cy = self._load_distribution(active)
 
     def derivatives(self, X, torque_left: float, torque_right: float) -> np.ndarray:
         """``dX/dt`` for the state ``X`` and the total side torques (drive + disturbance)."""
         p = self.p
         _, _, phi, vx, vy, om, spin_left, spin_right, _, _ = X
-        c = self.contact(vx, vy, om, spin_left, spin_right)
-        fx, fy, n = c.force_long, c.force_lat, c.normal_force
-        yaw_moment = sum(self.wx[i] * fy[i] - self.wy[i] * fx[i] for i in range(4))
+        _, _, n, fx, fy, ax, ay = self._contact(vx, vy, om, spin_left, spin_right)
+        wx, wy = self.wx, self.wy
+        yaw_moment = (wx[0] * fy[0] + wx[1] * fy[1] + wx[2] * fy[2] + wx[3] * fy[3]
+                      - wy[0] * fx[0] - wy[1] * fx[1] - wy[2] * fx[2] - wy[3] * fx[3])
         rr = p.rolling_resistance * p.wheel_radius
         t_rr_left = (rr * (n[0] + n[2]) + 2.0 * p.bearing_torque) * math.tanh(spin_left / self.omega_eps)
         t_rr_right = (rr * (n[1] + n[3]) + 2.0 * p.bearing_torque) * math.tanh(spin_right / self.omega_eps)
@@ -187,8 +219,8 @@ class SlipModel:
             vx * cos_phi - vy * sin_phi,
             vx * sin_phi + vy * cos_phi,
             om,
-            c.a_x + om * vy,
-            c.a_y - om * vx,
+            ax + om * vy,
+            ay - om * vx,
             yaw_moment / p.yaw_inertia,
             (torque_left - p.wheel_radius * (fx[0] + fx[2]) - t_rr_left) / self.i_s,
             (torque_right - p.wheel_radius * (fx[1] + fx[3]) - t_rr_right) / self.i_s,

@@ -1,0 +1,25 @@
+"""Tight-tolerance reference plant for verifying the ROS2 integrator (scipy Radau)."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .components import RobotPlant
+
+REFERENCE_RTOL = 1e-10
+REFERENCE_ATOL = 1e-12
+
+
+class RadauRobotPlant(RobotPlant):
+    """:class:`RobotPlant` whose communication step is solved by Radau IIA (rtol 1e-10).
+
+    Same model, same held torques, same outputs: only the integrator differs, so a run with
+    this plant is the reference for the ROS2 run. Slow (about 1 ms per step).
+    """
+
+    def _advance(self, f, state: np.ndarray, h: float) -> np.ndarray:
+        solution = solve_ivp(lambda t, X: f(X), (0.0, h), state, method="Radau",
+                             rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL)
+        if not solution.success:
+            raise FloatingPointError(f"Radau reference failed: {solution.message}")
+        return solution.y[:, -1]

@@ -1,0 +1,89 @@
+"""The in-process closed loop through the real CLI (subprocess) and the Python API."""
+import json
+
+import numpy as np
+import pytest
+
+from fuzzyslip import load_scenario, run_in_process
+from fuzzyslip.metrics import PAPER_TABLES, quality_indices
+
+from conftest import SCENARIOS, run_cli
+
+
+@pytest.fixture(scope="module")
+def paper_results():
+    results = {}
+    for case in (1, 2):
+        proc = run_cli("run", SCENARIOS / f"paper_case{case}.toml", "--in-process", "--json")
+        assert proc.returncode == 0, proc.stderr
+        results[case] = json.loads(proc.stdout)
+    return results
+
+
+def test_json_shape(paper_results):
+    for result in paper_results.values():
+        assert set(result["rmse"]) == set(result["max"]) == {"e_x", "e_y", "e_phi"}
+        assert result["samples"] == 23000
+
+
+def test_case1_beats_case2(paper_results):
+    one, two = paper_results[1], paper_results[2]
+    for kind in ("rmse", "max"):
+        for name in ("e_x", "e_y", "e_phi"):
+            assert one[kind][name] < two[kind][name], (kind, name)
+
+
+def test_errors_are_of_the_papers_order(paper_results):
+    """Centimetres and hundredths of a radian (the paper: 0.5-2 cm, 0.01-0.05 rad)."""
+    for result in paper_results.values():
+        assert max(result["max"]["e_x"], result["max"]["e_y"]) < 0.15
+        assert result["max"]["e_phi"] < 0.2
+
+
+def test_table_output_names_the_paper_values():
+    proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--in-process", "--stop-time", "1.0")
+    assert proc.returncode == 0, proc.stderr
+    assert "paper case 1" in proc.stdout
+    assert f"{PAPER_TABLES[1]['rmse']['e_y']:.6g}" in proc.stdout
+    assert "1000 samples" in proc.stdout
+
+
+def test_errors_bounded_through_the_disturbance():
+    scenario = load_scenario(SCENARIOS / "paper_case1.toml").with_overrides(stop_time=16.0)
+    result = run_in_process(scenario)
+    t = result.times
+    e = np.hypot(result.signals["trajectory.x_d"] - result.signals["plant.x"],
+                 result.signals["trajectory.y_d"] - result.signals["plant.y"])
+    before = e[(t > 10) & (t <= 12)].max()
+    after = e[(t > 12) & (t <= 16)].max()
+    assert after < 2.0 * before + 0.01
+    f_r = result.signals["plant.rolling_resistance_active"]
+    assert f_r[t <= 12.0].max() == pytest.approx(0.03) and f_r[t > 12.0 + 1e-9].min() == pytest.approx(0.06)
+
+
+def test_indices_match_a_direct_computation():
+    scenario = load_scenario(SCENARIOS / "paper_case2.toml").with_overrides(stop_time=3.0)
+    result = run_in_process(scenario)
+    s = result.signals
+    direct = quality_indices((s["trajectory.x_d"] - s["plant.x"])[1:], (s["trajectory.y_d"] - s["plant.y"])[1:],
+                             (s["trajectory.phi_d"] - s["plant.phi"])[1:])
+    assert result.indices == direct
+    assert result.indices["samples"] == 3000
+
+
+def test_jacobi_runs_and_differs_from_gauss_seidel(tmp_path):
+    text = (SCENARIOS / "paper_case1.toml").read_text().replace('algorithm = "gauss-seidel"', 'algorithm = "jacobi"')
+    path = tmp_path / "jacobi.toml"
+    path.write_text(text)
+    jacobi = run_in_process(load_scenario(path).with_overrides(stop_time=2.0))
+    gs = run_in_process(load_scenario(SCENARIOS / "paper_case1.toml").with_overrides(stop_time=2.0))
+    assert jacobi.indices["max"]["e_x"] < 0.05
+    assert jacobi.indices != gs.indices
+
+
+def test_set_override_changes_the_run():
+    base = run_cli("run", SCENARIOS / "paper_case2.toml", "--in-process", "--json", "--stop-time", "2")
+    stiffer = run_cli("run", SCENARIOS / "paper_case2.toml", "--in-process", "--json", "--stop-time", "2",
+                      "--set", "fuzzy.k_p_v=60")
+    assert base.returncode == stiffer.returncode == 0
+    assert json.loads(base.stdout) != json.loads(stiffer.stdout)

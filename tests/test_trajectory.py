@@ -1,0 +1,115 @@
+"""Reference trajectories: the paper path's check values and the other shapes."""
+import math
+
+import numpy as np
+import pytest
+
+from fuzzyslip_models.components import ReferenceTrajectory
+from fuzzyslip_models.trajectory import TrajectoryParams, desired_wheel_speeds, make_path
+
+CHECKS = [  # controllers.md section 1
+    (2.5, 0.375, 0.0, 0.0), (6.0, 1.425, 0.0, 0.0), (6.5, 1.57496, -0.00233, -0.05236),
+    (12.0, 2.83725, -0.91944, -1.20428), (14.0, 2.93276, -1.50776, -math.pi / 2),
+    (23.0, 2.93276, -3.83276, -math.pi / 2)]
+
+
+@pytest.mark.parametrize("t, x, y, phi", CHECKS)
+def test_paper_path_check_values(t, x, y, phi):
+    xd, yd, phid, _, _ = make_path(TrajectoryParams()).sample(t)
+    assert (xd, yd, phid) == pytest.approx((x, y, phi), abs=1e-4)
+
+
+def test_paper_path_length_and_wheel_speeds():
+    path = make_path(TrajectoryParams())
+    t = np.linspace(0, 23, 23001)
+    assert np.trapezoid(path.v(t), t) == pytest.approx(6.15, abs=5e-3)
+    assert desired_wheel_speeds(0.3, 0.0, 0.386, 0.0965)[0] == pytest.approx(3.109, abs=1e-3)
+    left, right = desired_wheel_speeds(0.3, -math.pi / 15, 0.386, 0.0965)
+    assert (left, right) == pytest.approx((3.528, 2.690), abs=1e-3)
+
+
+def test_position_is_the_integral_of_eq4():
+    """x_d, y_d from quadrature agree with a fine trapezoid integration of v cos(phi)."""
+    path = make_path(TrajectoryParams())
+    t = np.linspace(0, 23, 230001)
+    v, phi = path.v(t), path.phi(t)
+    x = np.trapezoid(v * np.cos(phi), t)
+    y = np.trapezoid(v * np.sin(phi), t)
+    assert path.position(23.0) == pytest.approx((x, y), abs=1e-8)
+
+
+def test_heading_rate_is_omega():
+    path = make_path(TrajectoryParams())
+    t = np.linspace(5.9, 14.1, 821)
+    numeric = np.gradient(path.phi(t), t)
+    assert np.max(np.abs(numeric - path.omega(t))) < 1e-3
+
+
+def test_figure_eight_is_two_opposite_full_turns():
+    lap = 2 * math.pi / (math.pi / 15) + 0.5
+    p = TrajectoryParams(shape="figure_eight", brake_start=2.5 + 2 * lap)
+    path = make_path(p)
+    radius = p.speed / p.yaw_rate
+    _, _, phi_mid, _, _ = path.sample(2.5 + lap)
+    _, y_top, _, _, _ = path.sample(2.5 + lap / 2)
+    _, y_bottom, _, _, _ = path.sample(2.5 + 1.5 * lap)
+    assert phi_mid == pytest.approx(2 * math.pi, abs=1e-12)
+    assert path.sample(p.brake_start)[2] == pytest.approx(0.0, abs=1e-12)
+    assert y_top == pytest.approx(2 * radius, abs=0.01)
+    assert y_bottom == pytest.approx(-2 * radius, abs=0.01)
+    x0, y0 = path.position(p.accel_time)
+    x1, y1 = path.position(p.brake_start)
+    # each of the two ramp pairs shifts the crossing by speed * ramp_time along x
+    assert math.hypot(x1 - x0, y1 - y0) == pytest.approx(2 * p.speed * p.ramp_time, abs=1e-3)
+    assert path.sample(p.brake_start + p.brake_time + 1)[3] == 0.0
+
+
+def test_circle_has_constant_radius():
+    p = TrajectoryParams(shape="circle", clockwise=False, brake_start=40.0)
+    path = make_path(p)
+    pts = np.array([path.position(t) for t in np.linspace(5, 35, 61)])
+    centre = pts.mean(axis=0)
+    radii = np.hypot(*(pts - centre).T)
+    assert radii.std() < 0.02 * radii.mean()
+    assert radii.mean() == pytest.approx(p.speed / p.yaw_rate, rel=0.05)
+
+
+def test_straight_line_keeps_heading():
+    path = make_path(TrajectoryParams(shape="straight", phi0=0.3))
+    x, y, phi, v, om = path.sample(10.0)
+    assert phi == 0.3 and om == 0.0
+    assert math.atan2(y, x) == pytest.approx(0.3, abs=1e-12)
+
+
+def test_csv_path(tmp_path):
+    t = np.linspace(0, 10, 101)
+    rows = ["t,x,y"] + [f"{ti},{0.2 * ti},{0.5 * math.sin(0.3 * ti)}" for ti in t]
+    csv_file = tmp_path / "path.csv"
+    csv_file.write_text("\n".join(rows))
+    traj = ReferenceTrajectory()
+    traj.set("shape", "csv")
+    traj.set("csv_file", str(csv_file))
+    traj.enter_initialization(0.0)
+    traj.do_step(4.999, 0.001)
+    assert traj.x_d == pytest.approx(1.0, abs=1e-9)
+    assert traj.y_d == pytest.approx(0.5 * math.sin(1.5), abs=1e-5)
+    expected_v = math.hypot(0.2, 0.15 * math.cos(1.5))
+    assert traj.v_d == pytest.approx(expected_v, rel=1e-3)
+
+
+def test_csv_errors_name_the_parameter(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    traj = ReferenceTrajectory()
+    traj.set("shape", "csv")
+    traj.set("csv_file", str(bad))
+    with pytest.raises(ValueError, match="csv_file.*columns t, x, y"):
+        traj.enter_initialization(0.0)
+
+
+def test_trajectory_outputs_follow_fmi_step_semantics():
+    traj = ReferenceTrajectory()
+    traj.enter_initialization(0.0)
+    assert traj.x_d == 0.0
+    traj.do_step(5.999, 0.001)
+    assert traj.x_d == pytest.approx(1.425, abs=1e-9)
