@@ -4,7 +4,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
+from .build import DEFAULT_FMU_DIR, MODEL_NAMES
 from .errors import FuzzyslipError
 from .inprocess import run_in_process
 from .metrics import format_table
@@ -49,6 +51,20 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_build(args) -> int:
+    from .build import build_fmus
+
+    build_fmus(args.out, args.models or MODEL_NAMES, force=args.force, report=print)
+    return 0
+
+
+def cmd_info(args) -> int:
+    from .fmu_info import describe_fmu
+
+    print(describe_fmu(args.fmu))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fuzzyslip", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -61,6 +77,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
                      help="override a start value (repeatable)")
     run.set_defaults(handler=cmd_run)
+
+    build = sub.add_parser("build", help="build the FMUs (only those whose sources changed)")
+    build.add_argument("models", nargs="*", metavar="MODEL", help=f"subset of {', '.join(MODEL_NAMES)}")
+    build.add_argument("--out", type=Path, default=DEFAULT_FMU_DIR, help="output folder (default: build/fmus)")
+    build.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    build.set_defaults(handler=cmd_build)
+
+    info = sub.add_parser("info", help="list an FMU's variables with causality, unit, start and description")
+    info.add_argument("fmu", type=Path)
+    info.set_defaults(handler=cmd_info)
     return parser
 
 

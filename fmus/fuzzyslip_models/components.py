@@ -57,6 +57,7 @@ PLANT_DOCS = {
     "y0": ("initial y of point R", "m"),
     "phi0": ("initial heading", "rad"),
     "substeps": ("integrator steps per communication step (ROS2, L-stable)", ""),
+    "jacobian_interval": ("re-form the integrator Jacobian every this many steps", ""),
     "measurement": ("what v_meas/omega_meas report: 'odometry' (eq. 8 from wheel speeds) or 'body' "
                     "(true body velocity, as from an IMU)", ""),
 }
@@ -73,11 +74,13 @@ class PlantSettings(PlantParams):
     y0: float = 0.0
     phi0: float = 0.0
     substeps: int = 1
+    jacobian_interval: int = 10
     measurement: str = "odometry"
 
     def __post_init__(self):
         super().__post_init__()
         require(self.substeps >= 1, "substeps", self.substeps, "must be >= 1")
+        require(self.jacobian_interval >= 1, "jacobian_interval", self.jacobian_interval, "must be >= 1")
         require(self.measurement in MEASUREMENTS, "measurement", self.measurement,
                 f"must be one of {', '.join(MEASUREMENTS)}")
 
@@ -121,13 +124,15 @@ class _PlantBase(Component):
     """Shared plant lifecycle: ROS2 integration over held torques, outputs at step end."""
 
     parameters_type = PlantSettings
-    state_attributes = ("_state",)
+    state_attributes = ("_state", "_integrator")
     model_type: type
     velocity_states: tuple
 
     def _configure(self, params) -> None:
         self._model = self.model_type(params)
-        self._integrator = Ros2(self.velocity_states)
+        integrator = getattr(self, "_integrator", None)
+        if integrator is None or integrator.jacobian_interval != params.jacobian_interval:
+            self._integrator = Ros2(self.velocity_states, params.jacobian_interval)
 
     def _outputs_at_start(self, start_time: float) -> None:
         p = self.params
@@ -345,8 +350,8 @@ class FuzzySettings:
     k_p_omega: float = 20.0
     k_q_v: float = 414.5
     k_q_omega: float = 15.44
-    gamma_v: float = 400.0
-    gamma_omega: float = 400.0
+    gamma_v: float = 800.0
+    gamma_omega: float = 800.0
     robust_gain: float = 0.1
     boundary_layer: float = 0.01
     centres_v: str = "0 0.2 0.4"

@@ -35,19 +35,32 @@ class Ros2:
     ----------
     stiff : sequence of int
         Indices of the states whose Jacobian columns are formed (the fast velocities).
+    jacobian_interval : int
+        Re-form the Jacobian every this many steps (1: every step). Being a W-method,
+        ROS2 stays second order with an older Jacobian; only the stability margin
+        depends on how current it is. The cached Jacobian is part of the integrator state.
     """
 
-    def __init__(self, stiff: Sequence[int]):
+    def __init__(self, stiff: Sequence[int], jacobian_interval: int = 1):
         self.stiff = np.asarray(stiff)
+        self.jacobian_interval = jacobian_interval
+        self._age = 0
+        self._h = None
+        self._w_inv = self._coupling = None
 
     def step(self, f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float) -> np.ndarray:
         """Return ``y`` advanced by ``h``."""
         stiff = self.stiff
         f0 = f(y)
-        jac = stiff_jacobian(f, y, f0, stiff)
-        gh = GAMMA * h
-        w_inv = np.linalg.inv(np.eye(stiff.size) - gh * jac[stiff])
-        coupling = gh * jac
+        if self._age % self.jacobian_interval == 0 or h != self._h:
+            jac = stiff_jacobian(f, y, f0, stiff)
+            gh = GAMMA * h
+            self._w_inv = np.linalg.inv(np.eye(stiff.size) - gh * jac[stiff])
+            self._coupling = gh * jac
+            self._h = h
+            self._age = 0
+        self._age += 1
+        w_inv, coupling = self._w_inv, self._coupling
 
         def solve(rhs: np.ndarray) -> np.ndarray:
             # W = I - gh*J with J nonzero only in the stiff columns: block back-substitution.

@@ -1,0 +1,93 @@
+"""pythonfmu glue: one generic slave that exposes a component's variables and delegates.
+
+Each FMU's slave script is four lines (``fmus/fuzzyslip_models/slaves/``): it names the
+component and subclasses :class:`ComponentSlave`. No physics or control happens here.
+Only this module imports pythonfmu; the rest of the math core does not need it.
+"""
+from __future__ import annotations
+
+from typing import ClassVar
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+from .component import INPUT, OUTPUT, PARAMETER, ParameterError
+from .components import COMPONENTS
+
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_CASTS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_CAUSALITY = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output}
+
+# The paper run: 23 s at the 1 ms communication step.
+PAPER_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=23.0, step_size=0.001)
+
+
+def _variability(variable) -> Fmi2Variability:
+    if variable.causality == PARAMETER:
+        return Fmi2Variability.tunable if variable.tunable else Fmi2Variability.fixed
+    if variable.type_name == "Real":
+        return Fmi2Variability.continuous
+    return Fmi2Variability.discrete
+
+
+class ComponentSlave(Fmi2Slave):
+    """Generic FMI 2.0 co-simulation slave around one :mod:`fuzzyslip_models` component.
+
+    Subclasses set ``component`` to a key of :data:`fuzzyslip_models.components.COMPONENTS`.
+    Invalid parameters make ``enter_initialization_mode`` fail with a log message naming the
+    parameter (pythonfmu 0.7 reports every Python exception as fmi2Fatal, see docs/fmus.md).
+    """
+
+    component: ClassVar[str]
+    author = "fuzzyslip"
+    license = "MIT"
+    default_experiment = PAPER_EXPERIMENT
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        core_class = COMPONENTS[self.component]
+        self.description = (core_class.__doc__ or self.component).strip().splitlines()[0]
+        self.core = core = core_class()
+        self.start_time = 0.0
+        for variable in core.variables:
+            self.register_variable(self._fmi_variable(core, variable), nested=False)
+
+    @staticmethod
+    def _fmi_variable(core, variable):
+        name, cast = variable.name, _CASTS[variable.type_name]
+        setter = None
+        if variable.causality != OUTPUT:
+            def setter(value, name=name, cast=cast):
+                core.set(name, cast(value))
+        return _TYPES[variable.type_name](
+            name, causality=_CAUSALITY[variable.causality], variability=_variability(variable),
+            description=variable.description, getter=lambda name=name: getattr(core, name), setter=setter)
+
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        self.start_time = start_time
+
+    def enter_initialization_mode(self):
+        try:
+            self.core.enter_initialization(self.start_time)
+        except ParameterError as exc:
+            self.log(f"{self.instance_name}: {exc}", Fmi2Status.error)
+            raise
+
+    def exit_initialization_mode(self):
+        self.core.exit_initialization()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self.core.do_step(current_time, step_size)
+        except (ParameterError, FloatingPointError) as exc:
+            self.log(f"{self.instance_name} at t = {current_time}: {exc}", Fmi2Status.error)
+            raise
+        return True
+
+    def _get_fmu_state(self):
+        return self.core.get_state()
+
+    def _set_fmu_state(self, state):
+        self.core.set_state(state)

@@ -1,0 +1,153 @@
+"""``fuzzyslip build``: package the five components as FMI 2.0 co-simulation FMUs.
+
+pythonfmu builds each FMU from a four-line slave script and embeds the math core
+(``fuzzyslip_models``) in ``resources/``. pythonfmu 0.7 leaves the modelDescription
+incomplete for tool use, so the build completes it: ``unit`` attributes and
+``UnitDefinitions`` (SI base-unit exponents), ``InitialUnknowns``, ``canGetAndSetFMUstate``.
+An FMU is rebuilt only when a source it is made of changed (a stamp beside it).
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import shutil
+import tempfile
+import zipfile
+from importlib import metadata
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import fuzzyslip_models
+from fuzzyslip_models.components import COMPONENTS
+
+from .errors import FuzzyslipError
+
+DEFAULT_FMU_DIR = Path("build") / "fmus"
+MODEL_NAMES = tuple(COMPONENTS)
+CORE_DIR = Path(fuzzyslip_models.__file__).parent
+SLAVE_DIR = CORE_DIR / "slaves"
+
+# name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
+UNITS = {
+    "1": {},
+    "m": {"m": 1},
+    "kg": {"kg": 1},
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "kg.m2": {"kg": 1, "m": 2},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "1/s": {"s": -1},
+    "rad/m": {"rad": 1, "m": -1},
+    "rad/m2": {"rad": 1, "m": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.m.s/m": {"kg": 1, "m": 1, "s": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+}
+
+
+def source_digest() -> str:
+    """Hash of everything an FMU is made of: the math core, this builder, pythonfmu's version."""
+    digest = hashlib.sha256()
+    for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)]:
+        digest.update(path.relative_to(path.parents[1]).as_posix().encode())
+        digest.update(path.read_bytes())
+    digest.update(metadata.version("pythonfmu").encode())
+    return digest.hexdigest()
+
+
+def complete_model_description(xml: bytes, model: str) -> bytes:
+    """Add units, unit definitions and initial unknowns to pythonfmu's modelDescription."""
+    root = ET.fromstring(xml)
+    variables = {v.name: v for v in COMPONENTS[model].variables}
+    used_units = []
+    scalar_variables = root.find("ModelVariables").findall("ScalarVariable")
+    for sv in scalar_variables:
+        real = sv.find("Real")
+        unit = variables[sv.get("name")].unit
+        if real is not None and unit:
+            if unit not in UNITS:
+                raise FuzzyslipError(f"{model}.{sv.get('name')}: unit '{unit}' has no UnitDefinition in build.py")
+            real.set("unit", unit)
+            if unit not in used_units:
+                used_units.append(unit)
+    definitions = ET.Element("UnitDefinitions")
+    for unit in sorted(used_units):
+        ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit",
+                      {k: str(v) for k, v in UNITS[unit].items()})
+    children = list(root)
+    position = next(i for i, child in enumerate(children)
+                    if child.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables"))
+    root.insert(position, definitions)
+
+    structure = root.find("ModelStructure")
+    outputs = structure.find("Outputs")
+    if outputs is not None and structure.find("InitialUnknowns") is None:
+        initial = ET.SubElement(structure, "InitialUnknowns")
+        for unknown in outputs.findall("Unknown"):
+            ET.SubElement(initial, "Unknown", index=unknown.get("index"))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _rewrite_model_description(fmu: Path, model: str) -> None:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = complete_model_description(data, model)
+            target.writestr(item, data)
+    fmu.write_bytes(buffer.getvalue())
+
+
+def build_fmu(model: str, out_dir: Path, digest: str) -> Path:
+    """Build one FMU into ``out_dir`` (atomically replaced) and stamp it with ``digest``."""
+    from pythonfmu.builder import FmuBuilder
+
+    target = out_dir / f"{model}.fmu"
+    with tempfile.TemporaryDirectory(prefix="fuzzyslip_build_") as tmp:
+        tmp = Path(tmp)
+        core = tmp / "fuzzyslip_models"
+        shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "slaves", "*.pyc"))
+        # pythonfmu prints its progress; keep the CLI's output clean.
+        with contextlib.redirect_stdout(io.StringIO()):
+            built = FmuBuilder.build_FMU(SLAVE_DIR / f"{model}.py", dest=tmp / "out", project_files=[core],
+                                         canGetAndSetFMUstate=True, needsExecutionTool=True)
+        _rewrite_model_description(Path(built), model)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        partial = target.with_suffix(".fmu.partial")
+        shutil.copyfile(built, partial)
+        partial.replace(target)
+    target.with_suffix(".fmu.stamp").write_text(digest)
+    return target
+
+
+def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force: bool = False,
+               report=None) -> dict[str, Path]:
+    """Build the named models' FMUs where missing or stale; returns name -> path.
+
+    ``report`` (optional callable) receives one line per FMU built or reused.
+    """
+    out_dir = Path(out_dir)
+    digest = source_digest()
+    paths = {}
+    for model in models:
+        if model not in COMPONENTS:
+            raise FuzzyslipError(f"no model named '{model}'; models are {', '.join(MODEL_NAMES)}")
+        target = out_dir / f"{model}.fmu"
+        stamp = target.with_suffix(".fmu.stamp")
+        fresh = target.exists() and stamp.exists() and stamp.read_text() == digest
+        if force or not fresh:
+            build_fmu(model, out_dir, digest)
+            if report:
+                report(f"built {target}")
+        elif report:
+            report(f"up to date {target}")
+        paths[model] = target
+    return paths

@@ -1,0 +1,47 @@
+"""Read FMU model descriptions through fmpy, with one-line errors for bad files."""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from .errors import FuzzyslipError
+
+
+def load_model_description(path: Path | str):
+    """fmpy's ModelDescription of ``path``, or a :class:`FuzzyslipError` saying what is wrong."""
+    path = Path(path)
+    if not path.exists():
+        raise FuzzyslipError(f"{path}: FMU file not found")
+    if not zipfile.is_zipfile(path):
+        raise FuzzyslipError(f"{path}: not an FMU (not a zip archive)")
+    with zipfile.ZipFile(path) as archive:
+        if "modelDescription.xml" not in archive.namelist():
+            raise FuzzyslipError(f"{path}: not an FMU (no modelDescription.xml in the archive)")
+    try:
+        return read_model_description(str(path), validate=False)
+    except Exception as exc:  # fmpy raises bare Exceptions and lxml errors for broken XML
+        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise FuzzyslipError(f"{path}: broken modelDescription.xml ({message})") from None
+
+
+def describe_fmu(path: Path | str) -> str:
+    """A table of the FMU's variables: name, causality, variability, type, unit, start, description."""
+    md = load_model_description(path)
+    kinds = []
+    if md.coSimulation is not None:
+        kinds.append("co-simulation")
+    if md.modelExchange is not None:
+        kinds.append("model exchange")
+    lines = [f"{md.modelName} (FMI {md.fmiVersion}, {', '.join(kinds) or 'no interface'}, guid {md.guid})"]
+    if md.description:
+        lines.append(md.description)
+    rows = [("name", "causality", "variability", "type", "unit", "start", "description")]
+    for v in md.modelVariables:
+        rows.append((v.name, v.causality or "", v.variability or "", v.type, v.unit or "",
+                     "" if v.start is None else str(v.start), v.description or ""))
+    widths = [max(len(r[i]) for r in rows) for i in range(6)]
+    for r in rows:
+        lines.append("  ".join(c.ljust(w) for c, w in zip(r[:6], widths)) + "  " + r[6])
+    return "\n".join(lines)
