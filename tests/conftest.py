@@ -22,3 +22,12 @@ def run_cli(*args, cwd=None, timeout=600):
 @pytest.fixture
 def scenario_dir():
     return SCENARIOS
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory):
+    """The five FMUs, built once per test session by the real builder."""
+    from fuzzyslip.build import build_fmus
+    out = tmp_path_factory.mktemp("fmus")
+    build_fmus(out)
+    return out

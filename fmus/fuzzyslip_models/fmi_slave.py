@@ -9,11 +9,10 @@ from __future__ import annotations
 from typing import ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
-from pythonfmu.enums import Fmi2Status
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .component import INPUT, OUTPUT, PARAMETER, ParameterError
+from .component import INPUT, OUTPUT, PARAMETER
 from .components import COMPONENTS
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
@@ -22,6 +21,18 @@ _CAUSALITY = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input, OU
 
 # The paper run: 23 s at the 1 ms communication step.
 PAPER_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=23.0, step_size=0.001)
+
+
+def pin_module_globals(namespace: dict) -> None:
+    """Work around pythonfmu 0.7 releasing a reference it does not own.
+
+    Its C loader re-executes the slave script at every fmi2Instantiate and then calls
+    ``Py_DECREF`` on the module's globals dict, a borrowed reference (NTNU-IHB/PythonFMU
+    issue 228): a second instance in one process then finds a freed dict. The slave
+    script calls this at module level, so every execution stores one more reference to
+    its globals inside them, balancing the stray decrement.
+    """
+    namespace.setdefault("_pythonfmu_refcount_pins", []).append(namespace)
 
 
 def _variability(variable) -> Fmi2Variability:
@@ -36,8 +47,9 @@ class ComponentSlave(Fmi2Slave):
     """Generic FMI 2.0 co-simulation slave around one :mod:`fuzzyslip_models` component.
 
     Subclasses set ``component`` to a key of :data:`fuzzyslip_models.components.COMPONENTS`.
-    Invalid parameters make ``enter_initialization_mode`` fail with a log message naming the
-    parameter (pythonfmu 0.7 reports every Python exception as fmi2Fatal, see docs/fmus.md).
+    Invalid parameters make ``enter_initialization_mode`` raise; pythonfmu 0.7 logs the
+    message (naming the parameter) and returns fmi2Fatal for every Python exception
+    (docs/fmus.md).
     """
 
     component: ClassVar[str]
@@ -68,22 +80,16 @@ class ComponentSlave(Fmi2Slave):
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self.start_time = start_time
 
+    # Errors propagate as Python exceptions: pythonfmu logs their text through the FMI
+    # logger. (Queuing a log message first would make it lose the exception text.)
     def enter_initialization_mode(self):
-        try:
-            self.core.enter_initialization(self.start_time)
-        except ParameterError as exc:
-            self.log(f"{self.instance_name}: {exc}", Fmi2Status.error)
-            raise
+        self.core.enter_initialization(self.start_time)
 
     def exit_initialization_mode(self):
         self.core.exit_initialization()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        try:
-            self.core.do_step(current_time, step_size)
-        except (ParameterError, FloatingPointError) as exc:
-            self.log(f"{self.instance_name} at t = {current_time}: {exc}", Fmi2Status.error)
-            raise
+        self.core.do_step(current_time, step_size)
         return True
 
     def _get_fmu_state(self):
