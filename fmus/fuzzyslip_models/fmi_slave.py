@@ -6,6 +6,7 @@ Only this module imports pythonfmu; the rest of the math core does not need it.
 """
 from __future__ import annotations
 
+import ctypes
 from typing import ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
@@ -28,11 +29,12 @@ def pin_module_globals(namespace: dict) -> None:
 
     Its C loader re-executes the slave script at every fmi2Instantiate and then calls
     ``Py_DECREF`` on the module's globals dict, a borrowed reference (NTNU-IHB/PythonFMU
-    issue 228): a second instance in one process then finds a freed dict. The slave
-    script calls this at module level, so every execution stores one more reference to
-    its globals inside them, balancing the stray decrement.
+    issue 228): a second instance in one process then finds a freed dict, and interpreter
+    shutdown crashes. The slave script calls this at module level, so every execution adds
+    one reference that nobody releases, balancing the stray decrement. (The execution at
+    import has no matching decrement: the dict outlives the interpreter, a harmless leak.)
     """
-    namespace.setdefault("_pythonfmu_refcount_pins", []).append(namespace)
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(namespace))
 
 
 def _variability(variable) -> Fmi2Variability:

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from .component import ParameterError, require, require_finite
 
@@ -144,6 +143,10 @@ class SampledPath:
     """
 
     def __init__(self, t, x, y, phi=None):
+        # Imported here, not at module level: an FMU that imports scipy crashes at
+        # interpreter shutdown in a non-Python host (docs/fmus.md), so only csv paths pay.
+        from scipy.interpolate import CubicSpline
+
         t = np.asarray(t, float)
         self.t0, self.t1 = float(t[0]), float(t[-1])
         self._x = CubicSpline(t, x)
