@@ -8,7 +8,10 @@ from pathlib import Path
 
 from .build import DEFAULT_FMU_DIR, MODEL_NAMES
 from .errors import FuzzyslipError
+from .execution import run_fmi
+from .export import export_csv
 from .inprocess import run_in_process
+from .mcap_log import indices_from_log, read_log_metadata
 from .metrics import format_table
 from .scenario import load_scenario
 
@@ -30,24 +33,62 @@ def parse_assignment(text: str):
     return inst, var, raw
 
 
+class ProgressBar:
+    """A one-line progress bar on stderr, only when stderr is a terminal."""
+
+    def __init__(self, label: str):
+        self.enabled = sys.stderr.isatty()
+        self.label = label
+
+    def __call__(self, k: int, n: int) -> None:
+        if self.enabled:
+            filled = int(30 * k / max(n, 1))
+            sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * k / max(n, 1):5.1f} %")
+            if k >= n:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
 def cmd_run(args) -> int:
     scenario = load_scenario(args.scenario).with_overrides(
         stop_time=args.stop_time, step=args.step, start_values=[parse_assignment(a) for a in args.set])
-    if not args.in_process:
-        raise FuzzyslipError("the FMI run is not available in this version; add --in-process to run the "
-                             "scenario on the math core")
-    result = run_in_process(scenario)
-    indices = result.indices
+    quiet = args.json or not sys.stdout.isatty()
+    if args.in_process:
+        indices, mode, log_line = run_in_process(scenario).indices, "in-process", ""
+    else:
+        result = run_fmi(scenario, args.log, args.fmu_dir, progress=ProgressBar(scenario.name),
+                         report=None if quiet else print, argv=sys.argv)
+        indices, mode = result.indices, "fmi"
+        log_line = f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)"
     if indices is None:
         raise FuzzyslipError(f"{scenario.source}: no instance has role 'plant' and 'trajectory', so there "
                              f"are no quality indices to print")
     if args.json:
-        print(json.dumps({**indices, "scenario": scenario.name, "mode": "in-process",
-                          "paper_case": scenario.paper_case}))
+        print(json.dumps({**indices, "scenario": scenario.name, "mode": mode, "paper_case": scenario.paper_case}))
     else:
-        print(f"scenario {scenario.name} (in-process, {scenario.algorithm}, h = {scenario.step} s, "
+        print(f"scenario {scenario.name} ({mode}, {scenario.algorithm}, h = {scenario.step} s, "
               f"t = {scenario.start_time}..{scenario.stop_time} s)")
         print(format_table(indices, scenario.paper_case))
+        if log_line:
+            print(log_line)
+    return 0
+
+
+def cmd_metrics(args) -> int:
+    indices = indices_from_log(args.log)
+    if args.json:
+        print(json.dumps(indices))
+    else:
+        meta = read_log_metadata(args.log)["fuzzyslip.scenario"]
+        case = int(meta["paper_case"]) if meta.get("paper_case") else None
+        print(f"log {args.log} (scenario {meta['name']})")
+        print(format_table(indices, case))
+    return 0
+
+
+def cmd_export_csv(args) -> int:
+    out = export_csv(args.log, args.out)
+    print(f"wrote {out}")
     return 0
 
 
@@ -70,13 +111,28 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario and print the quality indices")
     run.add_argument("scenario", help="scenario TOML file")
-    run.add_argument("--in-process", action="store_true", help="run the math core directly (the oracle)")
+    run.add_argument("--in-process", action="store_true",
+                     help="run the math core directly (the oracle), no FMUs, no log")
     run.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     run.add_argument("--stop-time", type=float, help="override [run].stop_time [s]")
     run.add_argument("--step", type=float, help="override [run].step [s]")
     run.add_argument("--set", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
                      help="override a start value (repeatable)")
     run.set_defaults(handler=cmd_run)
+
+    run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap)")
+    run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                     help="where our model FMUs are built and found (default: build/fmus)")
+
+    metrics = sub.add_parser("metrics", help="quality indices from an MCAP log alone")
+    metrics.add_argument("log", type=Path)
+    metrics.add_argument("--json", action="store_true", help="print one JSON object (same shape as run --json)")
+    metrics.set_defaults(handler=cmd_metrics)
+
+    export = sub.add_parser("export-csv", help="write the logged signals of an MCAP log as CSV")
+    export.add_argument("log", type=Path)
+    export.add_argument("--out", type=Path, help="CSV file (default: the log path with .csv)")
+    export.set_defaults(handler=cmd_export_csv)
 
     build = sub.add_parser("build", help="build the FMUs (only those whose sources changed)")
     build.add_argument("models", nargs="*", metavar="MODEL", help=f"subset of {', '.join(MODEL_NAMES)}")

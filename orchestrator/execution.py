@@ -1,0 +1,133 @@
+"""Execution: the strict lifecycle of one FMI co-simulation run.
+
+instantiate -> setup experiment -> start values -> enter initialization -> initial output
+exchange (in the algorithm's order) -> exit initialization -> fixed steps
+``t_k = t0 + k h`` with events before each step and observers after it -> terminate ->
+free. Instances are always terminated and freed, the extraction folder is always
+removed, and the log is always finished with a record of how the run ended.
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time as wallclock
+from dataclasses import dataclass
+from pathlib import Path
+
+from .algorithm import ALGORITHMS, make_slots, read_all_outputs_plan
+from .build import DEFAULT_FMU_DIR
+from .errors import FuzzyslipError
+from .manipulators import EventManipulator
+from .mcap_log import McapLogger, indices_from_log
+from .scenario import Scenario
+from .system import build_system
+
+# The log is flushed to disk at least this often (wall time), so a crash loses at most
+# this much of the run (docs/orchestrator.md).
+FLUSH_INTERVAL_S = 0.5
+
+
+@dataclass
+class FmiRunResult:
+    scenario: Scenario
+    log_path: Path
+    steps: int
+    wall_time: float
+    indices: dict | None
+
+
+def default_log_path(scenario: Scenario) -> Path:
+    return Path("out") / f"{scenario.name}.mcap"
+
+
+def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
+            progress=None, report=None, argv=None) -> FmiRunResult:
+    """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
+
+    ``progress(k, n)`` is called now and then; ``report(line)`` receives build messages.
+    """
+    log_path = Path(log_path) if log_path is not None else default_log_path(scenario)
+    extract_root = Path(tempfile.mkdtemp(prefix="fuzzyslip_run_"))
+    try:
+        system = build_system(scenario, extract_root, fmu_dir, report)
+        try:
+            steps, wall = _execute(system, log_path, progress, argv)
+        finally:
+            system.close()
+    finally:
+        shutil.rmtree(extract_root, ignore_errors=True)
+    indices = indices_from_log(log_path) if scenario.role("plant") and scenario.role("trajectory") else None
+    return FmiRunResult(scenario, log_path, steps, wall, indices)
+
+
+def _execute(system, log_path: Path, progress, argv) -> tuple[int, float]:
+    scenario = system.scenario
+    t0, h, n = scenario.start_time, scenario.step, scenario.steps
+    observed = read_all_outputs_plan(system)
+    roles = {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)}
+    fmus = {name: {"path": str(inst.path), "guid": inst.model_description.guid,
+                   "modelName": inst.model_description.modelName,
+                   "generationTool": inst.model_description.generationTool or ""}
+            for name, inst in system.instances.items()}
+    logger = McapLogger(log_path, {name: plan[0] for name, plan in observed.items()}, roles, scenario, fmus, argv)
+    instances = system.instances
+    k = 0
+    status, message = "failed", ""
+    start = wallclock.perf_counter()
+    try:
+        for inst in instances.values():
+            inst.instantiate()
+        for name, inst in instances.items():
+            inst.call("setupExperiment", None, t0, scenario.stop_time, time=t0)
+            for var, value in system.start_values[name]:
+                inst.set_value(var, value, time=t0)
+        for inst in instances.values():
+            inst.call("enterInitializationMode", time=t0)
+            inst.initialized = True
+        algorithm = ALGORITHMS[scenario.algorithm](make_slots(system))
+        algorithm.exchange_and_exit_initialization(t0)
+
+        observers = [(name, inst.slave._functions["fmi2GetReal"], inst.slave.component, vrs, buf, len(buf), inst)
+                     for name, (names, vrs, buf) in observed.items() for inst in [instances[name]]]
+
+        def observe(t):
+            for name, get_real, component, vrs, buf, count, inst in observers:
+                status_code = get_real(component, vrs, count, buf)
+                if status_code > 1:
+                    raise inst.failure("fmi2GetReal", str(status_code), t)
+                logger.observe(t, name, buf)
+
+        events = EventManipulator(scenario.events, lambda inst, var: instances[inst].get_value(var))
+        decimation = scenario.logging.decimation
+        observe(t0)
+        last_flush = last_progress = wallclock.perf_counter()
+        for k in range(n):
+            t = t0 + k * h
+            for inst, var, value in events.writes_at(t):
+                instances[inst].set_value(var, value, time=t)
+            algorithm.step(t, h)
+            if (k + 1) % decimation == 0:
+                observe(t0 + (k + 1) * h)
+            now = wallclock.perf_counter()
+            if now - last_flush >= FLUSH_INTERVAL_S:
+                logger.flush()
+                last_flush = now
+                if progress is not None and now - last_progress >= 0.2:
+                    progress(k + 1, n)
+                    last_progress = now
+        k = n
+        status = "completed"
+        if progress is not None:
+            progress(n, n)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted at t = {t0 + k * h:g}"
+        raise
+    except FuzzyslipError as exc:
+        message = str(exc)
+        raise
+    except Exception as exc:  # an unexpected failure must still finish the log
+        message = f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        logger.close(status, message, k)
+    return n, wallclock.perf_counter() - start

@@ -1,0 +1,218 @@
+"""MCAP logging (a read-only observer) and reading a log back.
+
+One channel per instance (``/<instance>``, JSON messages with a JSON Schema, one message
+per logged communication point, every Real output), plus ``/<instance>/pose`` as
+``foxglove.PoseInFrame`` for the plant and the trajectory so Foxglove's 3D panel shows the
+robot and its reference. Written as the run proceeds in zstd chunks; ``flush()`` closes
+the chunk in progress so the file on disk holds every message up to that point.
+Metadata records the scenario, the FMUs, package versions, the command line and, at the
+end, how the run finished.
+"""
+from __future__ import annotations
+
+import json
+import math
+import platform
+import sys
+from dataclasses import dataclass
+from importlib import metadata as pkg_metadata
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from .errors import FuzzyslipError
+
+PROFILE = "fuzzyslip"
+CHUNK_SIZE = 512 * 1024
+POSE_SCHEMA = {
+    "title": "foxglove.PoseInFrame",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+        "frame_id": {"type": "string"},
+        "pose": {"type": "object", "properties": {
+            "position": {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}},
+            "orientation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}}},
+    },
+}
+POSE_SOURCES = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
+
+
+def package_versions() -> dict:
+    versions = {"python": platform.python_version()}
+    for name in ("fuzzyslip", "fmpy", "pythonfmu", "mcap", "numpy", "scipy"):
+        try:
+            versions[name] = pkg_metadata.version(name)
+        except pkg_metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def _time_ns(t: float) -> int:
+    return int(round(t * 1e9))
+
+
+class McapLogger:
+    """Observer writing every logged communication point of every instance.
+
+    Parameters
+    ----------
+    path : Path
+        Output file (parent folders are created).
+    channels : dict
+        Instance name -> list of logged Real output names, in buffer order.
+    roles : dict
+        Role ("plant", "trajectory") -> instance name, for the pose channels and metrics.
+    """
+
+    def __init__(self, path: Path, channels: dict, roles: dict, scenario, fmus: dict, argv=None):
+        self.path = Path(path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "wb")
+        except OSError as exc:
+            raise FuzzyslipError(f"{self.path}: cannot write the log ({exc.strerror})") from None
+        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        self._writer.start(profile=PROFILE, library=f"fuzzyslip {package_versions()['fuzzyslip']}")
+        self._sequence = 0
+        self._channels = {}
+        for name, outputs in channels.items():
+            schema = {"title": f"fuzzyslip.{name}", "type": "object",
+                      "properties": {"t": {"type": "number", "description": "simulation time [s]"},
+                                     **{o: {"type": "number"} for o in outputs}}}
+            schema_id = self._writer.register_schema(f"fuzzyslip.{name}", "jsonschema",
+                                                     json.dumps(schema).encode())
+            channel_id = self._writer.register_channel(f"/{name}", "json", schema_id)
+            # A prebuilt format keeps encoding cheap; %r writes floats exactly (round trip).
+            template = "{" + ",".join(['"t":%r'] + [f'"{o}":%r' for o in outputs]) + "}"
+            self._channels[name] = (channel_id, template)
+        pose_schema = self._writer.register_schema("foxglove.PoseInFrame", "jsonschema",
+                                                   json.dumps(POSE_SCHEMA).encode())
+        self._poses = {}
+        for role, inst in roles.items():
+            if role in POSE_SOURCES and inst in channels and all(v in channels[inst] for v in POSE_SOURCES[role]):
+                idx = [channels[inst].index(v) for v in POSE_SOURCES[role]]
+                self._poses[inst] = (self._writer.register_channel(f"/{inst}/pose", "json", pose_schema), idx)
+        self._writer.add_metadata("fuzzyslip.scenario", {
+            "name": scenario.name, "file": str(scenario.source), "description": scenario.description,
+            "algorithm": scenario.algorithm, "start_time": repr(scenario.start_time),
+            "stop_time": repr(scenario.stop_time), "step": repr(scenario.step),
+            "order": json.dumps(list(scenario.order)), "roles": json.dumps(roles),
+            "paper_case": "" if scenario.paper_case is None else str(scenario.paper_case),
+            "text": _scenario_text(scenario)})
+        self._writer.add_metadata("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
+        self._writer.add_metadata("fuzzyslip.versions", package_versions())
+        self._writer.add_metadata("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None
+                                                                                  else sys.argv))})
+        self.messages = 0
+        self.closed = False
+
+    def observe(self, t: float, name: str, values) -> None:
+        """Log one instance's outputs at communication point ``t``."""
+        channel_id, template = self._channels[name]
+        stamp = _time_ns(t)
+        self._writer.add_message(channel_id, stamp, (template % (t, *values)).encode(), stamp, self._sequence)
+        self._sequence += 1
+        pose = self._poses.get(name)
+        if pose is not None:
+            x, y, phi = (values[i] for i in pose[1])
+            message = {"timestamp": {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000},
+                       "frame_id": "world",
+                       "pose": {"position": {"x": x, "y": y, "z": 0.0},
+                                "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(phi / 2), "w": math.cos(phi / 2)}}}
+            self._writer.add_message(pose[0], stamp, json.dumps(message).encode(), stamp, self._sequence)
+            self._sequence += 1
+        self.messages += 1
+
+    def flush(self) -> None:
+        """Close the chunk in progress and push it to disk (the log is readable up to here)."""
+        self._writer.flush()
+
+    def close(self, status: str, message: str = "", steps: int = 0) -> None:
+        """Record how the run ended and write the summary; safe to call once."""
+        if self.closed:
+            return
+        self.closed = True
+        self._writer.add_metadata("fuzzyslip.result", {"status": status, "message": message, "steps": str(steps)})
+        self._writer.finish()
+        self._file.close()
+
+
+def _scenario_text(scenario) -> str:
+    try:
+        return Path(scenario.source).read_text()
+    except OSError:
+        return ""
+
+
+@dataclass
+class LogData:
+    """A log read back: per instance, times and signals; and the metadata records."""
+
+    metadata: dict
+    times: dict          # instance -> np.ndarray
+    signals: dict        # "instance.variable" -> np.ndarray
+
+
+def read_log(path: Path | str, instances=None) -> LogData:
+    """Read an MCAP log written by :class:`McapLogger` (only ``instances``, if given)."""
+    path = Path(path)
+    if not path.exists():
+        raise FuzzyslipError(f"{path}: log file not found")
+    try:
+        with open(path, "rb") as handle:
+            reader = make_reader(handle)
+            meta = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
+            columns: dict = {}
+            times: dict = {}
+            topics = None if instances is None else [f"/{name}" for name in instances]
+            for schema, channel, message in reader.iter_messages(topics=topics):
+                if not schema.name.startswith("fuzzyslip."):
+                    continue
+                name = channel.topic[1:]
+                record = json.loads(message.data)
+                times.setdefault(name, []).append(record.pop("t"))
+                table = columns.setdefault(name, {})
+                for key, value in record.items():
+                    table.setdefault(key, []).append(value)
+    except FuzzyslipError:
+        raise
+    except Exception as exc:  # the mcap reader raises several types for damaged files
+        raise FuzzyslipError(f"{path}: not a readable MCAP log ({type(exc).__name__}: {exc})") from None
+    if "fuzzyslip.scenario" not in meta:
+        raise FuzzyslipError(f"{path}: not a fuzzyslip log (no fuzzyslip.scenario metadata)")
+    signals = {f"{name}.{key}": np.asarray(values, dtype=float)
+               for name, table in columns.items() for key, values in table.items()}
+    return LogData(meta, {k: np.asarray(v, dtype=float) for k, v in times.items()}, signals)
+
+
+def indices_from_log(path: Path | str) -> dict:
+    """The quality indices computed from the log alone (same shape as ``run --json``)."""
+    from .metrics import indices_from_signals
+
+    meta_only = read_log_metadata(path)
+    scenario = meta_only["fuzzyslip.scenario"]
+    roles = json.loads(scenario["roles"])
+    if "plant" not in roles or "trajectory" not in roles:
+        raise FuzzyslipError(f"{path}: the logged system has no plant and trajectory roles; no quality indices")
+    data = read_log(path, [roles["plant"], roles["trajectory"]])
+    plant, trajectory = roles["plant"], roles["trajectory"]
+    if plant not in data.times or trajectory not in data.times:
+        raise FuzzyslipError(f"{path}: the log holds no messages of '{plant}' or '{trajectory}'")
+    n = min(len(data.times[plant]), len(data.times[trajectory]))
+    reference = {k: data.signals[f"{trajectory}.{k}"][:n] for k in ("x_d", "y_d", "phi_d")}
+    pose = {k: data.signals[f"{plant}.{k}"][:n] for k in ("x", "y", "phi")}
+    return indices_from_signals(data.times[plant][:n], reference, pose, float(scenario["start_time"]))
+
+
+def read_log_metadata(path: Path | str) -> dict:
+    path = Path(path)
+    if not path.exists():
+        raise FuzzyslipError(f"{path}: log file not found")
+    try:
+        with open(path, "rb") as handle:
+            return {record.name: dict(record.metadata) for record in make_reader(handle).iter_metadata()}
+    except Exception as exc:
+        raise FuzzyslipError(f"{path}: not a readable MCAP log ({type(exc).__name__}: {exc})") from None

@@ -1,0 +1,127 @@
+"""System structure: what is connected (libcosim's "system"), resolved once before a run.
+
+Loads every instance's FMU through fmpy, checks start values, connections and event
+targets against the model descriptions, and resolves value references by name. Nothing
+here steps or writes FMU values.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .build import DEFAULT_FMU_DIR, MODEL_NAMES, build_fmus
+from .errors import FuzzyslipError, close_match_hint
+from .fmu import FmuInstance
+from .scenario import Scenario
+
+
+@dataclass
+class Link:
+    """One resolved connection: source output -> target input (same FMI type)."""
+
+    source: FmuInstance
+    source_variable: object
+    target: FmuInstance
+    target_variable: object
+    text: str
+
+
+@dataclass
+class System:
+    scenario: Scenario
+    instances: dict                     # name -> FmuInstance, in stepping order
+    links: list
+    start_values: dict                  # name -> list of (variable name, value)
+    fmu_paths: dict = field(default_factory=dict)
+
+    def close(self) -> None:
+        for instance in self.instances.values():
+            instance.close()
+
+
+def resolve_fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> dict:
+    """Instance name -> FMU file; our models are built into ``fmu_dir`` if missing or stale."""
+    paths, needed = {}, []
+    for name, spec in scenario.instances.items():
+        if spec.model is not None:
+            if spec.model not in MODEL_NAMES:
+                raise FuzzyslipError(f"{scenario.source}: [instances.{name}].model = {spec.model!r} is not one of "
+                                     f"{', '.join(MODEL_NAMES)}{close_match_hint(spec.model, MODEL_NAMES)}")
+            needed.append(spec.model)
+        else:
+            if not spec.fmu.exists():
+                raise FuzzyslipError(f"{scenario.source}: [instances.{name}].fmu: file not found: {spec.fmu}")
+            paths[name] = spec.fmu
+    if needed:
+        built = build_fmus(fmu_dir, sorted(set(needed)), report=report)
+        for name, spec in scenario.instances.items():
+            if spec.model is not None:
+                paths[name] = built[spec.model]
+    return paths
+
+
+def _check_start_value(instance: FmuInstance, variable, value, where: str):
+    if variable.causality not in ("parameter", "input"):
+        raise FuzzyslipError(f"{where}: '{variable.name}' is an {variable.causality}; only parameters and inputs "
+                             f"take start values")
+    kind = variable.type
+    ok = ((kind == "Real" and isinstance(value, (int, float)) and not isinstance(value, bool))
+          or (kind in ("Integer", "Enumeration") and isinstance(value, int) and not isinstance(value, bool))
+          or (kind == "Boolean" and isinstance(value, bool)) or (kind == "String" and isinstance(value, str)))
+    if not ok:
+        raise FuzzyslipError(f"{where}: {variable.name} is {kind}, got {value!r}")
+
+
+def _unit(variable) -> str:
+    return variable.declaredType.unit if variable.unit is None and variable.declaredType is not None \
+        else (variable.unit or "")
+
+
+def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> System:
+    """Load and check everything the scenario names; on error every loaded instance is released."""
+    paths = resolve_fmu_paths(scenario, fmu_dir, report)
+    instances = {}
+    try:
+        for name in scenario.order:
+            instances[name] = FmuInstance(name, paths[name], extract_root)
+        start_values = {}
+        for name, spec in scenario.instances.items():
+            where = f"{scenario.source}: [instances.{name}.start]"
+            checked = []
+            for var, value in spec.start.items():
+                variable = instances[name].variable(var, where)
+                _check_start_value(instances[name], variable, value, where)
+                checked.append((var, value))
+            start_values[name] = checked
+        links, driven = [], {}
+        for c in scenario.connections:
+            where = f"{scenario.source}: connection '{c}'"
+            src = instances[c.source].variable(c.source_variable, where)
+            dst = instances[c.target].variable(c.target_variable, where)
+            for inst, v, wanted in ((c.source, src, "output"), (c.target, dst, "input")):
+                if v.causality != wanted:
+                    raise FuzzyslipError(f"{where}: '{inst}.{v.name}' is an {v.causality}, a connection must go "
+                                         f"from an output to an input")
+            if src.type != dst.type:
+                raise FuzzyslipError(f"{where}: types differ ({src.type} -> {dst.type})")
+            if _unit(src) != _unit(dst):
+                raise FuzzyslipError(f"{where}: units differ ('{_unit(src) or 'none'}' -> '{_unit(dst) or 'none'}'); "
+                                     f"connect variables of the same unit")
+            key = (c.target, c.target_variable)
+            if key in driven:
+                raise FuzzyslipError(f"{scenario.source}: input '{c.target}.{c.target_variable}' is driven twice "
+                                     f"(by '{driven[key]}' and '{c}')")
+            driven[key] = str(c)
+            links.append(Link(instances[c.source], src, instances[c.target], dst, str(c)))
+        for event in scenario.events:
+            where = f"{scenario.source}: event at t = {event.time}"
+            v = instances[event.instance].variable(event.variable, where)
+            if v.type != "Real" or not (v.causality == "input" or (v.causality == "parameter"
+                                                                    and v.variability == "tunable")):
+                raise FuzzyslipError(f"{where} targets '{event.instance}.{event.variable}', which is not a Real "
+                                     f"input or tunable parameter")
+        return System(scenario, instances, links, start_values, paths)
+    except BaseException:
+        for instance in instances.values():
+            instance.close()
+        raise
