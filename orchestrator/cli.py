@@ -106,6 +106,46 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from .report import write_report
+
+    print(f"wrote {write_report(args.logs, args.out)}")
+    return 0
+
+
+REPRODUCTION = (  # (log name, scenario file, overrides): the runs of docs/reproduction.md
+    ("case1", "paper_case1.toml", ()),
+    ("case2", "paper_case2.toml", ()),
+    ("case1_consistent", "paper_case1.toml", (("fuzzy", "torque_mapping", "consistent"),)),
+)
+
+
+def cmd_reproduce(args) -> int:
+    from .report import write_report
+
+    logs = []
+    for label, file, overrides in REPRODUCTION:
+        scenario = load_scenario(args.scenarios / file).with_overrides(start_values=overrides)
+        result = run_fmi(scenario, args.out / f"{label}.mcap", args.fmu_dir, progress=ProgressBar(label),
+                         report=print, argv=sys.argv)
+        print(f"{label}: {scenario.name}{' ' + str(dict((f'{i}.{v}', x) for i, v, x in overrides)) if overrides else ''}")
+        print(format_table(result.indices, scenario.paper_case))
+        logs.append(result.log_path)
+    print(f"logs in {args.out}; wrote {write_report(logs, args.out)} and its figures")
+    return 0
+
+
+def cmd_robustness(args) -> int:
+    from .robustness import robustness_table
+
+    table = robustness_table(args.scenarios, report=print)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(table + "\n")
+        print(f"wrote {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fuzzyslip", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -133,6 +173,22 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("log", type=Path)
     export.add_argument("--out", type=Path, help="CSV file (default: the log path with .csv)")
     export.set_defaults(handler=cmd_export_csv)
+
+    report = sub.add_parser("report", help="figures, tables and claim checks from MCAP logs")
+    report.add_argument("logs", nargs="+", type=Path, metavar="LOG")
+    report.add_argument("--out", type=Path, required=True, help="output folder")
+    report.set_defaults(handler=cmd_report)
+
+    reproduce = sub.add_parser("reproduce", help="run the paper's cases as FMI co-simulation and write the report")
+    reproduce.add_argument("--out", type=Path, default=Path("out") / "reproduction", help="output folder")
+    reproduce.add_argument("--scenarios", type=Path, default=Path("scenarios"), help="folder of the paper scenarios")
+    reproduce.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    reproduce.set_defaults(handler=cmd_reproduce)
+
+    robust = sub.add_parser("robustness", help="both paper cases under other adhesion and disturbances")
+    robust.add_argument("--scenarios", type=Path, default=Path("scenarios"))
+    robust.add_argument("--out", type=Path, help="also write the markdown table here")
+    robust.set_defaults(handler=cmd_robustness)
 
     build = sub.add_parser("build", help="build the FMUs (only those whose sources changed)")
     build.add_argument("models", nargs="*", metavar="MODEL", help=f"subset of {', '.join(MODEL_NAMES)}")

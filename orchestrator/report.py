@@ -1,0 +1,315 @@
+"""``fuzzyslip report``: the paper's figures, tables and claim checks from MCAP logs.
+
+Everything is computed from the logs (and the scenario text they carry), never from a
+live run. Figures are drawn headless with matplotlib's Agg backend.
+"""
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+
+from fuzzyslip_models.components import FuzzySettings  # noqa: E402
+from fuzzyslip_models.fuzzy import MembershipGrid  # noqa: E402
+
+from .errors import FuzzyslipError  # noqa: E402
+from .mcap_log import indices_from_log, read_log  # noqa: E402
+from .metrics import ERROR_NAMES, PAPER_TABLES  # noqa: E402
+
+# The paper path's phases [s] (controllers.md section 1).
+ARC = (6.0, 14.0)
+DISTURBANCE = 12.0
+
+
+@dataclass
+class Run:
+    """One log with the instance names of its roles."""
+
+    path: Path
+    label: str
+    paper_case: int | None
+    times: np.ndarray
+    signals: dict
+    scenario: dict
+    plant: str
+    trajectory: str
+    kinematic: str | None
+    fuzzy: str | None
+    indices: dict
+
+    def s(self, instance: str | None, name: str):
+        return self.signals.get(f"{instance}.{name}")
+
+
+def _find_model(scenario: dict, model: str) -> str | None:
+    for name, spec in scenario.get("instances", {}).items():
+        if spec.get("model") == model:
+            return name
+    return None
+
+
+def load_run(path: Path) -> Run:
+    data = read_log(path)
+    meta = data.metadata["fuzzyslip.scenario"]
+    roles = json.loads(meta["roles"])
+    if "plant" not in roles or "trajectory" not in roles:
+        raise FuzzyslipError(f"{path}: the report needs a log with plant and trajectory roles")
+    scenario = tomllib.loads(meta["text"]) if meta.get("text") else {}
+    case = int(meta["paper_case"]) if meta.get("paper_case") else None
+    return Run(Path(path), Path(path).stem, case, data.times[roles["plant"]], data.signals, scenario,
+               roles["plant"], roles["trajectory"], _find_model(scenario, "KinematicController"),
+               _find_model(scenario, "AdaptiveFuzzyController"), indices_from_log(path))
+
+
+def errors(run: Run):
+    """World errors at the logged points: e_x, e_y [m], e_phi [rad]."""
+    return (run.s(run.trajectory, "x_d") - run.s(run.plant, "x"),
+            run.s(run.trajectory, "y_d") - run.s(run.plant, "y"),
+            run.s(run.trajectory, "phi_d") - run.s(run.plant, "phi"))
+
+
+def _window(t, a, b):
+    return (t > a) & (t <= b)
+
+
+def claim_checks(run: Run) -> list[tuple[str, bool, str]]:
+    """The qualitative claims of the paper's section 6, measured on one run.
+
+    They refer to the paper path's phases (arc 6-14 s, disturbance at 12 s, braking from
+    20.5 s): a run that ends before 20 s is too short to measure them, and gets none.
+    """
+    t = run.times
+    if t[-1] < 20.0:
+        return []
+    e_x, e_y, e_phi = errors(run)
+    position = np.hypot(e_x, e_y)
+    arc, straight = _window(t, *ARC), ~_window(t, *ARC) & (t > 0)
+    checks = []
+    on_arc, off_arc = position[arc].max(), position[straight].max()
+    checks.append(("errors are largest on the arc", on_arc > off_arc,
+                   f"max position error {on_arc * 1000:.1f} mm on the arc vs {off_arc * 1000:.1f} mm elsewhere"))
+    for name, values, unit, scale in (("e_x", e_x, "mm", 1000), ("e_y", e_y, "mm", 1000),
+                                      ("e_phi", e_phi, "mrad", 1000)):
+        early = float(np.sqrt(np.mean(values[_window(t, 6.5, 9.0)] ** 2)))
+        late = float(np.sqrt(np.mean(values[_window(t, 9.0, 12.0)] ** 2)))
+        checks.append((f"{name} falls on the arc as adaptation proceeds", late < early,
+                       f"RMS {early * scale:.1f} {unit} on 6.5-9 s, {late * scale:.1f} {unit} on 9-12 s"))
+    before, after = position[_window(t, 8.0, 12.0)].max(), position[_window(t, 12.0, 16.0)].max()
+    checks.append(("errors stay bounded through the 12 s disturbance", after < 2.0 * before + 0.005,
+                   f"max position error {before * 1000:.1f} mm on 8-12 s, {after * 1000:.1f} mm on 12-16 s"))
+    if run.fuzzy is not None:
+        tau_l, tau_r = run.s(run.fuzzy, "tau_left"), run.s(run.fuzzy, "tau_right")
+        pre, post = _window(t, 11.0, 12.0), _window(t, 12.5, 13.5)
+        dl = tau_l[post].mean() - tau_l[pre].mean()
+        dr = abs(tau_r[post]).mean() - abs(tau_r[pre]).mean()
+        checks.append(("at the disturbance tau_left rises and |tau_right| falls", dl > 0 and dr < 0,
+                       f"mean tau_left {dl:+.3f} N m, mean |tau_right| {dr:+.3f} N m (12.5-13.5 s vs 11-12 s)"))
+        span = _window(t, 8.0, 20.0)
+        fuzzy = np.abs(run.s(run.fuzzy, "tau_fuzzy_left")[span]) + np.abs(run.s(run.fuzzy, "tau_fuzzy_right")[span])
+        rest = (np.abs(run.s(run.fuzzy, "tau_p_left")[span]) + np.abs(run.s(run.fuzzy, "tau_p_right")[span])
+                + np.abs(run.s(run.fuzzy, "tau_robust_left")[span])
+                + np.abs(run.s(run.fuzzy, "tau_robust_right")[span]))
+        if fuzzy.max() > 0:
+            checks.append(("the fuzzy part dominates the torque after adaptation", fuzzy.mean() > rest.mean(),
+                           f"mean |fuzzy| {fuzzy.mean():.3f} N m vs mean |P + robust| {rest.mean():.3f} N m "
+                           f"over 8-20 s"))
+    return checks
+
+
+# --------------------------------------------------------------------------- figures
+def _save(fig, out: Path, name: str) -> Path:
+    path = out / name
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def figure_desired(run: Run, out: Path) -> Path:
+    """Fig. 7: desired kinematics, wheel speeds and path."""
+    t = run.times
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    ax[0, 0].plot(t, run.s(run.trajectory, "x_d"), label="x_d")
+    ax[0, 0].plot(t, run.s(run.trajectory, "y_d"), label="y_d")
+    ax[0, 0].plot(t, run.s(run.trajectory, "phi_d"), label="phi_d [rad]")
+    ax[0, 0].set(title="a) desired pose of R", xlabel="t [s]", ylabel="x_d, y_d [m]; phi_d [rad]")
+    ax[0, 1].plot(t, run.s(run.trajectory, "v_d"), label="v_d [m/s]")
+    ax[0, 1].plot(t, run.s(run.trajectory, "omega_d"), label="omega_d [rad/s]")
+    ax[0, 1].set(title="b) desired velocities", xlabel="t [s]", ylabel="v_d [m/s], omega_d [rad/s]")
+    for side in ("left", "right"):
+        desired = run.s(run.trajectory, f"omega_wheel_{side}_d")
+        if desired is not None:
+            ax[1, 0].plot(t, desired, label=f"desired {side}")
+        ax[1, 0].plot(t, run.s(run.plant, f"omega_wheel_{side}"), "--", label=f"actual {side}")
+    ax[1, 0].set(title="c) wheel spin rates", xlabel="t [s]", ylabel="rad/s")
+    ax[1, 1].plot(run.s(run.trajectory, "x_d"), run.s(run.trajectory, "y_d"), label="desired path")
+    ax[1, 1].set(title="d) desired path of R", xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    for a in ax.flat:
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(f"{run.label}: desired motion (paper Fig. 7)")
+    return _save(fig, out, f"fig7_desired_{run.label}.png")
+
+
+def figure_torques(run: Run, out: Path) -> Path | None:
+    """Fig. 8: torques and their fuzzy, P and robust parts."""
+    if run.fuzzy is None:
+        return None
+    t = run.times
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    parts = [("tau", "a) total torque"), ("tau_fuzzy", "b) fuzzy compensation"), ("tau_p", "c) P term"),
+             ("tau_robust", "d) robust term")]
+    for a, (prefix, title) in zip(ax.flat, parts):
+        for side in ("left", "right"):
+            a.plot(t, run.s(run.fuzzy, f"{prefix}_{side}"), label=f"{prefix}_{side}")
+        a.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
+        a.set(title=title, xlabel="t [s]", ylabel="N m")
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(f"{run.label}: control signals (paper Fig. 8; dotted: f_r step)")
+    return _save(fig, out, f"fig8_torques_{run.label}.png")
+
+
+def figure_errors(run: Run, out: Path, number: int) -> Path:
+    """Fig. 9 / Fig. 10: tracking errors and desired vs actual path."""
+    t = run.times
+    e = errors(run)
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    for a, values, name, unit in zip(ax.flat[:3], e, ERROR_NAMES, ("m", "m", "rad")):
+        a.plot(t, values)
+        a.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
+        a.axvspan(*ARC, color="orange", alpha=0.08)
+        a.set(title=name, xlabel="t [s]", ylabel=f"{name} [{unit}]")
+        a.grid(True, alpha=0.3)
+    a = ax[1, 1]
+    a.plot(run.s(run.trajectory, "x_d"), run.s(run.trajectory, "y_d"), label="trajd")
+    a.plot(run.s(run.plant, "x"), run.s(run.plant, "y"), "--", label="traj")
+    a.set(title="desired and actual path", xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    a.grid(True, alpha=0.3)
+    a.legend(fontsize=8)
+    fig.suptitle(f"{run.label}: tracking errors (paper Fig. {number}; shaded: arc, dotted: f_r step)")
+    return _save(fig, out, f"fig{number}_errors_{run.label}.png")
+
+
+def membership_settings(run: Run) -> FuzzySettings:
+    start = run.scenario.get("instances", {}).get(run.fuzzy, {}).get("start", {})
+    known = {f.name for f in fields(FuzzySettings)}
+    return FuzzySettings(**{k: v for k, v in start.items() if k in known})
+
+
+def figure_memberships(run: Run, out: Path) -> Path | None:
+    """Fig. 6 analogue: the Gaussian memberships and where the premise actually was."""
+    if run.fuzzy is None:
+        return None
+    grid: MembershipGrid = membership_settings(run).law().grid
+    fig, ax = plt.subplots(1, 2, figsize=(11, 3.8))
+    for a, centres, widths, signal, label in zip(
+            ax, grid.centres, grid.widths, ("v_meas", "omega_meas"), ("v_R [m/s]", "omega [rad/s]")):
+        visited = run.s(run.plant, signal)
+        lo = min(min(centres) - 2 * max(widths), float(np.min(visited)))
+        hi = max(max(centres) + 2 * max(widths), float(np.max(visited)))
+        x = np.linspace(lo, hi, 400)
+        for c, w in zip(centres, widths):
+            a.plot(x, np.exp(-((x - c) / w) ** 2), label=f"c = {c:g}")
+        a.hist(visited, bins=60, density=True, alpha=0.25, color="grey",
+               weights=np.full(visited.shape, 1.0), label="visited (density)")
+        a.set(xlabel=label, ylabel="membership", ylim=(0, 1.25))
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(f"{run.label}: memberships along v_R and omega (paper Fig. 6)")
+    return _save(fig, out, f"fig6_memberships_{run.label}.png")
+
+
+def figure_adaptation(run: Run, out: Path) -> Path | None:
+    if run.fuzzy is None or run.s(run.fuzzy, "gamma_norm") is None:
+        return None
+    t = run.times
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    for name in ("gamma_norm", "gamma_norm_v", "gamma_norm_omega"):
+        ax.plot(t, run.s(run.fuzzy, name), label=name)
+    ax.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
+    ax.set(title=f"{run.label}: adaptation of Gamma_hat", xlabel="t [s]", ylabel="norm [N m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, out, f"gamma_{run.label}.png")
+
+
+def figure_contact(run: Run, out: Path) -> Path | None:
+    if run.s(run.plant, "slip_long_1") is None:
+        return None
+    t = run.times
+    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    labels = {1: "FL", 2: "FR", 3: "RL", 4: "RR"}
+    for i in range(1, 5):
+        ax[0].plot(t, run.s(run.plant, f"slip_long_{i}"), label=labels[i])
+        ax[1].plot(t, run.s(run.plant, f"slip_lat_{i}"), label=labels[i])
+        ax[2].plot(t, run.s(run.plant, f"normal_force_{i}"), label=labels[i])
+    ax[0].set(title="longitudinal slip", ylabel="1")
+    ax[1].set(title="lateral slip", ylabel="1")
+    ax[2].set(title="normal loads", ylabel="N", xlabel="t [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8, ncol=4)
+    fig.suptitle(f"{run.label}: wheel slips and loads")
+    return _save(fig, out, f"contact_{run.label}.png")
+
+
+# ---------------------------------------------------------------------------- report
+def indices_table(runs: list[Run]) -> str:
+    head = "| run | " + " | ".join(f"RMSE {n}" for n in ERROR_NAMES) + " | " + \
+        " | ".join(f"max {n}" for n in ERROR_NAMES) + " |"
+    lines = [head, "|" + "---|" * 7]
+    shown = set()
+    for run in runs:
+        if run.paper_case in PAPER_TABLES and run.paper_case not in shown:
+            shown.add(run.paper_case)
+            p = PAPER_TABLES[run.paper_case]
+            lines.append(f"| paper case {run.paper_case} | " + " | ".join(
+                f"{p[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES) + " |")
+        lines.append(f"| {run.label} | " + " | ".join(
+            f"{run.indices[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES) + " |")
+    return "\n".join(lines)
+
+
+def write_report(logs, out: Path) -> Path:
+    """Draw every figure for every log and write ``report.md`` (tables, claims, figure list)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = [load_run(Path(p)) for p in logs]
+    figures = []
+    for i, run in enumerate(runs):
+        number = 9 if i == 0 else 10
+        for path in (figure_desired(run, out), figure_torques(run, out), figure_errors(run, out, number),
+                     figure_memberships(run, out), figure_adaptation(run, out), figure_contact(run, out)):
+            if path is not None:
+                figures.append(path)
+    lines = ["# Reproduction report", "", f"Generated from {len(runs)} log(s): "
+             + ", ".join(f"`{r.path.name}`" for r in runs), "", "## Quality indices", "",
+             indices_table(runs), ""]
+    if len(runs) >= 2:
+        a, b = runs[0], runs[1]
+        better = [f"{k} {n}" for k in ("rmse", "max") for n in ERROR_NAMES if a.indices[k][n] < b.indices[k][n]]
+        lines += [f"`{a.label}` is better than `{b.label}` on {len(better)} of 6 indices"
+                  + (f": {', '.join(better)}." if better else "."), ""]
+    lines += ["## The paper's claims, measured", ""]
+    for run in runs:
+        lines.append(f"### {run.label}")
+        lines.append("")
+        checks = claim_checks(run)
+        if not checks:
+            lines.append("- not measured: the run ends before 20 s, the paper path's phases are not all in it")
+        for claim, holds, evidence in checks:
+            lines.append(f"- {'holds' if holds else 'does not hold'}: {claim} ({evidence})")
+        lines.append("")
+    lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
+    report = out / "report.md"
+    report.write_text("\n".join(lines) + "\n")
+    return report
+
