@@ -7,13 +7,25 @@ connections go through this fast path; connections of other types use fmpy's hel
 from __future__ import annotations
 
 import ctypes
+import math
 
 from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 
+from .errors import FuzzyslipError
 from .fmu import STATUS_LABELS
 from .system import System
 
 _WARNING = 1
+
+
+def check_finite(values, names, instance: str, time: float) -> None:
+    """Stop on a NaN or infinite output: it would spread through every connection."""
+    if math.isfinite(sum(values)):
+        return
+    for name, value in zip(names, values):
+        if not math.isfinite(value):
+            raise FuzzyslipError(f"instance '{instance}': output '{name}' is {value} at t = {time:g}; the run "
+                                 f"stops here (the log holds every step before)")
 
 
 class Slot:
@@ -30,6 +42,7 @@ class Slot:
         self.exit_initialization = functions["fmi2ExitInitializationMode"]
         # Real outputs read for connections: filled by read_outputs()
         self.out_vrs: list[int] = []
+        self.out_names: list[str] = []
         self.out_buf = None
         self.out_index: dict[int, int] = {}
         # Real inputs: one SetReal per exchange
@@ -56,6 +69,7 @@ class Slot:
         if self.n_out:
             self.check(self.get_real(self.component, self.out_vr_array, self.n_out, self.out_buf),
                        "fmi2GetReal", time)
+            check_finite(self.out_buf, self.out_names, self.name, time)
 
     def write_inputs(self, time) -> None:
         buf = self.in_buf
@@ -67,7 +81,9 @@ class Slot:
             link.target.set_value(link.target_variable.name, link.source.get_value(link.source_variable.name, time),
                                   time)
 
-    def step(self, t: float, h: float) -> None:
+    def step(self, t: float, h: float, watchdog=None) -> None:
+        if watchdog is not None:
+            watchdog.current = self.name
         self.check(self.do_step(self.component, ctypes.c_double(t), ctypes.c_double(h), fmi2True),
                    "fmi2DoStep", t)
 
@@ -83,6 +99,7 @@ def make_slots(system: System) -> list[Slot]:
         if vr not in src.out_index:
             src.out_index[vr] = len(src.out_vrs)
             src.out_vrs.append(vr)
+            src.out_names.append(link.source_variable.name)
         dst.copy_plan.append((src, src.out_index[vr], len(dst.in_vrs)))
         dst.in_vrs.append(link.target_variable.valueReference)
     for slot in slots.values():
@@ -104,10 +121,10 @@ class GaussSeidel:
             slot.check(slot.exit_initialization(slot.component), "fmi2ExitInitializationMode", t0)
             slot.read_outputs(t0)
 
-    def step(self, t: float, h: float) -> None:
+    def step(self, t: float, h: float, watchdog=None) -> None:
         for slot in self.slots:
             slot.write_inputs(t)
-            slot.step(t, h)
+            slot.step(t, h, watchdog)
             slot.read_outputs(t + h)
 
 
@@ -127,11 +144,11 @@ class Jacobi:
         for slot in self.slots:
             slot.read_outputs(t0)
 
-    def step(self, t: float, h: float) -> None:
+    def step(self, t: float, h: float, watchdog=None) -> None:
         for slot in self.slots:
             slot.write_inputs(t)
         for slot in self.slots:
-            slot.step(t, h)
+            slot.step(t, h, watchdog)
         for slot in self.slots:
             slot.read_outputs(t + h)
 

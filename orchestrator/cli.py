@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -202,15 +203,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate_as_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    # SIGTERM ends a run like Ctrl-C: the log is finished with its summary.
+    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     try:
         return args.handler(args)
     except FuzzyslipError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
+        print("error: interrupted; the log (if any) was finished with everything up to now", file=sys.stderr)
         return 130
 
 

@@ -8,13 +8,17 @@ removed, and the log is always finished with a record of how the run ended.
 """
 from __future__ import annotations
 
+import os
 import shutil
+import signal
+import sys
 import tempfile
+import threading
 import time as wallclock
 from dataclasses import dataclass
 from pathlib import Path
 
-from .algorithm import ALGORITHMS, make_slots, read_all_outputs_plan
+from .algorithm import ALGORITHMS, check_finite, make_slots, read_all_outputs_plan
 from .build import DEFAULT_FMU_DIR
 from .errors import FuzzyslipError
 from .manipulators import EventManipulator
@@ -25,6 +29,72 @@ from .system import build_system
 # The log is flushed to disk at least this often (wall time), so a crash loses at most
 # this much of the run (docs/orchestrator.md).
 FLUSH_INTERVAL_S = 0.5
+
+
+class StepWatchdog(threading.Thread):
+    """Ends the process if one communication step takes longer than ``timeout`` seconds.
+
+    A hung FMU call cannot be interrupted from Python, so on expiry the watchdog finishes
+    the log (the main thread is blocked inside the FMU, not in the logger), removes the
+    extraction folder, prints the error and exits with status 3.
+    """
+
+    EXIT_CODE = 3
+
+    def __init__(self, timeout: float, on_expiry):
+        super().__init__(daemon=True, name="fuzzyslip-step-watchdog")
+        self.timeout, self.on_expiry = timeout, on_expiry
+        self.current = ""
+        self.time = 0.0
+        self._deadline = None
+        self._stop_event = threading.Event()
+
+    def arm(self, t: float) -> None:
+        self.time = t
+        self._deadline = wallclock.monotonic() + self.timeout
+
+    def stop(self) -> None:
+        self._stop_event.set()
+
+    def run(self) -> None:
+        while not self._stop_event.wait(min(0.05, self.timeout / 4)):
+            deadline = self._deadline
+            if deadline is not None and wallclock.monotonic() > deadline:
+                message = (f"instance '{self.current}' did not finish the step from t = {self.time:g} within "
+                           f"the step timeout of {self.timeout:g} s (scenario [run].step_timeout)")
+                self.on_expiry(message)
+                print(f"error: {message}", file=sys.stderr, flush=True)
+                os._exit(self.EXIT_CODE)
+
+
+class InterruptGuard:
+    """Turns SIGINT/SIGTERM during a run into a stop request checked between steps.
+
+    A signal delivered while an FMU's Python code runs would otherwise raise inside the
+    FMU (pythonfmu then reports fmi2Fatal); the master stops at the next communication
+    point instead, finishes the log and raises KeyboardInterrupt. Active only in the main
+    thread (where Python delivers signals).
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.requested = False
+        self._previous = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._request)
+        return self
+
+    def _request(self, signum, frame):
+        self.requested = True
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        return False
 
 
 @dataclass
@@ -51,7 +121,7 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
     try:
         system = build_system(scenario, extract_root, fmu_dir, report)
         try:
-            steps, wall = _execute(system, log_path, progress, argv)
+            steps, wall = _execute(system, log_path, progress, argv, extract_root)
         finally:
             system.close()
     finally:
@@ -60,7 +130,7 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
     return FmiRunResult(scenario, log_path, steps, wall, indices)
 
 
-def _execute(system, log_path: Path, progress, argv) -> tuple[int, float]:
+def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tuple[int, float]:
     scenario = system.scenario
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     observed = read_all_outputs_plan(system)
@@ -74,6 +144,14 @@ def _execute(system, log_path: Path, progress, argv) -> tuple[int, float]:
     k = 0
     status, message = "failed", ""
     start = wallclock.perf_counter()
+
+    def expire(text):
+        logger.close("failed", text, k)
+        shutil.rmtree(extract_root, ignore_errors=True)
+
+    watchdog = StepWatchdog(scenario.step_timeout, expire)
+    watchdog.start()
+    guard = InterruptGuard().__enter__()
     try:
         for inst in instances.values():
             inst.instantiate()
@@ -95,17 +173,22 @@ def _execute(system, log_path: Path, progress, argv) -> tuple[int, float]:
                 status_code = get_real(component, vrs, count, buf)
                 if status_code > 1:
                     raise inst.failure("fmi2GetReal", str(status_code), t)
+                check_finite(buf, observed[name][0], name, t)
                 logger.observe(t, name, buf)
 
         events = EventManipulator(scenario.events, lambda inst, var: instances[inst].get_value(var))
         decimation = scenario.logging.decimation
         observe(t0)
+        logger.flush()
         last_flush = last_progress = wallclock.perf_counter()
         for k in range(n):
+            if guard.requested:
+                raise KeyboardInterrupt
             t = t0 + k * h
+            watchdog.arm(t)
             for inst, var, value in events.writes_at(t):
                 instances[inst].set_value(var, value, time=t)
-            algorithm.step(t, h)
+            algorithm.step(t, h, watchdog)
             if (k + 1) % decimation == 0:
                 observe(t0 + (k + 1) * h)
             now = wallclock.perf_counter()
@@ -129,5 +212,7 @@ def _execute(system, log_path: Path, progress, argv) -> tuple[int, float]:
         message = f"{type(exc).__name__}: {exc}"
         raise
     finally:
+        guard.__exit__()
+        watchdog.stop()
         logger.close(status, message, k)
     return n, wallclock.perf_counter() - start

@@ -35,6 +35,37 @@ def readable_log_message(text: str) -> str:
     return " ".join(text.split())
 
 
+# fmpy's native proxy that formats printf-style messages keeps a single Python logger, so
+# all instances share one callback structure that files each message under the name of
+# the instance that sent it.
+_MESSAGES: dict = {}
+_CALLBACKS = None
+
+
+def _log(env, instance_name, status, category, message):
+    name = instance_name.decode("utf-8", "replace") if isinstance(instance_name, bytes) else str(instance_name)
+    text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+    queue = _MESSAGES.get(name)
+    if queue is not None:
+        queue.append((int(status), readable_log_message(text)))
+
+
+def _callbacks() -> fmi2CallbackFunctions:
+    global _CALLBACKS
+    if _CALLBACKS is None:
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(_log)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(byref(callbacks))
+        except (ImportError, OSError, AttributeError):
+            pass  # messages with printf arguments then arrive unformatted
+        _CALLBACKS = callbacks
+    return _CALLBACKS
+
+
 def safe_extract(fmu: Path, target: Path) -> Path:
     """Extract ``fmu`` into ``target``, refusing members that would land outside it."""
     target.mkdir(parents=True, exist_ok=True)
@@ -72,25 +103,12 @@ class FmuInstance:
         self.unzip_dir = safe_extract(self.path, Path(extract_root) / name)
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages = collections.deque(maxlen=16)
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(self._callbacks))
-        except (ImportError, OSError, AttributeError):
-            pass  # messages with printf arguments then arrive unformatted
         self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier,
                                instanceName=name)
         self.instantiated = False
         self.initialized = False
         self.fatal = False
 
-    # -- logging ----------------------------------------------------------------------
-    def _log(self, env, instance_name, status, category, message):
-        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
-        self.messages.append((int(status), readable_log_message(text)))
 
     def last_message(self) -> str:
         """The most severe recent log message of the FMU, or ``""``."""
@@ -119,8 +137,9 @@ class FmuInstance:
                               + (f": {detail}" if detail else ""))
 
     def instantiate(self) -> None:
+        _MESSAGES[self.name] = self.messages
         try:
-            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+            self.slave.instantiate(callbacks=_callbacks(), loggingOn=True)
         except Exception as exc:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
             detail = self.last_message() or str(exc)
             raise FuzzyslipError(f"instance '{self.name}' ({self.path.name}): fmi2Instantiate failed: {detail}") from None

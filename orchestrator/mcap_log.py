@@ -19,7 +19,8 @@ from importlib import metadata as pkg_metadata
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
+from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from .errors import FuzzyslipError
@@ -149,11 +150,37 @@ def _scenario_text(scenario) -> str:
 
 @dataclass
 class LogData:
-    """A log read back: per instance, times and signals; and the metadata records."""
+    """A log read back: per instance, times and signals; the metadata records.
+
+    ``complete`` is False when the file ends early (a run killed before it could finish
+    the log): everything up to the last chunk written is still returned.
+    """
 
     metadata: dict
     times: dict          # instance -> np.ndarray
     signals: dict        # "instance.variable" -> np.ndarray
+    complete: bool = True
+
+
+def _records(path: Path):
+    """Every record of an MCAP file in order, and whether the file ended cleanly.
+
+    Streams the file (no summary needed), so a log truncated by a crash reads up to its
+    last complete record.
+    """
+    records = []
+    complete = True
+    with open(path, "rb") as handle:
+        try:
+            for record in StreamReader(handle, skip_magic=False).records:
+                records.append(record)
+        except Exception as exc:  # a truncated tail ends the stream with a decoding error
+            if not records:
+                raise FuzzyslipError(f"{path}: not a readable MCAP log ({type(exc).__name__}: {exc})") from None
+            complete = False
+    if not any(isinstance(r, Footer) for r in records):
+        complete = False
+    return records, complete
 
 
 def read_log(path: Path | str, instances=None) -> LogData:
@@ -161,31 +188,35 @@ def read_log(path: Path | str, instances=None) -> LogData:
     path = Path(path)
     if not path.exists():
         raise FuzzyslipError(f"{path}: log file not found")
-    try:
-        with open(path, "rb") as handle:
-            reader = make_reader(handle)
-            meta = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
-            columns: dict = {}
-            times: dict = {}
-            topics = None if instances is None else [f"/{name}" for name in instances]
-            for schema, channel, message in reader.iter_messages(topics=topics):
-                if not schema.name.startswith("fuzzyslip."):
-                    continue
-                name = channel.topic[1:]
-                record = json.loads(message.data)
-                times.setdefault(name, []).append(record.pop("t"))
-                table = columns.setdefault(name, {})
-                for key, value in record.items():
-                    table.setdefault(key, []).append(value)
-    except FuzzyslipError:
-        raise
-    except Exception as exc:  # the mcap reader raises several types for damaged files
-        raise FuzzyslipError(f"{path}: not a readable MCAP log ({type(exc).__name__}: {exc})") from None
+    records, complete = _records(path)
+    meta, schemas, channels = {}, {}, {}
+    columns: dict = {}
+    times: dict = {}
+    wanted = None if instances is None else set(instances)
+    for record in records:
+        if isinstance(record, Metadata):
+            meta[record.name] = dict(record.metadata)
+        elif isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message):
+            channel = channels[record.channel_id]
+            if not schemas[channel.schema_id].name.startswith("fuzzyslip."):
+                continue
+            name = channel.topic[1:]
+            if wanted is not None and name not in wanted:
+                continue
+            values = json.loads(record.data)
+            times.setdefault(name, []).append(values.pop("t"))
+            table = columns.setdefault(name, {})
+            for key, value in values.items():
+                table.setdefault(key, []).append(value)
     if "fuzzyslip.scenario" not in meta:
         raise FuzzyslipError(f"{path}: not a fuzzyslip log (no fuzzyslip.scenario metadata)")
     signals = {f"{name}.{key}": np.asarray(values, dtype=float)
                for name, table in columns.items() for key, values in table.items()}
-    return LogData(meta, {k: np.asarray(v, dtype=float) for k, v in times.items()}, signals)
+    return LogData(meta, {k: np.asarray(v, dtype=float) for k, v in times.items()}, signals, complete)
 
 
 def indices_from_log(path: Path | str) -> dict:
@@ -211,8 +242,5 @@ def read_log_metadata(path: Path | str) -> dict:
     path = Path(path)
     if not path.exists():
         raise FuzzyslipError(f"{path}: log file not found")
-    try:
-        with open(path, "rb") as handle:
-            return {record.name: dict(record.metadata) for record in make_reader(handle).iter_metadata()}
-    except Exception as exc:
-        raise FuzzyslipError(f"{path}: not a readable MCAP log ({type(exc).__name__}: {exc})") from None
+    records, _ = _records(path)
+    return {r.name: dict(r.metadata) for r in records if isinstance(r, Metadata)}

@@ -11,12 +11,13 @@ import dataclasses
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import FuzzyslipError, close_match_hint
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
 EVENT_ACTIONS = ("set", "bias", "ramp")
 ROLES = ("plant", "trajectory")
 DEFAULT_ROLES = {"RobotPlant": "plant", "ReducedPlant": "plant", "ReferenceTrajectory": "trajectory"}
@@ -85,7 +86,7 @@ class Scenario:
     logging: LoggingSpec
     paper_case: int | None = None
     description: str = ""
-    extra: dict = field(default_factory=dict)
+    step_timeout: float = DEFAULT_STEP_TIMEOUT
 
     @property
     def steps(self) -> int:
@@ -186,7 +187,7 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
     description = top.get("description", str, "")
 
     run = _Table(top.get("run", dict, required=True), "[run]", source,
-               ("start_time", "stop_time", "step", "algorithm", "order"))
+               ("start_time", "stop_time", "step", "algorithm", "order", "step_timeout"))
     start_time = run.get("start_time", float, 0.0)
     stop_time = run.get("stop_time", float, required=True)
     step = run.get("step", float, required=True)
@@ -195,6 +196,9 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
         raise FuzzyslipError(f"{source}: [run].algorithm = {algorithm!r} must be one of "
                              f"{', '.join(ALGORITHMS)}{close_match_hint(algorithm, ALGORITHMS)}")
     order = run.get("order", list, None)
+    step_timeout = run.get("step_timeout", float, DEFAULT_STEP_TIMEOUT)
+    if step_timeout <= 0.0:
+        raise FuzzyslipError(f"{source}: [run].step_timeout must be > 0 s, got {step_timeout}")
     _check_time_grid(start_time, stop_time, step, str(source))
 
     instances = {}
@@ -279,5 +283,5 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
 
     scenario = Scenario(name, source, start_time, stop_time, step, algorithm, tuple(order), instances,
                         tuple(connections), tuple(sorted(events, key=lambda e: e.time)),
-                        LoggingSpec(decimation, variables), paper_case, description)
+                        LoggingSpec(decimation, variables), paper_case, description, step_timeout)
     return scenario

@@ -1,0 +1,60 @@
+"""Fault-injection FMUs for the reliability tests (built with pythonfmu in the test)."""
+from pathlib import Path
+
+SLAVE = '''
+import math
+import time
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+
+
+class Faulty(Fmi2Slave):
+    description = "fault injection: mode raise | discard | nan | hang | none from fail_time on"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.mode = "none"
+        self.fail_time = 0.5
+        self.y = 0.0
+        self.register_variable(String("mode", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                      description="fault to inject"))
+        self.register_variable(Real("fail_time", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed, description="time of the fault"))
+        self.register_variable(Real("y", causality=Fmi2Causality.output, description="signal"))
+
+    def do_step(self, t, h):
+        if t + 1e-12 >= self.fail_time:
+            if self.mode == "raise":
+                raise RuntimeError(f"injected failure at t = {t}")
+            if self.mode == "discard":
+                return False
+            if self.mode == "nan":
+                self.y = math.nan
+                return True
+            if self.mode == "hang":
+                time.sleep(3600)
+        self.y = t + h
+        return True
+'''
+
+
+def build_faulty(folder: Path) -> Path:
+    from pythonfmu.builder import FmuBuilder
+    script = folder / "Faulty.py"
+    script.write_text(SLAVE)
+    return Path(FmuBuilder.build_FMU(script, dest=folder))
+
+
+def faulty_scenario(folder: Path, mode: str, fail_time=0.5, stop=2.0, timeout=None) -> Path:
+    text = f'''
+name = "faulty_{mode}"
+[run]
+stop_time = {stop}
+step = 0.001
+{"" if timeout is None else f"step_timeout = {timeout}"}
+[instances.faulty]
+fmu = "Faulty.fmu"
+start = {{ mode = "{mode}", fail_time = {fail_time} }}
+'''
+    path = folder / f"faulty_{mode}.toml"
+    path.write_text(text)
+    return path

@@ -1,0 +1,129 @@
+"""Fault injection: crashing, discarding, NaN-emitting, hanging and killed runs keep their log."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from fuzzyslip.mcap_log import read_log
+
+from conftest import REPO, SCENARIOS, run_cli
+from faulty import build_faulty, faulty_scenario
+
+
+@pytest.fixture(scope="module")
+def faulty_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("faulty")
+    build_faulty(folder)
+    return folder
+
+
+def run_faulty(faulty_dir, tmp_path, mode, **kwargs):
+    scenario = faulty_scenario(faulty_dir, mode, **kwargs)
+    log = tmp_path / f"{mode}.mcap"
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
+                          capture_output=True, text=True, cwd=REPO, env=env, timeout=120)
+    return proc, log
+
+
+def assert_log_holds_steps_until(log, t_last, complete=True):
+    data = read_log(log)
+    t = data.times["faulty"]
+    assert data.complete is complete
+    np.testing.assert_allclose(t, np.arange(len(t)) * 0.001, atol=1e-12)  # every step, no gap
+    assert t[-1] == pytest.approx(t_last, abs=1e-9)
+    return data
+
+
+def no_leftovers(tmp_path):
+    return [p.name for p in tmp_path.iterdir() if p.name.startswith("fuzzyslip_run_")] == []
+
+
+@pytest.mark.parametrize("mode, fragment", [
+    ("raise", "fmi2DoStep returned fatal at t = 0.5: RuntimeError: injected failure at t = 0.5"),
+    ("discard", "fmi2DoStep returned discard at t = 0.5"),
+    ("nan", "output 'y' is nan at t = 0.501"),
+])
+def test_faults_stop_the_run_with_a_clear_message_and_keep_the_log(faulty_dir, tmp_path, mode, fragment):
+    proc, log = run_faulty(faulty_dir, tmp_path, mode)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: ") and fragment in proc.stderr, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    data = assert_log_holds_steps_until(log, 0.5)
+    assert data.metadata["fuzzyslip.result"]["status"] == "failed"
+    assert fragment.split(":")[0] in data.metadata["fuzzyslip.result"]["message"]
+    assert no_leftovers(tmp_path)
+
+
+def test_hanging_fmu_is_stopped_by_the_step_timeout(faulty_dir, tmp_path):
+    start = time.monotonic()
+    proc, log = run_faulty(faulty_dir, tmp_path, "hang", timeout=1.0)
+    assert time.monotonic() - start < 30
+    assert proc.returncode == 3
+    assert "instance 'faulty' did not finish the step from t = 0.5 within the step timeout of 1 s" in proc.stderr
+    data = assert_log_holds_steps_until(log, 0.5)
+    assert data.metadata["fuzzyslip.result"]["status"] == "failed"
+    assert no_leftovers(tmp_path)
+
+
+def start_paper_run(tmp_path, fmu_dir):
+    log = tmp_path / "killed.mcap"
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    proc = subprocess.Popen([sys.executable, "-m", "fuzzyslip", "run", str(SCENARIOS / "paper_case1.toml"),
+                             "--log", str(log), "--fmu-dir", str(fmu_dir)], cwd=REPO, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and (not log.exists() or log.stat().st_size < 200_000):
+        time.sleep(0.1)
+    time.sleep(1.2)  # past at least two flush intervals
+    assert proc.poll() is None, "the run finished before it could be interrupted"
+    return proc, log
+
+
+def contiguous_plant_times(log):
+    data = read_log(log)
+    t = data.times["plant"]
+    assert len(t) > 100
+    np.testing.assert_allclose(t, np.arange(len(t)) * 0.001, atol=1e-12)
+    for name in ("trajectory", "kinematic", "fuzzy"):
+        assert len(data.times[name]) >= len(t) - 1
+    return data
+
+
+def test_sigkill_leaves_a_readable_log_up_to_the_last_flush(tmp_path, fmu_dir):
+    proc, log = start_paper_run(tmp_path, fmu_dir)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    data = contiguous_plant_times(log)
+    assert data.complete is False and "fuzzyslip.result" not in data.metadata
+    assert "fuzzyslip.scenario" in data.metadata
+
+
+def test_sigint_finishes_the_log_with_its_summary(tmp_path, fmu_dir):
+    proc, log = start_paper_run(tmp_path, fmu_dir)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    data = contiguous_plant_times(log)
+    assert data.complete is True
+    assert data.metadata["fuzzyslip.result"]["status"] == "interrupted"
+    assert int(data.metadata["fuzzyslip.result"]["steps"]) == len(data.times["plant"]) - 1
+    assert no_leftovers(tmp_path)
+
+
+def test_failed_run_cleans_up_extraction_folders(tmp_path, fmu_dir):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SCENARIOS / "paper_case1.toml").read_text().replace(
+        'start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }', 'start = { k_F = -1.0 }'))
+    env_tmp = tmp_path / "tmp"
+    env_tmp.mkdir()
+    proc = subprocess.run([sys.executable, "-m", "fuzzyslip", "run", str(bad), "--fmu-dir", str(fmu_dir),
+                           "--log", str(tmp_path / "b.mcap")], capture_output=True, text=True, cwd=REPO,
+                          env=dict(os.environ, TMPDIR=str(env_tmp)), timeout=120)
+    assert proc.returncode == 2 and "k_F" in proc.stderr
+    assert list(env_tmp.iterdir()) == []
