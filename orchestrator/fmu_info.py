@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 from fmpy import read_model_description
 
@@ -19,11 +20,29 @@ def load_model_description(path: Path | str):
     with zipfile.ZipFile(path) as archive:
         if "modelDescription.xml" not in archive.namelist():
             raise FuzzyslipError(f"{path}: not an FMU (no modelDescription.xml in the archive)")
+        version = _fmi_version(archive)
+    if version is not None and version != "2.0":
+        raise FuzzyslipError(f"{path}: FMI version {version}; fuzzyslip runs FMI 2.0 co-simulation FMUs")
     try:
         return read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises bare Exceptions and lxml errors for broken XML
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise FuzzyslipError(f"{path}: broken modelDescription.xml ({message})") from None
+
+
+def _fmi_version(archive: zipfile.ZipFile) -> str | None:
+    """The root's fmiVersion attribute, read before fmpy parses the whole description.
+
+    fmpy's parser fails on descriptions of other FMI versions with errors about missing
+    attributes; this peek lets us say which version the FMU is instead.
+    """
+    try:
+        with archive.open("modelDescription.xml") as handle:
+            for _, element in ElementTree.iterparse(handle, events=("start",)):
+                return element.get("fmiVersion")
+    except ElementTree.ParseError:
+        return None
+    return None
 
 
 def describe_fmu(path: Path | str) -> str:
