@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 from pathlib import Path
@@ -221,5 +222,18 @@ def main(argv=None) -> int:
         return 130
 
 
+def console_main() -> None:
+    """Entry point of the ``fuzzyslip`` command.
+
+    Leaves with ``os._exit`` once everything is printed and written: pythonfmu 0.7 tears
+    down its embedded interpreter from library destructors at process exit, which can
+    corrupt the heap (docs/fmus.md) and turn a finished run into an abort.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

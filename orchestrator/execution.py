@@ -67,6 +67,19 @@ class StepWatchdog(threading.Thread):
                 os._exit(self.EXIT_CODE)
 
 
+class NullLogger:
+    """Observer that records nothing (benchmarks of the bare master)."""
+
+    def observe(self, t, name, values) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+    def close(self, status, message="", steps=0) -> None:
+        pass
+
+
 class InterruptGuard:
     """Turns SIGINT/SIGTERM during a run into a stop request checked between steps.
 
@@ -111,22 +124,24 @@ def default_log_path(scenario: Scenario) -> Path:
 
 
 def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
-            progress=None, report=None, argv=None) -> FmiRunResult:
+            progress=None, report=None, argv=None, logging: bool = True) -> FmiRunResult:
     """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
 
     ``progress(k, n)`` is called now and then; ``report(line)`` receives build messages.
+    ``logging=False`` runs without any observer (for benchmarks): no log, no indices.
     """
     log_path = Path(log_path) if log_path is not None else default_log_path(scenario)
     extract_root = Path(tempfile.mkdtemp(prefix="fuzzyslip_run_"))
     try:
         system = build_system(scenario, extract_root, fmu_dir, report)
         try:
-            steps, wall = _execute(system, log_path, progress, argv, extract_root)
+            steps, wall = _execute(system, log_path if logging else None, progress, argv, extract_root)
         finally:
             system.close()
     finally:
         shutil.rmtree(extract_root, ignore_errors=True)
-    indices = indices_from_log(log_path) if scenario.role("plant") and scenario.role("trajectory") else None
+    has_roles = scenario.role("plant") and scenario.role("trajectory")
+    indices = indices_from_log(log_path) if logging and has_roles else None
     return FmiRunResult(scenario, log_path, steps, wall, indices)
 
 
@@ -139,7 +154,11 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
                    "modelName": inst.model_description.modelName,
                    "generationTool": inst.model_description.generationTool or ""}
             for name, inst in system.instances.items()}
-    logger = McapLogger(log_path, {name: plan[0] for name, plan in observed.items()}, roles, scenario, fmus, argv)
+    if log_path is None:
+        logger, observed = NullLogger(), {}
+    else:
+        logger = McapLogger(log_path, {name: plan[0] for name, plan in observed.items()}, roles, scenario, fmus,
+                            argv)
     instances = system.instances
     k = 0
     status, message = "failed", ""

@@ -38,6 +38,8 @@ POSE_SCHEMA = {
             "orientation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}}},
     },
 }
+_POSE_TEMPLATE = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","pose":{"position":{"x":%r,"y":%r,'
+                  '"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}')
 POSE_SOURCES = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
 
 
@@ -119,11 +121,9 @@ class McapLogger:
         pose = self._poses.get(name)
         if pose is not None:
             x, y, phi = (values[i] for i in pose[1])
-            message = {"timestamp": {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000},
-                       "frame_id": "world",
-                       "pose": {"position": {"x": x, "y": y, "z": 0.0},
-                                "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(phi / 2), "w": math.cos(phi / 2)}}}
-            self._writer.add_message(pose[0], stamp, json.dumps(message).encode(), stamp, self._sequence)
+            text = _POSE_TEMPLATE % (stamp // 1_000_000_000, stamp % 1_000_000_000, x, y,
+                                     math.sin(phi / 2), math.cos(phi / 2))
+            self._writer.add_message(pose[0], stamp, text.encode(), stamp, self._sequence)
             self._sequence += 1
         self.messages += 1
 

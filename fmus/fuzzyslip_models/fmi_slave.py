@@ -67,6 +67,10 @@ class ComponentSlave(Fmi2Slave):
         self.start_time = 0.0
         for variable in core.variables:
             self.register_variable(self._fmi_variable(core, variable), nested=False)
+        # value reference -> attribute name of the Real variables, for the fast accessors
+        self._real_names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, Real)}
+        self._real_inputs = {vr: v.name for vr, v in self.vars.items()
+                             if isinstance(v, Real) and v.causality == Fmi2Causality.input}
 
     @staticmethod
     def _fmi_variable(core, variable):
@@ -93,6 +97,24 @@ class ComponentSlave(Fmi2Slave):
     def do_step(self, current_time: float, step_size: float) -> bool:
         self.core.do_step(current_time, step_size)
         return True
+
+    # pythonfmu calls one getter closure per value; these do the same lookups in one pass
+    # (they run several times per communication step).
+    def get_real(self, vrs):
+        core, names = self.core, self._real_names
+        try:
+            return [float(getattr(core, names[vr])) for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)  # raises pythonfmu's TypeError for a non-Real reference
+
+    def set_real(self, vrs, values):
+        inputs = self._real_inputs
+        if all(vr in inputs for vr in vrs):
+            core = self.core
+            for vr, value in zip(vrs, values):
+                setattr(core, inputs[vr], value)
+        else:
+            super().set_real(vrs, values)  # parameters go through core.set (change tracking)
 
     def _get_fmu_state(self):
         return self.core.get_state()
