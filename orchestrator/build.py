@@ -18,6 +18,11 @@ from importlib import metadata
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+# Imported here, before any FMU is loaded: pythonfmu's C loader puts each FMU's resources
+# folder (with a partial copy of pythonfmu, without its binaries) first on sys.path, and a
+# later first import of pythonfmu would pick that copy and build FMUs without binaries.
+from pythonfmu.builder import FmuBuilder
+
 import fuzzyslip_models
 from fuzzyslip_models.components import COMPONENTS
 
@@ -61,18 +66,17 @@ def source_digest() -> str:
     return digest.hexdigest()
 
 
-def complete_model_description(xml: bytes, model: str) -> bytes:
-    """Add units, unit definitions and initial unknowns to pythonfmu's modelDescription."""
+def complete_model_description(xml: bytes, units: dict) -> bytes:
+    """Add units (``units``: variable name -> unit), unit definitions and initial unknowns."""
     root = ET.fromstring(xml)
-    variables = {v.name: v for v in COMPONENTS[model].variables}
     used_units = []
     scalar_variables = root.find("ModelVariables").findall("ScalarVariable")
     for sv in scalar_variables:
         real = sv.find("Real")
-        unit = variables[sv.get("name")].unit
+        unit = units.get(sv.get("name"), "")
         if real is not None and unit:
             if unit not in UNITS:
-                raise FuzzyslipError(f"{model}.{sv.get('name')}: unit '{unit}' has no UnitDefinition in build.py")
+                raise FuzzyslipError(f"{sv.get('name')}: unit '{unit}' has no UnitDefinition in build.py")
             real.set("unit", unit)
             if unit not in used_units:
                 used_units.append(unit)
@@ -95,21 +99,24 @@ def complete_model_description(xml: bytes, model: str) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def _rewrite_model_description(fmu: Path, model: str) -> None:
+def component_units(model: str) -> dict:
+    return {v.name: v.unit for v in COMPONENTS[model].variables}
+
+
+def rewrite_model_description(fmu: Path, units: dict) -> None:
+    """Complete the modelDescription.xml inside a pythonfmu-built ``fmu`` in place."""
     buffer = io.BytesIO()
     with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as target:
         for item in source.infolist():
             data = source.read(item.filename)
             if item.filename == "modelDescription.xml":
-                data = complete_model_description(data, model)
+                data = complete_model_description(data, units)
             target.writestr(item, data)
     fmu.write_bytes(buffer.getvalue())
 
 
 def build_fmu(model: str, out_dir: Path, digest: str) -> Path:
     """Build one FMU into ``out_dir`` (atomically replaced) and stamp it with ``digest``."""
-    from pythonfmu.builder import FmuBuilder
-
     target = out_dir / f"{model}.fmu"
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_build_") as tmp:
         tmp = Path(tmp)
@@ -119,7 +126,7 @@ def build_fmu(model: str, out_dir: Path, digest: str) -> Path:
         with contextlib.redirect_stdout(io.StringIO()):
             built = FmuBuilder.build_FMU(SLAVE_DIR / f"{model}.py", dest=tmp / "out", project_files=[core],
                                          canGetAndSetFMUstate=True, needsExecutionTool=True)
-        _rewrite_model_description(Path(built), model)
+        rewrite_model_description(Path(built), component_units(model))
         out_dir.mkdir(parents=True, exist_ok=True)
         partial = target.with_suffix(".fmu.partial")
         shutil.copyfile(built, partial)

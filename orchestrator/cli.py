@@ -52,8 +52,11 @@ class ProgressBar:
 
 
 def cmd_run(args) -> int:
-    scenario = load_scenario(args.scenario).with_overrides(
-        stop_time=args.stop_time, step=args.step, start_values=[parse_assignment(a) for a in args.set])
+    scenario = load_scenario(args.scenario)
+    if args.plant:
+        scenario = scenario.with_plant(args.plant)
+    scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
+                                       start_values=[parse_assignment(a) for a in args.set])
     quiet = args.json or not sys.stdout.isatty()
     if args.in_process:
         indices, mode, log_line = run_in_process(scenario).indices, "in-process", ""
@@ -74,6 +77,14 @@ def cmd_run(args) -> int:
         if log_line:
             print(log_line)
     return 0
+
+
+def cmd_check_plant(args) -> int:
+    from .contract import check_plant
+
+    report = check_plant(args.fmu)
+    print(report.text())
+    return 0 if report.ok else 1
 
 
 def cmd_metrics(args) -> int:
@@ -148,6 +159,15 @@ def cmd_robustness(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from .bench import format_benchmark, run_benchmark
+
+    result = run_benchmark(args.scenario, args.repeats, not args.no_reference, args.fmu_dir,
+                           report=(lambda line: None) if args.json else print)
+    print(json.dumps(result) if args.json else format_benchmark(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fuzzyslip", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -162,9 +182,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a start value (repeatable)")
     run.set_defaults(handler=cmd_run)
 
+    run.add_argument("--plant", metavar="MODEL_OR_FMU",
+                     help="replace the plant-role instance by one of our plant models or an FMU file (docs/plants.md)")
     run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap)")
     run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
                      help="where our model FMUs are built and found (default: build/fmus)")
+
+    check = sub.add_parser("check-plant", help="check a plant FMU against the plant contract (exit 1 on a violation)")
+    check.add_argument("fmu", type=Path)
+    check.set_defaults(handler=cmd_check_plant)
 
     metrics = sub.add_parser("metrics", help="quality indices from an MCAP log alone")
     metrics.add_argument("log", type=Path)
@@ -191,6 +217,14 @@ def build_parser() -> argparse.ArgumentParser:
     robust.add_argument("--scenarios", type=Path, default=Path("scenarios"))
     robust.add_argument("--out", type=Path, help="also write the markdown table here")
     robust.set_defaults(handler=cmd_robustness)
+
+    bench = sub.add_parser("bench", help="time the paper scenario in-process, as FMI with and without logging")
+    bench.add_argument("--scenario", type=Path, default=Path("scenarios") / "paper_case1.toml")
+    bench.add_argument("--repeats", type=int, default=3, help="median of this many runs (default 3)")
+    bench.add_argument("--no-reference", action="store_true", help="skip the 2-minute Radau accuracy run")
+    bench.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    bench.add_argument("--json", action="store_true")
+    bench.set_defaults(handler=cmd_bench)
 
     build = sub.add_parser("build", help="build the FMUs (only those whose sources changed)")
     build.add_argument("models", nargs="*", metavar="MODEL", help=f"subset of {', '.join(MODEL_NAMES)}")

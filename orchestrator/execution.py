@@ -158,7 +158,7 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
         logger, observed = NullLogger(), {}
     else:
         logger = McapLogger(log_path, {name: plan[0] for name, plan in observed.items()}, roles, scenario, fmus,
-                            argv)
+                            argv, system.notes)
     instances = system.instances
     k = 0
     status, message = "failed", ""
@@ -195,7 +195,7 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
                 check_finite(buf, observed[name][0], name, t)
                 logger.observe(t, name, buf)
 
-        events = EventManipulator(scenario.events, lambda inst, var: instances[inst].get_value(var))
+        events = EventManipulator(system.events, lambda inst, var: instances[inst].get_value(var))
         decimation = scenario.logging.decimation
         observe(t0)
         logger.flush()

@@ -25,13 +25,19 @@ from .fmu_info import load_model_description
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
 # pythonfmu reports a Python exception as "Fatal py exception encountered: [where] ...\nValueError('...')"
 _PYTHONFMU_EXCEPTION = re.compile(r"Fatal py exception encountered: \[(\w+)\][^\n]*\n(\w+)\((['\"])(.*)\3\)\s*$", re.S)
+_PYTHONFMU_BARE = re.compile(r"Fatal py exception encountered: \[(\w+)\][^\n]*\s(['\"])(.*)\2\s*$", re.S)
 
 
 def readable_log_message(text: str) -> str:
-    """One line; a pythonfmu exception report shortened to ``Type: message``."""
-    match = _PYTHONFMU_EXCEPTION.search(text.strip())
+    """One line; a pythonfmu exception report shortened to ``Type: message`` (or the message)."""
+    text = text.strip()
+    match = _PYTHONFMU_EXCEPTION.search(text)
     if match:
         text = f"{match.group(2)}: {match.group(4)}"
+    else:
+        bare = _PYTHONFMU_BARE.search(text)
+        if bare:
+            text = f"Python exception in {bare.group(1)}: {bare.group(3)}"
     return " ".join(text.split())
 
 

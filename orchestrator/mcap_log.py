@@ -70,7 +70,7 @@ class McapLogger:
         Role ("plant", "trajectory") -> instance name, for the pose channels and metrics.
     """
 
-    def __init__(self, path: Path, channels: dict, roles: dict, scenario, fmus: dict, argv=None):
+    def __init__(self, path: Path, channels: dict, roles: dict, scenario, fmus: dict, argv=None, notes=()):
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -106,6 +106,8 @@ class McapLogger:
             "paper_case": "" if scenario.paper_case is None else str(scenario.paper_case),
             "text": _scenario_text(scenario)})
         self._writer.add_metadata("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
+        if notes:
+            self._writer.add_metadata("fuzzyslip.substitution", {str(i): note for i, note in enumerate(notes)})
         self._writer.add_metadata("fuzzyslip.versions", package_versions())
         self._writer.add_metadata("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None
                                                                                   else sys.argv))})

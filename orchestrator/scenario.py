@@ -20,7 +20,8 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
 EVENT_ACTIONS = ("set", "bias", "ramp")
 ROLES = ("plant", "trajectory")
-DEFAULT_ROLES = {"RobotPlant": "plant", "ReducedPlant": "plant", "ReferenceTrajectory": "trajectory"}
+DEFAULT_ROLES = {"RobotPlant": "plant", "ReducedPlant": "plant", "IdealPlant": "plant",
+                 "ReferenceTrajectory": "trajectory"}
 _CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
 
 
@@ -87,6 +88,7 @@ class Scenario:
     paper_case: int | None = None
     description: str = ""
     step_timeout: float = DEFAULT_STEP_TIMEOUT
+    plant_substituted: bool = False
 
     @property
     def steps(self) -> int:
@@ -99,6 +101,23 @@ class Scenario:
             if spec.role == role:
                 return spec.name
         return None
+
+    def with_plant(self, plant: str, where: str = "--plant") -> "Scenario":
+        """Copy whose plant-role instance runs ``plant``: one of our models or an FMU file.
+
+        Connections, start values and events of the old plant that the new one lacks are
+        then dropped (and reported) instead of being errors; see docs/plants.md.
+        """
+        name = self.role("plant")
+        if name is None:
+            raise FuzzyslipError(f"{where}: {self.source} has no instance with role 'plant' to replace")
+        old = self.instances[name]
+        if plant.endswith(".fmu"):
+            path = Path(plant)
+            spec = InstanceSpec(name, None, path, "plant", dict(old.start))
+        else:
+            spec = InstanceSpec(name, plant, None, "plant", dict(old.start))
+        return dataclasses.replace(self, instances={**self.instances, name: spec}, plant_substituted=True)
 
     def with_overrides(self, stop_time=None, step=None, start_values=()) -> "Scenario":
         """Copy with CLI overrides applied (``start_values``: ``(instance, variable, value)``)."""
@@ -182,7 +201,8 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def scenario_from_dict(data: dict, source: Path) -> Scenario:
     top = _Table(data, "the scenario", source,
-                 ("name", "description", "run", "instances", "connections", "events", "logging", "report"))
+                 ("name", "description", "plant", "run", "instances", "connections", "events", "logging",
+                  "report"))
     name = top.get("name", str, source.stem)
     description = top.get("description", str, "")
 
@@ -284,4 +304,8 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
     scenario = Scenario(name, source, start_time, stop_time, step, algorithm, tuple(order), instances,
                         tuple(connections), tuple(sorted(events, key=lambda e: e.time)),
                         LoggingSpec(decimation, variables), paper_case, description, step_timeout)
+    plant = top.get("plant", str)
+    if plant is not None:
+        resolved = plant if not plant.endswith(".fmu") else str(source.parent / plant)
+        scenario = scenario.with_plant(resolved, f"{source}: plant")
     return scenario

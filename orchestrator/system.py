@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .build import DEFAULT_FMU_DIR, MODEL_NAMES, build_fmus
+from .contract import require_plant
 from .errors import FuzzyslipError, close_match_hint
 from .fmu import FmuInstance
 from .scenario import Scenario
@@ -33,6 +34,8 @@ class System:
     links: list
     start_values: dict                  # name -> list of (variable name, value)
     fmu_paths: dict = field(default_factory=dict)
+    events: tuple = ()
+    notes: list = field(default_factory=list)  # what a plant substitution left out
 
     def close(self) -> None:
         for instance in self.instances.values():
@@ -81,20 +84,39 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
     """Load and check everything the scenario names; on error every loaded instance is released."""
     paths = resolve_fmu_paths(scenario, fmu_dir, report)
     instances = {}
+    notes = []
     try:
         for name in scenario.order:
             instances[name] = FmuInstance(name, paths[name], extract_root)
+        plant = scenario.role("plant")
+        if plant is not None:
+            require_plant(paths[plant], plant)
+        # After a plant substitution, what the new plant does not offer is left out, not an error.
+        lenient = plant if scenario.plant_substituted else None
+
+        def offered(inst: str, var: str, what: str) -> bool:
+            if inst == lenient and var not in instances[inst].variables:
+                notes.append(f"{what}: '{inst}.{var}' left out, the substituted plant "
+                             f"({paths[inst].name}) does not offer it")
+                return False
+            return True
+
         start_values = {}
         for name, spec in scenario.instances.items():
             where = f"{scenario.source}: [instances.{name}.start]"
             checked = []
             for var, value in spec.start.items():
+                if not offered(name, var, "start value"):
+                    continue
                 variable = instances[name].variable(var, where)
                 _check_start_value(instances[name], variable, value, where)
                 checked.append((var, value))
             start_values[name] = checked
         links, driven = [], {}
         for c in scenario.connections:
+            if not (offered(c.source, c.source_variable, f"connection '{c}'")
+                    and offered(c.target, c.target_variable, f"connection '{c}'")):
+                continue
             where = f"{scenario.source}: connection '{c}'"
             src = instances[c.source].variable(c.source_variable, where)
             dst = instances[c.target].variable(c.target_variable, where)
@@ -113,14 +135,21 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
                                      f"(by '{driven[key]}' and '{c}')")
             driven[key] = str(c)
             links.append(Link(instances[c.source], src, instances[c.target], dst, str(c)))
+        events = []
         for event in scenario.events:
+            if not offered(event.instance, event.variable, f"event at t = {event.time}"):
+                continue
+            events.append(event)
             where = f"{scenario.source}: event at t = {event.time}"
             v = instances[event.instance].variable(event.variable, where)
             if v.type != "Real" or not (v.causality == "input" or (v.causality == "parameter"
                                                                     and v.variability == "tunable")):
                 raise FuzzyslipError(f"{where} targets '{event.instance}.{event.variable}', which is not a Real "
                                      f"input or tunable parameter")
-        return System(scenario, instances, links, start_values, paths)
+        for note in notes:
+            if report:
+                report(note)
+        return System(scenario, instances, links, start_values, paths, tuple(events), notes)
     except BaseException:
         for instance in instances.values():
             instance.close()

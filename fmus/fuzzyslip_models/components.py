@@ -17,6 +17,8 @@ from .fuzzy import AdaptiveFuzzyLaw, FuzzyLawParams, MembershipGrid, fuzzy_param
 from .integrate import Ros2
 from .plant import PlantParams, SlipModel, odometry
 from .plant import VELOCITY_STATES as FULL_VELOCITY_STATES
+from .ideal import VELOCITY_STATES as IDEAL_VELOCITY_STATES
+from .ideal import NoSlipModel
 from .reduced import VELOCITY_STATES as REDUCED_VELOCITY_STATES
 from .reduced import ReducedModel
 from .trajectory import TrajectoryParams, desired_wheel_speeds, make_path
@@ -127,6 +129,7 @@ class _PlantBase(Component):
     state_attributes = ("_state", "_integrator")
     model_type: type
     velocity_states: tuple
+    state_size: int
 
     def _configure(self, params) -> None:
         self._model = self.model_type(params)
@@ -136,7 +139,7 @@ class _PlantBase(Component):
 
     def _outputs_at_start(self, start_time: float) -> None:
         p = self.params
-        self._state = np.zeros(len(self.velocity_states) + 5)
+        self._state = np.zeros(self.state_size)
         self._state[0:3] = (p.x0, p.y0, p.phi0)
         self._publish(0.0, 0.0)
 
@@ -183,6 +186,7 @@ class RobotPlant(_PlantBase):
         POSE_OUTPUTS + WHEEL_OUTPUTS
     model_type = SlipModel
     velocity_states = FULL_VELOCITY_STATES
+    state_size = 10
 
     def _publish(self, torque_left, torque_right) -> None:
         X = self._state
@@ -205,6 +209,7 @@ class ReducedPlant(_PlantBase):
         POSE_OUTPUTS + WHEEL_OUTPUTS
     model_type = ReducedModel
     velocity_states = REDUCED_VELOCITY_STATES
+    state_size = 9
 
     def _publish(self, torque_left, torque_right) -> None:
         x, y, phi, v, om, spin_left, spin_right, th_left, th_right = self._state
@@ -219,6 +224,30 @@ class ReducedPlant(_PlantBase):
             setattr(self, f"slip_lat_{k}", 0.0)
             setattr(self, f"normal_force_{k}", load)
             setattr(self, f"force_long_{k}", torque / (2.0 * r))
+            setattr(self, f"force_lat_{k}", 0.0)
+
+
+class IdealPlant(_PlantBase):
+    """Ideal no-slip plant: a dynamic unicycle with the same mass and inertias (ideal.py)."""
+
+    variables = ReducedPlant.variables
+    model_type = NoSlipModel
+    velocity_states = IDEAL_VELOCITY_STATES
+    state_size = 9
+
+    def _publish(self, torque_left, torque_right) -> None:
+        x, y, phi, v, om, spin_left, spin_right, th_left, th_right = self._state
+        self._publish_common(x, y, phi, v, 0.0, om, spin_left, spin_right, th_left, th_right)
+        d = self._model.derivatives(self._state, torque_left, torque_right)
+        self.a_x, self.a_y = d[3], v * om
+        p = self.params
+        rr_left, rr_right = self._model.rolling_torques(spin_left, spin_right)
+        for k, torque, rr in ((1, torque_left, rr_left), (2, torque_right, rr_right),
+                              (3, torque_left, rr_left), (4, torque_right, rr_right)):
+            setattr(self, f"slip_long_{k}", 0.0)
+            setattr(self, f"slip_lat_{k}", 0.0)
+            setattr(self, f"normal_force_{k}", p.mass * p.gravity / 4.0)
+            setattr(self, f"force_long_{k}", (torque - rr) / (2.0 * p.wheel_radius))
             setattr(self, f"force_lat_{k}", 0.0)
 
 
@@ -490,7 +519,7 @@ class AdaptiveFuzzyController(Component):
         self.gamma_norm_omega = float(np.linalg.norm(g[:, 1]))
 
 
-COMPONENTS = {cls.__name__: cls for cls in (RobotPlant, ReducedPlant, ReferenceTrajectory,
+COMPONENTS = {cls.__name__: cls for cls in (RobotPlant, ReducedPlant, IdealPlant, ReferenceTrajectory,
                                             KinematicController, AdaptiveFuzzyController)}
 
 

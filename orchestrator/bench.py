@@ -1,0 +1,179 @@
+"""``fuzzyslip bench``: timings of the paper scenario, reported as ratios measured in one run.
+
+The machine is shared and noisy, so absolute times matter less than ratios of runs made
+back to back: each configuration is run ``repeats`` times and the median is used.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import tempfile
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+from .build import DEFAULT_FMU_DIR, build_fmus
+from .execution import run_fmi
+from .inprocess import run_in_process
+from .scenario import load_scenario
+
+TRIVIAL_SLAVE = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class Trivial{index}(Fmi2Slave):
+    description = "pass-through y = u + 1, for measuring master overhead"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u = 0.0
+        self.y = 0.0
+        self.register_variable(Real("u", causality=Fmi2Causality.input, description="input"))
+        self.register_variable(Real("y", causality=Fmi2Causality.output, description="output"))
+
+    def do_step(self, t, h):
+        self.y = self.u + 1.0
+        return True
+'''
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def trivial_chain(folder: Path, length: int = 4, steps: int = 23000) -> Path:
+    """Build ``length`` trivial FMUs and a scenario chaining them; returns the scenario."""
+    from .build import FmuBuilder
+
+    names = []
+    for i in range(length):
+        script = folder / f"Trivial{i}.py"
+        script.write_text(TRIVIAL_SLAVE.format(index=i))
+        FmuBuilder.build_FMU(script, dest=folder)
+        names.append(f"t{i}")
+    lines = ['name = "trivial_chain"',
+             "connections = [" + ", ".join(f'"t{i}.y -> t{i + 1}.u"' for i in range(length - 1)) + "]",
+             "[run]", f"stop_time = {steps * 0.001}", "step = 0.001"]
+    for i in range(length):
+        lines += [f"[instances.t{i}]", f'fmu = "Trivial{i}.fmu"']
+    path = folder / "trivial_chain.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def integrator_cost(repeats: int = 5) -> dict:
+    """Cost of one plant communication step (ROS2) and of the Radau reference on the same step."""
+    from scipy.integrate import solve_ivp
+
+    from fuzzyslip_models.components import RobotPlant
+
+    plant = RobotPlant()
+    plant.enter_initialization(0.0)
+    plant._state[3], plant._state[6:8] = 0.3, 0.3 / 0.0965
+    plant.tau_left, plant.tau_right = 4.7, -4.2
+    n = 2000
+    ros2 = min(timeit.repeat(lambda: plant.do_step(0.0, 1e-3), number=n, repeat=repeats)) / n
+    model, X = plant._model, plant._state.copy()
+    radau = min(timeit.repeat(lambda: solve_ivp(lambda t, y: model.derivatives(y, 4.7, -4.2), (0, 1e-3), X,
+                                                method="Radau", rtol=1e-10, atol=1e-12), number=50,
+                              repeat=repeats)) / 50
+    return {"ros2_step_us": ros2 * 1e6, "radau_step_us": radau * 1e6}
+
+
+def pose_error_against_radau(scenario) -> float:
+    """Final position error [m] of the paper run: ROS2 plant vs the Radau reference plant."""
+    from fuzzyslip_models.components import COMPONENTS
+    from fuzzyslip_models.reference import RadauRobotPlant
+
+    ours = run_in_process(scenario).signals
+    reference = run_in_process(scenario, {**COMPONENTS, "RobotPlant": RadauRobotPlant}).signals
+    return float(np.hypot(ours["plant.x"][-1] - reference["plant.x"][-1],
+                          ours["plant.y"][-1] - reference["plant.y"][-1]))
+
+
+def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repeats: int = 3,
+                  reference: bool = True, fmu_dir: Path = DEFAULT_FMU_DIR, report=print) -> dict:
+    scenario = load_scenario(scenario_path)
+    build_fmus(fmu_dir)
+    simulated = scenario.stop_time - scenario.start_time
+    with tempfile.TemporaryDirectory(prefix="fuzzyslip_bench_") as tmp:
+        tmp = Path(tmp)
+        report("timing the in-process loop ...")
+        inprocess = _median_time(lambda: run_in_process(scenario), repeats)
+        report("timing the FMI run without logging ...")
+        fmi_off = _median_time(lambda: run_fmi(scenario, tmp / "off.mcap", fmu_dir, logging=False), repeats)
+        report("timing the FMI run with full MCAP logging ...")
+        fmi_on = _median_time(lambda: run_fmi(scenario, tmp / "on.mcap", fmu_dir), repeats)
+        log_size = (tmp / "on.mcap").stat().st_size
+        report("timing a chain of 4 trivial FMUs ...")
+        chain = load_scenario(trivial_chain(tmp))
+        chain_time = _median_time(lambda: run_fmi(chain, tmp / "chain.mcap", tmp, logging=False), repeats)
+        per_fmu_step = chain_time / (chain.steps * len(chain.instances))
+        report("timing the plant integrator ...")
+        cost = integrator_cost()
+        pose_error = None
+        if reference:
+            report("integrating the paper run with the Radau reference (about 2 minutes) ...")
+            pose_error = pose_error_against_radau(scenario)
+    return {
+        "scenario": scenario.name,
+        "simulated_s": simulated,
+        "repeats": repeats,
+        "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",
+        "inprocess_s": inprocess,
+        "fmi_logging_off_s": fmi_off,
+        "fmi_full_logging_s": fmi_on,
+        "log_bytes": log_size,
+        "rtf_full_logging": simulated / fmi_on,
+        "rtf_inprocess": simulated / inprocess,
+        "ratio_fmi_vs_inprocess": fmi_off / inprocess,
+        "ratio_logging_on_vs_off": fmi_on / fmi_off,
+        "master_us_per_fmu_step": per_fmu_step * 1e6,
+        "simulate_ssp_s": None,
+        "ratio_simulate_ssp_vs_master": None,
+        "plant_ros2_step_us": cost["ros2_step_us"],
+        "plant_radau_step_us": cost["radau_step_us"],
+        "plant_pose_error_m": pose_error,
+    }
+
+
+def format_benchmark(result: dict) -> str:
+    rows = [
+        ("simulated time", f"{result['simulated_s']:g} s at 1 ms, median of {result['repeats']}"),
+        ("in-process loop", f"{result['inprocess_s']:.2f} s (real-time factor {result['rtf_inprocess']:.1f})"),
+        ("FMI, logging off", f"{result['fmi_logging_off_s']:.2f} s"),
+        ("FMI, full MCAP logging", f"{result['fmi_full_logging_s']:.2f} s (real-time factor "
+                                   f"{result['rtf_full_logging']:.1f}; log {result['log_bytes'] / 1e6:.1f} MB)"),
+        ("FMI / in-process", f"{result['ratio_fmi_vs_inprocess']:.2f}"),
+        ("logging on / off", f"{result['ratio_logging_on_vs_off']:.2f}"),
+        ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (4 trivial pythonfmu FMUs)"),
+        ("fmpy simulate_ssp", "not measured: SSP export is not implemented yet"),
+        ("plant step (ROS2) / Radau step", f"{result['plant_ros2_step_us']:.0f} us / {result['plant_radau_step_us']:.0f} us"),
+        ("plant pose error at the end vs Radau",
+         "not measured (--no-reference)" if result["plant_pose_error_m"] is None
+         else f"{result['plant_pose_error_m']:.2e} m"),
+    ]
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-reference", action="store_true")
+    args = parser.parse_args(argv)
+    result = run_benchmark(repeats=args.repeats, reference=not args.no_reference,
+                           report=(lambda line: None) if args.json else print)
+    print(json.dumps(result) if args.json else format_benchmark(result))
+    return 0
