@@ -53,6 +53,7 @@ def open_instance(fmu_dir, model, tmp_path, name="i", start=None):
 DRIVES = {  # inputs that make each component do something non-trivial
     "RobotPlant": {"tau_left": 2.0, "tau_right": 1.2},
     "ReducedPlant": {"tau_left": 2.0, "tau_right": 1.2},
+    "IdealPlant": {"tau_left": 2.0, "tau_right": 1.2},
     "ReferenceTrajectory": {},
     "KinematicController": {"x_d": 0.1, "y_d": -0.05, "phi_d": 0.1, "v_d": 0.3, "omega_d": 0.1},
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": -0.2, "v_meas": 0.25, "omega_meas": -0.1},

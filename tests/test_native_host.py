@@ -9,6 +9,7 @@ from fuzzyslip.native_host import build_host, run_host
 INPUTS = {
     "RobotPlant": {"tau_left": 1.5, "tau_right": 0.9, "rolling_resistance": 0.05},
     "ReducedPlant": {"tau_left": 1.5, "tau_right": 0.9},
+    "IdealPlant": {"tau_left": 1.5, "tau_right": 0.9},
     "ReferenceTrajectory": {"shape": "figure_eight"},
     "KinematicController": {"x_d": 0.2, "y_d": 0.1, "v_d": 0.3, "omega_d": 0.1, "k_F": 8.0},
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": 0.1, "v_meas": 0.2, "robust": False},
