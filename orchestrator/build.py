@@ -27,9 +27,10 @@ import fuzzyslip_models
 from fuzzyslip_models.components import COMPONENTS
 
 from .errors import FuzzyslipError
+from .native_build import NATIVE_MODEL, SOURCE as NATIVE_SOURCE, build_native_plant
 
 DEFAULT_FMU_DIR = Path("build") / "fmus"
-MODEL_NAMES = tuple(COMPONENTS)
+MODEL_NAMES = tuple(COMPONENTS) + (NATIVE_MODEL,)
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
 SLAVE_DIR = CORE_DIR / "slaves"
 
@@ -59,7 +60,8 @@ UNITS = {
 def source_digest() -> str:
     """Hash of everything an FMU is made of: the math core, this builder, pythonfmu's version."""
     digest = hashlib.sha256()
-    for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)]:
+    native = [NATIVE_SOURCE, Path(__file__).with_name("native_build.py")]
+    for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)] + [p for p in native if p.exists()]:
         digest.update(path.relative_to(path.parents[1]).as_posix().encode())
         digest.update(path.read_bytes())
     digest.update(metadata.version("pythonfmu").encode())
@@ -145,13 +147,17 @@ def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force:
     digest = source_digest()
     paths = {}
     for model in models:
-        if model not in COMPONENTS:
+        if model not in MODEL_NAMES:
             raise FuzzyslipError(f"no model named '{model}'; models are {', '.join(MODEL_NAMES)}")
         target = out_dir / f"{model}.fmu"
         stamp = target.with_suffix(".fmu.stamp")
         fresh = target.exists() and stamp.exists() and stamp.read_text() == digest
         if force or not fresh:
-            build_fmu(model, out_dir, digest)
+            if model == NATIVE_MODEL:
+                build_native_plant(out_dir, digest)
+                target.with_suffix(".fmu.stamp").write_text(digest)
+            else:
+                build_fmu(model, out_dir, digest)
             if report:
                 report(f"built {target}")
         elif report:

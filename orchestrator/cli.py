@@ -263,8 +263,11 @@ def console_main() -> None:
     down its embedded interpreter from library destructors at process exit, which can
     corrupt the heap (docs/fmus.md) and turn a finished run into an abort.
     """
-    code = main()
-    sys.stdout.flush()
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:  # output piped into e.g. head, which closed early
+        code = 0
     sys.stderr.flush()
     os._exit(code)
 

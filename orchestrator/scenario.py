@@ -20,7 +20,7 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
 EVENT_ACTIONS = ("set", "bias", "ramp")
 ROLES = ("plant", "trajectory")
-DEFAULT_ROLES = {"RobotPlant": "plant", "ReducedPlant": "plant", "IdealPlant": "plant",
+DEFAULT_ROLES = {"RobotPlant": "plant", "ReducedPlant": "plant", "IdealPlant": "plant", "NativePlant": "plant",
                  "ReferenceTrajectory": "trajectory"}
 _CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
 

@@ -31,7 +31,7 @@ def test_every_variable_has_description_and_real_ones_a_unit(fmu_dir, model):
         if v.type == "Real":
             assert v.unit in declared, v.name
     names = [v.name for v in md.modelVariables]
-    assert names == [v.name for v in COMPONENTS[model].variables]
+    assert names == [v.name for v in COMPONENTS.get(model, COMPONENTS["RobotPlant"]).variables]
 
 
 def test_build_is_incremental(fmu_dir):
@@ -54,6 +54,7 @@ DRIVES = {  # inputs that make each component do something non-trivial
     "RobotPlant": {"tau_left": 2.0, "tau_right": 1.2},
     "ReducedPlant": {"tau_left": 2.0, "tau_right": 1.2},
     "IdealPlant": {"tau_left": 2.0, "tau_right": 1.2},
+    "NativePlant": {"tau_left": 2.0, "tau_right": 1.2},
     "ReferenceTrajectory": {},
     "KinematicController": {"x_d": 0.1, "y_d": -0.05, "phi_d": 0.1, "v_d": 0.3, "omega_d": 0.1},
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": -0.2, "v_meas": 0.25, "omega_meas": -0.1},
@@ -93,7 +94,8 @@ def test_state_round_trip_is_bit_exact(fmu_dir, model, tmp_path):
 
 
 @pytest.mark.parametrize("model, parameter, value", [
-    ("RobotPlant", "mass_platform", -1.0), ("RobotPlant", "track_width", 0.0),
+    ("RobotPlant", "mass_platform", -1.0), ("NativePlant", "mass_platform", -1.0), ("NativePlant", "substeps", 0),
+    ("NativePlant", "measurement", "gps"), ("RobotPlant", "track_width", 0.0),
     ("ReducedPlant", "wheel_radius", -0.1), ("AdaptiveFuzzyController", "centres_v", ""),
     ("AdaptiveFuzzyController", "widths_omega", "0.4 0.4"), ("ReferenceTrajectory", "shape", "spiral"),
     ("KinematicController", "k_F", -2.0), ("RobotPlant", "substeps", 0)])
@@ -166,3 +168,24 @@ def test_info_command_lists_variables(fmu_dir):
     assert proc.returncode == 0, proc.stderr
     assert "rolling_resistance" in proc.stdout and "tunable" in proc.stdout and "N.m" in proc.stdout
     assert "co-simulation" in proc.stdout
+
+
+def test_native_plant_reports_fmi2error_not_fatal(fmu_dir, tmp_path):
+    inst = open_instance(fmu_dir, "NativePlant", tmp_path, start={"track_width": -0.2})
+    with pytest.raises(FuzzyslipError, match="returned error: parameter 'track_width' = -0.2 is invalid"):
+        inst.call("enterInitializationMode")
+    assert not inst.fatal
+    inst.close()
+
+
+def test_native_plant_matches_the_python_plant_on_the_paper_run(fmu_dir, tmp_path):
+    from fuzzyslip.execution import run_fmi
+    from fuzzyslip.mcap_log import read_log
+
+    scenario = load_scenario(SCENARIOS / "paper_case1.toml")
+    python = run_in_process(scenario)
+    native = read_log(run_fmi(scenario.with_plant("NativePlant"), tmp_path / "n.mcap", fmu_dir).log_path)
+    for name in ("plant.x", "plant.y", "plant.phi", "plant.v_x", "plant.omega_wheel_left", "fuzzy.tau_left"):
+        difference = float(np.max(np.abs(native.signals[name] - python.signals[name])))
+        print(name, difference)
+        assert difference < 1e-9, name

@@ -10,6 +10,7 @@ INPUTS = {
     "RobotPlant": {"tau_left": 1.5, "tau_right": 0.9, "rolling_resistance": 0.05},
     "ReducedPlant": {"tau_left": 1.5, "tau_right": 0.9},
     "IdealPlant": {"tau_left": 1.5, "tau_right": 0.9},
+    "NativePlant": {"tau_left": 1.5, "tau_right": 0.9, "rolling_resistance": 0.05},
     "ReferenceTrajectory": {"shape": "figure_eight"},
     "KinematicController": {"x_d": 0.2, "y_d": 0.1, "v_d": 0.3, "omega_d": 0.1, "k_F": 8.0},
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": 0.1, "v_meas": 0.2, "robust": False},
@@ -63,3 +64,18 @@ def test_c_host_reports_unknown_variables(host, fmu_dir, tmp_path):
     unzip = safe_extract(fmu_dir / "RobotPlant.fmu", tmp_path / "u")
     proc = run_host(host, unzip, 0.01, 0.001, tmp_path / "o.csv", {"tau_lef": 1.0})
     assert proc.returncode == 1 and "no variable 'tau_lef'" in proc.stderr
+
+
+def test_native_plant_needs_no_python(host, fmu_dir, tmp_path):
+    """The C plant runs in the C host with no libpython preloaded and no PYTHONPATH."""
+    import os
+    import subprocess
+
+    unzip = safe_extract(fmu_dir / "NativePlant.fmu", tmp_path / "u")
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
+    proc = subprocess.run([str(host), str(unzip), "1.0", "0.001", str(tmp_path / "n.csv"), "tau_left=1.0",
+                           "tau_right=1.0"], capture_output=True, text=True, env=env, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    native = np.loadtxt(tmp_path / "n.csv", delimiter=",", skiprows=1)
+    assert native.shape[0] == 1001 and native[-1, 1] > 0.05  # x moved forward
+    assert "libpython" not in (unzip / "binaries").joinpath("linux64", "NativePlant.so").read_bytes().decode("latin1")

@@ -50,7 +50,7 @@ def build_foreign(folder, name, outputs=("x", "y", "phi", "v_meas", "omega_meas"
     return fmu
 
 
-@pytest.mark.parametrize("model", ["RobotPlant", "ReducedPlant", "IdealPlant"])
+@pytest.mark.parametrize("model", ["RobotPlant", "ReducedPlant", "IdealPlant", "NativePlant"])
 def test_our_plants_meet_the_contract(fmu_dir, model):
     proc = run_cli("check-plant", fmu_dir / f"{model}.fmu")
     assert proc.returncode == 0, proc.stdout
@@ -100,7 +100,7 @@ def test_scenario_key_selects_the_plant(tmp_path, fmu_dir):
     assert result.indices["samples"] == 1000
 
 
-@pytest.mark.parametrize("model", ["ReducedPlant", "IdealPlant"])
+@pytest.mark.parametrize("model", ["ReducedPlant", "IdealPlant", "NativePlant"])
 def test_substitute_plants_run_the_paper_case(fmu_dir, tmp_path, model):
     scenario = load_scenario(SCENARIOS / "paper_case1.toml").with_plant(model).with_overrides(stop_time=8.0)
     result = run_fmi(scenario, tmp_path / f"{model}.mcap", fmu_dir)
