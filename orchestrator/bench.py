@@ -18,6 +18,7 @@ import numpy as np
 from .build import DEFAULT_FMU_DIR, build_fmus
 from .execution import run_fmi
 from .inprocess import run_in_process
+from .mcap_log import indices_from_log
 from .scenario import load_scenario
 
 TRIVIAL_SLAVE = '''
@@ -111,8 +112,13 @@ def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repe
         report("timing the FMI run without logging ...")
         fmi_off = _median_time(lambda: run_fmi(scenario, tmp / "off.mcap", fmu_dir, logging=False), repeats)
         report("timing the FMI run with full MCAP logging ...")
-        fmi_on = _median_time(lambda: run_fmi(scenario, tmp / "on.mcap", fmu_dir), repeats)
+        fmi_on = _median_time(lambda: run_fmi(scenario, tmp / "on.mcap", fmu_dir, read_back=False), repeats)
         log_size = (tmp / "on.mcap").stat().st_size
+        report("timing the quality indices read back from the log ...")
+        read_back = _median_time(lambda: indices_from_log(tmp / "on.mcap"), repeats)
+        report("timing the FMI run with the native C plant and full logging ...")
+        native_on = _median_time(lambda: run_fmi(scenario.with_plant("NativePlant"), tmp / "native.mcap", fmu_dir,
+                                                 read_back=False), repeats)
         report("timing a chain of 4 trivial FMUs ...")
         chain = load_scenario(trivial_chain(tmp))
         chain_time = _median_time(lambda: run_fmi(chain, tmp / "chain.mcap", tmp, logging=False), repeats)
@@ -132,6 +138,9 @@ def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repe
         "fmi_logging_off_s": fmi_off,
         "fmi_full_logging_s": fmi_on,
         "log_bytes": log_size,
+        "read_back_s": read_back,
+        "fmi_native_plant_full_logging_s": native_on,
+        "rtf_native_plant_full_logging": simulated / native_on,
         "rtf_full_logging": simulated / fmi_on,
         "rtf_inprocess": simulated / inprocess,
         "ratio_fmi_vs_inprocess": fmi_off / inprocess,
@@ -152,6 +161,9 @@ def format_benchmark(result: dict) -> str:
         ("FMI, logging off", f"{result['fmi_logging_off_s']:.2f} s"),
         ("FMI, full MCAP logging", f"{result['fmi_full_logging_s']:.2f} s (real-time factor "
                                    f"{result['rtf_full_logging']:.1f}; log {result['log_bytes'] / 1e6:.1f} MB)"),
+        ("FMI, native C plant, full logging", f"{result['fmi_native_plant_full_logging_s']:.2f} s (real-time "
+                                              f"factor {result['rtf_native_plant_full_logging']:.1f})"),
+        ("indices read back from the log", f"{result['read_back_s']:.2f} s"),
         ("FMI / in-process", f"{result['ratio_fmi_vs_inprocess']:.2f}"),
         ("logging on / off", f"{result['ratio_logging_on_vs_off']:.2f}"),
         ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (4 trivial pythonfmu FMUs)"),

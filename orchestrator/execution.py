@@ -124,11 +124,12 @@ def default_log_path(scenario: Scenario) -> Path:
 
 
 def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
-            progress=None, report=None, argv=None, logging: bool = True) -> FmiRunResult:
+            progress=None, report=None, argv=None, logging: bool = True, read_back: bool = True) -> FmiRunResult:
     """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
 
     ``progress(k, n)`` is called now and then; ``report(line)`` receives build messages.
-    ``logging=False`` runs without any observer (for benchmarks): no log, no indices.
+    ``logging=False`` runs without any observer (for benchmarks): no log, no indices;
+    ``read_back=False`` writes the log but does not read the indices back from it.
     """
     log_path = Path(log_path) if log_path is not None else default_log_path(scenario)
     extract_root = Path(tempfile.mkdtemp(prefix="fuzzyslip_run_"))
@@ -141,7 +142,7 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
     finally:
         shutil.rmtree(extract_root, ignore_errors=True)
     has_roles = scenario.role("plant") and scenario.role("trajectory")
-    indices = indices_from_log(log_path) if logging and has_roles else None
+    indices = indices_from_log(log_path) if logging and read_back and has_roles else None
     return FmiRunResult(scenario, log_path, steps, wall, indices)
 
 

@@ -38,8 +38,8 @@ POSE_SCHEMA = {
             "orientation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}}},
     },
 }
-_POSE_TEMPLATE = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","pose":{"position":{"x":%r,"y":%r,'
-                  '"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}')
+_POSE_TEMPLATE = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","pose":{"position":{"x":%.17g,'
+                  '"y":%.17g,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%.17g,"w":%.17g}}}')
 POSE_SOURCES = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
 
 
@@ -88,8 +88,9 @@ class McapLogger:
             schema_id = self._writer.register_schema(f"fuzzyslip.{name}", "jsonschema",
                                                      json.dumps(schema).encode())
             channel_id = self._writer.register_channel(f"/{name}", "json", schema_id)
-            # A prebuilt format keeps encoding cheap; %r writes floats exactly (round trip).
-            template = "{" + ",".join(['"t":%r'] + [f'"{o}":%r' for o in outputs]) + "}"
+            # A prebuilt format keeps encoding cheap; 17 significant digits round-trip every
+            # double exactly and format a third faster than repr.
+            template = "{" + ",".join(['"t":%.17g'] + [f'"{o}":%.17g' for o in outputs]) + "}"
             self._channels[name] = (channel_id, template)
         pose_schema = self._writer.register_schema("foxglove.PoseInFrame", "jsonschema",
                                                    json.dumps(POSE_SCHEMA).encode())
@@ -118,7 +119,7 @@ class McapLogger:
         """Log one instance's outputs at communication point ``t``."""
         channel_id, template = self._channels[name]
         stamp = _time_ns(t)
-        self._writer.add_message(channel_id, stamp, (template % (t, *values)).encode(), stamp, self._sequence)
+        self._writer.add_message(channel_id, stamp, (template % (t, *values[:])).encode(), stamp, self._sequence)
         self._sequence += 1
         pose = self._poses.get(name)
         if pose is not None:
