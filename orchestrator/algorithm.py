@@ -6,7 +6,6 @@ connections go through this fast path; connections of other types use fmpy's hel
 """
 from __future__ import annotations
 
-import ctypes
 import math
 
 from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
@@ -49,6 +48,7 @@ class Slot:
         self.in_vrs: list[int] = []
         self.in_buf = None
         self.copy_plan: list[tuple] = []          # (source slot, source index, target index)
+        self.transformed_plan: list[tuple] = []   # (source slot, source index, target index, factor, offset)
         self.other_links: list = []               # non-Real links: (Link)
 
     def finish(self) -> None:
@@ -65,18 +65,25 @@ class Slot:
                 self.instance.fatal = True
             raise self.instance.failure(function, label, time)
 
+    # The three calls below run for every instance at every step: statuses are compared
+    # inline and the raw ctypes functions (argtypes set by fmpy) take Python floats.
     def read_outputs(self, time) -> None:
         if self.n_out:
-            self.check(self.get_real(self.component, self.out_vr_array, self.n_out, self.out_buf),
-                       "fmi2GetReal", time)
+            status = self.get_real(self.component, self.out_vr_array, self.n_out, self.out_buf)
+            if status > _WARNING:
+                self.check(status, "fmi2GetReal", time)
             check_finite(self.out_buf, self.out_names, self.name, time)
 
     def write_inputs(self, time) -> None:
         buf = self.in_buf
         for source, src_index, dst_index in self.copy_plan:
             buf[dst_index] = source.out_buf[src_index]
+        for source, src_index, dst_index, factor, offset in self.transformed_plan:
+            buf[dst_index] = factor * source.out_buf[src_index] + offset
         if self.n_in:
-            self.check(self.set_real(self.component, self.in_vr_array, self.n_in, buf), "fmi2SetReal", time)
+            status = self.set_real(self.component, self.in_vr_array, self.n_in, buf)
+            if status > _WARNING:
+                self.check(status, "fmi2SetReal", time)
         for link in self.other_links:
             link.target.set_value(link.target_variable.name, link.source.get_value(link.source_variable.name, time),
                                   time)
@@ -84,8 +91,9 @@ class Slot:
     def step(self, t: float, h: float, watchdog=None) -> None:
         if watchdog is not None:
             watchdog.current = self.name
-        self.check(self.do_step(self.component, ctypes.c_double(t), ctypes.c_double(h), fmi2True),
-                   "fmi2DoStep", t)
+        status = self.do_step(self.component, t, h, fmi2True)
+        if status > _WARNING:
+            self.check(status, "fmi2DoStep", t)
 
 
 def make_slots(system: System) -> list[Slot]:
@@ -100,7 +108,10 @@ def make_slots(system: System) -> list[Slot]:
             src.out_index[vr] = len(src.out_vrs)
             src.out_vrs.append(vr)
             src.out_names.append(link.source_variable.name)
-        dst.copy_plan.append((src, src.out_index[vr], len(dst.in_vrs)))
+        if link.factor != 1.0 or link.offset != 0.0:
+            dst.transformed_plan.append((src, src.out_index[vr], len(dst.in_vrs), link.factor, link.offset))
+        else:
+            dst.copy_plan.append((src, src.out_index[vr], len(dst.in_vrs)))
         dst.in_vrs.append(link.target_variable.valueReference)
     for slot in slots.values():
         slot.finish()

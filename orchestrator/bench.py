@@ -123,6 +123,14 @@ def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repe
         chain = load_scenario(trivial_chain(tmp))
         chain_time = _median_time(lambda: run_fmi(chain, tmp / "chain.mcap", tmp, logging=False), repeats)
         per_fmu_step = chain_time / (chain.steps * len(chain.instances))
+        report("timing fmpy's simulate_ssp on the same chain ...")
+        from fmpy.ssp.simulation import simulate_ssp
+
+        from .ssp import export_ssp
+        chain_ssp = export_ssp(chain, tmp / "chain.ssp", tmp)
+        ssp_time = _median_time(lambda: simulate_ssp(str(chain_ssp), stop_time=chain.stop_time, step_size=chain.step),
+                                repeats)
+        ssp_per_fmu_step = ssp_time / (chain.steps * len(chain.instances))
         report("timing the plant integrator ...")
         cost = integrator_cost()
         pose_error = None
@@ -146,8 +154,10 @@ def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repe
         "ratio_fmi_vs_inprocess": fmi_off / inprocess,
         "ratio_logging_on_vs_off": fmi_on / fmi_off,
         "master_us_per_fmu_step": per_fmu_step * 1e6,
-        "simulate_ssp_s": None,
-        "ratio_simulate_ssp_vs_master": None,
+        "simulate_ssp_chain_s": ssp_time,
+        "master_chain_s": chain_time,
+        "simulate_ssp_us_per_fmu_step": ssp_per_fmu_step * 1e6,
+        "ratio_simulate_ssp_vs_master": ssp_per_fmu_step / per_fmu_step,
         "plant_ros2_step_us": cost["ros2_step_us"],
         "plant_radau_step_us": cost["radau_step_us"],
         "plant_pose_error_m": pose_error,
@@ -167,7 +177,8 @@ def format_benchmark(result: dict) -> str:
         ("FMI / in-process", f"{result['ratio_fmi_vs_inprocess']:.2f}"),
         ("logging on / off", f"{result['ratio_logging_on_vs_off']:.2f}"),
         ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (4 trivial pythonfmu FMUs)"),
-        ("fmpy simulate_ssp", "not measured: SSP export is not implemented yet"),
+        ("fmpy simulate_ssp per FMU-step", f"{result['simulate_ssp_us_per_fmu_step']:.1f} us on the same chain: "
+                                           f"{result['ratio_simulate_ssp_vs_master']:.2f}x our master's cost"),
         ("plant step (ROS2) / Radau step", f"{result['plant_ros2_step_us']:.0f} us / {result['plant_radau_step_us']:.0f} us"),
         ("plant pose error at the end vs Radau",
          "not measured (--no-reference)" if result["plant_pose_error_m"] is None

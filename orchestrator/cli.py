@@ -52,6 +52,8 @@ class ProgressBar:
 
 
 def cmd_run(args) -> int:
+    if Path(args.scenario).suffix == ".ssp":
+        return _run_ssp(args)
     scenario = load_scenario(args.scenario)
     if args.plant:
         scenario = scenario.with_plant(args.plant)
@@ -85,6 +87,43 @@ def cmd_check_plant(args) -> int:
     report = check_plant(args.fmu)
     print(report.text())
     return 0 if report.ok else 1
+
+
+def _run_ssp(args) -> int:
+    import shutil
+    import tempfile
+
+    from .ssp import scenario_from_ssp
+
+    if args.in_process or args.plant:
+        raise FuzzyslipError(f"{args.scenario}: --in-process and --plant apply to scenario files, not SSP archives")
+    folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
+    try:
+        scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time)
+        scenario = scenario.with_overrides(start_values=[parse_assignment(a) for a in args.set])
+        result = run_fmi(scenario, args.log, args.fmu_dir, progress=ProgressBar(scenario.name), argv=sys.argv)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    if args.json:
+        print(json.dumps({**(result.indices or {}), "scenario": scenario.name, "mode": "fmi-ssp",
+                          "log": str(result.log_path)}))
+    else:
+        print(f"SSP {args.scenario} ({scenario.algorithm}, h = {scenario.step} s, t = {scenario.start_time}.."
+              f"{scenario.stop_time} s)")
+        if result.indices is not None:
+            print(format_table(result.indices, scenario.paper_case))
+        print(f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)")
+    return 0
+
+
+def cmd_export_ssp(args) -> int:
+    from .ssp import export_ssp
+
+    scenario = load_scenario(args.scenario)
+    out = export_ssp(scenario, args.out, args.fmu_dir, report=print)
+    dropped = " (its events are kept in a fuzzyslip annotation; SSP 1.0 has no events)" if scenario.events else ""
+    print(f"wrote {out}{dropped}")
+    return 0
 
 
 def cmd_metrics(args) -> int:
@@ -172,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="fuzzyslip", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario and print the quality indices")
-    run.add_argument("scenario", help="scenario TOML file")
+    run.add_argument("scenario", help="scenario TOML file, or an SSP archive (.ssp)")
     run.add_argument("--in-process", action="store_true",
                      help="run the math core directly (the oracle), no FMUs, no log")
     run.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
@@ -187,6 +226,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap)")
     run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
                      help="where our model FMUs are built and found (default: build/fmus)")
+
+    export_ssp = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (docs/ssp.md)")
+    export_ssp.add_argument("scenario", type=Path)
+    export_ssp.add_argument("out", type=Path)
+    export_ssp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    export_ssp.set_defaults(handler=cmd_export_ssp)
 
     check = sub.add_parser("check-plant", help="check a plant FMU against the plant contract (exit 1 on a violation)")
     check.add_argument("fmu", type=Path)
@@ -254,6 +299,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted; the log (if any) was finished with everything up to now", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug of ours: still one line, and a non-zero exit
+        where = exc.__traceback__
+        while where.tb_next is not None:
+            where = where.tb_next
+        location = f"{Path(where.tb_frame.f_code.co_filename).name}:{where.tb_lineno}"
+        print(f"error: internal error {type(exc).__name__}: {exc} (at {location}; please report it)", file=sys.stderr)
+        return 1
 
 
 def console_main() -> None:

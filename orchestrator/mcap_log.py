@@ -14,6 +14,7 @@ import json
 import math
 import platform
 import sys
+import zipfile
 from dataclasses import dataclass
 from importlib import metadata as pkg_metadata
 from pathlib import Path
@@ -145,9 +146,14 @@ class McapLogger:
 
 
 def _scenario_text(scenario) -> str:
+    """The scenario file's text, or for an SSP archive its SystemStructure.ssd."""
+    source = Path(scenario.source)
     try:
-        return Path(scenario.source).read_text()
-    except OSError:
+        if zipfile.is_zipfile(source):
+            with zipfile.ZipFile(source) as archive:
+                return archive.read("SystemStructure.ssd").decode("utf-8", "replace")
+        return source.read_text(errors="replace")
+    except (OSError, KeyError):
         return ""
 
 

@@ -61,7 +61,10 @@ def load_run(path: Path) -> Run:
     roles = json.loads(meta["roles"])
     if "plant" not in roles or "trajectory" not in roles:
         raise FuzzyslipError(f"{path}: the report needs a log with plant and trajectory roles")
-    scenario = tomllib.loads(meta["text"]) if meta.get("text") else {}
+    try:
+        scenario = tomllib.loads(meta.get("text", ""))
+    except tomllib.TOMLDecodeError:  # logs of SSP runs carry the SSD (XML), not a scenario file
+        scenario = {}
     case = int(meta["paper_case"]) if meta.get("paper_case") else None
     return Run(Path(path), Path(path).stem, case, data.times[roles["plant"]], data.signals, scenario,
                roles["plant"], roles["trajectory"], _find_model(scenario, "KinematicController"),

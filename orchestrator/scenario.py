@@ -38,10 +38,18 @@ class InstanceSpec:
 
 @dataclass(frozen=True)
 class Connection:
+    """``target = factor * source + offset`` (an SSP linear transformation; identity by default)."""
+
     source: str
     source_variable: str
     target: str
     target_variable: str
+    factor: float = 1.0
+    offset: float = 0.0
+
+    @property
+    def transformed(self) -> bool:
+        return self.factor != 1.0 or self.offset != 0.0
 
     def __str__(self) -> str:
         return f"{self.source}.{self.source_variable} -> {self.target}.{self.target_variable}"

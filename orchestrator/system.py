@@ -25,6 +25,8 @@ class Link:
     target: FmuInstance
     target_variable: object
     text: str
+    factor: float = 1.0
+    offset: float = 0.0
 
 
 @dataclass
@@ -126,7 +128,7 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
                                          f"from an output to an input")
             if src.type != dst.type:
                 raise FuzzyslipError(f"{where}: types differ ({src.type} -> {dst.type})")
-            if _unit(src) != _unit(dst):
+            if _unit(src) != _unit(dst) and not c.transformed:
                 raise FuzzyslipError(f"{where}: units differ ('{_unit(src) or 'none'}' -> '{_unit(dst) or 'none'}'); "
                                      f"connect variables of the same unit")
             key = (c.target, c.target_variable)
@@ -134,7 +136,7 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
                 raise FuzzyslipError(f"{scenario.source}: input '{c.target}.{c.target_variable}' is driven twice "
                                      f"(by '{driven[key]}' and '{c}')")
             driven[key] = str(c)
-            links.append(Link(instances[c.source], src, instances[c.target], dst, str(c)))
+            links.append(Link(instances[c.source], src, instances[c.target], dst, str(c), c.factor, c.offset))
         events = []
         for event in scenario.events:
             if not offered(event.instance, event.variable, f"event at t = {event.time}"):

@@ -1,0 +1,208 @@
+"""SSP 1.0: export a scenario as an archive other tools open, and run SSP archives.
+
+``export_ssp`` writes ``SystemStructure.ssd`` (validated against the schema fmpy ships),
+the FMUs under ``resources/`` and the start values as ``resources/start_values.ssv``
+bound to the system. SSP 1.0 has no events, step size or algorithm: we keep them in an
+annotation of type ``org.fuzzyslip.scenario`` that other tools ignore and our runner reads.
+
+``scenario_from_ssp`` turns an archive (ours or another tool's) into a Scenario: the
+components become FMU instances, connections keep their linear transformations, and the
+parameter bindings' values become start values. fmpy reads the SSD and the SSV.
+"""
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+from lxml import etree
+
+from fmpy.ssp.ssd import read_ssd, read_ssv, validate_tree
+
+from .build import DEFAULT_FMU_DIR, UNITS
+from .errors import FuzzyslipError, close_match_hint
+from .fmu import safe_extract
+from .fmu_info import load_model_description
+from .scenario import Connection, Event, InstanceSpec, LoggingSpec, Scenario
+from .system import resolve_fmu_paths
+
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+FUZZYSLIP_NS = "https://fuzzyslip.invalid/ssp/1"
+ANNOTATION_TYPE = "org.fuzzyslip.scenario"
+SSV_PATH = "resources/start_values.ssv"
+
+
+def _q(ns: str, tag: str) -> str:
+    return f"{{{ns}}}{tag}"
+
+
+def _type_element(parent, ns, variable, value=None):
+    """``ssc:Real unit=..`` (connector) or ``ssv:Real value=..`` (parameter value)."""
+    attributes = {}
+    if value is not None:
+        attributes["value"] = str(value).lower() if isinstance(value, bool) else repr(value) \
+            if isinstance(value, float) else str(value)
+    if variable.type == "Real" and variable.unit and value is None:
+        attributes["unit"] = variable.unit
+    return etree.SubElement(parent, _q(ns, variable.type), attributes)
+
+
+def export_ssp(scenario: Scenario, out: Path, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> Path:
+    """Write ``scenario`` as an SSP 1.0 archive at ``out``; returns the path."""
+    out = Path(out)
+    paths = resolve_fmu_paths(scenario, fmu_dir, report)
+    descriptions = {name: load_model_description(paths[name]) for name in scenario.order}
+    variables = {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()}
+
+    def variable(inst, name, where):
+        if name not in variables[inst]:
+            raise FuzzyslipError(f"{where}: instance '{inst}' has no variable '{name}'"
+                                 f"{close_match_hint(name, variables[inst])}")
+        return variables[inst][name]
+
+    used = {name: {} for name in scenario.order}
+    for c in scenario.connections:
+        used[c.source][c.source_variable] = variable(c.source, c.source_variable, f"connection '{c}'")
+        used[c.target][c.target_variable] = variable(c.target, c.target_variable, f"connection '{c}'")
+    for name, spec in scenario.instances.items():
+        for var in spec.start:
+            used[name][var] = variable(name, var, f"[instances.{name}.start]")
+
+    root = etree.Element(_q(SSD, "SystemStructureDescription"), nsmap={"ssd": SSD, "ssc": SSC},
+                         version="1.0", name=scenario.name)
+    system = etree.SubElement(root, _q(SSD, "System"), name=scenario.name, description=scenario.description or
+                              scenario.name)
+    bindings = etree.SubElement(system, _q(SSD, "ParameterBindings"))
+    etree.SubElement(bindings, _q(SSD, "ParameterBinding"), source=SSV_PATH)
+    elements = etree.SubElement(system, _q(SSD, "Elements"))
+    units = set()
+    for name in scenario.order:
+        component = etree.SubElement(elements, _q(SSD, "Component"), name=name,
+                                     source=f"resources/{paths[name].name}", type="application/x-fmu-sharedlibrary")
+        connectors = etree.SubElement(component, _q(SSD, "Connectors"))
+        for var_name, v in used[name].items():
+            connector = etree.SubElement(connectors, _q(SSD, "Connector"), name=var_name, kind=v.causality)
+            _type_element(connector, SSC, v)
+            if v.type == "Real" and v.unit:
+                units.add(v.unit)
+    connections = etree.SubElement(system, _q(SSD, "Connections"))
+    for c in scenario.connections:
+        etree.SubElement(connections, _q(SSD, "Connection"), startElement=c.source, startConnector=c.source_variable,
+                         endElement=c.target, endConnector=c.target_variable)
+    if units:
+        unit_root = etree.SubElement(root, _q(SSD, "Units"))
+        for unit in sorted(units):
+            base = UNITS.get(unit)
+            if base is None:
+                continue
+            u = etree.SubElement(unit_root, _q(SSC, "Unit"), name=unit)
+            etree.SubElement(u, _q(SSC, "BaseUnit"), {k: str(e) for k, e in base.items()})
+    etree.SubElement(root, _q(SSD, "DefaultExperiment"), startTime=repr(scenario.start_time),
+                     stopTime=repr(scenario.stop_time))
+    annotations = etree.SubElement(root, _q(SSD, "Annotations"))
+    annotation = etree.SubElement(annotations, _q(SSC, "Annotation"), type=ANNOTATION_TYPE)
+    etree.SubElement(annotation, _q(FUZZYSLIP_NS, "Scenario"), nsmap={"fz": FUZZYSLIP_NS}, json=json.dumps({
+        "step": scenario.step, "algorithm": scenario.algorithm, "order": list(scenario.order),
+        "roles": {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)},
+        "paper_case": scenario.paper_case,
+        "events": [e.__dict__ for e in scenario.events]}))
+    validate_tree(root, "SystemStructureDescription.xsd")
+
+    ssv = etree.Element(_q(SSV, "ParameterSet"), nsmap={"ssv": SSV, "ssc": SSC}, version="1.0",
+                        name="start_values")
+    parameters = etree.SubElement(ssv, _q(SSV, "Parameters"))
+    for name, spec in scenario.instances.items():
+        for var, value in spec.start.items():
+            parameter = etree.SubElement(parameters, _q(SSV, "Parameter"), name=f"{name}.{var}")
+            _type_element(parameter, SSV, variables[name][var], value)
+    validate_tree(ssv, "SystemStructureParameterValues.xsd")
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("SystemStructure.ssd", etree.tostring(root, pretty_print=True, xml_declaration=True,
+                                                                encoding="UTF-8"))
+        archive.writestr(SSV_PATH, etree.tostring(ssv, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
+        for name in scenario.order:
+            archive.write(paths[name], f"resources/{paths[name].name}")
+    return out
+
+
+def _parse_value(parameter):
+    if parameter.type == "Real":
+        return float(parameter.value)
+    if parameter.type in ("Integer", "Enumeration"):
+        return int(parameter.value)
+    if parameter.type == "Boolean":
+        return parameter.value.strip().lower() in ("true", "1")
+    return parameter.value
+
+
+def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
+                      stop_time: float | None = None) -> Scenario:
+    """A Scenario running the SSP archive at ``path`` (extracted into ``extract_root``)."""
+    path = Path(path)
+    if not path.exists():
+        raise FuzzyslipError(f"{path}: SSP file not found")
+    if not zipfile.is_zipfile(path):
+        raise FuzzyslipError(f"{path}: not an SSP archive (not a zip file)")
+    with zipfile.ZipFile(path) as archive:
+        if "SystemStructure.ssd" not in archive.namelist():
+            raise FuzzyslipError(f"{path}: not an SSP archive (no SystemStructure.ssd)")
+        root = etree.fromstring(archive.read("SystemStructure.ssd"))
+    try:
+        ssd = read_ssd(str(path), validate=True)
+    except Exception as exc:  # fmpy raises bare Exceptions with the schema errors
+        first = str(exc).strip().splitlines()
+        raise FuzzyslipError(f"{path}: invalid SystemStructure.ssd ({first[-1] if first else type(exc).__name__})") \
+            from None
+    folder = safe_extract(path, Path(extract_root) / "ssp")
+    system = ssd.system
+    annotation = root.find(f"{{{SSD}}}Annotations/{{{SSC}}}Annotation[@type='{ANNOTATION_TYPE}']/"
+                           f"{{{FUZZYSLIP_NS}}}Scenario")
+    extra = json.loads(annotation.get("json")) if annotation is not None else {}
+    experiment = root.find(f"{{{SSD}}}DefaultExperiment")
+    start_time = float(experiment.get("startTime", 0.0)) if experiment is not None else 0.0
+    stop = stop_time if stop_time is not None else (
+        float(experiment.get("stopTime")) if experiment is not None and experiment.get("stopTime") else None)
+    h = step if step is not None else extra.get("step")
+    if stop is None or h is None:
+        raise FuzzyslipError(f"{path}: the archive gives no {'stop time' if stop is None else 'step size'}; "
+                             f"pass --stop-time and --step")
+
+    names = [e.name for e in system.elements]
+    starts = {name: {} for name in names}
+    for binding in system.parameterBindings:
+        for parameter_set in binding.parameterValues:
+            for parameter in parameter_set.parameters:
+                inst, _, var = parameter.name.partition(".")
+                if inst not in starts:
+                    raise FuzzyslipError(f"{path}: parameter '{parameter.name}' names no component"
+                                         f"{close_match_hint(inst, starts)}")
+                starts[inst][var] = _parse_value(parameter)
+    roles = extra.get("roles", {})
+    instances = {}
+    for element in system.elements:
+        if element.source is None:
+            raise FuzzyslipError(f"{path}: element '{element.name}' is not an FMU component (nested systems "
+                                 f"and signal dictionaries are not supported)")
+        role = next((r for r, inst in roles.items() if inst == element.name), None)
+        instances[element.name] = InstanceSpec(element.name, None, folder / element.source, role,
+                                               starts[element.name])
+    connections = []
+    for c in system.connections:
+        for element, connector in ((c.startElement, c.startConnector), (c.endElement, c.endConnector)):
+            if element not in instances:
+                raise FuzzyslipError(f"{path}: connection {c.startElement}.{c.startConnector} -> "
+                                     f"{c.endElement}.{c.endConnector} names no component '{element}'"
+                                     f"{close_match_hint(element or '', instances)} (dangling connection)")
+        t = getattr(c, "linearTransformation", None)
+        connections.append(Connection(c.startElement, c.startConnector, c.endElement, c.endConnector,
+                                      float(t.factor) if t else 1.0, float(t.offset) if t else 0.0))
+    events = tuple(Event(**e) for e in extra.get("events", ()))
+    order = tuple(extra.get("order", names))
+    return Scenario(name=ssd.name or path.stem, source=path, start_time=start_time, stop_time=stop, step=h,
+                    algorithm=extra.get("algorithm", "jacobi"), order=order, instances=instances,
+                    connections=tuple(connections), events=events, logging=LoggingSpec(),
+                    paper_case=extra.get("paper_case"), description=system.description or "")
