@@ -10,16 +10,23 @@ from fmpy import read_model_description
 from .errors import FuzzyslipError
 
 
+def open_archive(path: Path, member: str, kind: str) -> zipfile.ZipFile:
+    """The zip archive at ``path`` (an FMU or SSP, named by ``kind``) that holds ``member``."""
+    if not path.exists():
+        raise FuzzyslipError(f"{path}: {kind} file not found")
+    if not zipfile.is_zipfile(path):
+        raise FuzzyslipError(f"{path}: not an {kind} (not a zip archive)")
+    archive = zipfile.ZipFile(path)
+    if member not in archive.namelist():
+        archive.close()
+        raise FuzzyslipError(f"{path}: not an {kind} (no {member} in the archive)")
+    return archive
+
+
 def load_model_description(path: Path | str):
     """fmpy's ModelDescription of ``path``, or a :class:`FuzzyslipError` saying what is wrong."""
     path = Path(path)
-    if not path.exists():
-        raise FuzzyslipError(f"{path}: FMU file not found")
-    if not zipfile.is_zipfile(path):
-        raise FuzzyslipError(f"{path}: not an FMU (not a zip archive)")
-    with zipfile.ZipFile(path) as archive:
-        if "modelDescription.xml" not in archive.namelist():
-            raise FuzzyslipError(f"{path}: not an FMU (no modelDescription.xml in the archive)")
+    with open_archive(path, "modelDescription.xml", "FMU") as archive:
         version = _fmi_version(archive)
     if version is not None and version != "2.0":
         raise FuzzyslipError(f"{path}: FMI version {version}; fuzzyslip runs FMI 2.0 co-simulation FMUs")

@@ -72,7 +72,6 @@ def _make_components(scenario: Scenario, registry: dict) -> dict:
 def _resolve_connections(scenario: Scenario, components: dict) -> dict:
     """Per target instance, the list of (source component, source var, target var)."""
     wiring = {name: [] for name in components}
-    driven = {}
     for c in scenario.connections:
         src_vars = {v.name: v for v in components[c.source].variables}
         dst_vars = {v.name: v for v in components[c.target].variables}
@@ -84,11 +83,6 @@ def _resolve_connections(scenario: Scenario, components: dict) -> dict:
             if table[var].causality != causality:
                 raise FuzzyslipError(f"{scenario.source}: connection '{c}': '{inst}.{var}' is an "
                                      f"{table[var].causality}, a connection must go from an output to an input")
-        key = (c.target, c.target_variable)
-        if key in driven:
-            raise FuzzyslipError(f"{scenario.source}: input '{c.target}.{c.target_variable}' is driven twice "
-                                 f"(by '{driven[key]}' and '{c}')")
-        driven[key] = str(c)
         wiring[c.target].append((components[c.source], c.source_variable, c.target_variable))
     return wiring
 

@@ -173,6 +173,17 @@ class _Table:
         return value
 
 
+def check_single_driver(connections, where: str) -> None:
+    """Every input is driven by at most one connection."""
+    driven = {}
+    for c in connections:
+        key = (c.target, c.target_variable)
+        if key in driven:
+            raise FuzzyslipError(f"{where}: input '{c.target}.{c.target_variable}' is driven twice "
+                                 f"(by '{driven[key]}' and '{c}')")
+        driven[key] = str(c)
+
+
 def parse_connection(text: str, where: str) -> Connection:
     match = _CONNECTION.match(text) if isinstance(text, str) else None
     if not match:
@@ -275,6 +286,7 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
                 raise FuzzyslipError(f"{source}: connection '{c}' names unknown instance '{inst}'"
                                      f"{close_match_hint(inst, instances)}")
         connections.append(c)
+    check_single_driver(connections, str(source))
 
     events = []
     for i, raw in enumerate(top.get("events", list, [])):

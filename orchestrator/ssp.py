@@ -22,8 +22,8 @@ from fmpy.ssp.ssd import read_ssd, read_ssv, validate_tree
 from .build import DEFAULT_FMU_DIR, UNITS
 from .errors import FuzzyslipError, close_match_hint
 from .fmu import safe_extract
-from .fmu_info import load_model_description
-from .scenario import Connection, Event, InstanceSpec, LoggingSpec, Scenario
+from .fmu_info import load_model_description, open_archive
+from .scenario import Connection, Event, InstanceSpec, LoggingSpec, Scenario, check_single_driver
 from .system import resolve_fmu_paths
 
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -143,13 +143,7 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
                       stop_time: float | None = None) -> Scenario:
     """A Scenario running the SSP archive at ``path`` (extracted into ``extract_root``)."""
     path = Path(path)
-    if not path.exists():
-        raise FuzzyslipError(f"{path}: SSP file not found")
-    if not zipfile.is_zipfile(path):
-        raise FuzzyslipError(f"{path}: not an SSP archive (not a zip file)")
-    with zipfile.ZipFile(path) as archive:
-        if "SystemStructure.ssd" not in archive.namelist():
-            raise FuzzyslipError(f"{path}: not an SSP archive (no SystemStructure.ssd)")
+    with open_archive(path, "SystemStructure.ssd", "SSP") as archive:
         root = etree.fromstring(archive.read("SystemStructure.ssd"))
     try:
         ssd = read_ssd(str(path), validate=True)
@@ -200,6 +194,7 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
         t = getattr(c, "linearTransformation", None)
         connections.append(Connection(c.startElement, c.startConnector, c.endElement, c.endConnector,
                                       float(t.factor) if t else 1.0, float(t.offset) if t else 0.0))
+    check_single_driver(connections, str(path))
     events = tuple(Event(**e) for e in extra.get("events", ()))
     order = tuple(extra.get("order", names))
     return Scenario(name=ssd.name or path.stem, source=path, start_time=start_time, stop_time=stop, step=h,

@@ -114,7 +114,7 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
                 _check_start_value(instances[name], variable, value, where)
                 checked.append((var, value))
             start_values[name] = checked
-        links, driven = [], {}
+        links = []
         for c in scenario.connections:
             if not (offered(c.source, c.source_variable, f"connection '{c}'")
                     and offered(c.target, c.target_variable, f"connection '{c}'")):
@@ -131,11 +131,6 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
             if _unit(src) != _unit(dst) and not c.transformed:
                 raise FuzzyslipError(f"{where}: units differ ('{_unit(src) or 'none'}' -> '{_unit(dst) or 'none'}'); "
                                      f"connect variables of the same unit")
-            key = (c.target, c.target_variable)
-            if key in driven:
-                raise FuzzyslipError(f"{scenario.source}: input '{c.target}.{c.target_variable}' is driven twice "
-                                     f"(by '{driven[key]}' and '{c}')")
-            driven[key] = str(c)
             links.append(Link(instances[c.source], src, instances[c.target], dst, str(c), c.factor, c.offset))
         events = []
         for event in scenario.events:

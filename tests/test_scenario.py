@@ -28,6 +28,7 @@ def write(tmp_path, text, name="s.toml"):
     ("[report]\npaper_case = 1", "[logging]\ndecimation = 0\n[report]\npaper_case = 1", "decimation must be >= 1"),
     ("stop_time = 23.0", 'stop_time = "23"', "stop_time must be of type float"),
     ('model = "RobotPlant"', 'model = "RobotPlant"\nfmu = "x.fmu"', "exactly one of 'model'"),
+    ('"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"', "driven twice"),
 ])
 def test_bad_scenarios(tmp_path, old, new, fragment):
     assert old in BASE
@@ -41,7 +42,6 @@ def test_bad_scenarios(tmp_path, old, new, fragment):
 @pytest.mark.parametrize("old, new, fragment", [
     ('"plant.x -> kinematic.x"', '"plant.xx -> kinematic.x"', "has no variable 'xx' (did you mean 'x'?)"),
     ('"plant.x -> kinematic.x"', '"kinematic.v_cmd -> plant.x"', "a connection must go from an output to an input"),
-    ('"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"', "driven twice"),
     ('model = "RobotPlant"', 'model = "RobotPlnt"', "did you mean 'RobotPlant'"),
     ('start = { shape = "paper" }', 'start = { shap = "paper" }', "has no variable 'shap' (did you mean 'shape'?)"),
     ('start = { shape = "paper" }', 'start = { shape = 3 }', "shape is String, got 3"),
