@@ -167,11 +167,18 @@ class Jacobi:
 ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
 
 
-def read_all_outputs_plan(system: System) -> dict:
-    """Per instance: (names, vr array, buffer) of every Real output, for observers."""
+def read_all_outputs_plan(system: System, selected=None) -> dict:
+    """Per instance: (names, vr array, buffer) of the Real outputs to observe.
+
+    ``selected(instance, variable) -> bool`` filters them (default: all); instances left
+    with none are not observed.
+    """
     plan = {}
     for name, instance in system.instances.items():
-        outs = [v for v in instance.model_description.modelVariables if v.causality == "output" and v.type == "Real"]
+        outs = [v for v in instance.model_description.modelVariables if v.causality == "output" and v.type == "Real"
+                and (selected is None or selected(name, v.name))]
+        if not outs:
+            continue
         plan[name] = ([v.name for v in outs], (fmi2ValueReference * len(outs))(*[v.valueReference for v in outs]),
                       (fmi2Real * len(outs))())
     return plan

@@ -8,6 +8,7 @@ removed, and the log is always finished with a record of how the run ended.
 """
 from __future__ import annotations
 
+import fnmatch
 import os
 import shutil
 import signal
@@ -119,6 +120,26 @@ class FmiRunResult:
     indices: dict | None
 
 
+METRIC_SIGNALS = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
+
+
+def logging_selection(scenario: Scenario, roles: dict):
+    """The ``[logging].variables`` patterns as a predicate, or None for every output.
+
+    The signals the quality indices need (plant pose, reference pose) are always logged.
+    """
+    patterns = scenario.logging.variables
+    if not patterns:
+        return None
+    always = {f"{roles[role]}.{var}" for role, names in METRIC_SIGNALS.items() if role in roles for var in names}
+
+    def selected(instance: str, variable: str) -> bool:
+        key = f"{instance}.{variable}"
+        return key in always or any(fnmatch.fnmatchcase(key, p) for p in patterns)
+
+    return selected
+
+
 def default_log_path(scenario: Scenario) -> Path:
     return Path("out") / f"{scenario.name}.mcap"
 
@@ -149,8 +170,8 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
 def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tuple[int, float]:
     scenario = system.scenario
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
-    observed = read_all_outputs_plan(system)
     roles = {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)}
+    observed = read_all_outputs_plan(system, logging_selection(scenario, roles))
     fmus = {name: {"path": str(inst.path), "guid": inst.model_description.guid,
                    "modelName": inst.model_description.modelName,
                    "generationTool": inst.model_description.generationTool or ""}

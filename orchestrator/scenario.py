@@ -315,6 +315,10 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
     log_table = _Table(top.get("logging", dict, {}), "[logging]", source, ("decimation", "variables"))
     decimation = log_table.get("decimation", int, 1)
     variables = tuple(log_table.get("variables", list, []))
+    for pattern in variables:
+        if not isinstance(pattern, str) or "." not in pattern:
+            raise FuzzyslipError(f"{source}: [logging].variables entry {pattern!r} must read 'instance.variable' "
+                                 f"(wildcards * and ? allowed, e.g. 'plant.slip_*')")
     if decimation < 1:
         raise FuzzyslipError(f"{source}: [logging].decimation must be >= 1, got {decimation}")
 

@@ -149,7 +149,7 @@ def test_runs_fmus_that_are_not_ours(tmp_path):
 @pytest.mark.parametrize("old, new, fragment", [
     ('"plant.x -> kinematic.x"', '"plant.xx -> kinematic.x"', "has no variable 'xx' (did you mean 'x'?)"),
     ('"plant.x -> kinematic.x"', '"plant.x -> fuzzy.tau_left"', "from an output to an input"),
-    ('"plant.x -> kinematic.x"', '"plant.x -> kinematic.phi"', "units differ ('m' -> 'rad')"),
+    ('"plant.phi -> kinematic.phi"', '"plant.x -> kinematic.phi"', "units differ ('m' -> 'rad')"),
     ('"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"', "driven twice"),
     ('model = "RobotPlant"', 'fmu = "missing/Nope.fmu"', "file not found"),
     ('start = { shape = "paper" }', 'start = { shap = "paper" }', "did you mean 'shape'"),
@@ -175,3 +175,21 @@ def test_failed_initialization_still_finishes_the_log(tmp_path, fmu_dir):
         meta = {m.name: m.metadata for m in make_reader(handle).iter_metadata()}
     assert meta["fuzzyslip.result"]["status"] == "failed"
     assert "mass_platform" in meta["fuzzyslip.result"]["message"]
+
+
+def test_logging_selection_and_decimation(tmp_path, fmu_dir):
+    text = (SCENARIOS / "paper_case1.toml").read_text().replace(
+        "[report]", '[logging]\ndecimation = 10\nvariables = ["fuzzy.tau_*", "plant.slip_long_?"]\n\n[report]')
+    path = tmp_path / "selected.toml"
+    path.write_text(text)
+    scenario = load_scenario(path).with_overrides(stop_time=0.5)
+    result = run_fmi(scenario, tmp_path / "sel.mcap", fmu_dir)
+    log = read_log(result.log_path)
+    assert set(log.times) == {"fuzzy", "plant", "trajectory"}
+    assert {k for k in log.signals if k.startswith("plant.")} == {
+        "plant.x", "plant.y", "plant.phi", "plant.slip_long_1", "plant.slip_long_2", "plant.slip_long_3",
+        "plant.slip_long_4"}
+    assert {k for k in log.signals if k.startswith("fuzzy.")} == {
+        "fuzzy.tau_left", "fuzzy.tau_right", "fuzzy.tau_fuzzy_left", "fuzzy.tau_fuzzy_right", "fuzzy.tau_p_left",
+        "fuzzy.tau_p_right", "fuzzy.tau_robust_left", "fuzzy.tau_robust_right"}
+    assert len(log.times["plant"]) == 51 and result.indices["samples"] == 50
