@@ -17,7 +17,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from fmpy.ssp.ssd import read_ssd, read_ssv, validate_tree
+from fmpy.ssp.ssd import read_ssd, validate_tree
 
 from .build import DEFAULT_FMU_DIR, UNITS
 from .errors import FuzzyslipError, close_match_hint

@@ -1,6 +1,5 @@
 """Bad input suite: every case exits 2 with one line naming the file, field, instance or variable."""
 import os
-import shutil
 import subprocess
 import sys
 import zipfile

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fuzzyslip_models.components import AdaptiveFuzzyController, KinematicController
-from fuzzyslip_models.fuzzy import AdaptiveFuzzyLaw, MembershipGrid, generalised_to_torque
+from fuzzyslip_models.fuzzy import MembershipGrid, generalised_to_torque
 from fuzzyslip_models.kinematic import KinematicGains, tracking_errors, velocity_command, wrap_angle
 
 

@@ -1,5 +1,4 @@
-"""The five FMUs: valid, self-describing, stateful and standalone (real pythonfmu + fmpy)."""
-import math
+"""Our FMUs: valid, self-describing, stateful and standalone (real pythonfmu + fmpy)."""
 
 import numpy as np
 import pytest

@@ -10,7 +10,7 @@ import pytest
 
 from fuzzyslip.mcap_log import read_log
 
-from conftest import REPO, SCENARIOS, run_cli
+from conftest import REPO, SCENARIOS
 from faulty import build_faulty, faulty_scenario
 
 

@@ -2,12 +2,11 @@
 import zipfile
 
 import numpy as np
-import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssd, read_ssv, validate_tree
 from lxml import etree
 
-from fuzzyslip import FuzzyslipError, load_scenario
+from fuzzyslip import load_scenario
 from fuzzyslip.execution import run_fmi
 from fuzzyslip.mcap_log import read_log
 from fuzzyslip.ssp import SSV_PATH, export_ssp, scenario_from_ssp

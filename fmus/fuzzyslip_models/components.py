@@ -1,17 +1,17 @@
-"""The five co-simulation components: thin adapters from FMI variables to the math core.
+"""The co-simulation components: thin adapters from FMI variables to the math core.
 
-Variable names, units and the execution semantics follow ../shared/spec/interfaces.md
-(documented for users in docs/interfaces.md).
+Three plants, the reference trajectory and the two controllers. Variable names, units and
+the execution semantics follow the project's interface spec (interfaces.md), documented
+for users in docs/fmus.md and docs/plants.md.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import MISSING, dataclass, fields
 
 import numpy as np
 
 from . import kinematic as kin
-from .component import (OUTPUT, Component, Variable, inp, out, param, parse_numbers, require,
+from .component import (Component, Variable, inp, out, param, parse_numbers, require,
                         require_finite)
 from .fuzzy import AdaptiveFuzzyLaw, FuzzyLawParams, MembershipGrid, fuzzy_params_check
 from .integrate import Ros2
@@ -521,11 +521,3 @@ class AdaptiveFuzzyController(Component):
 
 COMPONENTS = {cls.__name__: cls for cls in (RobotPlant, ReducedPlant, IdealPlant, ReferenceTrajectory,
                                             KinematicController, AdaptiveFuzzyController)}
-
-
-def output_names(cls) -> list[str]:
-    return [v.name for v in cls.variables if v.causality == OUTPUT]
-
-
-def is_finite_output(value) -> bool:
-    return isinstance(value, (bool, str)) or math.isfinite(value)

@@ -75,13 +75,14 @@ class ComponentSlave(Fmi2Slave):
     @staticmethod
     def _fmi_variable(core, variable):
         name, cast = variable.name, _CASTS[variable.type_name]
-        setter = None
-        if variable.causality != OUTPUT:
-            def setter(value, name=name, cast=cast):
-                core.set(name, cast(value))
+
+        def setter(value, name=name, cast=cast):
+            core.set(name, cast(value))
+
         return _TYPES[variable.type_name](
             name, causality=_CAUSALITY[variable.causality], variability=_variability(variable),
-            description=variable.description, getter=lambda name=name: getattr(core, name), setter=setter)
+            description=variable.description, getter=lambda name=name: getattr(core, name),
+            setter=None if variable.causality == OUTPUT else setter)
 
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self.start_time = start_time
