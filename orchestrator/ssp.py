@@ -143,7 +143,7 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
                       stop_time: float | None = None) -> Scenario:
     """A Scenario running the SSP archive at ``path`` (extracted into ``extract_root``)."""
     path = Path(path)
-    with open_archive(path, "SystemStructure.ssd", "SSP") as archive:
+    with open_archive(path, "SystemStructure.ssd", "SSP archive") as archive:
         root = etree.fromstring(archive.read("SystemStructure.ssd"))
     try:
         ssd = read_ssd(str(path), validate=True)
