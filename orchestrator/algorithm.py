@@ -118,15 +118,20 @@ def make_slots(system: System) -> list[Slot]:
     return [slots[name] for name in system.scenario.order]
 
 
-class GaussSeidel:
+class _Algorithm:
+    def __init__(self, slots):
+        self.slots = slots
+
+    def read_all(self, t: float) -> None:
+        for slot in self.slots:
+            slot.read_outputs(t)
+
+
+class GaussSeidel(_Algorithm):
     """Each instance reads its sources right before its own step (interfaces.md order)."""
 
-    def __init__(self, slots):
-        self.slots = slots
-
     def exchange_and_exit_initialization(self, t0):
-        for slot in self.slots:
-            slot.read_outputs(t0)
+        self.read_all(t0)
         for slot in self.slots:
             slot.write_inputs(t0)
             slot.check(slot.exit_initialization(slot.component), "fmi2ExitInitializationMode", t0)
@@ -139,29 +144,23 @@ class GaussSeidel:
             slot.read_outputs(t + h)
 
 
-class Jacobi:
+class Jacobi(_Algorithm):
     """All instances read the outputs of the previous communication point, then all step."""
 
-    def __init__(self, slots):
-        self.slots = slots
-
     def exchange_and_exit_initialization(self, t0):
-        for slot in self.slots:
-            slot.read_outputs(t0)
+        self.read_all(t0)
         for slot in self.slots:
             slot.write_inputs(t0)
         for slot in self.slots:
             slot.check(slot.exit_initialization(slot.component), "fmi2ExitInitializationMode", t0)
-        for slot in self.slots:
-            slot.read_outputs(t0)
+        self.read_all(t0)
 
     def step(self, t: float, h: float, watchdog=None) -> None:
         for slot in self.slots:
             slot.write_inputs(t)
         for slot in self.slots:
             slot.step(t, h, watchdog)
-        for slot in self.slots:
-            slot.read_outputs(t + h)
+        self.read_all(t + h)
 
 
 ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}

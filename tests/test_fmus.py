@@ -68,24 +68,21 @@ def test_state_round_trip_is_bit_exact(fmu_dir, model, tmp_path):
     inst.initialized = True
     outputs = [o.variable.valueReference for o in inst.model_description.outputs]
     h = 1e-3
-    for k in range(200):
-        for name, value in DRIVES[model].items():
-            inst.set_value(name, value * (1 + 0.001 * k))
-        inst.call("doStep", k * h, h)
+
+    def drive(steps):
+        rows = []
+        for k in steps:
+            for name, value in DRIVES[model].items():
+                inst.set_value(name, value * (1 + 0.001 * k))
+            inst.call("doStep", k * h, h)
+            rows.append(inst.call("getReal", outputs))
+        return rows
+
+    drive(range(200))
     state = inst.call("getFMUstate")
-    first = []
-    for k in range(200, 300):
-        for name, value in DRIVES[model].items():
-            inst.set_value(name, value * (1 + 0.001 * k))
-        inst.call("doStep", k * h, h)
-        first.append(inst.call("getReal", outputs))
+    first = drive(range(200, 300))
     inst.call("setFMUstate", state)
-    second = []
-    for k in range(200, 300):
-        for name, value in DRIVES[model].items():
-            inst.set_value(name, value * (1 + 0.001 * k))
-        inst.call("doStep", k * h, h)
-        second.append(inst.call("getReal", outputs))
+    second = drive(range(200, 300))
     inst.call("freeFMUstate", state)
     inst.close()
     assert first == second

@@ -165,6 +165,16 @@ class _PlantBase(Component):
             state = self._integrator.step(f, state, sub)
         return state
 
+    def _publish_wheels(self, slip_long, slip_lat, normal_force, force_long, force_lat) -> None:
+        """Per-wheel outputs from 4-tuples in wheel order (1 FL, 2 FR, 3 RL, 4 RR)."""
+        for i in range(4):
+            k = i + 1
+            setattr(self, f"slip_long_{k}", slip_long[i])
+            setattr(self, f"slip_lat_{k}", slip_lat[i])
+            setattr(self, f"normal_force_{k}", normal_force[i])
+            setattr(self, f"force_long_{k}", force_long[i])
+            setattr(self, f"force_lat_{k}", force_lat[i])
+
     def _publish_common(self, x, y, phi, v_x, v_y, om, spin_left, spin_right, th_left, th_right):
         p = self.params
         self.x, self.y, self.phi = x, y, phi
@@ -193,13 +203,7 @@ class RobotPlant(_PlantBase):
         self._publish_common(*X)
         c = self._model.contact(X[3], X[4], X[5], X[6], X[7])
         self.a_x, self.a_y = c.a_x, c.a_y
-        for i in range(4):
-            k = i + 1
-            setattr(self, f"slip_long_{k}", c.slip_long[i])
-            setattr(self, f"slip_lat_{k}", c.slip_lat[i])
-            setattr(self, f"normal_force_{k}", c.normal_force[i])
-            setattr(self, f"force_long_{k}", c.force_long[i])
-            setattr(self, f"force_lat_{k}", c.force_lat[i])
+        self._publish_wheels(c.slip_long, c.slip_lat, c.normal_force, c.force_long, c.force_lat)
 
 
 class ReducedPlant(_PlantBase):
@@ -217,14 +221,9 @@ class ReducedPlant(_PlantBase):
         slip_l, slip_r, t_l, t_r, ax, ay = self._model.side_terms(v, om, spin_left, spin_right)
         self.a_x, self.a_y = ax, ay
         n_left, n_right = self._model.normal_forces(ax, ay)
-        r = self.params.wheel_radius
-        for k, slip, load, torque in ((1, slip_l, n_left, t_l), (2, slip_r, n_right, t_r),
-                                      (3, slip_l, n_left, t_l), (4, slip_r, n_right, t_r)):
-            setattr(self, f"slip_long_{k}", slip)
-            setattr(self, f"slip_lat_{k}", 0.0)
-            setattr(self, f"normal_force_{k}", load)
-            setattr(self, f"force_long_{k}", torque / (2.0 * r))
-            setattr(self, f"force_lat_{k}", 0.0)
+        f_left, f_right = (t / (2.0 * self.params.wheel_radius) for t in (t_l, t_r))
+        self._publish_wheels((slip_l, slip_r) * 2, (0.0,) * 4, (n_left, n_right) * 2, (f_left, f_right) * 2,
+                             (0.0,) * 4)
 
 
 class IdealPlant(_PlantBase):
@@ -242,13 +241,10 @@ class IdealPlant(_PlantBase):
         self.a_x, self.a_y = d[3], v * om
         p = self.params
         rr_left, rr_right = self._model.rolling_torques(spin_left, spin_right)
-        for k, torque, rr in ((1, torque_left, rr_left), (2, torque_right, rr_right),
-                              (3, torque_left, rr_left), (4, torque_right, rr_right)):
-            setattr(self, f"slip_long_{k}", 0.0)
-            setattr(self, f"slip_lat_{k}", 0.0)
-            setattr(self, f"normal_force_{k}", p.mass * p.gravity / 4.0)
-            setattr(self, f"force_long_{k}", (torque - rr) / (2.0 * p.wheel_radius))
-            setattr(self, f"force_lat_{k}", 0.0)
+        f_left, f_right = ((t - rr) / (2.0 * p.wheel_radius) for t, rr in ((torque_left, rr_left),
+                                                                          (torque_right, rr_right)))
+        self._publish_wheels((0.0,) * 4, (0.0,) * 4, (p.mass * p.gravity / 4.0,) * 4, (f_left, f_right) * 2,
+                             (0.0,) * 4)
 
 
 # ----------------------------------------------------------------------- trajectory
