@@ -12,6 +12,7 @@ import contextlib
 import hashlib
 import io
 import shutil
+import subprocess
 import tempfile
 import zipfile
 from importlib import metadata
@@ -22,6 +23,8 @@ from xml.etree import ElementTree as ET
 # folder (with a partial copy of pythonfmu, without its binaries) first on sys.path, and a
 # later first import of pythonfmu would pick that copy and build FMUs without binaries.
 from pythonfmu.builder import FmuBuilder
+
+import fmpy
 
 import fuzzyslip_models
 from fuzzyslip_models.components import COMPONENTS
@@ -60,7 +63,7 @@ UNITS = {
 def source_digest() -> str:
     """Hash of everything an FMU is made of: the math core, this builder, pythonfmu's version."""
     digest = hashlib.sha256()
-    native = [NATIVE_SOURCE, Path(__file__).with_name("native_build.py")]
+    native = [NATIVE_SOURCE, SHIM_SOURCE, Path(__file__).with_name("native_build.py")]
     for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)] + [p for p in native if p.exists()]:
         digest.update(path.relative_to(path.parents[1]).as_posix().encode())
         digest.update(path.read_bytes())
@@ -105,14 +108,42 @@ def component_units(model: str) -> dict:
     return {v.name: v.unit for v in COMPONENTS[model].variables}
 
 
-def rewrite_model_description(fmu: Path, units: dict) -> None:
-    """Complete the modelDescription.xml inside a pythonfmu-built ``fmu`` in place."""
+SHIM_SOURCE = Path(__file__).resolve().parents[1] / "fmus" / "shim" / "status_shim.c"
+SHIM_INNER_NAME = "pythonfmu_export.so"
+
+
+def build_status_shim(folder: Path) -> Path | None:
+    """Compile the status shim (fmus/shim/status_shim.c), or None without a C compiler."""
+    from .native_host import fmi_headers
+
+    compiler = shutil.which("gcc") or shutil.which("cc")
+    if compiler is None or not SHIM_SOURCE.exists():
+        return None
+    library = folder / "status_shim.so"
+    proc = subprocess.run([compiler, "-O2", "-Wall", "-shared", "-fPIC", "-I", str(fmi_headers()), str(SHIM_SOURCE),
+                           "-ldl", "-o", str(library)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FuzzyslipError(f"{SHIM_SOURCE}: gcc failed: {proc.stderr.strip().splitlines()[-1]}")
+    return library
+
+
+def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) -> None:
+    """Complete the modelDescription.xml inside a pythonfmu-built ``fmu`` in place.
+
+    With ``shim``, the platform library becomes the status shim and pythonfmu's library
+    moves beside it as ``pythonfmu_export.so`` (docs/fmus.md).
+    """
     buffer = io.BytesIO()
+    platform_dir = f"binaries/{fmpy.platform}/"
     with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as target:
         for item in source.infolist():
             data = source.read(item.filename)
             if item.filename == "modelDescription.xml":
                 data = complete_model_description(data, units)
+            elif shim is not None and item.filename.startswith(platform_dir) and item.filename.endswith(
+                    fmpy.sharedLibraryExtension):
+                target.writestr(platform_dir + SHIM_INNER_NAME, data)
+                data = shim.read_bytes()
             target.writestr(item, data)
     fmu.write_bytes(buffer.getvalue())
 
@@ -128,7 +159,7 @@ def build_fmu(model: str, out_dir: Path, digest: str) -> Path:
         with contextlib.redirect_stdout(io.StringIO()):
             built = FmuBuilder.build_FMU(SLAVE_DIR / f"{model}.py", dest=tmp / "out", project_files=[core],
                                          canGetAndSetFMUstate=True, needsExecutionTool=True)
-        rewrite_model_description(Path(built), component_units(model))
+        rewrite_model_description(Path(built), component_units(model), build_status_shim(tmp))
         out_dir.mkdir(parents=True, exist_ok=True)
         partial = target.with_suffix(".fmu.partial")
         shutil.copyfile(built, partial)

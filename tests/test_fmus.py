@@ -100,8 +100,8 @@ def test_invalid_parameters_fail_initialization_naming_the_parameter(fmu_dir, mo
     with pytest.raises(FuzzyslipError) as info:
         inst.call("enterInitializationMode", time=0.0)
     message = str(info.value)
-    assert f"parameter '{parameter}'" in message and "fmi2EnterInitializationMode" in message
-    assert "\n" not in message
+    assert f"parameter '{parameter}'" in message and "fmi2EnterInitializationMode returned error" in message
+    assert "\n" not in message and not inst.fatal
     inst.close()
 
 
