@@ -56,6 +56,15 @@ def _log(env, instance_name, status, category, message):
         queue.append((int(status), readable_log_message(text)))
 
 
+def _logger_proxy():
+    """fmpy's native printf-formatting logger proxy, or None where its library is missing."""
+    try:
+        from fmpy.logging import addLoggerProxy
+    except (ImportError, OSError, AttributeError):
+        return None
+    return addLoggerProxy
+
+
 def _callbacks() -> fmi2CallbackFunctions:
     global _CALLBACKS
     if _CALLBACKS is None:
@@ -63,11 +72,9 @@ def _callbacks() -> fmi2CallbackFunctions:
         callbacks.logger = fmi2CallbackLoggerTYPE(_log)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(callbacks))
-        except (ImportError, OSError, AttributeError):
-            pass  # messages with printf arguments then arrive unformatted
+        proxy = _logger_proxy()
+        if proxy is not None:  # without it, messages with printf arguments arrive unformatted
+            proxy(byref(callbacks))
         _CALLBACKS = callbacks
     return _CALLBACKS
 
