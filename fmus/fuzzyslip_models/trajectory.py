@@ -22,16 +22,29 @@ _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(16)
 KNOT_SPACING = 0.05
 
 
+# Each function takes a float (a sample: math, cheap) or an array (quadrature nodes: numpy).
 def blend(s):
     """b(s) = (1 - cos(pi s)) / 2 with s clipped to [0, 1]."""
-    s = np.clip(s, 0.0, 1.0)
-    return (1.0 - np.cos(np.pi * s)) / 2.0
+    if isinstance(s, float):
+        return (1.0 - math.cos(math.pi * min(max(s, 0.0), 1.0))) / 2.0
+    return (1.0 - np.cos(np.pi * np.minimum(np.maximum(s, 0.0), 1.0))) / 2.0
 
 
 def blend_integral(s):
     """B(s) = integral of b from 0 to s, s clipped to [0, 1]."""
-    s = np.clip(s, 0.0, 1.0)
+    if isinstance(s, float):
+        s = min(max(s, 0.0), 1.0)
+        return (s - math.sin(math.pi * s) / math.pi) / 2.0
+    s = np.minimum(np.maximum(s, 0.0), 1.0)
     return (s - np.sin(np.pi * s) / np.pi) / 2.0
+
+
+def _positive_part(x):
+    return max(x, 0.0) if isinstance(x, float) else np.maximum(x, 0.0)
+
+
+def _zero_like(t):
+    return 0.0 if isinstance(t, float) else np.zeros_like(t)
 
 
 @dataclass(frozen=True)
@@ -44,11 +57,12 @@ class SpeedProfile:
     t_brake: float
 
     def __call__(self, t):
-        t = np.asarray(t, dtype=float)
-        up = blend(t / self.t_accel) if self.t_accel > 0 else np.ones_like(t)
-        down = blend((t - self.t_brake_start) / self.t_brake) if self.t_brake > 0 else (
-            t >= self.t_brake_start).astype(float)
-        return self.speed * (up - down)
+        up = blend(t / self.t_accel) if self.t_accel > 0 else 1.0
+        if self.t_brake > 0:
+            down = blend((t - self.t_brake_start) / self.t_brake)
+        else:
+            down = float(t >= self.t_brake_start) if isinstance(t, float) else (t >= self.t_brake_start) * 1.0
+        return self.speed * (up - down) + _zero_like(t)
 
 
 @dataclass(frozen=True)
@@ -67,10 +81,8 @@ class YawSegment:
 
     def angle_at(self, t):
         """Integral of ``rate_at`` from -inf to t (closed form)."""
-        up = self.ramp * blend_integral((t - self.start) / self.ramp) + np.clip(
-            t - self.start - self.ramp, 0.0, None)
-        down = self.ramp * blend_integral((t - (self.end - self.ramp)) / self.ramp) + np.clip(
-            t - self.end, 0.0, None)
+        up = self.ramp * blend_integral((t - self.start) / self.ramp) + _positive_part(t - self.start - self.ramp)
+        down = self.ramp * blend_integral((t - (self.end - self.ramp)) / self.ramp) + _positive_part(t - self.end)
         return self.rate * (up - down)
 
 
@@ -93,14 +105,16 @@ class VelocityProfilePath:
         self._knots_xy = [(x0, y0)]
 
     def v(self, t):
-        return self.speed(t)
+        """Speed at ``t`` (a float or an array of times)."""
+        return self.speed(t if isinstance(t, float) else np.asarray(t, dtype=float))
 
     def omega(self, t):
-        return sum((seg.rate_at(t) for seg in self.segments), np.zeros_like(np.asarray(t, float)))
+        t = t if isinstance(t, float) else np.asarray(t, dtype=float)
+        return sum((seg.rate_at(t) for seg in self.segments), _zero_like(t))
 
     def phi(self, t):
-        return self.phi0 + sum((seg.angle_at(t) for seg in self.segments),
-                               np.zeros_like(np.asarray(t, float)))
+        t = t if isinstance(t, float) else np.asarray(t, dtype=float)
+        return self.phi0 + sum((seg.angle_at(t) for seg in self.segments), _zero_like(t))
 
     def _xy_increment(self, a: float, b: float) -> tuple[float, float]:
         tau = 0.5 * (b - a) * _GL_NODES + 0.5 * (a + b)
@@ -130,8 +144,9 @@ class VelocityProfilePath:
 
     def sample(self, t: float) -> tuple[float, float, float, float, float]:
         """(x_d, y_d, phi_d, v_d, omega_d) at t."""
+        t = float(t)
         x, y = self.position(t)
-        return x, y, float(self.phi(t)), float(self.v(t)), float(self.omega(t))
+        return x, y, self.phi(t), self.v(t), self.omega(t)
 
 
 class SampledPath:
