@@ -1,4 +1,4 @@
-"""``fuzzyslip build``: package the five components as FMI 2.0 co-simulation FMUs.
+"""``fuzzyslip build``: package the components as FMI 2.0 co-simulation FMUs.
 
 pythonfmu builds each FMU from a four-line slave script and embeds the math core
 (``fuzzyslip_models``) in ``resources/``. pythonfmu 0.7 leaves the modelDescription

@@ -110,7 +110,7 @@ def exchange_and_call(order, algorithm: str, call) -> None:
 def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResult:
     """Run ``scenario`` on the math core and return every output at every logged point.
 
-    ``registry`` maps model names to component classes (default: our five components);
+    ``registry`` maps model names to component classes (default: our components);
     tests use it to swap in a reference implementation under the same name.
     """
     components = _make_components(scenario, COMPONENTS if registry is None else registry)
