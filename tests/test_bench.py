@@ -1,0 +1,19 @@
+"""The benchmark script runs and reports every key (no timing is asserted)."""
+import json
+
+from conftest import SCENARIOS, run_cli
+
+
+def test_bench_reports_every_key(tmp_path, fmu_dir):
+    short = tmp_path / "short.toml"
+    short.write_text((SCENARIOS / "paper_case1.toml").read_text().replace("stop_time = 23.0", "stop_time = 1.0")
+                     .replace("time = 12.0", "time = 0.5"))
+    proc = run_cli("bench", "--scenario", short, "--repeats", "1", "--no-reference", "--fmu-dir", fmu_dir, "--json",
+                   timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    for key in ("rtf_full_logging", "ratio_fmi_vs_inprocess", "ratio_logging_on_vs_off",
+                "ratio_simulate_ssp_vs_master", "plant_pose_error_m", "master_us_per_fmu_step"):
+        assert key in result
+    assert result["plant_pose_error_m"] is None  # --no-reference
+    assert all(result[k] > 0 for k in ("rtf_full_logging", "ratio_fmi_vs_inprocess", "ratio_simulate_ssp_vs_master"))
