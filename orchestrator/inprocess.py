@@ -11,13 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER, ParameterError
+from fuzzyslip_models.component import INPUT, OUTPUT, ParameterError
 from fuzzyslip_models.components import COMPONENTS
 
 from .errors import FuzzyslipError, close_match_hint
 from .manipulators import EventManipulator
 from .metrics import indices_from_signals
-from .scenario import Scenario
+from .scenario import Scenario, check_event_target, check_start_value
 
 
 @dataclass
@@ -28,20 +28,6 @@ class RunResult:
     times: np.ndarray
     signals: dict
     indices: dict | None
-
-
-def coerce_start(variable, value, where: str):
-    """Convert a scenario start value to the variable's FMI type or explain the mismatch."""
-    kind = variable.type_name
-    if kind == "Real" and isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
-    if kind == "Integer" and isinstance(value, int) and not isinstance(value, bool):
-        return value
-    if kind == "Boolean" and isinstance(value, bool):
-        return value
-    if kind == "String" and isinstance(value, str):
-        return value
-    raise FuzzyslipError(f"{where}: {variable.name} is {kind}, got {value!r}")
 
 
 def _make_components(scenario: Scenario, registry: dict) -> dict:
@@ -61,10 +47,8 @@ def _make_components(scenario: Scenario, registry: dict) -> dict:
             if var not in declared:
                 raise FuzzyslipError(f"{where}: {spec.model} has no variable '{var}'"
                                      f"{close_match_hint(var, declared)}")
-            if declared[var].causality not in (PARAMETER, INPUT):
-                raise FuzzyslipError(f"{where}: '{var}' is an {declared[var].causality}; only parameters "
-                                     f"and inputs take start values")
-            component.set(var, coerce_start(declared[var], value, where))
+            v = declared[var]
+            component.set(var, check_start_value(var, v.type_name, v.causality, value, where))
         components[name] = component
     return components
 
@@ -161,9 +145,7 @@ def _check_event_targets(scenario: Scenario, components: dict) -> None:
             raise FuzzyslipError(f"{scenario.source}: event at t = {event.time} targets unknown variable "
                                  f"'{target}'{close_match_hint(event.variable, declared)}")
         v = declared[event.variable]
-        if v.type_name != "Real" or not (v.causality == INPUT or (v.causality == PARAMETER and v.tunable)):
-            raise FuzzyslipError(f"{scenario.source}: event at t = {event.time} targets '{target}', which is "
-                                 f"not a Real input or tunable parameter")
+        check_event_target(event, v.type_name, v.causality, v.tunable, scenario.source)
 
 
 def scenario_indices(scenario: Scenario, times, signals: dict) -> dict | None:

@@ -173,6 +173,26 @@ class _Table:
         return value
 
 
+def check_start_value(name: str, kind: str, causality: str, value, where: str):
+    """``value`` as a start value of variable ``name`` (FMI type ``kind``), or why it cannot be one."""
+    if causality not in ("parameter", "input"):
+        raise FuzzyslipError(f"{where}: '{name}' is an {causality}; only parameters and inputs take start values")
+    integer = isinstance(value, int) and not isinstance(value, bool)
+    if kind == "Real" and (integer or isinstance(value, float)):
+        return float(value)
+    if (kind in ("Integer", "Enumeration") and integer) or (kind == "Boolean" and isinstance(value, bool)) \
+            or (kind == "String" and isinstance(value, str)):
+        return value
+    raise FuzzyslipError(f"{where}: {name} is {kind}, got {value!r}")
+
+
+def check_event_target(event: Event, kind: str, causality: str, tunable: bool, where) -> None:
+    """Events write Real inputs and tunable Real parameters only."""
+    if kind != "Real" or not (causality == "input" or (causality == "parameter" and tunable)):
+        raise FuzzyslipError(f"{where}: event at t = {event.time} targets '{event.instance}.{event.variable}', "
+                             f"which is not a Real input or tunable parameter")
+
+
 def check_single_driver(connections, where: str) -> None:
     """Every input is driven by at most one connection."""
     driven = {}

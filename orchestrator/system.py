@@ -13,7 +13,7 @@ from .build import DEFAULT_FMU_DIR, MODEL_NAMES, build_fmus
 from .contract import require_plant
 from .errors import FuzzyslipError, close_match_hint
 from .fmu import FmuInstance
-from .scenario import Scenario
+from .scenario import Scenario, check_event_target, check_start_value
 
 
 @dataclass
@@ -65,18 +65,6 @@ def resolve_fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, repor
     return paths
 
 
-def _check_start_value(instance: FmuInstance, variable, value, where: str):
-    if variable.causality not in ("parameter", "input"):
-        raise FuzzyslipError(f"{where}: '{variable.name}' is an {variable.causality}; only parameters and inputs "
-                             f"take start values")
-    kind = variable.type
-    ok = ((kind == "Real" and isinstance(value, (int, float)) and not isinstance(value, bool))
-          or (kind in ("Integer", "Enumeration") and isinstance(value, int) and not isinstance(value, bool))
-          or (kind == "Boolean" and isinstance(value, bool)) or (kind == "String" and isinstance(value, str)))
-    if not ok:
-        raise FuzzyslipError(f"{where}: {variable.name} is {kind}, got {value!r}")
-
-
 def _unit(variable) -> str:
     return variable.declaredType.unit if variable.unit is None and variable.declaredType is not None \
         else (variable.unit or "")
@@ -111,8 +99,7 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
                 if not offered(name, var, "start value"):
                     continue
                 variable = instances[name].variable(var, where)
-                _check_start_value(instances[name], variable, value, where)
-                checked.append((var, value))
+                checked.append((var, check_start_value(var, variable.type, variable.causality, value, where)))
             start_values[name] = checked
         links = []
         for c in scenario.connections:
@@ -139,10 +126,7 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
             events.append(event)
             where = f"{scenario.source}: event at t = {event.time}"
             v = instances[event.instance].variable(event.variable, where)
-            if v.type != "Real" or not (v.causality == "input" or (v.causality == "parameter"
-                                                                    and v.variability == "tunable")):
-                raise FuzzyslipError(f"{where} targets '{event.instance}.{event.variable}', which is not a Real "
-                                     f"input or tunable parameter")
+            check_event_target(event, v.type, v.causality, v.variability == "tunable", scenario.source)
         for note in notes:
             if report:
                 report(note)
