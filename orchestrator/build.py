@@ -71,6 +71,15 @@ def source_digest() -> str:
     return digest.hexdigest()
 
 
+def unit_definitions(units) -> ET.Element:
+    """``<UnitDefinitions>`` for the named units, with their SI base-unit exponents."""
+    definitions = ET.Element("UnitDefinitions")
+    for unit in sorted(units):
+        ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit",
+                      {k: str(e) for k, e in UNITS[unit].items()})
+    return definitions
+
+
 def complete_model_description(xml: bytes, units: dict) -> bytes:
     """Add units (``units``: variable name -> unit), unit definitions and initial unknowns."""
     root = ET.fromstring(xml)
@@ -85,10 +94,7 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
             real.set("unit", unit)
             if unit not in used_units:
                 used_units.append(unit)
-    definitions = ET.Element("UnitDefinitions")
-    for unit in sorted(used_units):
-        ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit",
-                      {k: str(v) for k, v in UNITS[unit].items()})
+    definitions = unit_definitions(used_units)
     children = list(root)
     position = next(i for i, child in enumerate(children)
                     if child.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables"))

@@ -193,7 +193,11 @@ def _records(path: Path):
 
 
 def read_log(path: Path | str, instances=None) -> LogData:
-    """Read an MCAP log written by :class:`McapLogger` (only ``instances``, if given)."""
+    """Read an MCAP log written by :class:`McapLogger`.
+
+    ``instances``: the instances whose messages to decode (default all), or a callable
+    choosing them from the metadata, which the logger writes before any message.
+    """
     path = Path(path)
     if not path.exists():
         raise FuzzyslipError(f"{path}: log file not found")
@@ -201,7 +205,7 @@ def read_log(path: Path | str, instances=None) -> LogData:
     meta, schemas, channels = {}, {}, {}
     columns: dict = {}
     times: dict = {}
-    wanted = None if instances is None else set(instances)
+    wanted = None if instances is None or callable(instances) else set(instances)
     for record in records:
         if isinstance(record, Metadata):
             meta[record.name] = dict(record.metadata)
@@ -210,6 +214,8 @@ def read_log(path: Path | str, instances=None) -> LogData:
         elif isinstance(record, Channel):
             channels[record.id] = record
         elif isinstance(record, Message):
+            if callable(instances) and wanted is None:
+                wanted = set(instances(meta))
             channel = channels[record.channel_id]
             if not schemas[channel.schema_id].name.startswith("fuzzyslip."):
                 continue
@@ -232,12 +238,15 @@ def indices_from_log(path: Path | str) -> dict:
     """The quality indices computed from the log alone (same shape as ``run --json``)."""
     from .metrics import indices_from_signals
 
-    meta_only = read_log_metadata(path)
-    scenario = meta_only["fuzzyslip.scenario"]
+    def metric_instances(meta):
+        roles = json.loads(meta["fuzzyslip.scenario"]["roles"])
+        return [roles[role] for role in ("plant", "trajectory") if role in roles]
+
+    data = read_log(path, metric_instances)
+    scenario = data.metadata["fuzzyslip.scenario"]
     roles = json.loads(scenario["roles"])
     if "plant" not in roles or "trajectory" not in roles:
         raise FuzzyslipError(f"{path}: the logged system has no plant and trajectory roles; no quality indices")
-    data = read_log(path, [roles["plant"], roles["trajectory"]])
     plant, trajectory = roles["plant"], roles["trajectory"]
     if plant not in data.times or trajectory not in data.times:
         raise FuzzyslipError(f"{path}: the log holds no messages of '{plant}' or '{trajectory}'")

@@ -54,7 +54,7 @@ def generate_header(guid: str) -> str:
 
 
 def model_description(guid: str) -> bytes:
-    from .build import UNITS
+    from .build import unit_definitions
 
     root = ET.Element("fmiModelDescription", fmiVersion="2.0", modelName=NATIVE_MODEL, guid=guid,
                       description=DESCRIPTION, generationTool="fuzzyslip native_build",
@@ -63,11 +63,7 @@ def model_description(guid: str) -> bytes:
                   canHandleVariableCommunicationStepSize="true", canGetAndSetFMUstate="true",
                   canSerializeFMUstate="false", canNotUseMemoryManagementFunctions="true")
     variables = RobotPlant.variables
-    units = sorted({v.unit for v in variables if v.type_name == "Real" and v.unit})
-    definitions = ET.SubElement(root, "UnitDefinitions")
-    for unit in units:
-        ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit",
-                      {k: str(e) for k, e in UNITS[unit].items()})
+    root.append(unit_definitions({v.unit for v in variables if v.type_name == "Real" and v.unit}))
     ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="23.0", stepSize="0.001")
     model_variables = ET.SubElement(root, "ModelVariables")
     outputs = []
