@@ -27,6 +27,39 @@ def check_finite(values, names, instance: str, time: float) -> None:
                                  f"stops here (the log holds every step before)")
 
 
+def raise_status(instance, status: int, function: str, time) -> None:
+    """The error for a status worse than warning (and no further calls after fmi2Fatal)."""
+    label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
+    if label == "fatal":
+        instance.fatal = True
+    raise instance.failure(function, label, time)
+
+
+class OutputReader:
+    """Reads a fixed set of Real outputs of one instance with one fmi2GetReal into a buffer.
+
+    Used for the connected outputs of every instance at every step and for the observed
+    outputs at every logged step; the status and the finiteness of the values are checked.
+    """
+
+    def __init__(self, instance, names, vrs):
+        self.instance, self.names, self.count = instance, list(names), len(vrs)
+        self.vrs = (fmi2ValueReference * self.count)(*vrs)
+        self.buf = (fmi2Real * self.count)()
+        self.get_real = instance.slave._functions["fmi2GetReal"]
+        self.component = instance.slave.component
+
+    # Runs for every instance at every step: the status is compared inline and the raw
+    # ctypes function (argtypes set by fmpy) is called directly.
+    def read(self, time):
+        if self.count:
+            status = self.get_real(self.component, self.vrs, self.count, self.buf)
+            if status > _WARNING:
+                raise_status(self.instance, status, "fmi2GetReal", time)
+            check_finite(self.buf, self.names, self.instance.name, time)
+        return self.buf
+
+
 class Slot:
     """One instance in the stepping order with its resolved buffers."""
 
@@ -35,15 +68,14 @@ class Slot:
         self.name = instance.name
         functions = instance.slave._functions
         self.component = instance.slave.component
-        self.get_real = functions["fmi2GetReal"]
         self.set_real = functions["fmi2SetReal"]
         self.do_step = functions["fmi2DoStep"]
         self.exit_initialization = functions["fmi2ExitInitializationMode"]
-        # Real outputs read for connections: filled by read_outputs()
+        # Real outputs read for connections (reader.buf holds them after read_outputs())
         self.out_vrs: list[int] = []
         self.out_names: list[str] = []
-        self.out_buf = None
         self.out_index: dict[int, int] = {}
+        self.reader = None
         # Real inputs: one SetReal per exchange
         self.in_vrs: list[int] = []
         self.in_buf = None
@@ -52,34 +84,26 @@ class Slot:
         self.other_links: list = []               # non-Real links: (Link)
 
     def finish(self) -> None:
-        self.n_out, self.n_in = len(self.out_vrs), len(self.in_vrs)
-        self.out_vr_array = (fmi2ValueReference * self.n_out)(*self.out_vrs)
-        self.out_buf = (fmi2Real * self.n_out)()
+        self.reader = OutputReader(self.instance, self.out_names, self.out_vrs)
+        self.n_in = len(self.in_vrs)
         self.in_vr_array = (fmi2ValueReference * self.n_in)(*self.in_vrs)
         self.in_buf = (fmi2Real * self.n_in)()
 
     def check(self, status: int, function: str, time) -> None:
         if status > _WARNING:
-            label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
-            if label == "fatal":
-                self.instance.fatal = True
-            raise self.instance.failure(function, label, time)
+            raise_status(self.instance, status, function, time)
 
-    # The three calls below run for every instance at every step: statuses are compared
-    # inline and the raw ctypes functions (argtypes set by fmpy) take Python floats.
+    # The calls below run for every instance at every step: statuses are compared inline
+    # and the raw ctypes functions (argtypes set by fmpy) take Python floats.
     def read_outputs(self, time) -> None:
-        if self.n_out:
-            status = self.get_real(self.component, self.out_vr_array, self.n_out, self.out_buf)
-            if status > _WARNING:
-                self.check(status, "fmi2GetReal", time)
-            check_finite(self.out_buf, self.out_names, self.name, time)
+        self.reader.read(time)
 
     def write_inputs(self, time) -> None:
         buf = self.in_buf
         for source, src_index, dst_index in self.copy_plan:
-            buf[dst_index] = source.out_buf[src_index]
+            buf[dst_index] = source.reader.buf[src_index]
         for source, src_index, dst_index, factor, offset in self.transformed_plan:
-            buf[dst_index] = factor * source.out_buf[src_index] + offset
+            buf[dst_index] = factor * source.reader.buf[src_index] + offset
         if self.n_in:
             status = self.set_real(self.component, self.in_vr_array, self.n_in, buf)
             if status > _WARNING:
@@ -166,8 +190,8 @@ class Jacobi(_Algorithm):
 ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
 
 
-def read_all_outputs_plan(system: System, selected=None) -> dict:
-    """Per instance: (names, vr array, buffer) of the Real outputs to observe.
+def observed_outputs(system: System, selected=None) -> dict:
+    """Per instance: the Real output variables to observe (fmpy ScalarVariables).
 
     ``selected(instance, variable) -> bool`` filters them (default: all); instances left
     with none are not observed.
@@ -176,8 +200,6 @@ def read_all_outputs_plan(system: System, selected=None) -> dict:
     for name, instance in system.instances.items():
         outs = [v for v in instance.model_description.modelVariables if v.causality == "output" and v.type == "Real"
                 and (selected is None or selected(name, v.name))]
-        if not outs:
-            continue
-        plan[name] = ([v.name for v in outs], (fmi2ValueReference * len(outs))(*[v.valueReference for v in outs]),
-                      (fmi2Real * len(outs))())
+        if outs:
+            plan[name] = outs
     return plan

@@ -19,7 +19,7 @@ import time as wallclock
 from dataclasses import dataclass
 from pathlib import Path
 
-from .algorithm import ALGORITHMS, check_finite, make_slots, read_all_outputs_plan
+from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
 from .build import DEFAULT_FMU_DIR
 from .errors import FuzzyslipError
 from .manipulators import EventManipulator
@@ -171,7 +171,7 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
     scenario = system.scenario
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     roles = {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)}
-    observed = read_all_outputs_plan(system, logging_selection(scenario, roles))
+    observed = observed_outputs(system, logging_selection(scenario, roles))
     fmus = {name: {"path": str(inst.path), "guid": inst.model_description.guid,
                    "modelName": inst.model_description.modelName,
                    "generationTool": inst.model_description.generationTool or ""}
@@ -179,8 +179,8 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
     if log_path is None:
         logger, observed = NullLogger(), {}
     else:
-        logger = McapLogger(log_path, {name: plan[0] for name, plan in observed.items()}, roles, scenario, fmus,
-                            argv, system.notes)
+        logger = McapLogger(log_path, {name: [v.name for v in outs] for name, outs in observed.items()}, roles,
+                            scenario, fmus, argv, system.notes)
     instances = system.instances
     k = 0
     status, message = "failed", ""
@@ -192,68 +192,63 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
 
     watchdog = StepWatchdog(scenario.step_timeout, expire)
     watchdog.start()
-    guard = InterruptGuard().__enter__()
-    try:
-        for inst in instances.values():
-            inst.instantiate()
-        for name, inst in instances.items():
-            inst.call("setupExperiment", None, t0, scenario.stop_time, time=t0)
-            for var, value in system.start_values[name]:
-                inst.set_value(var, value, time=t0)
-        for inst in instances.values():
-            inst.call("enterInitializationMode", time=t0)
-            inst.initialized = True
-        algorithm = ALGORITHMS[scenario.algorithm](make_slots(system))
-        algorithm.exchange_and_exit_initialization(t0)
+    with InterruptGuard() as guard:
+        try:
+            for inst in instances.values():
+                inst.instantiate()
+            for name, inst in instances.items():
+                inst.call("setupExperiment", None, t0, scenario.stop_time, time=t0)
+                for var, value in system.start_values[name]:
+                    inst.set_value(var, value, time=t0)
+            for inst in instances.values():
+                inst.call("enterInitializationMode", time=t0)
+                inst.initialized = True
+            algorithm = ALGORITHMS[scenario.algorithm](make_slots(system))
+            algorithm.exchange_and_exit_initialization(t0)
 
-        observers = [(name, inst.slave._functions["fmi2GetReal"], inst.slave.component, vrs, buf, len(buf), inst)
-                     for name, (names, vrs, buf) in observed.items() for inst in [instances[name]]]
+            readers = [(name, OutputReader(instances[name], [v.name for v in outs], [v.valueReference for v in outs]))
+                       for name, outs in observed.items()]
 
-        def observe(t):
-            for name, get_real, component, vrs, buf, count, inst in observers:
-                status_code = get_real(component, vrs, count, buf)
-                if status_code > 1:
-                    raise inst.failure("fmi2GetReal", str(status_code), t)
-                check_finite(buf, observed[name][0], name, t)
-                logger.observe(t, name, buf)
+            def observe(t):
+                for name, reader in readers:
+                    logger.observe(t, name, reader.read(t))
 
-        events = EventManipulator(system.events, lambda inst, var: instances[inst].get_value(var))
-        decimation = scenario.logging.decimation
-        observe(t0)
-        logger.flush()
-        last_flush = last_progress = wallclock.perf_counter()
-        for k in range(n):
-            if guard.requested:
-                raise KeyboardInterrupt
-            t = t0 + k * h
-            watchdog.arm(t)
-            for inst, var, value in events.writes_at(t):
-                instances[inst].set_value(var, value, time=t)
-            algorithm.step(t, h, watchdog)
-            if (k + 1) % decimation == 0:
-                observe(t0 + (k + 1) * h)
-            now = wallclock.perf_counter()
-            if now - last_flush >= FLUSH_INTERVAL_S:
-                logger.flush()
-                last_flush = now
-                if progress is not None and now - last_progress >= 0.2:
-                    progress(k + 1, n)
-                    last_progress = now
-        k = n
-        status = "completed"
-        if progress is not None:
-            progress(n, n)
-    except KeyboardInterrupt:
-        status, message = "interrupted", f"interrupted at t = {t0 + k * h:g}"
-        raise
-    except FuzzyslipError as exc:
-        message = str(exc)
-        raise
-    except Exception as exc:  # an unexpected failure must still finish the log
-        message = f"{type(exc).__name__}: {exc}"
-        raise
-    finally:
-        guard.__exit__()
-        watchdog.stop()
-        logger.close(status, message, k)
+            events = EventManipulator(system.events, lambda inst, var: instances[inst].get_value(var))
+            decimation = scenario.logging.decimation
+            observe(t0)
+            logger.flush()
+            last_flush = last_progress = wallclock.perf_counter()
+            for k in range(n):
+                if guard.requested:
+                    raise KeyboardInterrupt
+                t = t0 + k * h
+                watchdog.arm(t)
+                for inst, var, value in events.writes_at(t):
+                    instances[inst].set_value(var, value, time=t)
+                algorithm.step(t, h, watchdog)
+                if (k + 1) % decimation == 0:
+                    observe(t0 + (k + 1) * h)
+                now = wallclock.perf_counter()
+                if now - last_flush >= FLUSH_INTERVAL_S:
+                    logger.flush()
+                    last_flush = now
+                    if progress is not None and now - last_progress >= 0.2:
+                        progress(k + 1, n)
+                        last_progress = now
+            k = n
+            status = "completed"
+            if progress is not None:
+                progress(n, n)
+        except KeyboardInterrupt:
+            status, message = "interrupted", f"interrupted at t = {t0 + k * h:g}"
+            raise
+        except FuzzyslipError as exc:
+            message = str(exc)
+            raise
+        except Exception as exc:  # an unexpected failure must still finish the log
+            message = f"{type(exc).__name__}: {exc}"
+            raise
+        finally:
+            watchdog.stop()
+            logger.close(status, message, k)
     return n, wallclock.perf_counter() - start
