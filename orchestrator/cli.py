@@ -13,7 +13,7 @@ from .errors import FuzzyslipError
 from .execution import run_fmi
 from .export import export_csv
 from .inprocess import run_in_process
-from .mcap_log import indices_from_log, read_log_metadata
+from .mcap_log import indices_and_metadata
 from .metrics import format_table
 from .scenario import load_scenario
 
@@ -51,6 +51,10 @@ class ProgressBar:
             sys.stderr.flush()
 
 
+def _log_line(result) -> str:
+    return f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)"
+
+
 def cmd_run(args) -> int:
     if Path(args.scenario).suffix == ".ssp":
         return _run_ssp(args)
@@ -66,7 +70,7 @@ def cmd_run(args) -> int:
         result = run_fmi(scenario, args.log, args.fmu_dir, progress=ProgressBar(scenario.name),
                          report=None if quiet else print, argv=sys.argv)
         indices, mode = result.indices, "fmi"
-        log_line = f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)"
+        log_line = _log_line(result)
     if indices is None:
         raise FuzzyslipError(f"{scenario.source}: no instance has role 'plant' and 'trajectory', so there "
                              f"are no quality indices to print")
@@ -112,7 +116,7 @@ def _run_ssp(args) -> int:
               f"{scenario.stop_time} s)")
         if result.indices is not None:
             print(format_table(result.indices, scenario.paper_case))
-        print(f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)")
+        print(_log_line(result))
     return 0
 
 
@@ -127,11 +131,11 @@ def cmd_export_ssp(args) -> int:
 
 
 def cmd_metrics(args) -> int:
-    indices = indices_from_log(args.log)
+    indices, metadata = indices_and_metadata(args.log)
     if args.json:
         print(json.dumps(indices))
     else:
-        meta = read_log_metadata(args.log)["fuzzyslip.scenario"]
+        meta = metadata["fuzzyslip.scenario"]
         case = int(meta["paper_case"]) if meta.get("paper_case") else None
         print(f"log {args.log} (scenario {meta['name']})")
         print(format_table(indices, case))

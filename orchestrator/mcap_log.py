@@ -236,6 +236,11 @@ def read_log(path: Path | str, instances=None) -> LogData:
 
 def indices_from_log(path: Path | str) -> dict:
     """The quality indices computed from the log alone (same shape as ``run --json``)."""
+    return indices_and_metadata(path)[0]
+
+
+def indices_and_metadata(path: Path | str) -> tuple[dict, dict]:
+    """The quality indices and the metadata records of a log, from one read of the file."""
     from .metrics import indices_from_signals
 
     def metric_instances(meta):
@@ -253,7 +258,8 @@ def indices_from_log(path: Path | str) -> dict:
     n = min(len(data.times[plant]), len(data.times[trajectory]))
     reference = {k: data.signals[f"{trajectory}.{k}"][:n] for k in ("x_d", "y_d", "phi_d")}
     pose = {k: data.signals[f"{plant}.{k}"][:n] for k in ("x", "y", "phi")}
-    return indices_from_signals(data.times[plant][:n], reference, pose, float(scenario["start_time"]))
+    indices = indices_from_signals(data.times[plant][:n], reference, pose, float(scenario["start_time"]))
+    return indices, data.metadata
 
 
 def read_log_metadata(path: Path | str) -> dict:
