@@ -12,7 +12,6 @@ import contextlib
 import hashlib
 import io
 import shutil
-import subprocess
 import tempfile
 import zipfile
 from importlib import metadata
@@ -120,17 +119,12 @@ SHIM_INNER_NAME = "pythonfmu_export.so"
 
 def build_status_shim(folder: Path) -> Path | None:
     """Compile the status shim (fmus/shim/status_shim.c), or None without a C compiler."""
-    from .native_host import fmi_headers
+    from .native_host import c_compiler, compile_c
 
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None or not SHIM_SOURCE.exists():
+    if c_compiler() is None or not SHIM_SOURCE.exists():
         return None
-    library = folder / "status_shim.so"
-    proc = subprocess.run([compiler, "-O2", "-Wall", "-shared", "-fPIC", "-I", str(fmi_headers()), str(SHIM_SOURCE),
-                           "-ldl", "-o", str(library)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise FuzzyslipError(f"{SHIM_SOURCE}: gcc failed: {proc.stderr.strip().splitlines()[-1]}")
-    return library
+    return compile_c(SHIM_SOURCE, folder / "status_shim.so", "the status shim", flags=("-shared", "-fPIC"),
+                     libraries=("-ldl",))
 
 
 def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) -> None:

@@ -6,8 +6,6 @@ start values and descriptions; the modelDescription is written from the same tab
 """
 from __future__ import annotations
 
-import shutil
-import subprocess
 import tempfile
 import uuid
 import zipfile
@@ -19,7 +17,6 @@ import fmpy
 from fuzzyslip_models.component import OUTPUT, PARAMETER
 from fuzzyslip_models.components import RobotPlant
 
-from .errors import FuzzyslipError
 
 NATIVE_MODEL = "NativePlant"
 SOURCE = Path(__file__).resolve().parents[1] / "fmus" / "native_plant" / "native_plant.c"
@@ -93,23 +90,16 @@ def model_description(guid: str) -> bytes:
 
 def build_native_plant(out_dir: Path, digest: str) -> Path:
     """Compile the C plant and package it as ``out_dir/NativePlant.fmu``."""
-    from .native_host import fmi_headers
+    from .native_host import compile_c
 
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        raise FuzzyslipError("building NativePlant needs a C compiler (gcc or cc) on PATH")
-    if not SOURCE.exists():
-        raise FuzzyslipError(f"{SOURCE}: C source not found (it ships with the repository)")
     guid = native_guid(digest)
     target = out_dir / f"{NATIVE_MODEL}.fmu"
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_native_") as tmp:
         tmp = Path(tmp)
         (tmp / "variables.h").write_text(generate_header(guid))
         library = tmp / f"{NATIVE_MODEL}.so"
-        proc = subprocess.run([compiler, "-O2", "-Wall", "-Wextra", "-shared", "-fPIC", "-I", str(fmi_headers()),
-                               "-I", str(tmp), str(SOURCE), "-lm", "-o", str(library)], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise FuzzyslipError(f"{SOURCE}: gcc failed: {proc.stderr.strip().splitlines()[-1]}")
+        compile_c(SOURCE, library, NATIVE_MODEL, flags=("-Wextra", "-shared", "-fPIC", "-I", str(tmp)),
+                  libraries=("-lm",))
         out_dir.mkdir(parents=True, exist_ok=True)
         partial = target.with_suffix(".fmu.partial")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:

@@ -24,20 +24,28 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
+def c_compiler() -> str | None:
+    return shutil.which("gcc") or shutil.which("cc")
+
+
+def compile_c(source: Path, output: Path, what: str, flags=(), libraries=()) -> Path:
+    """Compile ``source`` against fmpy's FMI headers into ``output``; one-line errors."""
+    compiler = c_compiler()
+    if compiler is None:
+        raise FuzzyslipError(f"building {what} needs a C compiler (gcc or cc) on PATH")
+    if not source.exists():
+        raise FuzzyslipError(f"{source}: C source of {what} not found (it ships with the repository, not the wheel)")
+    proc = subprocess.run([compiler, "-O2", "-Wall", *flags, "-I", str(fmi_headers()), str(source), *libraries,
+                           "-o", str(output)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FuzzyslipError(f"{source}: {Path(compiler).name} failed: {proc.stderr.strip().splitlines()[-1]}")
+    return output
+
+
 def build_host(out_dir: Path, source: Path = SOURCE) -> Path:
     """Compile the C host with gcc; returns the executable."""
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        raise FuzzyslipError("no C compiler (gcc or cc) on PATH; install gcc to build the C host")
-    if not source.exists():
-        raise FuzzyslipError(f"{source}: C host source not found (it ships with the repository, not the wheel)")
     out_dir.mkdir(parents=True, exist_ok=True)
-    executable = out_dir / "fmu_host"
-    proc = subprocess.run([compiler, "-O2", "-Wall", "-I", str(fmi_headers()), str(source), "-ldl", "-o",
-                           str(executable)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise FuzzyslipError(f"{source}: gcc failed: {proc.stderr.strip().splitlines()[-1]}")
-    return executable
+    return compile_c(source, out_dir / "fmu_host", "the C host", libraries=("-ldl",))
 
 
 def libpython() -> Path:
