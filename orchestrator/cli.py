@@ -173,28 +173,40 @@ REPRODUCTION = (  # (log name, scenario file, overrides): the runs of docs/repro
     ("case1", "paper_case1.toml", ()),
     ("case2", "paper_case2.toml", ()),
     ("case1_consistent", "paper_case1.toml", (("fuzzy", "torque_mapping", "consistent"),)),
+    ("case2_consistent", "paper_case2.toml", (("fuzzy", "torque_mapping", "consistent"),)),
+    # the candidate reasons for the gap to Table 1, one at a time
+    ("case1_body_velocity", "paper_case1.toml", (("plant", "measurement", "body"),)),
+    ("case1_lateral_friction_0.5", "paper_case1.toml", (("plant", "lateral_friction_ratio", 0.5),)),
+    ("case1_learning_rate_3200", "paper_case1.toml", (("fuzzy", "gamma_v", 3200.0), ("fuzzy", "gamma_omega", 3200.0))),
 )
 
 
 def cmd_reproduce(args) -> int:
-    from .report import write_report
+    from .report import update_document, write_report
 
     logs = []
     for label, file, overrides in REPRODUCTION:
         scenario = load_scenario(args.scenarios / file).with_overrides(start_values=overrides)
         result = run_fmi(scenario, args.out / f"{label}.mcap", args.fmu_dir, progress=ProgressBar(label),
                          report=print, argv=sys.argv)
-        print(f"{label}: {scenario.name}{' ' + str(dict((f'{i}.{v}', x) for i, v, x in overrides)) if overrides else ''}")
+        changes = ", ".join(f"{inst}.{var} = {value}" for inst, var, value in overrides)
+        print(f"{label}: {scenario.name}{' with ' + changes if changes else ''}")
         print(format_table(result.indices, scenario.paper_case))
         logs.append(result.log_path)
-    print(f"logs in {args.out}; wrote {write_report(logs, args.out)} and its figures")
+    report = write_report(logs, args.out)
+    print(f"logs in {args.out}; wrote {report} and its figures")
+    if args.update_docs:
+        print(f"updated the generated part of {update_document(report, args.update_docs)} and its figures")
     return 0
 
 
 def cmd_robustness(args) -> int:
-    from .robustness import robustness_table
+    from .robustness import box_table, parameter_box, robustness_table
 
-    table = robustness_table(args.scenarios, report=print)
+    if args.box:
+        table = box_table(parameter_box(args.scenarios, args.stop_time, args.workers, report=print))
+    else:
+        table = robustness_table(args.scenarios, report=print)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(table + "\n")
@@ -260,11 +272,18 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--out", type=Path, default=Path("out") / "reproduction", help="output folder")
     reproduce.add_argument("--scenarios", type=Path, default=Path("scenarios"), help="folder of the paper scenarios")
     reproduce.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    reproduce.add_argument("--update-docs", type=Path, metavar="MARKDOWN",
+                           help="also put the report's tables and claims into this document's generated part "
+                                "(docs/reproduction.md) and copy the case figures beside it")
     reproduce.set_defaults(handler=cmd_reproduce)
 
     robust = sub.add_parser("robustness", help="both paper cases under other adhesion and disturbances")
     robust.add_argument("--scenarios", type=Path, default=Path("scenarios"))
     robust.add_argument("--out", type=Path, help="also write the markdown table here")
+    robust.add_argument("--box", action="store_true",
+                        help="both cases at the corners and centre of the plant-parameter box (docs/model.md)")
+    robust.add_argument("--stop-time", type=float, help="with --box: shorten the runs [s]")
+    robust.add_argument("--workers", type=int, help="with --box: processes (default: the number of cores)")
     robust.set_defaults(handler=cmd_robustness)
 
     bench = sub.add_parser("bench", help="time the paper scenario in-process, as FMI with and without logging")

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fuzzyslip_models.component import INPUT, OUTPUT, ParameterError
+from fuzzyslip_models.integrate import ToleranceError
 from fuzzyslip_models.components import COMPONENTS
 
 from .errors import FuzzyslipError, close_match_hint
@@ -126,13 +127,13 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResul
         record(0, t0)
         for k in range(n):
             t = t0 + k * h
-            current = f"the step from t = {t}"
+            current = f"the step from t = {t:.9g} s"
             for inst, var, value in events.writes_at(t):
                 components[inst].set(var, value)
             exchange_and_call(order, scenario.algorithm, lambda c: c.do_step(t, h))
             if (k + 1) % decimation == 0:
                 record((k + 1) // decimation, t0 + (k + 1) * h)
-    except ParameterError as exc:
+    except (ParameterError, ToleranceError) as exc:
         raise FuzzyslipError(f"{current}: {exc}") from None
     return RunResult(scenario, times, table, scenario_indices(scenario, times, table))
 

@@ -106,7 +106,8 @@ class McapLogger:
             "stop_time": repr(scenario.stop_time), "step": repr(scenario.step),
             "order": json.dumps(list(scenario.order)), "roles": json.dumps(roles),
             "paper_case": "" if scenario.paper_case is None else str(scenario.paper_case),
-            "text": _scenario_text(scenario)})
+            "text": _scenario_text(scenario),
+            "start_values": json.dumps({name: dict(spec.start) for name, spec in scenario.instances.items()})})
         self._writer.add_metadata("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
         if notes:
             self._writer.add_metadata("fuzzyslip.substitution", {str(i): note for i, note in enumerate(notes)})

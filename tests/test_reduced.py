@@ -29,6 +29,9 @@ def test_straight_run_matches_full_model_without_load_transfer():
     plants = [RobotPlant(), ReducedPlant()]
     for plant in plants:
         plant.set("cog_height", 0.0)
+        # the same fixed substeps for both (a tolerance no error reaches): the comparison is
+        # of the models, and error control would choose substeps per state vector
+        plant.set("atol", 1e9)
         plant.enter_initialization(0.0)
         plant.tau_left = plant.tau_right = 1.0
     for k in range(1500):

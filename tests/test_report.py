@@ -23,17 +23,19 @@ def test_report_writes_every_figure_and_the_tables(short_logs, tmp_path):
     assert proc.returncode == 0, proc.stderr
     out = tmp_path / "report"
     expected = {f"{kind}_{label}.png" for label in ("case1", "case2")
-                for kind in ("fig7_desired", "fig8_torques", "fig6_memberships", "gamma", "contact")}
-    expected |= {"fig9_errors_case1.png", "fig10_errors_case2.png"}
+                for kind in ("fig7_desired", "fig8_torques", "fig6_memberships", "contact")}
+    expected |= {"fig9_errors_case1.png", "fig10_errors_case2.png", "gamma_case1.png"}
     written = {p.name for p in out.glob("*.png")}
     assert expected <= written
+    assert "gamma_case2.png" not in written  # case 2 does not adapt: no empty panel
     for name in expected:
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     text = (out / "report.md").read_text()
-    rows = [line for line in text.splitlines() if line.startswith("| ")]
+    section = text.split("## Quality indices")[1].split("\n## ")[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ")]
     assert rows[0].startswith("| run | RMSE e_x")
-    table = {r.split("|")[1].strip(): [float(c) for c in r.split("|")[2:8]] for r in rows[1:]}
+    table = {r.split("|")[1].strip(): [float(c) for c in r.split("|")[2:8]] for r in rows[2:]}
     assert set(table) == {"paper case 1", "case1", "paper case 2", "case2"}
     assert table["paper case 1"][0] == 0.0101
     assert all(v > 0 for v in table["case1"])
@@ -48,3 +50,38 @@ def test_claims_are_not_invented_for_short_runs(short_logs):
 def test_report_rejects_a_missing_log(tmp_path):
     proc = run_cli("report", tmp_path / "nope.mcap", "--out", tmp_path)
     assert proc.returncode == 2 and "log file not found" in proc.stderr
+
+
+def test_a_fall_must_exceed_the_margin():
+    from fuzzyslip.report import _falls
+
+    assert not _falls(0.0310, 0.0310) and not _falls(0.0310, 0.0305)
+    assert _falls(0.0310, 0.0300)
+
+
+def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
+    """Rerun the reproduction and require docs/reproduction.md's generated part to match."""
+    from conftest import REPO
+    from fuzzyslip.report import GENERATED_BEGIN, GENERATED_END, claim_checks, load_run
+
+    document = REPO / "docs" / "reproduction.md"
+    copy = tmp_path / "docs" / "reproduction.md"
+    copy.parent.mkdir()
+    copy.write_text(document.read_text())
+    proc = run_cli("reproduce", "--out", tmp_path / "out", "--fmu-dir", fmu_dir, "--update-docs", copy,
+                   timeout=1200)
+    assert proc.returncode == 0, proc.stderr
+    assert copy.read_text() == document.read_text(), "rerun `fuzzyslip reproduce --update-docs docs/reproduction.md`"
+    generated = copy.read_text().split(GENERATED_BEGIN)[1].split(GENERATED_END)[0]
+    # the prose around the generated part says these; they must stay true
+    variants = {line.split(" / ")[0].strip("| "): [float(c) for c in line.split("|")[2:8]]
+                for line in generated.splitlines() if line.startswith("| case1_") and " / case1 (" in line}
+    against_paper = {line.split(" / ")[0].strip("| "): [float(c) for c in line.split("|")[2:8]]
+                     for line in generated.splitlines() if " / paper Table" in line}
+    assert all(r < 1.0 for r in against_paper["case1_body_velocity"])
+    assert all(r > 1.0 for r in against_paper["case1"])
+    assert all(r < 0.9 for r in variants["case1_lateral_friction_0.5"])
+    assert all(0.9 < r < 1.1 for r in variants["case1_learning_rate_3200"])
+    assert "`case1` is better than `case2` on 6 of 6 indices" in generated
+    case2 = dict((claim, verdict) for claim, verdict, _ in claim_checks(load_run(tmp_path / "out" / "case2.mcap")))
+    assert case2["e_x falls on the arc as adaptation proceeds"] == "n/a"

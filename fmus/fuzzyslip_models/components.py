@@ -13,8 +13,8 @@ import numpy as np
 from . import kinematic as kin
 from .component import (Component, Variable, inp, out, param, parse_numbers, require,
                         require_finite)
-from .fuzzy import AdaptiveFuzzyLaw, FuzzyLawParams, MembershipGrid, fuzzy_params_check
-from .integrate import Ros2
+from .fuzzy import AdaptiveFuzzyLaw, FuzzyLawParams, MembershipGrid, consistent_gains, fuzzy_params_check
+from .integrate import DEFAULT_ATOL, DEFAULT_RTOL, Ros2
 from .plant import PlantParams, SlipModel, odometry
 from .plant import VELOCITY_STATES as FULL_VELOCITY_STATES
 from .ideal import VELOCITY_STATES as IDEAL_VELOCITY_STATES
@@ -58,8 +58,15 @@ PLANT_DOCS = {
     "x0": ("initial x of point R", "m"),
     "y0": ("initial y of point R", "m"),
     "phi0": ("initial heading", "rad"),
-    "substeps": ("integrator steps per communication step (ROS2, L-stable)", ""),
-    "jacobian_interval": ("re-form the integrator Jacobian every this many steps", ""),
+    "substeps": ("minimum integrator substeps per communication step (ROS2, L-stable); more are taken "
+                 "where the error estimate needs them", ""),
+    "jacobian_interval": ("re-form the integrator Jacobian every this many accepted substeps (and after "
+                          "every rejected one)", ""),
+    "rtol": ("relative tolerance of the integrator's local error estimate per substep", "1"),
+    "atol": ("absolute tolerance of the integrator's local error estimate per substep, in the units of "
+             "each state (m, rad, m/s, rad/s)", "1"),
+    "max_substeps": ("substep floor as a count: a communication step that would need more substeps "
+                     "fails with an error instead of losing accuracy", ""),
     "measurement": ("what v_meas/omega_meas report: 'odometry' (eq. 8 from wheel speeds) or 'body' "
                     "(true body velocity, as from an IMU)", ""),
 }
@@ -77,12 +84,19 @@ class PlantSettings(PlantParams):
     phi0: float = 0.0
     substeps: int = 1
     jacobian_interval: int = 10
+    rtol: float = DEFAULT_RTOL
+    atol: float = DEFAULT_ATOL
+    max_substeps: int = 1000
     measurement: str = "odometry"
 
     def __post_init__(self):
         super().__post_init__()
         require(self.substeps >= 1, "substeps", self.substeps, "must be >= 1")
         require(self.jacobian_interval >= 1, "jacobian_interval", self.jacobian_interval, "must be >= 1")
+        require(self.rtol >= 0.0, "rtol", self.rtol, "must be >= 0")
+        require(self.atol > 0.0, "atol", self.atol, "must be > 0")
+        require(self.max_substeps >= self.substeps, "max_substeps", self.max_substeps,
+                f"must be >= substeps ({self.substeps})")
         require(self.measurement in MEASUREMENTS, "measurement", self.measurement,
                 f"must be one of {', '.join(MEASUREMENTS)}")
 
@@ -133,9 +147,10 @@ class _PlantBase(Component):
 
     def _configure(self, params) -> None:
         self._model = self.model_type(params)
+        settings = (params.jacobian_interval, params.rtol, params.atol, params.max_substeps)
         integrator = getattr(self, "_integrator", None)
-        if integrator is None or integrator.jacobian_interval != params.jacobian_interval:
-            self._integrator = Ros2(self.velocity_states, params.jacobian_interval)
+        if integrator is None or integrator.settings != settings:
+            self._integrator = Ros2(self.velocity_states, *settings)
 
     def _outputs_at_start(self, start_time: float) -> None:
         p = self.params
@@ -152,18 +167,12 @@ class _PlantBase(Component):
         def f(X):
             return model.derivatives(X, torque_left, torque_right)
 
-        state = self._advance(f, self._state, h)
-        if not np.all(np.isfinite(state)):
-            raise FloatingPointError(f"plant state became non-finite in the step from t = {t}")
-        self._state = state
+        self._state = self._advance(f, self._state, t, h)
         self._publish(torque_left, torque_right)
 
-    def _advance(self, f, state: np.ndarray, h: float) -> np.ndarray:
-        """Integrate ``X' = f(X)`` over one communication step with ``substeps`` ROS2 steps."""
-        sub = h / self.params.substeps
-        for _ in range(self.params.substeps):
-            state = self._integrator.step(f, state, sub)
-        return state
+    def _advance(self, f, state: np.ndarray, t: float, h: float) -> np.ndarray:
+        """Integrate ``X' = f(X)`` over one communication step, error-controlled (integrate.py)."""
+        return self._integrator.advance(f, state, h, t, self.params.substeps)
 
     def _publish_wheels(self, slip_long, slip_lat, normal_force, force_long, force_lat) -> None:
         """Per-wheel outputs from 4-tuples in wheel order (1 FL, 2 FR, 3 RL, 4 RR)."""
@@ -367,17 +376,28 @@ class KinematicController(Component):
 
 
 # ---------------------------------------------------------------------------- fuzzy
+# Defaults (docs/controllers.md): the paper's k_p, the spec prototype's robust gain, and the
+# consistent mapping's gains by the rule of fuzzy.consistent_gains on the default geometry.
+PAPER_K_P = 20.0
+ROBUST_GAIN = 0.1
+_DEFAULT_GEOMETRY = (PlantParams.wheel_radius, PlantParams.track_width)
+CONSISTENT_K_Q = consistent_gains(PAPER_K_P, PAPER_K_P, *_DEFAULT_GEOMETRY)
+CONSISTENT_ROBUST = consistent_gains(ROBUST_GAIN, ROBUST_GAIN, *_DEFAULT_GEOMETRY)
+
+
 @dataclass(frozen=True)
 class FuzzySettings:
     """FMI parameters of the adaptive fuzzy controller (defaults: docs/model.md)."""
 
-    k_p_v: float = 20.0
-    k_p_omega: float = 20.0
-    k_q_v: float = 414.5
-    k_q_omega: float = 15.44
+    k_p_v: float = PAPER_K_P
+    k_p_omega: float = PAPER_K_P
+    k_q_v: float = CONSISTENT_K_Q[0]
+    k_q_omega: float = CONSISTENT_K_Q[1]
     gamma_v: float = 800.0
     gamma_omega: float = 800.0
-    robust_gain: float = 0.1
+    robust_gain: float = ROBUST_GAIN
+    robust_gain_q_v: float = CONSISTENT_ROBUST[0]
+    robust_gain_q_omega: float = CONSISTENT_ROBUST[1]
     boundary_layer: float = 0.01
     centres_v: str = "0 0.2 0.4"
     widths_v: str = "0.2 0.2 0.2"
@@ -416,7 +436,8 @@ class FuzzySettings:
             widths.append(w)
         consistent = self.torque_mapping == "consistent"
         gains = (self.k_q_v, self.k_q_omega) if consistent else (self.k_p_v, self.k_p_omega)
-        return FuzzyLawParams(gains, (self.gamma_v, self.gamma_omega), self.robust_gain,
+        robust = (self.robust_gain_q_v, self.robust_gain_q_omega) if consistent else (self.robust_gain,) * 2
+        return FuzzyLawParams(gains, (self.gamma_v, self.gamma_omega), robust,
                               self.boundary_layer, bool(self.compensation), bool(self.robust),
                               self.torque_mapping, self.wheel_radius, self.track_width,
                               MembershipGrid(tuple(centres), tuple(widths)))
@@ -425,11 +446,13 @@ class FuzzySettings:
 FUZZY_DOCS = {
     "k_p_v": ("k_p, P gain on s_v (paper mapping: adds to tau_left)", "N.m.s/m"),
     "k_p_omega": ("k_p, P gain on s_omega (paper mapping: adds to tau_right)", "N.m.s/rad"),
-    "k_q_v": ("P gain on s_v in generalised force (consistent mapping)", "N.s/m"),
-    "k_q_omega": ("P gain on s_omega in generalised moment (consistent mapping)", "N.m.s/rad"),
+    "k_q_v": ("P gain on s_v in traction force (consistent mapping; default k_p_v / r)", "N.s/m"),
+    "k_q_omega": ("P gain on s_omega in yaw moment (consistent mapping; default k_p_omega W / r)", "N.m.s/rad"),
     "gamma_v": ("learning rate of the first output column of Gamma_hat (eq. 34)", "1"),
     "gamma_omega": ("learning rate of the second output column of Gamma_hat (eq. 34)", "1"),
-    "robust_gain": ("eps_M + Z, magnitude of the robust term (eq. 35)", "N.m"),
+    "robust_gain": ("eps_M + Z, magnitude of the robust term (eq. 35), paper mapping", "N.m"),
+    "robust_gain_q_v": ("eps_M + Z on the traction force, consistent mapping (default robust_gain / r)", "N"),
+    "robust_gain_q_omega": ("eps_M + Z on the yaw moment, consistent mapping (default robust_gain W / r)", "N.m"),
     "boundary_layer": ("eps_delta, boundary layer of the robust term on ||s||", "1"),
     "centres_v": ("membership centres on v_meas, space separated [m/s]", ""),
     "widths_v": ("membership widths on v_meas, one per centre [m/s]", ""),
@@ -447,6 +470,7 @@ FUZZY_DOCS = {
     "track_width": ("W, for the consistent mapping", "m"),
 }
 FUZZY_TUNABLE = ("k_p_v", "k_p_omega", "k_q_v", "k_q_omega", "gamma_v", "gamma_omega", "robust_gain",
+                 "robust_gain_q_v", "robust_gain_q_omega",
                  "boundary_layer", "compensation", "robust")
 
 

@@ -3,8 +3,9 @@
 Control law (eq. 27): ``Q = Gamma_hat^T P(x) + K s - delta`` with ``s = u_d - u_R``,
 adaptation (eq. 34) ``Gamma_hat += h P(x) s^T diag(gamma_v, gamma_omega)`` by forward
 Euler at every control step, robust term (eq. 35) with a boundary layer
-``-delta = (eps_M + Z) s / max(||s||, eps_delta)``. ``Q`` is ``[tau_left, tau_right]``
-directly (``paper`` mapping) or the generalised forces ``J^T tau`` (``consistent``).
+``-delta = diag(rho) s / max(||s||, eps_delta)`` (``rho = eps_M + Z`` per output).
+``Q`` is ``[tau_left, tau_right]`` directly (``paper`` mapping) or the generalised forces
+``J^T tau = [F_traction, M_yaw]`` (``consistent``), with gains in those units.
 """
 from __future__ import annotations
 
@@ -54,6 +55,22 @@ class MembershipGrid:
         return list(product(*self.centres))
 
 
+def consistent_gains(k_p_v: float, k_p_omega: float, wheel_radius: float, track_width: float):
+    """Consistent-mapping gains equivalent to the paper mapping's ``diag(k_p_v, k_p_omega)``.
+
+    In the paper mapping ``tau = K_p s``, so the generalised force is ``Q = J^T K_p s`` with
+    ``J^T = [[1/r, 1/r], [-W/(2r), W/(2r)]]``: a full matrix, whose off-diagonal terms spread
+    the yaw-moment demand over both error channels. A diagonal ``K_Q`` cannot copy it; the
+    rule (docs/model.md) keeps what matters for the loop's feel on the decoupled mass matrix
+    ``M_bar = J^T M_theta J``: the traction gain on ``s_v`` (``k_p_v / r``, the same
+    torque-sum response) and the determinant, i.e. the product of the two closed-loop
+    eigenvalues ``det(M_bar^-1 K)``: ``det(J^T K_p) = k_p_v k_p_omega W / r^2``. That gives
+    the yaw gain ``k_p_omega W / r``. Returns ``(k_q_v [N s/m], k_q_omega [N m s/rad])``;
+    applied to the robust term's magnitudes it gives ``(rho / r [N], rho W / r [N m])``.
+    """
+    return k_p_v / wheel_radius, k_p_omega * track_width / wheel_radius
+
+
 def generalised_to_torque(q1: float, q2: float, mapping: str, wheel_radius: float, track_width: float):
     """Map the controller's 2-vector to (tau_left, tau_right) [N m]."""
     if mapping == "paper":
@@ -68,7 +85,7 @@ class FuzzyLawParams:
 
     gains: tuple          # diagonal of K, in the units of the chosen mapping
     rates: tuple          # (gamma_v, gamma_omega)
-    robust_gain: float    # eps_M + Z
+    robust_gains: tuple   # eps_M + Z per output, in the units of the chosen mapping
     boundary_layer: float # eps_delta
     compensation: bool
     robust: bool
@@ -80,7 +97,9 @@ class FuzzyLawParams:
     def __post_init__(self):
         require(self.mapping in MAPPINGS, "torque_mapping", self.mapping, f"must be one of {', '.join(MAPPINGS)}")
         require(self.boundary_layer > 0.0, "boundary_layer", self.boundary_layer, "must be > 0")
-        require(self.robust_gain >= 0.0, "robust_gain", self.robust_gain, "must be >= 0")
+        for name, gain in zip(("robust_gain", "robust_gain") if self.mapping == "paper"
+                              else ("robust_gain_q_v", "robust_gain_q_omega"), self.robust_gains):
+            require(gain >= 0.0, name, gain, "must be >= 0")
 
 
 @dataclass
@@ -113,8 +132,8 @@ class AdaptiveFuzzyLaw:
             fuzzy = (0.0, 0.0)
         prop = (p.gains[0] * s[0], p.gains[1] * s[1])
         if p.robust:
-            scale = p.robust_gain / max(math.hypot(*s), p.boundary_layer)
-            robust = (scale * s[0], scale * s[1])
+            scale = 1.0 / max(math.hypot(*s), p.boundary_layer)
+            robust = (p.robust_gains[0] * scale * s[0], p.robust_gains[1] * scale * s[1])
         else:
             robust = (0.0, 0.0)
 

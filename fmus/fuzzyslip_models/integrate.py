@@ -1,19 +1,41 @@
-"""Linearly implicit integrator for the stiff slip dynamics.
+"""Linearly implicit, error-controlled integrator for the stiff slip dynamics.
 
 ROS2 (Verwer, Spee, Blom, Hundsdorfer 1999) is a two-stage, L-stable Rosenbrock
 W-method: it keeps order 2 for *any* approximation ``J`` of the Jacobian. We exploit
 that twice: the Jacobian is a finite-difference one over the stiff (velocity) states
 only, so the pose and wheel angles are integrated explicitly inside the same scheme,
 and the linear solve shrinks to the stiff block.
+
+Error control: the embedded first-order solution ``y + h k1`` gives the estimate
+``h (k1 + k2) / 2``, filtered through ``W^-1`` (Shampine's filter, so that stiff states
+sitting at their quasi-equilibrium are not over-estimated). A communication step is
+covered by equal substeps; a substep whose scaled RMS error exceeds 1 (or that turns
+non-finite) is rejected, the Jacobian re-formed and the substep shrunk. Below the floor
+``h / max_substeps`` the step fails with :class:`ToleranceError` instead of producing NaN.
 """
 from __future__ import annotations
 
+import math
 from typing import Callable, Sequence
 
 import numpy as np
 
-GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
-_FD_STEP = np.sqrt(np.finfo(float).eps)
+GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+_FD_STEP = math.sqrt(np.finfo(float).eps)
+# Step-size controller (order of the embedded estimate: 1, so the exponent is 1/2).
+SAFETY = 0.9
+MAX_GROWTH = 5.0
+MAX_SHRINK = 0.2
+# A plan of n equal substeps is only worth one more substep when the proposal is clearly
+# smaller than the remaining interval: keeps the default run at one substep per step.
+_PLAN_SLACK = 1e-9
+# Plant defaults (docs/model.md, "Integrator accuracy"): one substep per 1 ms on the paper run.
+DEFAULT_RTOL = 1e-3
+DEFAULT_ATOL = 1e-5
+
+
+class ToleranceError(ArithmeticError):
+    """The integrator could not meet its tolerance within ``max_substeps`` substeps."""
 
 
 def stiff_jacobian(f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, f0: np.ndarray,
@@ -29,46 +51,128 @@ def stiff_jacobian(f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, f0: np.
 
 
 class Ros2:
-    """One-step ROS2 integrator for ``y' = f(y)`` with stiff states ``stiff``.
+    """Error-controlled ROS2 integrator for ``y' = f(y)`` with stiff states ``stiff``.
 
     Parameters
     ----------
     stiff : sequence of int
         Indices of the states whose Jacobian columns are formed (the fast velocities).
     jacobian_interval : int
-        Re-form the Jacobian every this many steps (1: every step). Being a W-method,
-        ROS2 stays second order with an older Jacobian; only the stability margin
-        depends on how current it is. The cached Jacobian is part of the integrator state.
+        Re-form the Jacobian every this many accepted substeps (1: every substep), and
+        after every rejected one. Being a W-method, ROS2 stays second order with an older
+        Jacobian; only the stability margin depends on how current it is.
+    rtol, atol : float
+        Relative and absolute tolerance of the scaled RMS error of one substep
+        (``atol`` in the units of each state). ``rtol = 0`` and ``atol = inf`` turn the
+        control off: fixed substeps, as in version 0.1.
+    max_substeps : int
+        Floor of the substep, as a count per communication step: a step that would need
+        a substep shorter than ``h / max_substeps`` raises :class:`ToleranceError`.
+
+    Notes
+    -----
+    The cached Jacobian, ``W^-1`` and the proposed substep are the integrator's state
+    (they are saved and restored with the FMU state).
     """
 
-    def __init__(self, stiff: Sequence[int], jacobian_interval: int = 1):
+    def __init__(self, stiff: Sequence[int], jacobian_interval: int = 1, rtol: float = 0.0,
+                 atol: float = math.inf, max_substeps: int = 1000):
         self.stiff = np.asarray(stiff)
         self.jacobian_interval = jacobian_interval
+        self.rtol, self.atol, self.max_substeps = rtol, atol, max_substeps
+        self.settings = (jacobian_interval, rtol, atol, max_substeps)
         self._age = 0
-        self._h = None
+        self._jacobian = None
+        self._w_h = None
         self._w_inv = self._coupling = None
+        self._proposal = math.inf
+        self.rejected = 0
+
+    # -- one substep ------------------------------------------------------------------
+    def _prepare(self, f, y, f0, h, fresh: bool) -> None:
+        if fresh or self._jacobian is None or self._age % self.jacobian_interval == 0:
+            self._jacobian = stiff_jacobian(f, y, f0, self.stiff)
+            self._age = 0
+            self._w_h = None
+        if h != self._w_h:
+            gh = GAMMA * h
+            self._w_inv = np.linalg.inv(np.eye(self.stiff.size) - gh * self._jacobian[self.stiff])
+            self._coupling = gh * self._jacobian
+            self._w_h = h
+
+    def _solve(self, rhs: np.ndarray) -> np.ndarray:
+        # W = I - gh*J with J nonzero only in the stiff columns: block back-substitution.
+        stiff = self.stiff
+        k_stiff = self._w_inv @ rhs[stiff]
+        k = rhs + self._coupling @ k_stiff
+        k[stiff] = k_stiff
+        return k
+
+    def _trial(self, f, y, h, fresh: bool) -> tuple[np.ndarray, float]:
+        """One ROS2 substep: the new state and its scaled RMS error estimate."""
+        f0 = f(y)
+        self._prepare(f, y, f0, h, fresh)
+        k1 = self._solve(f0)
+        k2 = self._solve(f(y + h * k1) - 2.0 * k1)
+        y_new = y + h * (1.5 * k1 + 0.5 * k2)
+        if not math.isfinite(float(y_new.sum())):
+            return y_new, math.inf
+        if self.atol == math.inf:
+            return y_new, 0.0
+        scaled = self._solve((k1 + k2) * (0.5 * h))
+        scaled /= self.atol + self.rtol * np.maximum(np.abs(y), np.abs(y_new))
+        error = math.sqrt(scaled.dot(scaled) / scaled.size)
+        return y_new, error if math.isfinite(error) else math.inf
 
     def step(self, f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float) -> np.ndarray:
-        """Return ``y`` advanced by ``h``."""
-        stiff = self.stiff
-        f0 = f(y)
-        if self._age % self.jacobian_interval == 0 or h != self._h:
-            jac = stiff_jacobian(f, y, f0, stiff)
-            gh = GAMMA * h
-            self._w_inv = np.linalg.inv(np.eye(stiff.size) - gh * jac[stiff])
-            self._coupling = gh * jac
-            self._h = h
-            self._age = 0
+        """Return ``y`` advanced by one ROS2 substep of ``h`` (no error control)."""
+        y_new, _ = self._trial(f, y, h, fresh=False)
         self._age += 1
-        w_inv, coupling = self._w_inv, self._coupling
+        return y_new
 
-        def solve(rhs: np.ndarray) -> np.ndarray:
-            # W = I - gh*J with J nonzero only in the stiff columns: block back-substitution.
-            k_stiff = w_inv @ rhs[stiff]
-            k = rhs + coupling @ k_stiff
-            k[stiff] = k_stiff
-            return k
+    # -- one communication step --------------------------------------------------------
+    def advance(self, f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float, t: float = 0.0,
+                min_substeps: int = 1) -> np.ndarray:
+        """Return ``y`` advanced over ``[t, t + h]`` in at least ``min_substeps`` substeps.
 
-        k1 = solve(f0)
-        k2 = solve(f(y + h * k1) - 2.0 * k1)
-        return y + h * (1.5 * k1 + 0.5 * k2)
+        Raises
+        ------
+        ToleranceError
+            When a substep at the floor ``h / max_substeps`` still misses the tolerance,
+            or the step would need more than ``max_substeps`` substeps.
+        """
+        floor = h / self.max_substeps
+        remaining, taken, fresh = h, 0, False
+        while remaining > 0.0:
+            proposal = min(self._proposal, h / min_substeps)
+            count = max(1, math.ceil(remaining / proposal - _PLAN_SLACK))
+            sub = remaining / count
+            planned = remaining
+            for j in range(count):
+                # the last substep of a plan closes the interval exactly
+                size = planned - sub * (count - 1) if j == count - 1 else sub
+                y_new, error = self._trial(f, y, size, fresh)
+                if error <= 1.0:
+                    y, taken, fresh = y_new, taken + 1, False
+                    self._age += 1
+                    growth = MAX_GROWTH if error == 0.0 else SAFETY / math.sqrt(error)
+                    self._proposal = size * min(MAX_GROWTH, max(MAX_SHRINK, growth))
+                    remaining = 0.0 if j == count - 1 else planned - sub * (j + 1)
+                    if taken > self.max_substeps:
+                        raise self._failure(t, h, taken)
+                    continue
+                self.rejected += 1
+                if size <= floor * (1.0 + 1e-9):
+                    raise self._failure(t, h, taken)
+                shrink = MAX_SHRINK if error == math.inf else max(MAX_SHRINK, SAFETY / math.sqrt(error))
+                self._proposal = max(floor, size * shrink)
+                fresh = True
+                remaining = planned - sub * j
+                break
+        return y
+
+    def _failure(self, t: float, h: float, taken: int) -> ToleranceError:
+        return ToleranceError(
+            f"the plant could not meet its tolerance at t = {t:.6g} s with {taken} substeps "
+            f"(rtol = {self.rtol:g}, atol = {self.atol:g}, substep floor {h / self.max_substeps:.3g} s = "
+            f"h / max_substeps); loosen rtol/atol, raise max_substeps or shorten the communication step")

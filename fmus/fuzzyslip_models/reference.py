@@ -17,7 +17,7 @@ class RadauRobotPlant(RobotPlant):
     this plant is the reference for the ROS2 run. Slow (about 1 ms per step).
     """
 
-    def _advance(self, f, state: np.ndarray, h: float) -> np.ndarray:
+    def _advance(self, f, state: np.ndarray, t: float, h: float) -> np.ndarray:
         solution = solve_ivp(lambda t, X: f(X), (0.0, h), state, method="Radau",
                              rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL)
         if not solution.success:

@@ -1,9 +1,9 @@
 /*
  * NativePlant: the full slip model of plant.md (sections 1-5) as an FMI 2.0 co-simulation
  * FMU in plain C, needing no Python at run time. It mirrors fuzzyslip_models/plant.py
- * (contact model, exact load-transfer solve) and integrate.py (ROS2 W-method with a
- * forward-difference Jacobian over the five velocity states, reused for
- * `jacobian_interval` steps). Variable names, value references, units and start values
+ * (contact model, exact load-transfer solve) and integrate.py (error-controlled ROS2
+ * W-method with a forward-difference Jacobian over the five velocity states, reused for
+ * `jacobian_interval` accepted substeps). Variable names, value references, units and start values
  * come from the Python component through the generated header `variables.h`, so the two
  * plants expose the same interface.
  */
@@ -32,9 +32,9 @@ typedef struct {
     int integer[NVARS];
     char measurement[32];
     double X[NX];
-    /* cached W^-1 and coupling of the ROS2 step */
-    double w_inv[NS][NS], coupling[NX][NS], jac_h;
-    int jac_age;
+    /* integrator state: cached Jacobian, W^-1 and coupling for the substep w_h, the proposed substep */
+    double jac[NX][NS], w_inv[NS][NS], coupling[NX][NS], w_h, proposal;
+    int jac_age, jac_valid;
     Model model;
     int model_valid;
     double start_time;
@@ -82,6 +82,13 @@ static int validate(Plant *c) {
     if (I(substeps) < 1) { logmsg(c, fmi2Error, "parameter 'substeps' = %d is invalid: must be >= 1", I(substeps)); return 0; }
     if (I(jacobian_interval) < 1) {
         logmsg(c, fmi2Error, "parameter 'jacobian_interval' = %d is invalid: must be >= 1", I(jacobian_interval));
+        return 0;
+    }
+    if (!(R(rtol) >= 0)) { logmsg(c, fmi2Error, "parameter 'rtol' = %g is invalid: must be >= 0", R(rtol)); return 0; }
+    if (!(R(atol) > 0)) { logmsg(c, fmi2Error, "parameter 'atol' = %g is invalid: must be > 0", R(atol)); return 0; }
+    if (I(max_substeps) < I(substeps)) {
+        logmsg(c, fmi2Error, "parameter 'max_substeps' = %d is invalid: must be >= substeps (%d)", I(max_substeps),
+               I(substeps));
         return 0;
     }
     if (strcmp(c->measurement, "odometry") != 0 && strcmp(c->measurement, "body") != 0) {
@@ -234,54 +241,120 @@ static int invert5(double a[NS][NS], double inv[NS][NS]) {
 }
 
 static const double GAMMA = 1.0 + 0.70710678118654752440; /* 1 + 1/sqrt(2) */
+/* step-size controller, as integrate.py */
+static const double SAFETY = 0.9, MAX_GROWTH = 5.0, MAX_SHRINK = 0.2, PLAN_SLACK = 1e-9;
 
-static int ros2_step(Plant *c, double tl, double tr, double h) {
+/* W = I - gh J with J nonzero only in the stiff columns: k = W^-1 rhs by block back-substitution */
+static void solve(const Plant *c, const double rhs[NX], double k[NX]) {
+    double ks[NS];
+    for (int a = 0; a < NS; a++) {
+        ks[a] = 0;
+        for (int b = 0; b < NS; b++) ks[a] += c->w_inv[a][b] * rhs[STIFF[b]];
+    }
+    for (int i = 0; i < NX; i++) {
+        k[i] = rhs[i];
+        for (int j = 0; j < NS; j++) k[i] += c->coupling[i][j] * ks[j];
+    }
+    for (int a = 0; a < NS; a++) k[STIFF[a]] = ks[a];
+}
+
+/* Jacobian when due (or forced), W^-1 for this substep size; 0 if W is singular */
+static int prepare(Plant *c, const double f0[NX], double tl, double tr, double h, int fresh) {
     const Model *m = &c->model;
-    double *X = c->X, f0[NX], k1[NX], k2[NX], y1[NX], f1[NX];
-    derivatives(m, X, tl, tr, f0);
-    if (c->jac_age % I(jacobian_interval) == 0 || h != c->jac_h) {
-        double jac[NX][NS], W[NS][NS];
+    if (fresh || !c->jac_valid || c->jac_age % I(jacobian_interval) == 0) {
         const double eps = 1.4901161193847656e-08; /* sqrt(machine epsilon) */
         for (int j = 0; j < NS; j++) {
             double shifted[NX], fs[NX];
-            memcpy(shifted, X, sizeof shifted);
-            double delta = eps * fmax(1.0, fabs(X[STIFF[j]]));
+            memcpy(shifted, c->X, sizeof shifted);
+            double delta = eps * fmax(1.0, fabs(c->X[STIFF[j]]));
             shifted[STIFF[j]] += delta;
             derivatives(m, shifted, tl, tr, fs);
-            for (int i = 0; i < NX; i++) jac[i][j] = (fs[i] - f0[i]) / delta;
+            for (int i = 0; i < NX; i++) c->jac[i][j] = (fs[i] - f0[i]) / delta;
         }
-        double gh = GAMMA * h;
-        for (int a = 0; a < NS; a++)
-            for (int b = 0; b < NS; b++) W[a][b] = (a == b) - gh * jac[STIFF[a]][b];
-        if (!invert5(W, c->w_inv)) return 0;
-        for (int i = 0; i < NX; i++) for (int j = 0; j < NS; j++) c->coupling[i][j] = gh * jac[i][j];
-        c->jac_h = h;
+        c->jac_valid = 1;
         c->jac_age = 0;
+        c->w_h = 0;
     }
-    c->jac_age++;
-    /* solve W k = rhs with W = I - gh J, J nonzero only in the stiff columns */
-    for (int stage = 0; stage < 2; stage++) {
-        double rhs[NX], *k = stage == 0 ? k1 : k2;
-        if (stage == 0) memcpy(rhs, f0, sizeof rhs);
-        else {
-            for (int i = 0; i < NX; i++) y1[i] = X[i] + h * k1[i];
-            derivatives(m, y1, tl, tr, f1);
-            for (int i = 0; i < NX; i++) rhs[i] = f1[i] - 2 * k1[i];
-        }
-        double ks[NS];
-        for (int a = 0; a < NS; a++) {
-            ks[a] = 0;
-            for (int b = 0; b < NS; b++) ks[a] += c->w_inv[a][b] * rhs[STIFF[b]];
-        }
-        for (int i = 0; i < NX; i++) {
-            k[i] = rhs[i];
-            for (int j = 0; j < NS; j++) k[i] += c->coupling[i][j] * ks[j];
-        }
-        for (int a = 0; a < NS; a++) k[STIFF[a]] = ks[a];
+    if (h != c->w_h) {
+        double W[NS][NS], gh = GAMMA * h;
+        for (int a = 0; a < NS; a++)
+            for (int b = 0; b < NS; b++) W[a][b] = (a == b) - gh * c->jac[STIFF[a]][b];
+        if (!invert5(W, c->w_inv)) return 0;
+        for (int i = 0; i < NX; i++) for (int j = 0; j < NS; j++) c->coupling[i][j] = gh * c->jac[i][j];
+        c->w_h = h;
     }
-    for (int i = 0; i < NX; i++) X[i] += h * (1.5 * k1[i] + 0.5 * k2[i]);
-    for (int i = 0; i < NX; i++) if (!isfinite(X[i])) return 0;
     return 1;
+}
+
+/* One ROS2 substep from c->X into y_new; returns the scaled RMS error estimate (INFINITY if
+   the substep is not finite). */
+static double trial(Plant *c, double tl, double tr, double h, int fresh, double y_new[NX]) {
+    const Model *m = &c->model;
+    const double *X = c->X;
+    double f0[NX], k1[NX], k2[NX], y1[NX], rhs[NX], estimate[NX];
+    derivatives(m, X, tl, tr, f0);
+    if (!prepare(c, f0, tl, tr, h, fresh)) return INFINITY;
+    solve(c, f0, k1);
+    for (int i = 0; i < NX; i++) y1[i] = X[i] + h * k1[i];
+    derivatives(m, y1, tl, tr, rhs);
+    for (int i = 0; i < NX; i++) rhs[i] -= 2 * k1[i];
+    solve(c, rhs, k2);
+    double sum = 0;
+    for (int i = 0; i < NX; i++) { y_new[i] = X[i] + h * (1.5 * k1[i] + 0.5 * k2[i]); sum += y_new[i]; }
+    if (!isfinite(sum)) return INFINITY;
+    for (int i = 0; i < NX; i++) rhs[i] = 0.5 * h * (k1[i] + k2[i]);
+    solve(c, rhs, estimate);
+    double squares = 0;
+    for (int i = 0; i < NX; i++) {
+        double scale = R(atol) + R(rtol) * fmax(fabs(X[i]), fabs(y_new[i]));
+        double e = estimate[i] / scale;
+        squares += e * e;
+    }
+    double error = sqrt(squares / NX);
+    return isfinite(error) ? error : INFINITY;
+}
+
+/* The communication step [t, t + h] in error-controlled substeps, as Ros2.advance in
+   integrate.py; 0 (with the message logged) when the tolerance cannot be met. */
+static int advance(Plant *c, double tl, double tr, double t, double h) {
+    const int max_sub = I(max_substeps), min_sub = I(substeps);
+    const double floor_h = h / max_sub;
+    double remaining = h, y_new[NX];
+    int taken = 0, fresh = 0;
+    while (remaining > 0.0) {
+        double proposal = fmin(c->proposal, h / min_sub);
+        int count = (int)ceil(remaining / proposal - PLAN_SLACK);
+        if (count < 1) count = 1;
+        double sub = remaining / count, planned = remaining;
+        for (int j = 0; j < count; j++) {
+            double size = j == count - 1 ? planned - sub * (count - 1) : sub;
+            double error = trial(c, tl, tr, size, fresh, y_new);
+            if (error <= 1.0) {
+                memcpy(c->X, y_new, sizeof y_new);
+                taken++;
+                fresh = 0;
+                c->jac_age++;
+                double growth = error == 0.0 ? MAX_GROWTH : SAFETY / sqrt(error);
+                c->proposal = size * fmin(MAX_GROWTH, fmax(MAX_SHRINK, growth));
+                remaining = j == count - 1 ? 0.0 : planned - sub * (j + 1);
+                if (taken > max_sub) goto failure;
+                continue;
+            }
+            if (size <= floor_h * (1.0 + 1e-9)) goto failure;
+            double shrink = isinf(error) ? MAX_SHRINK : fmax(MAX_SHRINK, SAFETY / sqrt(error));
+            c->proposal = fmax(floor_h, size * shrink);
+            fresh = 1;
+            remaining = planned - sub * j;
+            break;
+        }
+    }
+    return 1;
+failure:
+    logmsg(c, fmi2Error,
+           "the plant could not meet its tolerance at t = %.6g s with %d substeps (rtol = %g, atol = %g, substep "
+           "floor %.3g s = h / max_substeps); loosen rtol/atol, raise max_substeps or shorten the communication step",
+           t, taken, R(rtol), R(atol), floor_h);
+    return 0;
 }
 
 static void publish(Plant *c) {
@@ -352,7 +425,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
     configure(c);
     memset(c->X, 0, sizeof c->X);
     c->X[0] = R(x0); c->X[1] = R(y0); c->X[2] = R(phi0);
-    c->jac_age = 0; c->jac_h = 0;
+    c->jac_age = 0; c->jac_valid = 0; c->w_h = 0; c->proposal = INFINITY;
     publish(c);
     return fmi2OK;
 }
@@ -437,12 +510,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
         configure(c);
     }
     double tl = R(tau_left) + R(tau_dist_left), tr = R(tau_right) + R(tau_dist_right);
-    int sub = I(substeps);
-    for (int s = 0; s < sub; s++)
-        if (!ros2_step(c, tl, tr, h / sub)) {
-            logmsg(c, fmi2Error, "plant state became non-finite in the step from t = %g", t);
-            return fmi2Error;
-        }
+    if (!advance(c, tl, tr, t, h)) return fmi2Error;
     publish(c);
     return fmi2OK;
 }

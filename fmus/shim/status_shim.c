@@ -2,8 +2,9 @@
  * status_shim: the FMI 2.0 library of our pythonfmu FMUs. It forwards every call to
  * pythonfmu's export library (shipped beside it as pythonfmu_export.so) and fixes one
  * thing: pythonfmu 0.7 reports every Python exception as fmi2Fatal, also an invalid
- * parameter. When the FMU's own message says ParameterError, the shim returns fmi2Error,
- * as FMI 2.0 asks for a recoverable user error, and from then on answers every call of
+ * parameter or a plant step that cannot meet its tolerance. When the FMU's own message
+ * names one of those (ParameterError, ToleranceError), the shim returns fmi2Error, as
+ * FMI 2.0 asks for an error the model itself diagnosed (the instance is not corrupted), and from then on answers every call of
  * that instance with fmi2Error without forwarding (pythonfmu has already released the
  * instance's Python objects, so forwarding could crash). fmi2FreeInstance frees the shim's
  * part only, for the same reason.
@@ -54,9 +55,10 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2S
     if (s->host.logger) s->host.logger(s->host.componentEnvironment, instance, status, category, "%s", s->last_message);
 }
 
-/* fmi2Fatal caused by a ParameterError becomes fmi2Error and poisons the instance. */
+/* fmi2Fatal caused by a ParameterError or a ToleranceError becomes fmi2Error and poisons the instance. */
 static fmi2Status map(Shim *s, fmi2Status status) {
-    if (status == fmi2Fatal && strstr(s->last_message, "ParameterError") != NULL) {
+    if (status == fmi2Fatal && (strstr(s->last_message, "ParameterError") != NULL ||
+                                strstr(s->last_message, "ToleranceError") != NULL)) {
         s->poisoned = 1;
         return fmi2Error;
     }
