@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib.util
+import re
 import io
 import shutil
 import tempfile
@@ -71,16 +73,25 @@ def source_digest() -> str:
 
 
 def unit_definitions(units) -> ET.Element:
-    """``<UnitDefinitions>`` for the named units, with their SI base-unit exponents."""
+    """``<UnitDefinitions>`` for the named units: SI base-unit exponents, factor and offset."""
+    from .units import resolve_unit
+
     definitions = ET.Element("UnitDefinitions")
     for unit in sorted(units):
-        ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit",
-                      {k: str(e) for k, e in UNITS[unit].items()})
+        si = resolve_unit(unit)
+        attributes = {k: str(e) for k, e in si.exponents}
+        if si.factor != 1.0:
+            attributes["factor"] = repr(si.factor)
+        if si.offset != 0.0:
+            attributes["offset"] = repr(si.offset)
+        ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit", attributes)
     return definitions
 
 
 def complete_model_description(xml: bytes, units: dict) -> bytes:
     """Add units (``units``: variable name -> unit), unit definitions and initial unknowns."""
+    from .units import UnitError, resolve_unit
+
     root = ET.fromstring(xml)
     used_units = []
     scalar_variables = root.find("ModelVariables").findall("ScalarVariable")
@@ -88,8 +99,11 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
         real = sv.find("Real")
         unit = units.get(sv.get("name"), "")
         if real is not None and unit:
-            if unit not in UNITS:
-                raise FuzzyslipError(f"{sv.get('name')}: unit '{unit}' has no UnitDefinition in build.py")
+            try:
+                resolve_unit(unit)
+            except UnitError as exc:
+                raise FuzzyslipError(f"variable '{sv.get('name')}': {exc}; give an SI symbol such as m, "
+                                     f"N.m, rad/s or one pint knows (mm, deg, km/h)") from None
             real.set("unit", unit)
             if unit not in used_units:
                 used_units.append(unit)
@@ -123,8 +137,9 @@ def build_status_shim(folder: Path) -> Path | None:
 
     if c_compiler() is None or not SHIM_SOURCE.exists():
         return None
-    return compile_c(SHIM_SOURCE, folder / "status_shim.so", "the status shim", flags=("-shared", "-fPIC"),
-                     libraries=("-ldl",))
+    # -z nodelete: the shim's exit handler must outlive a host's dlclose (status_shim.c)
+    return compile_c(SHIM_SOURCE, folder / "status_shim.so", "the status shim",
+                     flags=("-shared", "-fPIC", "-Wl,-z,nodelete"), libraries=("-ldl",))
 
 
 def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) -> None:
@@ -165,6 +180,77 @@ def build_fmu(model: str, out_dir: Path, digest: str) -> Path:
         shutil.copyfile(built, partial)
         partial.replace(target)
     target.with_suffix(".fmu.stamp").write_text(digest)
+    return target
+
+
+# pythonfmu's C loader finds the slave class by this text (PySlaveInstance.cpp, findClassName)
+SLAVE_CLASS_LINE = re.compile(r"^class (\w+)\(\s*Fmi2Slave\s*\)\s*:", re.MULTILINE)
+
+
+def slave_units(script: Path, class_name: str) -> dict:
+    """The ``units()`` a slave class declares (fuzzyslip_models.slave.PlantSlave), else none."""
+    spec = importlib.util.spec_from_file_location(f"_fuzzyslip_slave_{class_name}", script)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # the user's code: report what it raised, in one line
+        raise FuzzyslipError(f"{script}: importing the slave script failed: {type(exc).__name__}: {exc}") from None
+    slave = getattr(module, class_name, None)
+    return dict(slave.units()) if hasattr(slave, "units") else {}
+
+
+def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, report=None) -> Path:
+    """Build any pythonfmu slave script into an FMU with our modelDescription completion.
+
+    Units (from ``signals`` of a :class:`fuzzyslip_models.slave.PlantSlave`) with their
+    UnitDefinitions, initial unknowns, the status shim; the math core travels along, so the
+    script may import ``fuzzyslip_models``. The FMU is written to ``out_dir`` (default: the
+    script's folder) as ``<ClassName>.fmu``.
+    """
+    script = Path(script)
+    if not script.is_file():
+        raise FuzzyslipError(f"{script}: slave script not found")
+    if script.suffix != ".py":
+        raise FuzzyslipError(f"{script}: not a Python slave script (.py)")
+    try:
+        text = script.read_text()
+    except UnicodeDecodeError:
+        raise FuzzyslipError(f"{script}: not a Python slave script (not UTF-8 text)") from None
+    match = SLAVE_CLASS_LINE.search(text)
+    if match is None:
+        raise FuzzyslipError(f"{script}: has no line 'class <Name>(Fmi2Slave):', which pythonfmu's loader needs "
+                             f"(import our base as Fmi2Slave: from fuzzyslip_models.slave import PlantSlave as "
+                             f"Fmi2Slave)")
+    class_name = match.group(1)
+    units = slave_units(script, class_name)
+    from .units import UnitError, resolve_unit
+
+    for name, unit in units.items():
+        try:
+            resolve_unit(unit)
+        except UnitError as exc:
+            raise FuzzyslipError(f"{script}: variable '{name}': {exc}; give an SI symbol such as m, N.m, rad/s "
+                                 f"or one pint knows (mm, deg, km/h)") from None
+    out_dir = Path(out_dir) if out_dir is not None else script.parent
+    target = out_dir / f"{class_name}.fmu"
+    with tempfile.TemporaryDirectory(prefix="fuzzyslip_build_") as tmp:
+        tmp = Path(tmp)
+        core = tmp / "fuzzyslip_models"
+        shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "slaves", "*.pyc"))
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                built = FmuBuilder.build_FMU(script, dest=tmp / "out", project_files=[core],
+                                             canGetAndSetFMUstate=True, needsExecutionTool=True)
+        except Exception as exc:  # pythonfmu's builder runs the user's class
+            raise FuzzyslipError(f"{script}: pythonfmu could not build it: {type(exc).__name__}: {exc}") from None
+        rewrite_model_description(Path(built), units, build_status_shim(tmp))
+        out_dir.mkdir(parents=True, exist_ok=True)
+        existed = target.exists()
+        partial = target.with_suffix(".fmu.partial")
+        shutil.copyfile(built, partial)
+        partial.replace(target)
+    if report:
+        report(f"{'replaced' if existed else 'wrote'} {target} ({len(units)} variables with units)")
     return target
 
 

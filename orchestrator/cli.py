@@ -15,7 +15,7 @@ from .export import export_csv
 from .inprocess import run_in_process
 from .mcap_log import indices_and_metadata
 from .metrics import format_table
-from .scenario import load_scenario
+from .scenario import MapEntry, load_scenario
 
 
 def parse_assignment(text: str):
@@ -59,8 +59,10 @@ def cmd_run(args) -> int:
     if Path(args.scenario).suffix == ".ssp":
         return _run_ssp(args)
     scenario = load_scenario(args.scenario)
+    if args.plant_map and not args.plant:
+        raise FuzzyslipError("--plant-map needs --plant FMU (the plant whose variables it maps)")
     if args.plant:
-        scenario = scenario.with_plant(args.plant)
+        scenario = scenario.with_plant(args.plant, plant_map=[MapEntry.from_option(m) for m in args.plant_map])
     scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
                                        start_values=[parse_assignment(a) for a in args.set])
     quiet = args.json or not sys.stdout.isatty()
@@ -88,7 +90,8 @@ def cmd_run(args) -> int:
 def cmd_check_plant(args) -> int:
     from .contract import check_plant
 
-    report = check_plant(args.fmu)
+    report = check_plant(args.fmu, [MapEntry.from_option(m) for m in args.plant_map],
+                         warn=lambda line: print(line, file=sys.stderr))
     print(report.text())
     return 0 if report.ok else 1
 
@@ -99,7 +102,7 @@ def _run_ssp(args) -> int:
 
     from .ssp import scenario_from_ssp
 
-    if args.in_process or args.plant:
+    if args.in_process or args.plant or args.plant_map:
         raise FuzzyslipError(f"{args.scenario}: --in-process and --plant apply to scenario files, not SSP archives")
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
@@ -152,6 +155,22 @@ def cmd_build(args) -> int:
     from .build import build_fmus
 
     build_fmus(args.out, args.models or MODEL_NAMES, force=args.force, report=print)
+    return 0
+
+
+def cmd_compare_plants(args) -> int:
+    from .compare import compare_plants
+
+    out = args.out or Path("out") / f"compare_{Path(args.scenario).stem}"
+    summary = compare_plants(args.scenario, args.plants, out, args.fmu_dir, args.stop_time, args.workers)
+    print(f"wrote {summary}, {out / 'compare_plants.png'} and one log per plant in {out}")
+    return 0
+
+
+def cmd_build_fmu(args) -> int:
+    from .build import build_slave_fmu
+
+    build_slave_fmu(args.script, args.out, report=print)
     return 0
 
 
@@ -214,6 +233,19 @@ def cmd_robustness(args) -> int:
     return 0
 
 
+def cmd_host_env(args) -> int:
+    from .native_host import check_host_environment, format_environment, host_environment
+
+    env = host_environment()
+    if args.fmu is not None:
+        check_host_environment(args.fmu, env)
+    print(format_environment(env, args.shell))
+    if args.fmu is not None:
+        print(f"checked: {args.fmu} loads, steps and exits normally in the C host with exactly these variables",
+              file=sys.stderr)
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .bench import format_benchmark, run_benchmark
 
@@ -239,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     run.add_argument("--plant", metavar="MODEL_OR_FMU",
                      help="replace the plant-role instance by one of our plant models or an FMU file (docs/plants.md)")
+    run.add_argument("--plant-map", action="append", default=[], metavar="OURS=THEIRS[:UNIT]",
+                     help="with --plant FMU: the contract variable OURS is the FMU's THEIRS, in its declared unit "
+                          "or UNIT (repeatable; docs/plants.md)")
     run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap)")
     run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
                      help="where our model FMUs are built and found (default: build/fmus)")
@@ -251,6 +286,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     check = sub.add_parser("check-plant", help="check a plant FMU against the plant contract (exit 1 on a violation)")
     check.add_argument("fmu", type=Path)
+    check.add_argument("--plant-map", action="append", default=[], metavar="OURS=THEIRS[:UNIT]",
+                       help="check the FMU through this map (repeatable)")
     check.set_defaults(handler=cmd_check_plant)
 
     metrics = sub.add_parser("metrics", help="quality indices from an MCAP log alone")
@@ -300,6 +337,28 @@ def build_parser() -> argparse.ArgumentParser:
     build.add_argument("--force", action="store_true", help="rebuild even if up to date")
     build.set_defaults(handler=cmd_build)
 
+    compare = sub.add_parser("compare-plants", help="run one scenario with several plants; one table, one "
+                                                     "overlay figure, a summary (docs/plants.md)")
+    compare.add_argument("scenario", type=Path)
+    compare.add_argument("plants", nargs="+", metavar="PLANT",
+                         help="one of our plant models, FILE.fmu, or FILE.fmu,OURS=THEIRS[:UNIT],... with a plant map")
+    compare.add_argument("--out", type=Path, help="output folder (default: out/compare_<scenario>)")
+    compare.add_argument("--stop-time", type=float, help="override [run].stop_time [s]")
+    compare.add_argument("--workers", type=int, help="processes (default: the number of cores)")
+    compare.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    compare.set_defaults(handler=cmd_compare_plants)
+
+    build_fmu = sub.add_parser("build-fmu", help="build a pythonfmu slave script (e.g. a plant of yours) into an FMU "
+                                                  "with units and the status shim (docs/plants.md)")
+    build_fmu.add_argument("script", type=Path, metavar="FILE.py")
+    build_fmu.add_argument("--out", type=Path, help="output folder (default: the script's folder)")
+    build_fmu.set_defaults(handler=cmd_build_fmu)
+
+    host_env = sub.add_parser("host-env", help="the environment a non-Python FMI host needs for our pythonfmu FMUs")
+    host_env.add_argument("fmu", nargs="?", type=Path, help="check that this FMU loads in the C host with it")
+    host_env.add_argument("--shell", choices=("sh", "fish", "cmd"), default="sh", help="syntax (default sh)")
+    host_env.set_defaults(handler=cmd_host_env)
+
     info = sub.add_parser("info", help="list an FMU's variables with causality, unit, start and description")
     info.add_argument("fmu", type=Path)
     info.set_defaults(handler=cmd_info)
@@ -319,6 +378,8 @@ def main(argv=None) -> int:
     except FuzzyslipError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # stdout closed early (e.g. piped into head): not an error of ours
+        raise
     except KeyboardInterrupt:
         print("error: interrupted; the log (if any) was finished with everything up to now", file=sys.stderr)
         return 130
@@ -332,19 +393,15 @@ def main(argv=None) -> int:
 
 
 def console_main() -> None:
-    """Entry point of the ``fuzzyslip`` command.
-
-    Leaves with ``os._exit`` once everything is printed and written: pythonfmu 0.7 tears
-    down its embedded interpreter from library destructors at process exit, which can
-    corrupt the heap (docs/fmus.md) and turn a finished run into an abort.
-    """
+    """Entry point of the ``fuzzyslip`` command."""
     try:
         code = main()
         sys.stdout.flush()
     except BrokenPipeError:  # output piped into e.g. head, which closed early
+        # stdout is gone: point it at devnull so the interpreter's final flush stays quiet
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         code = 0
-    sys.stderr.flush()
-    os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

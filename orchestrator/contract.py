@@ -1,12 +1,13 @@
 """The plant contract of interfaces.md, as code: what any plant FMU must offer to be swapped in."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .build import UNITS
-from .errors import FuzzyslipError
+from .errors import FuzzyslipError, close_match_hint
 from .fmu_info import load_model_description
+from .units import SiUnit, UnitError, resolve_unit
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,88 @@ OPTIONAL = (
           for i in range(1, 5) for kind, unit in (("slip_long", "1"), ("slip_lat", "1"), ("normal_force", "N")))
 
 
+CONTRACT = {req.name: req for req in REQUIRED + OPTIONAL}
+
+
+@dataclass(frozen=True)
+class MappedVariable:
+    """The FMU variable behind a contract variable: ``ours = factor * theirs + offset``."""
+
+    ours: str
+    theirs: str
+    factor: float = 1.0
+    offset: float = 0.0
+
+    def to_ours(self, value: float) -> float:
+        return self.factor * value + self.offset
+
+    def to_theirs(self, value: float) -> float:
+        return (value - self.offset) / self.factor
+
+
+def declared_unit(md, variable) -> tuple[str | None, SiUnit | None]:
+    """A variable's unit name and its SI form from the FMU's UnitDefinitions (or pint)."""
+    name = variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
+    if not name:
+        return None, None
+    for unit in md.unitDefinitions:
+        if unit.name == name and unit.baseUnit is not None:
+            b = unit.baseUnit
+            exponents = {k: int(getattr(b, k) or 0) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")}
+            return name, SiUnit(tuple((k, e) for k, e in exponents.items() if e),
+                                float(b.factor or 1.0), float(b.offset or 0.0))
+    return name, resolve_unit(name)
+
+
+def resolve_plant_map(md, entries, path, warn=None) -> dict:
+    """Check a plant map against the FMU's model description: contract name -> MappedVariable.
+
+    Every mistake is one :class:`FuzzyslipError` naming the map entry; ``warn`` receives a
+    line for each variable without a unit anywhere (taken to be in the contract's unit).
+    """
+    variables = {v.name: v for v in md.modelVariables}
+    mapped, used = {}, {}
+    for entry in entries:
+        where = entry.where
+        requirement = CONTRACT.get(entry.ours)
+        if requirement is None:
+            raise FuzzyslipError(f"{where}: '{entry.ours}' is not a plant contract variable"
+                                 f"{close_match_hint(entry.ours, CONTRACT)}")
+        if entry.ours in mapped:
+            raise FuzzyslipError(f"{where}: '{entry.ours}' is mapped twice")
+        variable = variables.get(entry.theirs)
+        if variable is None:
+            raise FuzzyslipError(f"{where}: {path.name} has no variable '{entry.theirs}'"
+                                 f"{close_match_hint(entry.theirs, variables)}")
+        if variable.causality != requirement.causality:
+            raise FuzzyslipError(f"{where}: '{entry.theirs}' is an {variable.causality} of {path.name}, but "
+                                 f"'{entry.ours}' is an {requirement.causality} of the contract")
+        if variable.type != "Real":
+            raise FuzzyslipError(f"{where}: '{entry.theirs}' is {variable.type}, the contract needs Real")
+        if entry.theirs in used:
+            raise FuzzyslipError(f"{where}: {path.name} variable '{entry.theirs}' is already mapped to "
+                                 f"'{used[entry.theirs]}'")
+        try:
+            unit_name, unit = declared_unit(md, variable)
+            if unit is None and entry.unit is not None:
+                unit_name, unit = entry.unit, resolve_unit(entry.unit)
+        except UnitError as exc:
+            raise FuzzyslipError(f"{where}: {exc}") from None
+        contract = resolve_unit(requirement.unit)
+        if unit is None:
+            if warn:
+                warn(f"warning: {where}: '{entry.theirs}' declares no unit and the map gives none; taken to be "
+                     f"in the contract's unit '{requirement.unit}'")
+            unit = contract
+        elif not unit.same_dimension(contract):
+            raise FuzzyslipError(f"{where}: unit '{unit_name}' of '{entry.theirs}' is not compatible with "
+                                 f"'{requirement.unit}' of '{entry.ours}'")
+        mapped[entry.ours] = MappedVariable(entry.ours, entry.theirs, unit.factor / contract.factor,
+                                            (unit.offset - contract.offset) / contract.factor)
+        used[entry.theirs] = entry.ours
+    return mapped
+
+
 def _base_exponents(md, unit_name: str):
     for unit in md.unitDefinitions:
         if unit.name == unit_name and unit.baseUnit is not None:
@@ -67,6 +150,7 @@ class ContractReport:
     lines: list
     violations: list
     missing_optional: list
+    mapped: dict = field(default_factory=dict)  # contract name -> MappedVariable
 
     @property
     def ok(self) -> bool:
@@ -78,9 +162,11 @@ class ContractReport:
         return "\n".join([f"{self.path}: {status}"] + self.lines + summary)
 
 
-def check_requirement(md, req: Requirement):
-    """None if met, else the reason."""
+def check_requirement(md, req: Requirement, mapped: dict | None = None):
+    """None if met, else the reason. A variable in ``mapped`` was checked by the map already."""
     variables = {v.name: v for v in md.modelVariables}
+    if mapped and req.name in mapped:
+        return None
     v = variables.get(req.name)
     if v is None:
         return "missing"
@@ -96,10 +182,12 @@ def check_requirement(md, req: Requirement):
     return None
 
 
-def check_plant(path: Path | str) -> ContractReport:
-    """Check an FMU file against the plant contract (docs/plants.md)."""
+def check_plant(path: Path | str, plant_map=(), warn=None) -> ContractReport:
+    """Check an FMU file against the plant contract (docs/plants.md), through ``plant_map``
+    (a sequence of :class:`MapEntry`) when the FMU uses other names or units."""
     path = Path(path)
     md = load_model_description(path)
+    mapped = resolve_plant_map(md, plant_map, path, warn)
     lines, violations, missing_optional = [], [], []
     version_ok = md.fmiVersion == "2.0"
     cs_ok = md.coSimulation is not None
@@ -109,14 +197,22 @@ def check_plant(path: Path | str) -> ContractReport:
         violations.append(f"FMI version {md.fmiVersion}, must be 2.0")
     if not cs_ok:
         violations.append("no co-simulation interface")
+    def shown(req):
+        if req.name not in mapped:
+            return req.name
+        m = mapped[req.name]
+        return f"{req.name} = {m.theirs}" + ("" if (m.factor, m.offset) == (1.0, 0.0) else
+                                              f" (x {m.factor:.6g}{f' + {m.offset:.6g}' if m.offset else ''})")
+
     for req in REQUIRED:
-        reason = check_requirement(md, req)
-        lines.append(f"  required {req.causality:<9} {req.name:<12} [{req.unit}]: {'ok' if reason is None else reason}")
+        reason = check_requirement(md, req, mapped)
+        lines.append(f"  required {req.causality:<9} {shown(req):<12} [{req.unit}]: "
+                     f"{'ok' if reason is None else reason}")
         if reason is not None:
             violations.append(f"'{req.name}' {reason}")
     offered = []
     for req in OPTIONAL:
-        reason = check_requirement(md, req)
+        reason = check_requirement(md, req, mapped)
         if reason is None:
             offered.append(req.name)
         else:
@@ -125,12 +221,12 @@ def check_plant(path: Path | str) -> ContractReport:
                 lines.append(f"  optional {req.causality:<9} {req.name:<12} [{req.unit}]: present but {reason}; "
                              f"it will be left unconnected")
     lines.append(f"  optional offered: {', '.join(offered) or 'none'}")
-    return ContractReport(path, lines, violations, missing_optional)
+    return ContractReport(path, lines, violations, missing_optional, mapped)
 
 
-def require_plant(path: Path | str, instance: str) -> ContractReport:
+def require_plant(path: Path | str, instance: str, plant_map=(), warn=None) -> ContractReport:
     """The orchestrator's check for the instance with role plant; raises on a violation."""
-    report = check_plant(path)
+    report = check_plant(path, plant_map, warn)
     if not report.ok:
         raise FuzzyslipError(f"{path}: instance '{instance}' has role plant but violates the plant contract: "
                              + "; ".join(report.violations) + " (see fuzzyslip check-plant)")

@@ -123,15 +123,22 @@ class FmiRunResult:
 METRIC_SIGNALS = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
 
 
-def logging_selection(scenario: Scenario, roles: dict):
+def logging_selection(scenario: Scenario, roles: dict, plant_map=None):
     """The ``[logging].variables`` patterns as a predicate, or None for every output.
 
-    The signals the quality indices need (plant pose, reference pose) are always logged.
+    The signals the quality indices need (plant pose, reference pose) are always logged,
+    under the plant's own names where a plant map renames them.
     """
     patterns = scenario.logging.variables
     if not patterns:
         return None
-    always = {f"{roles[role]}.{var}" for role, names in METRIC_SIGNALS.items() if role in roles for var in names}
+    plant_map = plant_map or {}
+
+    def own_name(role, var):
+        return plant_map[var].theirs if role == "plant" and var in plant_map else var
+
+    always = {f"{roles[role]}.{own_name(role, var)}" for role, names in METRIC_SIGNALS.items() if role in roles
+              for var in names}
 
     def selected(instance: str, variable: str) -> bool:
         key = f"{instance}.{variable}"
@@ -171,7 +178,7 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
     scenario = system.scenario
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     roles = {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)}
-    observed = observed_outputs(system, logging_selection(scenario, roles))
+    observed = observed_outputs(system, logging_selection(scenario, roles, system.plant_map))
     fmus = {name: {"path": str(inst.path), "guid": inst.model_description.guid,
                    "modelName": inst.model_description.modelName,
                    "generationTool": inst.model_description.generationTool or ""}
@@ -180,7 +187,7 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
         logger, observed = NullLogger(), {}
     else:
         logger = McapLogger(log_path, {name: [v.name for v in outs] for name, outs in observed.items()}, roles,
-                            scenario, fmus, argv, system.notes)
+                            scenario, fmus, argv, system.notes, system.plant_map)
     instances = system.instances
     k = 0
     status, message = "failed", ""

@@ -58,6 +58,9 @@ def _time_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+PLANT_MAP_RECORD = "fuzzyslip.plant_map"
+
+
 class McapLogger:
     """Observer writing every logged communication point of every instance.
 
@@ -71,7 +74,8 @@ class McapLogger:
         Role ("plant", "trajectory") -> instance name, for the pose channels and metrics.
     """
 
-    def __init__(self, path: Path, channels: dict, roles: dict, scenario, fmus: dict, argv=None, notes=()):
+    def __init__(self, path: Path, channels: dict, roles: dict, scenario, fmus: dict, argv=None, notes=(),
+                 plant_map=None):
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -111,6 +115,11 @@ class McapLogger:
         self._writer.add_metadata("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
         if notes:
             self._writer.add_metadata("fuzzyslip.substitution", {str(i): note for i, note in enumerate(notes)})
+        if plant_map:
+            # the plant's own names and units are logged; readers derive the contract's (read_log)
+            self._writer.add_metadata(PLANT_MAP_RECORD, {
+                m.ours: json.dumps({"variable": m.theirs, "factor": m.factor, "offset": m.offset})
+                for m in plant_map.values()})
         self._writer.add_metadata("fuzzyslip.versions", package_versions())
         self._writer.add_metadata("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None
                                                                                   else sys.argv))})
@@ -232,7 +241,18 @@ def read_log(path: Path | str, instances=None) -> LogData:
         raise FuzzyslipError(f"{path}: not a fuzzyslip log (no fuzzyslip.scenario metadata)")
     signals = {f"{name}.{key}": np.asarray(values, dtype=float)
                for name, table in columns.items() for key, values in table.items()}
+    _add_contract_signals(meta, signals)
     return LogData(meta, {k: np.asarray(v, dtype=float) for k, v in times.items()}, signals, complete)
+
+
+def _add_contract_signals(meta: dict, signals: dict) -> None:
+    """A plant logged through a plant map: its outputs also under the contract's names and units."""
+    plant = json.loads(meta.get("fuzzyslip.scenario", {}).get("roles", "{}")).get("plant")
+    for ours, text in meta.get(PLANT_MAP_RECORD, {}).items():
+        mapped = json.loads(text)
+        theirs = signals.get(f"{plant}.{mapped['variable']}")
+        if theirs is not None and f"{plant}.{ours}" not in signals:
+            signals[f"{plant}.{ours}"] = mapped["factor"] * theirs + mapped["offset"]
 
 
 def indices_from_log(path: Path | str) -> dict:

@@ -1,15 +1,20 @@
 """Build and run the sample C host (``fmus/c_host/fmu_host.c``) against our FMUs.
 
 Shows and tests that the FMUs run in a non-Python FMI host. A pythonfmu FMU embeds
-CPython, so the host process needs libpython preloaded and the packages the FMU imports
-(numpy) on PYTHONPATH: :func:`python_environment` computes both (docs/fmus.md).
+CPython, so the host process needs this Python's libpython preloaded, PYTHONHOME set to
+its installation (else the embedded interpreter may pick up another ``python3``'s standard
+library) and the packages the FMU imports (numpy) on PYTHONPATH: :func:`host_environment`
+computes exactly those, ``fuzzyslip host-env`` prints them (docs/fmus.md).
 """
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
+import sys
 import sysconfig
+import tempfile
 from pathlib import Path
 
 import fmpy
@@ -56,13 +61,51 @@ def libpython() -> Path:
     return Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
 
 
-def python_environment() -> dict:
-    """Environment for a non-Python host: LD_PRELOAD of libpython, PYTHONPATH with our site-packages."""
-    env = dict(os.environ)
-    env["LD_PRELOAD"] = str(libpython())
+def host_environment() -> dict:
+    """The variables a non-Python FMI host needs to run our pythonfmu FMUs, and only those."""
     paths = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]]
-    env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(paths))
+    env = {"PYTHONHOME": sys.base_prefix, "PYTHONPATH": os.pathsep.join(dict.fromkeys(paths))}
+    if sys.platform == "darwin":
+        env["DYLD_INSERT_LIBRARIES"] = str(libpython())
+    elif sys.platform != "win32":
+        env["LD_PRELOAD"] = str(libpython())
     return env
+
+
+def python_environment() -> dict:
+    """This process's environment plus :func:`host_environment` (for the C host in tests)."""
+    return {**os.environ, **host_environment()}
+
+
+SHELLS = ("sh", "fish", "cmd")
+
+
+def format_environment(env: dict, shell: str = "sh") -> str:
+    """``env`` as lines that ``shell`` evaluates (``eval "$(fuzzyslip host-env)"`` in sh)."""
+    if shell == "sh":
+        return "\n".join(f"export {name}={shlex.quote(value)}" for name, value in env.items())
+    if shell == "fish":
+        return "\n".join(f"set -gx {name} {shlex.quote(value)}" for name, value in env.items())
+    if shell == "cmd":
+        return "\n".join(f'set "{name}={value}"' for name, value in env.items())
+    raise FuzzyslipError(f"--shell {shell!r} is not one of {', '.join(SHELLS)}")
+
+
+def check_host_environment(fmu: Path, env: dict) -> None:
+    """Load ``fmu`` in the C host with exactly ``env``, run one step, exit; raise on failure."""
+    from .fmu import safe_extract
+    from .fmu_info import load_model_description
+
+    load_model_description(Path(fmu))  # a clear error for a missing file or one that is not an FMU
+    with tempfile.TemporaryDirectory(prefix="fuzzyslip_host_env_") as folder:
+        folder = Path(folder)
+        unzip = safe_extract(Path(fmu), folder / "fmu")
+        host = build_host(folder)
+        proc = subprocess.run([str(host), str(unzip), "0.001", "0.001", str(folder / "out.csv")],
+                              capture_output=True, text=True, env=env, timeout=120)
+    if proc.returncode != 0:
+        detail = (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1]
+        raise FuzzyslipError(f"{fmu}: the C host did not run it with this environment: {detail}")
 
 
 def run_host(executable: Path, unzip_dir: Path, stop_time: float, step: float, csv: Path,

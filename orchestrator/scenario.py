@@ -34,6 +34,32 @@ class InstanceSpec:
     fmu: Path | None
     role: str | None
     start: dict
+    plant_map: tuple = ()  # contract.MapEntry: the plant's variables under other names or units
+
+
+@dataclass(frozen=True)
+class MapEntry:
+    """``OURS=THEIRS[:UNIT]``: contract variable ``ours`` is the FMU's ``theirs``."""
+
+    ours: str
+    theirs: str
+    unit: str | None
+    where: str  # how the user wrote it, for messages
+
+    @classmethod
+    def parse(cls, ours: str, text, where: str) -> "MapEntry":
+        if not isinstance(text, str) or not text.split(":", 1)[0].strip():
+            raise FuzzyslipError(f"{where}: must read OURS=THEIRS[:UNIT], got {text!r}")
+        theirs, _, unit = text.partition(":")
+        return cls(ours.strip(), theirs.strip(), unit.strip() or None, where)
+
+    @classmethod
+    def from_option(cls, text: str) -> "MapEntry":
+        where = f"--plant-map {text}"
+        if "=" not in text:
+            raise FuzzyslipError(f"{where}: must read OURS=THEIRS[:UNIT]")
+        ours, theirs = text.split("=", 1)
+        return cls.parse(ours, theirs, where)
 
 
 @dataclass(frozen=True)
@@ -110,8 +136,9 @@ class Scenario:
                 return spec.name
         return None
 
-    def with_plant(self, plant: str, where: str = "--plant") -> "Scenario":
-        """Copy whose plant-role instance runs ``plant``: one of our models or an FMU file.
+    def with_plant(self, plant: str, where: str = "--plant", plant_map=()) -> "Scenario":
+        """Copy whose plant-role instance runs ``plant``: one of our models or an FMU file,
+        whose variables may have other names and units (``plant_map``: contract.MapEntry).
 
         Connections, start values and events of the old plant that the new one lacks are
         then dropped (and reported) instead of being errors; see docs/plants.md.
@@ -122,8 +149,11 @@ class Scenario:
         old = self.instances[name]
         if plant.endswith(".fmu"):
             path = Path(plant)
-            spec = InstanceSpec(name, None, path, "plant", dict(old.start))
+            spec = InstanceSpec(name, None, path, "plant", dict(old.start), tuple(plant_map))
         else:
+            if plant_map:
+                raise FuzzyslipError(f"{plant_map[0].where}: a plant map applies to an FMU file, not to our "
+                                     f"model {plant}")
             spec = InstanceSpec(name, plant, None, "plant", dict(old.start))
         return dataclasses.replace(self, instances={**self.instances, name: spec}, plant_substituted=True)
 
@@ -135,8 +165,7 @@ class Scenario:
                 raise FuzzyslipError(f"--set {inst}.{var}: no instance '{inst}' in {self.source}"
                                      f"{close_match_hint(inst, instances)}")
             spec = instances[inst]
-            instances[inst] = InstanceSpec(spec.name, spec.model, spec.fmu, spec.role,
-                                           {**spec.start, var: value})
+            instances[inst] = dataclasses.replace(spec, start={**spec.start, var: value})
         scenario = dataclasses.replace(
             self, instances=instances,
             stop_time=self.stop_time if stop_time is None else float(stop_time),
@@ -263,11 +292,12 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
     instances = {}
     raw_instances = top.get("instances", dict, required=True)
     for inst_name, raw in raw_instances.items():
-        t = _Table(raw, f"[instances.{inst_name}]", source, ("model", "fmu", "role", "start"))
+        t = _Table(raw, f"[instances.{inst_name}]", source, ("model", "fmu", "role", "start", "map"))
         model = t.get("model", str)
         fmu = t.get("fmu", str)
         role = t.get("role", str)
         start = t.get("start", dict, {})
+        raw_map = t.get("map", dict, {})
         if (model is None) == (fmu is None):
             raise FuzzyslipError(f"{source}: [instances.{inst_name}] needs exactly one of 'model' "
                                  f"(one of our components) or 'fmu' (a path to an .fmu file)")
@@ -282,8 +312,12 @@ def scenario_from_dict(data: dict, source: Path) -> Scenario:
                                      f"boolean or string, got {value!r}")
         if role is None:
             role = DEFAULT_ROLES.get(model)
+        if raw_map and (role != "plant" or fmu is None):
+            raise FuzzyslipError(f"{source}: [instances.{inst_name}].map applies to an FMU file with role plant")
+        plant_map = tuple(MapEntry.parse(ours, theirs, f"{source}: [instances.{inst_name}.map].{ours}")
+                          for ours, theirs in raw_map.items())
         fmu_path = (source.parent / fmu) if fmu is not None else None
-        instances[inst_name] = InstanceSpec(inst_name, model, fmu_path, role, dict(start))
+        instances[inst_name] = InstanceSpec(inst_name, model, fmu_path, role, dict(start), plant_map)
     if not instances:
         raise FuzzyslipError(f"{source}: [instances] must define at least one instance")
 

@@ -6,6 +6,8 @@ here steps or writes FMU values.
 """
 from __future__ import annotations
 
+import dataclasses
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,6 +40,7 @@ class System:
     fmu_paths: dict = field(default_factory=dict)
     events: tuple = ()
     notes: list = field(default_factory=list)  # what a plant substitution left out
+    plant_map: dict = field(default_factory=dict)  # contract name -> contract.MappedVariable
 
     def close(self) -> None:
         for instance in self.instances.values():
@@ -79,13 +82,19 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
         for name in scenario.order:
             instances[name] = FmuInstance(name, paths[name], extract_root)
         plant = scenario.role("plant")
+        mapped = {}
         if plant is not None:
-            require_plant(paths[plant], plant)
+            mapped = require_plant(paths[plant], plant, scenario.instances[plant].plant_map,
+                                   warn=lambda line: print(line, file=sys.stderr)).mapped
         # After a plant substitution, what the new plant does not offer is left out, not an error.
         lenient = plant if scenario.plant_substituted else None
 
+        def fmu_name(inst: str, var: str) -> str:
+            """The FMU's own name of ``inst.var`` (a mapped plant calls it differently)."""
+            return mapped[var].theirs if inst == plant and var in mapped else var
+
         def offered(inst: str, var: str, what: str) -> bool:
-            if inst == lenient and var not in instances[inst].variables:
+            if inst == lenient and fmu_name(inst, var) not in instances[inst].variables:
                 notes.append(f"{what}: '{inst}.{var}' left out, the substituted plant "
                              f"({paths[inst].name}) does not offer it")
                 return False
@@ -98,8 +107,11 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
             for var, value in spec.start.items():
                 if not offered(name, var, "start value"):
                     continue
-                variable = instances[name].variable(var, where)
-                checked.append((var, check_start_value(var, variable.type, variable.causality, value, where)))
+                variable = instances[name].variable(fmu_name(name, var), where)
+                value = check_start_value(var, variable.type, variable.causality, value, where)
+                if name == plant and var in mapped:
+                    value = mapped[var].to_theirs(value)
+                checked.append((variable.name, value))
             start_values[name] = checked
         links = []
         for c in scenario.connections:
@@ -107,22 +119,34 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
                     and offered(c.target, c.target_variable, f"connection '{c}'")):
                 continue
             where = f"{scenario.source}: connection '{c}'"
-            src = instances[c.source].variable(c.source_variable, where)
-            dst = instances[c.target].variable(c.target_variable, where)
+            src = instances[c.source].variable(fmu_name(c.source, c.source_variable), where)
+            dst = instances[c.target].variable(fmu_name(c.target, c.target_variable), where)
             for inst, v, wanted in ((c.source, src, "output"), (c.target, dst, "input")):
                 if v.causality != wanted:
                     raise FuzzyslipError(f"{where}: '{inst}.{v.name}' is an {v.causality}, a connection must go "
                                          f"from an output to an input")
             if src.type != dst.type:
                 raise FuzzyslipError(f"{where}: types differ ({src.type} -> {dst.type})")
-            if _unit(src) != _unit(dst) and not c.transformed:
+            factor, offset = c.factor, c.offset
+            through_map = False
+            if c.source == plant and c.source_variable in mapped:  # ours = f theirs + o, then the link
+                m = mapped[c.source_variable]
+                factor, offset, through_map = factor * m.factor, factor * m.offset + offset, True
+            if c.target == plant and c.target_variable in mapped:  # theirs = (ours - o) / f
+                m = mapped[c.target_variable]
+                factor, offset, through_map = factor / m.factor, (offset - m.offset) / m.factor, True
+            if _unit(src) != _unit(dst) and not (c.transformed or through_map):
                 raise FuzzyslipError(f"{where}: units differ ('{_unit(src) or 'none'}' -> '{_unit(dst) or 'none'}'); "
                                      f"connect variables of the same unit")
-            links.append(Link(instances[c.source], src, instances[c.target], dst, str(c), c.factor, c.offset))
+            links.append(Link(instances[c.source], src, instances[c.target], dst, str(c), factor, offset))
         events = []
         for event in scenario.events:
             if not offered(event.instance, event.variable, f"event at t = {event.time}"):
                 continue
+            if event.instance == plant and event.variable in mapped:
+                m = mapped[event.variable]
+                value = event.value / m.factor if event.action == "bias" else m.to_theirs(event.value)
+                event = dataclasses.replace(event, variable=m.theirs, value=value)
             events.append(event)
             where = f"{scenario.source}: event at t = {event.time}"
             v = instances[event.instance].variable(event.variable, where)
@@ -130,7 +154,7 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
         for note in notes:
             if report:
                 report(note)
-        return System(scenario, instances, links, start_values, paths, tuple(events), notes)
+        return System(scenario, instances, links, start_values, paths, tuple(events), notes, mapped)
     except BaseException:
         for instance in instances.values():
             instance.close()

@@ -31,24 +31,3 @@ def fmu_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("fmus")
     build_fmus(out)
     return out
-
-
-_EXIT_STATUS = {}
-
-
-def pytest_sessionfinish(session, exitstatus):
-    _EXIT_STATUS["status"] = int(exitstatus)
-
-
-def pytest_unconfigure(config):
-    """Leave without interpreter teardown once pytest has reported everything.
-
-    The suite loads pythonfmu FMUs into this process; pythonfmu 0.7 finalizes its embedded
-    interpreter from library destructors at exit, which can corrupt the heap and abort a
-    finished run (docs/fmus.md). The exit status pytest computed is kept.
-    """
-    if "status" in _EXIT_STATUS:
-        import sys
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(_EXIT_STATUS["status"])

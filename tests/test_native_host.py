@@ -63,7 +63,7 @@ def test_c_host_matches_fmpy(host, fmu_dir, model, tmp_path):
 def test_c_host_reports_unknown_variables(host, fmu_dir, tmp_path):
     unzip = safe_extract(fmu_dir / "RobotPlant.fmu", tmp_path / "u")
     proc = run_host(host, unzip, 0.01, 0.001, tmp_path / "o.csv", {"tau_lef": 1.0})
-    assert proc.returncode == 1 and "no variable 'tau_lef'" in proc.stderr
+    assert proc.returncode == 1 and "no FMU has a variable 'tau_lef'" in proc.stderr
 
 
 def test_native_plant_needs_no_python(host, fmu_dir, tmp_path):

@@ -35,7 +35,7 @@ def test_report_writes_every_figure_and_the_tables(short_logs, tmp_path):
     section = text.split("## Quality indices")[1].split("\n## ")[0]
     rows = [line for line in section.splitlines() if line.startswith("| ")]
     assert rows[0].startswith("| run | RMSE e_x")
-    table = {r.split("|")[1].strip(): [float(c) for c in r.split("|")[2:8]] for r in rows[2:]}
+    table = {r.split("|")[1].strip(): [float(c) for c in r.split("|")[2:8]] for r in rows[1:]}
     assert set(table) == {"paper case 1", "case1", "paper case 2", "case2"}
     assert table["paper case 1"][0] == 0.0101
     assert all(v > 0 for v in table["case1"])

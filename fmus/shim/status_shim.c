@@ -8,6 +8,20 @@
  * that instance with fmi2Error without forwarding (pythonfmu has already released the
  * instance's Python objects, so forwarding could crash). fmi2FreeInstance frees the shim's
  * part only, for the same reason.
+ *
+ * It also fixes pythonfmu 0.7's teardown at process exit. pythonfmu keeps its interpreter
+ * state in a namespace-scope std::shared_ptr, whose destructor exit() runs among the atexit
+ * handlers; its library destructor (finalizePythonInterpreter, from .fini_array) runs after
+ * them, in _dl_fini, and assigns nullptr to the already destroyed shared_ptr: it decrements
+ * the freed control block again (valgrind: invalid read in finalizePythonInterpreter of a
+ * block freed in __run_exit_handlers), which corrupts the heap and aborts some hosts. The
+ * shim registers an atexit handler right after loading pythonfmu's library, so that it runs
+ * before that destructor (handlers run in reverse order), and calls finalizePythonInterpreter
+ * there, while the shared_ptr is alive: the state is released once, in order, and the later
+ * calls find an empty pointer. The shim is linked with -z nodelete (pythonfmu's library is
+ * never unloaded either, it has STB_GNU_UNIQUE symbols), so the handler runs at process exit
+ * only, never at a host's dlclose: a host may unload and reload the FMU and keep one
+ * interpreter.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -28,17 +42,34 @@ typedef struct {
 } Shim;
 
 static void *library = NULL;
+static char load_error[4400] = "";
+
+typedef void release_function(void);
+
+/* At process exit, before pythonfmu's static destructors (see the comment at the top). */
+static void release_python_state(void) {
+    release_function *release = (release_function *)dlsym(library, "finalizePythonInterpreter");
+    if (release != NULL) release();
+}
 
 static void *inner_symbol(const char *name) {
     if (library == NULL) {
         Dl_info info;
-        if (!dladdr((void *)&inner_symbol, &info)) return NULL;
+        if (!dladdr((void *)&inner_symbol, &info)) {
+            snprintf(load_error, sizeof load_error, "cannot find the path of the FMU library");
+            return NULL;
+        }
         char path[4096];
         snprintf(path, sizeof path, "%s", info.dli_fname);
         char target[4200];
         snprintf(target, sizeof target, "%s/pythonfmu_export.so", dirname(path));
         library = dlopen(target, RTLD_NOW | RTLD_LOCAL);
-        if (library == NULL) return NULL;
+        if (library == NULL) {
+            const char *reason = dlerror(); /* once: a second call returns NULL */
+            snprintf(load_error, sizeof load_error, "%s", reason ? reason : "unknown error");
+            return NULL;
+        }
+        atexit(release_python_state);
     }
     return dlsym(library, name);
 }
@@ -74,8 +105,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (instantiate == NULL) {
         if (callbacks && callbacks->logger)
             callbacks->logger(callbacks->componentEnvironment, name, fmi2Fatal, "logStatusFatal",
-                              "cannot load pythonfmu_export.so beside the FMU library: %s",
-                              dlerror() ? dlerror() : "unknown error");
+                              "cannot load pythonfmu_export.so beside the FMU library: %s (a non-Python host "
+                              "needs this Python's environment: see `fuzzyslip host-env`)", load_error);
         return NULL;
     }
     Shim *s = calloc(1, sizeof *s);
