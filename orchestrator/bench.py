@@ -19,6 +19,7 @@ from .build import DEFAULT_FMU_DIR, build_fmus
 from .execution import run_fmi
 from .inprocess import run_in_process
 from .mcap_log import indices_from_log
+from .native_build import TWIN_OF
 from .scenario import load_scenario
 
 TRIVIAL_SLAVE = '''
@@ -119,6 +120,9 @@ def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repe
         report("timing the FMI run with the native C plant and full logging ...")
         native_on = _median_time(lambda: run_fmi(scenario.with_plant("NativePlant"), tmp / "native.mcap", fmu_dir,
                                                  read_back=False), repeats)
+        report("timing the FMI run with all four native C twins and full logging ...")
+        all_native = _median_time(lambda: run_fmi(scenario.with_models(TWIN_OF), tmp / "all_native.mcap", fmu_dir,
+                                                  read_back=False), repeats)
         report("timing a chain of 4 trivial FMUs ...")
         chain = load_scenario(trivial_chain(tmp))
         chain_time = _median_time(lambda: run_fmi(chain, tmp / "chain.mcap", tmp, logging=False), repeats)
@@ -149,6 +153,8 @@ def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repe
         "read_back_s": read_back,
         "fmi_native_plant_full_logging_s": native_on,
         "rtf_native_plant_full_logging": simulated / native_on,
+        "fmi_native_full_logging_s": all_native,
+        "rtf_native_full_logging": simulated / all_native,
         "rtf_full_logging": simulated / fmi_on,
         "rtf_inprocess": simulated / inprocess,
         "ratio_fmi_vs_inprocess": fmi_off / inprocess,
@@ -173,6 +179,8 @@ def format_benchmark(result: dict) -> str:
                                    f"{result['rtf_full_logging']:.1f}; log {result['log_bytes'] / 1e6:.1f} MB)"),
         ("FMI, native C plant, full logging", f"{result['fmi_native_plant_full_logging_s']:.2f} s (real-time "
                                               f"factor {result['rtf_native_plant_full_logging']:.1f})"),
+        ("FMI, all four native twins, full logging", f"{result['fmi_native_full_logging_s']:.2f} s (real-time "
+                                                     f"factor {result['rtf_native_full_logging']:.1f})"),
         ("indices read back from the log", f"{result['read_back_s']:.2f} s"),
         ("FMI / in-process", f"{result['ratio_fmi_vs_inprocess']:.2f}"),
         ("logging on / off", f"{result['ratio_logging_on_vs_off']:.2f}"),

@@ -31,10 +31,10 @@ import fuzzyslip_models
 from fuzzyslip_models.components import COMPONENTS
 
 from .errors import FuzzyslipError
-from .native_build import NATIVE_MODEL, SOURCE as NATIVE_SOURCE, build_native_plant
+from .native_build import NATIVE_SOURCES, NATIVE_TWINS, build_native
 
 DEFAULT_FMU_DIR = Path("build") / "fmus"
-MODEL_NAMES = tuple(COMPONENTS) + (NATIVE_MODEL,)
+MODEL_NAMES = tuple(COMPONENTS) + tuple(NATIVE_TWINS)
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
 SLAVE_DIR = CORE_DIR / "slaves"
 
@@ -64,7 +64,7 @@ UNITS = {
 def source_digest() -> str:
     """Hash of everything an FMU is made of: the math core, this builder, pythonfmu's version."""
     digest = hashlib.sha256()
-    native = [NATIVE_SOURCE, SHIM_SOURCE, Path(__file__).with_name("native_build.py")]
+    native = [*NATIVE_SOURCES, SHIM_SOURCE, Path(__file__).with_name("native_build.py")]
     for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)] + [p for p in native if p.exists()]:
         digest.update(path.relative_to(path.parents[1]).as_posix().encode())
         digest.update(path.read_bytes())
@@ -270,8 +270,8 @@ def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force:
         stamp = target.with_suffix(".fmu.stamp")
         fresh = target.exists() and stamp.exists() and stamp.read_text() == digest
         if force or not fresh:
-            if model == NATIVE_MODEL:
-                build_native_plant(out_dir, digest)
+            if model in NATIVE_TWINS:
+                build_native(model, out_dir, digest, report)
                 target.with_suffix(".fmu.stamp").write_text(digest)
             else:
                 build_fmu(model, out_dir, digest)

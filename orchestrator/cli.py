@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from .build import DEFAULT_FMU_DIR, MODEL_NAMES
+from .native_build import TWIN_OF
 from .errors import FuzzyslipError
 from .execution import run_fmi
 from .export import export_csv
@@ -63,6 +64,10 @@ def cmd_run(args) -> int:
         raise FuzzyslipError("--plant-map needs --plant FMU (the plant whose variables it maps)")
     if args.plant:
         scenario = scenario.with_plant(args.plant, plant_map=[MapEntry.from_option(m) for m in args.plant_map])
+    if args.native:
+        if args.in_process:
+            raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
+        scenario = scenario.with_models(TWIN_OF)
     scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
                                        start_values=[parse_assignment(a) for a in args.set])
     quiet = args.json or not sys.stdout.isatty()
@@ -206,6 +211,8 @@ def cmd_reproduce(args) -> int:
     logs = []
     for label, file, overrides in REPRODUCTION:
         scenario = load_scenario(args.scenarios / file).with_overrides(start_values=overrides)
+        if args.native:
+            scenario = scenario.with_models(TWIN_OF)
         result = run_fmi(scenario, args.out / f"{label}.mcap", args.fmu_dir, progress=ProgressBar(label),
                          report=print, argv=sys.argv)
         changes = ", ".join(f"{inst}.{var} = {value}" for inst, var, value in overrides)
@@ -274,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--plant-map", action="append", default=[], metavar="OURS=THEIRS[:UNIT]",
                      help="with --plant FMU: the contract variable OURS is the FMU's THEIRS, in its declared unit "
                           "or UNIT (repeatable; docs/plants.md)")
+    run.add_argument("--native", action="store_true",
+                     help="run the native C twin of every instance that has one (no Python inside; docs/fmus.md)")
     run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap)")
     run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
                      help="where our model FMUs are built and found (default: build/fmus)")
@@ -309,6 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--out", type=Path, default=Path("out") / "reproduction", help="output folder")
     reproduce.add_argument("--scenarios", type=Path, default=Path("scenarios"), help="folder of the paper scenarios")
     reproduce.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    reproduce.add_argument("--native", action="store_true", help="run the native C twins of our components")
     reproduce.add_argument("--update-docs", type=Path, metavar="MARKDOWN",
                            help="also put the report's tables and claims into this document's generated part "
                                 "(docs/reproduction.md) and copy the case figures beside it")

@@ -33,17 +33,19 @@ def c_compiler() -> str | None:
     return shutil.which("gcc") or shutil.which("cc")
 
 
-def compile_c(source: Path, output: Path, what: str, flags=(), libraries=()) -> Path:
-    """Compile ``source`` against fmpy's FMI headers into ``output``; one-line errors."""
-    compiler = c_compiler()
+def compile_c(source, output: Path, what: str, flags=(), libraries=(), compiler: str | None = None) -> Path:
+    """Compile ``source`` (a C file or several) against fmpy's FMI headers into ``output``; one-line errors."""
+    compiler = compiler or c_compiler()
     if compiler is None:
         raise FuzzyslipError(f"building {what} needs a C compiler (gcc or cc) on PATH")
-    if not source.exists():
-        raise FuzzyslipError(f"{source}: C source of {what} not found (it ships with the repository, not the wheel)")
-    proc = subprocess.run([compiler, "-O2", "-Wall", *flags, "-I", str(fmi_headers()), str(source), *libraries,
+    sources = [Path(source)] if isinstance(source, (str, Path)) else [Path(s) for s in source]
+    for path in sources:
+        if not path.exists():
+            raise FuzzyslipError(f"{path}: C source of {what} not found (it ships with the repository, not the wheel)")
+    proc = subprocess.run([compiler, "-O2", "-Wall", *flags, "-I", str(fmi_headers()), *map(str, sources), *libraries,
                            "-o", str(output)], capture_output=True, text=True)
     if proc.returncode != 0:
-        raise FuzzyslipError(f"{source}: {Path(compiler).name} failed: {proc.stderr.strip().splitlines()[-1]}")
+        raise FuzzyslipError(f"{sources[-1]}: {Path(compiler).name} failed: {proc.stderr.strip().splitlines()[-1]}")
     return output
 
 

@@ -157,6 +157,13 @@ class Scenario:
             spec = InstanceSpec(name, plant, None, "plant", dict(old.start))
         return dataclasses.replace(self, instances={**self.instances, name: spec}, plant_substituted=True)
 
+    def with_models(self, replacements: dict) -> "Scenario":
+        """Copy in which every instance of a model in ``replacements`` runs the replacement
+        instead (same name, role, start values and connections); e.g. the native twins."""
+        instances = {name: dataclasses.replace(spec, model=replacements[spec.model])
+                     if spec.model in replacements else spec for name, spec in self.instances.items()}
+        return dataclasses.replace(self, instances=instances)
+
     def with_overrides(self, stop_time=None, step=None, start_values=()) -> "Scenario":
         """Copy with CLI overrides applied (``start_values``: ``(instance, variable, value)``)."""
         instances = dict(self.instances)

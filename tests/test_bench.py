@@ -13,7 +13,8 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
     for key in ("rtf_full_logging", "ratio_fmi_vs_inprocess", "ratio_logging_on_vs_off",
-                "ratio_simulate_ssp_vs_master", "plant_pose_error_m", "master_us_per_fmu_step"):
+                "ratio_simulate_ssp_vs_master", "plant_pose_error_m", "master_us_per_fmu_step", "rtf_native_full_logging",
+                "plant_ros2_step_us"):
         assert key in result
     assert result["plant_pose_error_m"] is None  # --no-reference
     assert all(result[k] > 0 for k in ("rtf_full_logging", "ratio_fmi_vs_inprocess", "ratio_simulate_ssp_vs_master"))

@@ -6,6 +6,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
+from fuzzyslip.native_build import TWIN_OF
 from fuzzyslip.build import MODEL_NAMES, build_fmus, source_digest
 from fuzzyslip.fmu import FmuInstance
 from fuzzyslip_models.components import COMPONENTS
@@ -58,6 +59,7 @@ DRIVES = {  # inputs that make each component do something non-trivial
     "KinematicController": {"x_d": 0.1, "y_d": -0.05, "phi_d": 0.1, "v_d": 0.3, "omega_d": 0.1},
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": -0.2, "v_meas": 0.25, "omega_meas": -0.1},
 }
+DRIVES.update({twin: DRIVES[component] for component, twin in TWIN_OF.items()})
 
 
 @pytest.mark.parametrize("model", MODEL_NAMES)

@@ -70,13 +70,12 @@ def test_tolerance_floor_is_a_clear_error(where, tmp_path, fmu_dir):
 
 
 def test_native_plant_equals_python_plant_under_error_control(fmu_dir, tmp_path, monkeypatch):
-    """Same torques, error control active (substeps of every size, rejections): same results.
+    """Same torques, error control active (substeps of every size, rejections): same bits.
 
     Open loop from rest with torques that change every step, on a stiff tyre (the closed
-    paper loop at peak_slip = 0.05 turns unstable after 6.3 s, where any round-off
-    difference grows physically). Measured: pose within 3e-13, wheel speeds within 2e-10
-    (relative): the forward-difference Jacobian turns the two right-hand sides' last-bit
-    differences into Jacobian differences 1/delta ~ 7e7 times larger (docs/model.md).
+    paper loop at peak_slip = 0.05 turns unstable after 6.3 s). Both sides use one operation
+    order (docs/model.md), so the outputs agree to the last bit; the bound leaves room for
+    a compiler that contracts multiply-adds.
     """
     from fuzzyslip.fmu import FmuInstance
     from fuzzyslip_models.components import RobotPlant
@@ -110,8 +109,7 @@ def test_native_plant_equals_python_plant_under_error_control(fmu_dir, tmp_path,
     native.close()
     print(f"{counter.trials} substep trials in {steps} steps; native vs Python, max relative difference:", worst)
     assert counter.trials > 1.5 * steps and python._integrator.rejected > 0
-    assert max(worst[name] for name in ("x", "y", "phi")) < 1e-12, worst
-    assert max(worst.values()) < 1e-9, worst
+    assert max(worst.values()) < 1e-12, worst
 
 
 def test_parameter_box_never_gives_nan_or_an_internal_error():

@@ -7,8 +7,9 @@ only, so the pose and wheel angles are integrated explicitly inside the same sch
 and the linear solve shrinks to the stiff block.
 
 Error control: the embedded first-order solution ``y + h k1`` gives the estimate
-``h (k1 + k2) / 2``, filtered through ``W^-1`` (Shampine's filter, so that stiff states
-sitting at their quasi-equilibrium are not over-estimated). A communication step is
+``h (k1 + k2) / 2``, its stiff block filtered through the stiff block's ``W^-1``
+(Shampine's filter, so that stiff states sitting at their quasi-equilibrium are not
+over-estimated). A communication step is
 covered by equal substeps; a substep whose scaled RMS error exceeds 1 (or that turns
 non-finite) is rejected, the Jacobian re-formed and the substep shrunk. Below the floor
 ``h / max_substeps`` the step fails with :class:`ToleranceError` instead of producing NaN.
@@ -50,6 +51,28 @@ def stiff_jacobian(f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, f0: np.
     return columns
 
 
+def gauss_jordan_inverse(a: np.ndarray) -> np.ndarray:
+    """Inverse by Gauss-Jordan elimination with partial pivoting, the algorithm of the C twin.
+
+    Used instead of LAPACK so that NativePlant's ``invert5`` computes the same bits: every
+    element goes through the same single multiply and subtract (a row whose factor is 0 is
+    left as it is either way). Raises ``ZeroDivisionError`` for a singular matrix.
+    """
+    n = a.shape[0]
+    m = np.hstack([a, np.eye(n)])
+    for col in range(n):
+        pivot = col + int(np.argmax(np.abs(m[col:, col])))
+        if m[pivot, col] == 0.0:
+            raise ZeroDivisionError("singular iteration matrix")
+        if pivot != col:
+            m[[col, pivot]] = m[[pivot, col]]
+        m[col] = m[col] / m[col, col]
+        factors = m[:, col].copy()
+        factors[col] = 0.0
+        m -= factors[:, None] * m[col]
+    return m[:, n:].copy()
+
+
 class Ros2:
     """Error-controlled ROS2 integrator for ``y' = f(y)`` with stiff states ``stiff``.
 
@@ -78,6 +101,8 @@ class Ros2:
     def __init__(self, stiff: Sequence[int], jacobian_interval: int = 1, rtol: float = 0.0,
                  atol: float = math.inf, max_substeps: int = 1000):
         self.stiff = np.asarray(stiff)
+        contiguous = list(stiff) == list(range(stiff[0], stiff[0] + len(stiff)))
+        self._stiff_index = slice(stiff[0], stiff[0] + len(stiff)) if contiguous else self.stiff
         self.jacobian_interval = jacobian_interval
         self.rtol, self.atol, self.max_substeps = rtol, atol, max_substeps
         self.settings = (jacobian_interval, rtol, atol, max_substeps)
@@ -96,22 +121,27 @@ class Ros2:
             self._w_h = None
         if h != self._w_h:
             gh = GAMMA * h
-            self._w_inv = np.linalg.inv(np.eye(self.stiff.size) - gh * self._jacobian[self.stiff])
+            self._w_inv = gauss_jordan_inverse(np.eye(self.stiff.size) - gh * self._jacobian[self.stiff])
             self._coupling = gh * self._jacobian
             self._w_h = h
 
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
         # W = I - gh*J with J nonzero only in the stiff columns: block back-substitution.
-        stiff = self.stiff
-        k_stiff = self._w_inv @ rhs[stiff]
-        k = rhs + self._coupling @ k_stiff
+        # Row sums in index order (not BLAS, whose order and fused multiply-adds vary), so
+        # that the C twin (NativePlant) rounds alike and both give the same bits.
+        stiff = self._stiff_index
+        k_stiff = (self._w_inv * rhs[stiff]).sum(axis=1)
+        k = rhs + (self._coupling * k_stiff).sum(axis=1)
         k[stiff] = k_stiff
         return k
 
     def _trial(self, f, y, h, fresh: bool) -> tuple[np.ndarray, float]:
         """One ROS2 substep: the new state and its scaled RMS error estimate."""
         f0 = f(y)
-        self._prepare(f, y, f0, h, fresh)
+        try:
+            self._prepare(f, y, f0, h, fresh)
+        except ZeroDivisionError:  # singular W: reject the substep (shorter ones are regular)
+            return y, math.inf
         k1 = self._solve(f0)
         k2 = self._solve(f(y + h * k1) - 2.0 * k1)
         y_new = y + h * (1.5 * k1 + 0.5 * k2)
@@ -119,9 +149,14 @@ class Ros2:
             return y_new, math.inf
         if self.atol == math.inf:
             return y_new, 0.0
-        scaled = self._solve((k1 + k2) * (0.5 * h))
+        scaled = (k1 + k2) * (0.5 * h)
+        stiff = self._stiff_index  # the filter matters for the stiff states only
+        scaled[stiff] = (self._w_inv * scaled[stiff]).sum(axis=1)
         scaled /= self.atol + self.rtol * np.maximum(np.abs(y), np.abs(y_new))
-        error = math.sqrt(scaled.dot(scaled) / scaled.size)
+        squares = 0.0
+        for value in scaled.tolist():  # in index order, as the C twin: the same accept decisions
+            squares += value * value
+        error = math.sqrt(squares / scaled.size)
         return y_new, error if math.isfinite(error) else math.inf
 
     def step(self, f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float) -> np.ndarray:

@@ -174,12 +174,14 @@ static void contact(const Model *m, double vx, double vy, double om, double sl, 
     double n0[4], cx[4], cy[4];
     memcpy(n0, m->n0, sizeof n0); memcpy(cx, m->cx, sizeof cx); memcpy(cy, m->cy, sizeof cy);
     for (;;) {
-        double a11 = m->m, a22 = m->m, a12 = 0, a21 = 0, b1 = 0, b2 = 0;
+        /* sums first, then subtracted: the operation order of plant.py, so both round alike */
+        double s11 = 0, s12 = 0, s21 = 0, s22 = 0, b1 = 0, b2 = 0;
         for (int i = 0; i < 4; i++) {
-            a11 -= cx[i] * gx[i]; a12 -= cy[i] * gx[i];
-            a21 -= cx[i] * gy[i]; a22 -= cy[i] * gy[i];
+            s11 += cx[i] * gx[i]; s12 += cy[i] * gx[i];
+            s21 += cx[i] * gy[i]; s22 += cy[i] * gy[i];
             b1 += n0[i] * gx[i]; b2 += n0[i] * gy[i];
         }
+        double a11 = m->m - s11, a12 = -s12, a21 = -s21, a22 = m->m - s22;
         double det = a11 * a22 - a12 * a21;
         *ax = (b1 * a22 - a12 * b2) / det;
         *ay = (a11 * b2 - a21 * b1) / det;
@@ -201,7 +203,8 @@ static void derivatives(const Model *m, const double X[NX], double tl, double tr
     double phi = X[2], vx = X[3], vy = X[4], om = X[5], sl = X[6], sr = X[7];
     contact(m, vx, vy, om, sl, sr, sx, sy, n, fx, fy, &ax, &ay);
     double yaw = 0;
-    for (int i = 0; i < 4; i++) yaw += m->wx[i] * fy[i] - m->wy[i] * fx[i];
+    for (int i = 0; i < 4; i++) yaw += m->wx[i] * fy[i];
+    for (int i = 0; i < 4; i++) yaw -= m->wy[i] * fx[i];
     double rr = m->fr * m->r;
     double trr_l = (rr * (n[0] + n[2]) + 2 * m->mb) * tanh(sl / m->omega_eps);
     double trr_r = (rr * (n[1] + n[3]) + 2 * m->mb) * tanh(sr / m->omega_eps);
@@ -252,8 +255,9 @@ static void solve(const Plant *c, const double rhs[NX], double k[NX]) {
         for (int b = 0; b < NS; b++) ks[a] += c->w_inv[a][b] * rhs[STIFF[b]];
     }
     for (int i = 0; i < NX; i++) {
-        k[i] = rhs[i];
-        for (int j = 0; j < NS; j++) k[i] += c->coupling[i][j] * ks[j];
+        double coupled = 0; /* summed first, then added: as Ros2._solve */
+        for (int j = 0; j < NS; j++) coupled += c->coupling[i][j] * ks[j];
+        k[i] = rhs[i] + coupled;
     }
     for (int a = 0; a < NS; a++) k[STIFF[a]] = ks[a];
 }
@@ -302,8 +306,13 @@ static double trial(Plant *c, double tl, double tr, double h, int fresh, double 
     double sum = 0;
     for (int i = 0; i < NX; i++) { y_new[i] = X[i] + h * (1.5 * k1[i] + 0.5 * k2[i]); sum += y_new[i]; }
     if (!isfinite(sum)) return INFINITY;
-    for (int i = 0; i < NX; i++) rhs[i] = 0.5 * h * (k1[i] + k2[i]);
-    solve(c, rhs, estimate);
+    for (int i = 0; i < NX; i++) estimate[i] = (k1[i] + k2[i]) * (0.5 * h);
+    double filtered[NS]; /* the stiff block through its W^-1, as Ros2._trial */
+    for (int a = 0; a < NS; a++) {
+        filtered[a] = 0;
+        for (int b = 0; b < NS; b++) filtered[a] += c->w_inv[a][b] * estimate[STIFF[b]];
+    }
+    for (int a = 0; a < NS; a++) estimate[STIFF[a]] = filtered[a];
     double squares = 0;
     for (int i = 0; i < NX; i++) {
         double scale = R(atol) + R(rtol) * fmax(fabs(X[i]), fabs(y_new[i]));
