@@ -205,20 +205,32 @@ REPRODUCTION = (  # (log name, scenario file, overrides): the runs of docs/repro
 )
 
 
+def _reproduce_run(task):
+    label, scenario_file, overrides, native, log, fmu_dir = task
+    scenario = load_scenario(scenario_file).with_overrides(start_values=overrides)
+    if native:
+        scenario = scenario.with_models(TWIN_OF)
+    result = run_fmi(scenario, Path(log), Path(fmu_dir))
+    return label, scenario.name, scenario.paper_case, result.indices, str(result.log_path)
+
+
 def cmd_reproduce(args) -> int:
+    from .build import build_fmus
+    from .parallel import map_in_processes
     from .report import update_document, write_report
 
+    build_fmus(args.fmu_dir, report=print)  # once here, not in every worker
+    tasks = [(label, str(args.scenarios / file), overrides, args.native, str(args.out / f"{label}.mcap"),
+              str(args.fmu_dir)) for label, file, overrides in REPRODUCTION]
+    print(f"running {len(tasks)} FMI runs on {min(len(tasks), os.cpu_count() or 1)} processes ...")
     logs = []
-    for label, file, overrides in REPRODUCTION:
-        scenario = load_scenario(args.scenarios / file).with_overrides(start_values=overrides)
-        if args.native:
-            scenario = scenario.with_models(TWIN_OF)
-        result = run_fmi(scenario, args.out / f"{label}.mcap", args.fmu_dir, progress=ProgressBar(label),
-                         report=print, argv=sys.argv)
+    for (label, name, paper_case, indices, log), (_, _, overrides) in zip(map_in_processes(_reproduce_run, tasks),
+                                                                          REPRODUCTION):
         changes = ", ".join(f"{inst}.{var} = {value}" for inst, var, value in overrides)
-        print(f"{label}: {scenario.name}{' with ' + changes if changes else ''}")
-        print(format_table(result.indices, scenario.paper_case))
-        logs.append(result.log_path)
+        print(f"{label}: {name}{' with ' + changes if changes else ''} (log {log})")
+        print(format_table(indices, paper_case))
+        logs.append(Path(log))
+    print("drawing the figures and writing the report ...")
     report = write_report(logs, args.out)
     print(f"logs in {args.out}; wrote {report} and its figures")
     if args.update_docs:

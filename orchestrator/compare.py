@@ -7,15 +7,13 @@ markdown summary are written.
 """
 from __future__ import annotations
 
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 from .build import MODEL_NAMES, build_fmus
 from .errors import FuzzyslipError
 from .metrics import ERROR_NAMES
+from .parallel import map_in_processes
 from .scenario import MapEntry, load_scenario
 
 
@@ -82,14 +80,12 @@ def compare_plants(scenario_path: Path, plants: list[str], out: Path, fmu_dir: P
     overrides = {"stop_time": stop_time}
     tasks = [(str(scenario_path), overrides, choice, label, str(out / f"{label}.mcap"), str(fmu_dir))
              for choice, label in zip(choices, labels)]
-    context = multiprocessing.get_context("spawn")  # fresh interpreters: no FMU state inherited by fork
-    with ProcessPoolExecutor(max_workers=min(len(tasks), workers or os.cpu_count() or 1), mp_context=context) as pool:
-        results = []
-        for result in pool.map(_run_one, tasks):
-            results.append(result)
-            if report:
-                report(f"{result['label']}: " + (f"error: {result['error']}" if "error" in result
-                                                  else f"log {result['log']}"))
+    results = []
+    for result in map_in_processes(_run_one, tasks, workers):
+        results.append(result)
+        if report:
+            report(f"{result['label']}: " + (f"error: {result['error']}" if "error" in result
+                                              else f"log {result['log']}"))
     table = comparison_table(results)
     if report:
         report(table)

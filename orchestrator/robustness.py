@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +17,7 @@ from fuzzyslip_models.components import PlantSettings
 from .errors import FuzzyslipError
 from .inprocess import run_in_process
 from .metrics import ERROR_NAMES
+from .parallel import map_in_processes
 from .scenario import Event, load_scenario
 
 # The plant-parameter box (issue: a user sweeping tyre and load parameters): name, low, high.
@@ -109,11 +108,10 @@ def parameter_box(scenarios: Path = Path("scenarios"), stop_time: float | None =
     """
     tasks = [(str(scenarios), case, point, stop_time) for case in (1, 2) for point in box_points()]
     rows = []
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-        for row in pool.map(_box_run, tasks):
-            rows.append(row)
-            if report:
-                report(format_box_row(row))
+    for row in map_in_processes(_box_run, tasks, workers):
+        rows.append(row)
+        if report:
+            report(format_box_row(row))
     return rows
 
 

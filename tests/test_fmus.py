@@ -6,7 +6,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
-from fuzzyslip.native_build import TWIN_OF
+from fuzzyslip.native_build import NATIVE_TWINS, TWIN_OF
 from fuzzyslip.build import MODEL_NAMES, build_fmus, source_digest
 from fuzzyslip.fmu import FmuInstance
 from fuzzyslip_models.components import COMPONENTS
@@ -31,7 +31,8 @@ def test_every_variable_has_description_and_real_ones_a_unit(fmu_dir, model):
         if v.type == "Real":
             assert v.unit in declared, v.name
     names = [v.name for v in md.modelVariables]
-    assert names == [v.name for v in COMPONENTS.get(model, COMPONENTS["RobotPlant"]).variables]
+    original = NATIVE_TWINS[model].component if model in NATIVE_TWINS else model
+    assert names == [v.name for v in COMPONENTS[original].variables]
 
 
 def test_build_is_incremental(fmu_dir):

@@ -4,6 +4,7 @@ import pytest
 
 from fuzzyslip.build import MODEL_NAMES
 from fuzzyslip.fmu import FmuInstance, safe_extract
+from fuzzyslip.native_build import TWIN_OF
 from fuzzyslip.native_host import build_host, run_host
 
 INPUTS = {
@@ -15,6 +16,7 @@ INPUTS = {
     "KinematicController": {"x_d": 0.2, "y_d": 0.1, "v_d": 0.3, "omega_d": 0.1, "k_F": 8.0},
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": 0.1, "v_meas": 0.2, "robust": False},
 }
+INPUTS.update({twin: INPUTS[component] for component, twin in TWIN_OF.items() if twin not in INPUTS})
 
 
 @pytest.fixture(scope="module")
