@@ -21,7 +21,13 @@ void log_error(Instance *c, const char *fmt, ...) {
 }
 
 int invalid_real(Instance *c, int vr, const char *rule) {
-    log_error(c, "parameter '%s' = %.17g is invalid: %s", NAMES[vr], c->v.real[vr], rule);
+    /* the shortest digits that read back as the same double, as Python's repr */
+    char value[32];
+    for (int digits = 1; digits <= 17; digits++) {
+        snprintf(value, sizeof value, "%.*g", digits, c->v.real[vr]);
+        if (strtod(value, NULL) == c->v.real[vr] || !isfinite(c->v.real[vr])) break;
+    }
+    log_error(c, "parameter '%s' = %s is invalid: %s", NAMES[vr], value, rule);
     return 0;
 }
 
@@ -120,43 +126,29 @@ static void changed(Instance *c, fmi2ValueReference vr) {
     if (IS_PARAMETER[vr]) c->v.configured = 0;
 }
 
-fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
-    Instance *c = comp;
-    for (size_t i = 0; i < n; i++) {
-        if (!check(c, vr[i], IS_REAL, "Real", 0)) return fmi2Error;
-        v[i] = c->v.real[vr[i]];
+/* fmi2Get/SetReal and fmi2Get/SetInteger: the same checks on different arrays */
+#define NUMERIC_ACCESS(Type, array, is_type)                                                              \
+    fmi2Status fmi2Get##Type(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2##Type v[]) { \
+        Instance *c = comp;                                                                                 \
+        for (size_t i = 0; i < n; i++) {                                                                    \
+            if (!check(c, vr[i], is_type, #Type, 0)) return fmi2Error;                                      \
+            v[i] = c->v.array[vr[i]];                                                                       \
+        }                                                                                                   \
+        return fmi2OK;                                                                                      \
+    }                                                                                                       \
+    fmi2Status fmi2Set##Type(fmi2Component comp, const fmi2ValueReference vr[], size_t n,                   \
+                             const fmi2##Type v[]) {                                                        \
+        Instance *c = comp;                                                                                 \
+        for (size_t i = 0; i < n; i++) {                                                                    \
+            if (!check(c, vr[i], is_type, #Type, 1)) return fmi2Error;                                      \
+            c->v.array[vr[i]] = v[i];                                                                       \
+            changed(c, vr[i]);                                                                              \
+        }                                                                                                   \
+        return fmi2OK;                                                                                      \
     }
-    return fmi2OK;
-}
 
-fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
-    Instance *c = comp;
-    for (size_t i = 0; i < n; i++) {
-        if (!check(c, vr[i], IS_REAL, "Real", 1)) return fmi2Error;
-        c->v.real[vr[i]] = v[i];
-        changed(c, vr[i]);
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
-    Instance *c = comp;
-    for (size_t i = 0; i < n; i++) {
-        if (!check(c, vr[i], IS_INTEGER, "Integer", 0)) return fmi2Error;
-        v[i] = c->v.integer[vr[i]];
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
-    Instance *c = comp;
-    for (size_t i = 0; i < n; i++) {
-        if (!check(c, vr[i], IS_INTEGER, "Integer", 1)) return fmi2Error;
-        c->v.integer[vr[i]] = v[i];
-        changed(c, vr[i]);
-    }
-    return fmi2OK;
-}
+NUMERIC_ACCESS(Real, real, IS_REAL)
+NUMERIC_ACCESS(Integer, integer, IS_INTEGER)
 
 fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
     Instance *c = comp;
