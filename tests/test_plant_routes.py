@@ -1,13 +1,14 @@
 """The three routes of docs/plants.md, run exactly as the page writes them.
 
 Every bash block line of docs/plants.md runs here (``fuzzyslip ...`` as
-``python -m fuzzyslip ...``) in a workspace that links the repository's scenarios/ and
-examples/ and this session's built FMUs; the Python and TOML blocks must be the example
+``python -m fuzzyslip ...``) in a workspace laid out like the repository (its scenarios/,
+a copy of examples/, this session's built FMUs); the Python and TOML blocks must be the example
 files' own text.
 """
 import json
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 
@@ -28,8 +29,10 @@ def blocks(kind: str) -> list[str]:
 def workspace(tmp_path_factory, fmu_dir):
     """A folder laid out like the repository root; every documented command ran in it."""
     root = tmp_path_factory.mktemp("plant_routes")
-    for name in ("scenarios", "examples"):
-        (root / name).symlink_to(REPO / name)
+    (root / "scenarios").symlink_to(REPO / "scenarios")
+    # a copy, not a link: the example scenario names its FMU as ../build/examples/...,
+    # which through a link would resolve into the repository
+    shutil.copytree(REPO / "examples", root / "examples")
     (root / "build").mkdir()
     (root / "build" / "fmus").symlink_to(fmu_dir)
     for block in blocks("bash"):
