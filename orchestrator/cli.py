@@ -107,8 +107,9 @@ def _run_ssp(args) -> int:
 
     from .ssp import scenario_from_ssp
 
-    if args.in_process or args.plant or args.plant_map:
-        raise FuzzyslipError(f"{args.scenario}: --in-process and --plant apply to scenario files, not SSP archives")
+    if args.in_process or args.plant or args.plant_map or args.native:
+        raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map and --native apply to scenario "
+                             f"files, not SSP archives")
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
         scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time)
