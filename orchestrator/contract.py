@@ -55,11 +55,19 @@ class MappedVariable:
     factor: float = 1.0
     offset: float = 0.0
 
-    def to_ours(self, value: float) -> float:
-        return self.factor * value + self.offset
-
     def to_theirs(self, value: float) -> float:
         return (value - self.offset) / self.factor
+
+
+def _defined_unit(md, name: str) -> SiUnit | None:
+    """The SI form the FMU's own UnitDefinitions give the unit ``name``, if any."""
+    for unit in md.unitDefinitions:
+        if unit.name == name and unit.baseUnit is not None:
+            b = unit.baseUnit
+            exponents = {k: int(getattr(b, k) or 0) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")}
+            return SiUnit(tuple((k, e) for k, e in exponents.items() if e),
+                          float(b.factor or 1.0), float(b.offset or 0.0))
+    return None
 
 
 def declared_unit(md, variable) -> tuple[str | None, SiUnit | None]:
@@ -67,13 +75,7 @@ def declared_unit(md, variable) -> tuple[str | None, SiUnit | None]:
     name = variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
     if not name:
         return None, None
-    for unit in md.unitDefinitions:
-        if unit.name == name and unit.baseUnit is not None:
-            b = unit.baseUnit
-            exponents = {k: int(getattr(b, k) or 0) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")}
-            return name, SiUnit(tuple((k, e) for k, e in exponents.items() if e),
-                                float(b.factor or 1.0), float(b.offset or 0.0))
-    return name, resolve_unit(name)
+    return name, _defined_unit(md, name) or resolve_unit(name)
 
 
 def resolve_plant_map(md, entries, path, warn=None) -> dict:
@@ -126,14 +128,11 @@ def resolve_plant_map(md, entries, path, warn=None) -> dict:
 
 
 def _base_exponents(md, unit_name: str):
-    for unit in md.unitDefinitions:
-        if unit.name == unit_name and unit.baseUnit is not None:
-            b = unit.baseUnit
-            if float(b.factor or 1.0) != 1.0 or float(b.offset or 0.0) != 0.0:
-                return None
-            return {k: int(getattr(b, k)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-                    if getattr(b, k, 0)}
-    return None
+    """SI base exponents of a unit the FMU defines with factor 1 and offset 0, else None."""
+    si = _defined_unit(md, unit_name)
+    if si is None or si.factor != 1.0 or si.offset != 0.0:
+        return None
+    return dict(si.exponents)
 
 
 def unit_matches(md, variable, expected: str) -> bool:
