@@ -38,14 +38,17 @@ def raise_status(instance, status: int, function: str, time) -> None:
 class OutputReader:
     """Reads a fixed set of Real outputs of one instance with one fmi2GetReal into a buffer.
 
-    Used for the connected outputs of every instance at every step and for the observed
-    outputs at every logged step; the status and the finiteness of the values are checked.
+    Used for the connected (and, when every step is logged, the observed) outputs of every
+    instance at every step, and for the observed outputs at every logged step; the status
+    and the finiteness of the values are checked. ``values`` is the buffer as a float
+    memoryview, which Python sums and indexes several times faster than the ctypes array.
     """
 
     def __init__(self, instance, names, vrs):
         self.instance, self.names, self.count = instance, list(names), len(vrs)
         self.vrs = (fmi2ValueReference * self.count)(*vrs)
         self.buf = (fmi2Real * self.count)()
+        self.values = memoryview(self.buf).cast("B").cast("d")
         self.get_real = instance.slave._functions["fmi2GetReal"]
         self.component = instance.slave.component
 
@@ -56,8 +59,8 @@ class OutputReader:
             status = self.get_real(self.component, self.vrs, self.count, self.buf)
             if status > _WARNING:
                 raise_status(self.instance, status, "fmi2GetReal", time)
-            check_finite(self.buf, self.names, self.instance.name, time)
-        return self.buf
+            check_finite(self.values, self.names, self.instance.name, time)
+        return self.values
 
 
 class Slot:
@@ -71,7 +74,7 @@ class Slot:
         self.set_real = functions["fmi2SetReal"]
         self.do_step = functions["fmi2DoStep"]
         self.exit_initialization = functions["fmi2ExitInitializationMode"]
-        # Real outputs read for connections (reader.buf holds them after read_outputs())
+        # Real outputs read for connections (reader.values holds them after read_outputs())
         self.out_vrs: list[int] = []
         self.out_names: list[str] = []
         self.out_index: dict[int, int] = {}
@@ -82,9 +85,21 @@ class Slot:
         self.copy_plan: list[tuple] = []          # (source slot, source index, target index)
         self.transformed_plan: list[tuple] = []   # (source slot, source index, target index, factor, offset)
         self.other_links: list = []               # non-Real links: (Link)
+        self.n_observed = 0                       # the reader's first outputs are the observed ones
+        self.observed_values = None
+
+    def add_output(self, variable) -> int:
+        """The index of a Real output in the reader's buffer (added if new)."""
+        vr = variable.valueReference
+        if vr not in self.out_index:
+            self.out_index[vr] = len(self.out_vrs)
+            self.out_vrs.append(vr)
+            self.out_names.append(variable.name)
+        return self.out_index[vr]
 
     def finish(self) -> None:
         self.reader = OutputReader(self.instance, self.out_names, self.out_vrs)
+        self.observed_values = self.reader.values[:self.n_observed]
         self.n_in = len(self.in_vrs)
         self.in_vr_array = (fmi2ValueReference * self.n_in)(*self.in_vrs)
         self.in_buf = (fmi2Real * self.n_in)()
@@ -101,9 +116,9 @@ class Slot:
     def write_inputs(self, time) -> None:
         buf = self.in_buf
         for source, src_index, dst_index in self.copy_plan:
-            buf[dst_index] = source.reader.buf[src_index]
+            buf[dst_index] = source.reader.values[src_index]
         for source, src_index, dst_index, factor, offset in self.transformed_plan:
-            buf[dst_index] = factor * source.reader.buf[src_index] + offset
+            buf[dst_index] = factor * source.reader.values[src_index] + offset
         if self.n_in:
             status = self.set_real(self.component, self.in_vr_array, self.n_in, buf)
             if status > _WARNING:
@@ -120,22 +135,28 @@ class Slot:
             self.check(status, "fmi2DoStep", t)
 
 
-def make_slots(system: System) -> list[Slot]:
+def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
+    """The instances in stepping order with their buffers.
+
+    ``observed`` (instance -> Real output variables): outputs to read after every step
+    along with the connected ones, first in each reader's buffer
+    (``slot.observed_values``), so that logging every step costs no extra fmi2GetReal.
+    """
     slots = {name: Slot(inst) for name, inst in system.instances.items()}
+    for name, variables in (observed or {}).items():
+        for variable in variables:
+            slots[name].add_output(variable)
+        slots[name].n_observed = len(slots[name].out_vrs)
     for link in system.links:
         src, dst = slots[link.source.name], slots[link.target.name]
         if link.source_variable.type != "Real":
             dst.other_links.append(link)
             continue
-        vr = link.source_variable.valueReference
-        if vr not in src.out_index:
-            src.out_index[vr] = len(src.out_vrs)
-            src.out_vrs.append(vr)
-            src.out_names.append(link.source_variable.name)
+        index = src.add_output(link.source_variable)
         if link.factor != 1.0 or link.offset != 0.0:
-            dst.transformed_plan.append((src, src.out_index[vr], len(dst.in_vrs), link.factor, link.offset))
+            dst.transformed_plan.append((src, index, len(dst.in_vrs), link.factor, link.offset))
         else:
-            dst.copy_plan.append((src, src.out_index[vr], len(dst.in_vrs)))
+            dst.copy_plan.append((src, index, len(dst.in_vrs)))
         dst.in_vrs.append(link.target_variable.valueReference)
     for slot in slots.values():
         slot.finish()

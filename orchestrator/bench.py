@@ -18,7 +18,7 @@ import numpy as np
 from .build import DEFAULT_FMU_DIR, build_fmus
 from .execution import run_fmi
 from .inprocess import run_in_process
-from .mcap_log import indices_from_log
+from .log_reader import indices_from_log
 from .native_build import TWIN_OF
 from .scenario import load_scenario
 
@@ -49,6 +49,17 @@ def _median_time(fn, repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+
+
+def _interleaved_times(first, second, repeats: int) -> tuple[float, float]:
+    """Medians of two runs timed alternately, so that a slower spell of a shared machine hits both."""
+    times = ([], [])
+    for _ in range(repeats):
+        for fn, out in zip((first, second), times):
+            start = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - start)
+    return statistics.median(times[0]), statistics.median(times[1])
 
 
 def trivial_chain(folder: Path, length: int = 4, steps: int = 23000) -> Path:
@@ -110,10 +121,10 @@ def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repe
         tmp = Path(tmp)
         report("timing the in-process loop ...")
         inprocess = _median_time(lambda: run_in_process(scenario), repeats)
-        report("timing the FMI run without logging ...")
-        fmi_off = _median_time(lambda: run_fmi(scenario, tmp / "off.mcap", fmu_dir, logging=False), repeats)
-        report("timing the FMI run with full MCAP logging ...")
-        fmi_on = _median_time(lambda: run_fmi(scenario, tmp / "on.mcap", fmu_dir, read_back=False), repeats)
+        report("timing the FMI run without logging and with full MCAP logging, alternately ...")
+        fmi_off, fmi_on = _interleaved_times(
+            lambda: run_fmi(scenario, tmp / "off.mcap", fmu_dir, logging=False),
+            lambda: run_fmi(scenario, tmp / "on.mcap", fmu_dir, read_back=False), repeats)
         log_size = (tmp / "on.mcap").stat().st_size
         report("timing the quality indices read back from the log ...")
         read_back = _median_time(lambda: indices_from_log(tmp / "on.mcap"), repeats)
@@ -159,6 +170,8 @@ def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repe
         "rtf_inprocess": simulated / inprocess,
         "ratio_fmi_vs_inprocess": fmi_off / inprocess,
         "ratio_logging_on_vs_off": fmi_on / fmi_off,
+        "ratio_read_back_vs_run": read_back / fmi_on,
+        "log_bytes_per_step": log_size / (scenario.steps + 1),
         "master_us_per_fmu_step": per_fmu_step * 1e6,
         "simulate_ssp_chain_s": ssp_time,
         "master_chain_s": chain_time,
@@ -181,7 +194,8 @@ def format_benchmark(result: dict) -> str:
                                               f"factor {result['rtf_native_plant_full_logging']:.1f})"),
         ("FMI, all four native twins, full logging", f"{result['fmi_native_full_logging_s']:.2f} s (real-time "
                                                      f"factor {result['rtf_native_full_logging']:.1f})"),
-        ("indices read back from the log", f"{result['read_back_s']:.2f} s"),
+        ("indices read back from the log", f"{result['read_back_s']:.2f} s ({100 * result['ratio_read_back_vs_run']:.1f} % "
+                                           f"of the logged run)"),
         ("FMI / in-process", f"{result['ratio_fmi_vs_inprocess']:.2f}"),
         ("logging on / off", f"{result['ratio_logging_on_vs_off']:.2f}"),
         ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (4 trivial pythonfmu FMUs)"),

@@ -14,7 +14,8 @@ from .errors import FuzzyslipError
 from .execution import run_fmi
 from .export import export_csv
 from .inprocess import run_in_process
-from .mcap_log import indices_and_metadata
+from .log_reader import incomplete_warning, indices_and_log, read_log
+from .mcap_log import LIVE_PORT, TIME_BASES
 from .metrics import format_table
 from .scenario import MapEntry, load_scenario
 
@@ -75,7 +76,9 @@ def cmd_run(args) -> int:
         indices, mode, log_line = run_in_process(scenario).indices, "in-process", ""
     else:
         result = run_fmi(scenario, args.log, args.fmu_dir, progress=ProgressBar(scenario.name),
-                         report=None if quiet else print, argv=sys.argv)
+                         report=None if quiet else print, argv=sys.argv, log_time=args.log_time, live=args.live,
+                         on_live=lambda url: print(f"live view: {url} (Foxglove: Open connection, Foxglove "
+                                                   f"WebSocket)", file=sys.stderr, flush=True))
         indices, mode = result.indices, "fmi"
         log_line = _log_line(result)
     if indices is None:
@@ -107,14 +110,15 @@ def _run_ssp(args) -> int:
 
     from .ssp import scenario_from_ssp
 
-    if args.in_process or args.plant or args.plant_map or args.native:
-        raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map and --native apply to scenario "
-                             f"files, not SSP archives")
+    if args.in_process or args.plant or args.plant_map or args.native or args.live is not None:
+        raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map, --native and --live apply to "
+                             f"scenario files, not SSP archives")
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
         scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time)
         scenario = scenario.with_overrides(start_values=[parse_assignment(a) for a in args.set])
-        result = run_fmi(scenario, args.log, args.fmu_dir, progress=ProgressBar(scenario.name), argv=sys.argv)
+        result = run_fmi(scenario, args.log, args.fmu_dir, progress=ProgressBar(scenario.name), argv=sys.argv,
+                         log_time=args.log_time)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     if args.json:
@@ -140,7 +144,9 @@ def cmd_export_ssp(args) -> int:
 
 
 def cmd_metrics(args) -> int:
-    indices, metadata = indices_and_metadata(args.log)
+    indices, data = indices_and_log(args.log)
+    incomplete_warning(args.log, data, f"indices over {indices['samples']} samples", args.strict)
+    metadata = data.metadata
     if args.json:
         print(json.dumps(indices))
     else:
@@ -152,7 +158,10 @@ def cmd_metrics(args) -> int:
 
 
 def cmd_export_csv(args) -> int:
-    out = export_csv(args.log, args.out)
+    data = read_log(args.log)
+    rows = min((len(t) for t in data.times.values()), default=0)
+    incomplete_warning(args.log, data, f"exporting the {rows} rows logged", args.strict)
+    out = export_csv(args.log, args.out, data)
     print(f"wrote {out}")
     return 0
 
@@ -180,6 +189,13 @@ def cmd_build_fmu(args) -> int:
     return 0
 
 
+def cmd_foxglove_layout(args) -> int:
+    from .foxglove_layout import write_layout
+
+    print(f"wrote {write_layout(load_scenario(args.scenario), args.out)} (Foxglove: Layouts, Import from file)")
+    return 0
+
+
 def cmd_info(args) -> int:
     from .fmu_info import describe_fmu
 
@@ -190,7 +206,7 @@ def cmd_info(args) -> int:
 def cmd_report(args) -> int:
     from .report import write_report
 
-    print(f"wrote {write_report(args.logs, args.out)}")
+    print(f"wrote {write_report(args.logs, args.out, strict=args.strict)}")
     return 0
 
 
@@ -299,6 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap)")
     run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
                      help="where our model FMUs are built and found (default: build/fmus)")
+    run.add_argument("--log-time", choices=TIME_BASES, default="wall",
+                     help="log time of the messages: wall-clock start of the run plus simulated time (wall, the "
+                          "default: Foxglove shows a real date) or simulated time (sim); the messages carry the "
+                          "simulated time either way")
+    run.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
+                     help=f"also serve the channels live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
+                          f"(default {LIVE_PORT}) while the run goes")
 
     export_ssp = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (docs/ssp.md)")
     export_ssp.add_argument("scenario", type=Path)
@@ -315,16 +338,22 @@ def build_parser() -> argparse.ArgumentParser:
     metrics = sub.add_parser("metrics", help="quality indices from an MCAP log alone")
     metrics.add_argument("log", type=Path)
     metrics.add_argument("--json", action="store_true", help="print one JSON object (same shape as run --json)")
+    metrics.add_argument("--strict", action="store_true",
+                       help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
     metrics.set_defaults(handler=cmd_metrics)
 
     export = sub.add_parser("export-csv", help="write the logged signals of an MCAP log as CSV")
     export.add_argument("log", type=Path)
     export.add_argument("--out", type=Path, help="CSV file (default: the log path with .csv)")
+    export.add_argument("--strict", action="store_true",
+                       help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
     export.set_defaults(handler=cmd_export_csv)
 
     report = sub.add_parser("report", help="figures, tables and claim checks from MCAP logs")
     report.add_argument("logs", nargs="+", type=Path, metavar="LOG")
     report.add_argument("--out", type=Path, required=True, help="output folder")
+    report.add_argument("--strict", action="store_true",
+                       help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
     report.set_defaults(handler=cmd_report)
 
     reproduce = sub.add_parser("reproduce", help="run the paper's cases as FMI co-simulation and write the report")
@@ -382,6 +411,14 @@ def build_parser() -> argparse.ArgumentParser:
     host_env.add_argument("--shell", choices=("sh", "fish", "cmd"), default="sh", help="syntax (default sh)")
     host_env.set_defaults(handler=cmd_host_env)
 
+    layout = sub.add_parser("foxglove-layout", help="write a Foxglove layout for a scenario's log and live view: "
+                                                     "3D poses, errors, torques, slips (docs/orchestrator.md)")
+    layout.add_argument("scenario", nargs="?", type=Path, default=Path("scenarios") / "paper_case1.toml",
+                        help="the scenario whose instance names the layout uses (default: paper case 1)")
+    layout.add_argument("--out", type=Path, default=Path("fuzzyslip-layout.json"),
+                        help="layout file (default: fuzzyslip-layout.json)")
+    layout.set_defaults(handler=cmd_foxglove_layout)
+
     info = sub.add_parser("info", help="list an FMU's variables with causality, unit, start and description")
     info.add_argument("fmu", type=Path)
     info.set_defaults(handler=cmd_info)
@@ -400,7 +437,7 @@ def main(argv=None) -> int:
         return args.handler(args)
     except FuzzyslipError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return exc.exit_code
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): not an error of ours
         raise
     except KeyboardInterrupt:

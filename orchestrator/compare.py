@@ -51,7 +51,7 @@ def _unique_labels(choices: list) -> list:
 def _run_one(task) -> dict:
     scenario_path, overrides, choice, label, log_path, fmu_dir = task
     from .execution import run_fmi
-    from .mcap_log import read_log_metadata
+    from .log_reader import read_log_metadata
 
     scenario = load_scenario(scenario_path).with_plant(choice.plant, plant_map=choice.plant_map)
     scenario = scenario.with_overrides(**overrides)

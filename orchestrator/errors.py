@@ -5,7 +5,15 @@ import difflib
 
 
 class FuzzyslipError(Exception):
-    """Raised for every user-facing failure; the CLI prints it as ``error: <message>``."""
+    """Raised for every user-facing failure; the CLI prints it as ``error: <message>``.
+
+    ``exit_code`` is the CLI's exit status: 2 for wrong input (the default), 3 for a run or
+    log that did not complete (a step timeout, an incomplete log read with ``--strict``).
+    """
+
+    def __init__(self, message: str, exit_code: int = 2):
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 def close_match_hint(word: str, candidates) -> str:

@@ -23,8 +23,10 @@ from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
 from .build import DEFAULT_FMU_DIR
 from .errors import FuzzyslipError
 from .manipulators import EventManipulator
-from .mcap_log import McapLogger, indices_from_log
+from .log_reader import indices_from_log
+from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
 from .scenario import Scenario
+from .signal_codec import Signal
 from .system import build_system
 
 # The log is flushed to disk at least this often (wall time), so a crash loses at most
@@ -68,17 +70,29 @@ class StepWatchdog(threading.Thread):
                 os._exit(self.EXIT_CODE)
 
 
-class NullLogger:
-    """Observer that records nothing (benchmarks of the bare master)."""
+class Observers:
+    """The run's observers (file log, live view) called as one; each is closed even if another fails."""
+
+    def __init__(self, observers):
+        self.observers = list(observers)
 
     def observe(self, t, name, values) -> None:
-        pass
+        for observer in self.observers:
+            observer.observe(t, name, values)
 
     def flush(self) -> None:
-        pass
+        for observer in self.observers:
+            observer.flush()
 
     def close(self, status, message="", steps=0) -> None:
-        pass
+        errors = []
+        for observer in self.observers:
+            try:
+                observer.close(status, message, steps)
+            except Exception as exc:  # closing the others first; the first failure is then raised
+                errors.append(exc)
+        if errors:
+            raise errors[0]
 
 
 class InterruptGuard:
@@ -152,19 +166,24 @@ def default_log_path(scenario: Scenario) -> Path:
 
 
 def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
-            progress=None, report=None, argv=None, logging: bool = True, read_back: bool = True) -> FmiRunResult:
+            progress=None, report=None, argv=None, logging: bool = True, read_back: bool = True,
+            log_time: str = "wall", live: int | None = None, on_live=None) -> FmiRunResult:
     """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
 
     ``progress(k, n)`` is called now and then; ``report(line)`` receives build messages.
     ``logging=False`` runs without any observer (for benchmarks): no log, no indices;
     ``read_back=False`` writes the log but does not read the indices back from it.
+    ``log_time``: ``"wall"`` or ``"sim"``, the messages' log time base (docs/orchestrator.md).
+    ``live``: a TCP port to serve the channels on over the Foxglove WebSocket protocol while
+    the run goes (0 picks a free port); ``on_live(url)`` is told where, before the first step.
     """
     log_path = Path(log_path) if log_path is not None else default_log_path(scenario)
     extract_root = Path(tempfile.mkdtemp(prefix="fuzzyslip_run_"))
     try:
         system = build_system(scenario, extract_root, fmu_dir, report)
         try:
-            steps, wall = _execute(system, log_path if logging else None, progress, argv, extract_root)
+            steps, wall = _execute(system, log_path if logging else None, progress, argv, extract_root,
+                                   log_time, live, on_live)
         finally:
             system.close()
     finally:
@@ -174,7 +193,16 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
     return FmiRunResult(scenario, log_path, steps, wall, indices)
 
 
-def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tuple[int, float]:
+def logged_signals(observed: dict) -> dict:
+    """Instance -> the :class:`Signal` (name, unit, description) of each observed ScalarVariable."""
+    def unit(v):
+        return v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+
+    return {name: [Signal(v.name, unit(v), v.description or "") for v in outs] for name, outs in observed.items()}
+
+
+def _execute(system, log_path: Path, progress, argv, extract_root: Path, log_time: str = "wall",
+             live: int | None = None, on_live=None) -> tuple[int, float]:
     scenario = system.scenario
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     roles = {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)}
@@ -183,11 +211,24 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
                    "modelName": inst.model_description.modelName,
                    "generationTool": inst.model_description.generationTool or ""}
             for name, inst in system.instances.items()}
-    if log_path is None:
-        logger, observed = NullLogger(), {}
-    else:
-        logger = McapLogger(log_path, {name: [v.name for v in outs] for name, outs in observed.items()}, roles,
-                            scenario, fmus, argv, system.notes, system.plant_map)
+    time_base = TimeBase(log_time, t0)
+    layout = LogLayout(logged_signals(observed), roles, h * scenario.logging.decimation)
+    observers = []
+    if log_path is not None:
+        observers.append(McapLogger(log_path, layout, roles, scenario, fmus, time_base, argv, system.notes,
+                                    system.plant_map))
+    if live is not None:
+        try:
+            observers.append(LiveView(layout, time_base, live))
+        except FuzzyslipError:
+            for observer in observers:
+                observer.close("failed", "the live view could not start", 0)
+            raise
+        if on_live is not None:
+            on_live(observers[-1].url)
+    if not observers:
+        observed = {}
+    logger = observers[0] if len(observers) == 1 else Observers(observers)
     instances = system.instances
     k = 0
     status, message = "failed", ""
@@ -210,18 +251,27 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path) -> tupl
             for inst in instances.values():
                 inst.call("enterInitializationMode", time=t0)
                 inst.initialized = True
-            algorithm = ALGORITHMS[scenario.algorithm](make_slots(system))
+            decimation = scenario.logging.decimation
+            # logging every step: the algorithm's own reads after each step carry the observed outputs
+            every_step = decimation == 1
+            slots = make_slots(system, observed if every_step else None)
+            algorithm = ALGORITHMS[scenario.algorithm](slots)
             algorithm.exchange_and_exit_initialization(t0)
+            if every_step:
+                views = [(slot.name, slot.observed_values) for slot in slots if slot.n_observed]
 
-            readers = [(name, OutputReader(instances[name], [v.name for v in outs], [v.valueReference for v in outs]))
-                       for name, outs in observed.items()]
+                def observe(t):
+                    for name, values in views:
+                        logger.observe(t, name, values)
+            else:
+                readers = [(name, OutputReader(instances[name], [v.name for v in outs],
+                                               [v.valueReference for v in outs])) for name, outs in observed.items()]
 
-            def observe(t):
-                for name, reader in readers:
-                    logger.observe(t, name, reader.read(t))
+                def observe(t):
+                    for name, reader in readers:
+                        logger.observe(t, name, reader.read(t))
 
             events = EventManipulator(system.events, lambda inst, var: instances[inst].get_value(var))
-            decimation = scenario.logging.decimation
             observe(t0)
             logger.flush()
             last_flush = last_progress = wallclock.perf_counter()

@@ -5,15 +5,16 @@ import csv
 from pathlib import Path
 
 from .errors import FuzzyslipError
-from .mcap_log import read_log
+from .log_reader import LogData, read_log
 
 
-def export_csv(log: Path | str, out: Path | str | None = None) -> Path:
+def export_csv(log: Path | str, out: Path | str | None = None, data: LogData | None = None) -> Path:
     """Write ``time`` plus every ``instance.variable`` column; returns the CSV path.
 
-    All instances are logged at the same communication points, so one table holds them.
+    All instances are logged at the same communication points, so one table holds them
+    (cut to the shortest channel where a log ends early). ``data``: the log already read.
     """
-    data = read_log(log)
+    data = data if data is not None else read_log(log)
     if not data.times:
         raise FuzzyslipError(f"{log}: the log holds no messages to export")
     names = list(data.times)

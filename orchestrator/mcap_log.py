@@ -1,52 +1,53 @@
-"""MCAP logging (a read-only observer) and reading a log back.
+"""MCAP logging: the observers that write a run's signals, to a file and live.
 
-One channel per instance (``/<instance>``, JSON messages with a JSON Schema, one message
-per logged communication point, every Real output), plus ``/<instance>/pose`` as
+One channel per instance (``/<instance>``, protobuf messages ``fuzzyslip.<instance>``
+from :mod:`fuzzyslip.signal_codec`: the simulated time ``t`` and every logged Real
+output, units and descriptions in the channel metadata), plus ``/<instance>/pose`` as
 ``foxglove.PoseInFrame`` for the plant and the trajectory so Foxglove's 3D panel shows the
-robot and its reference. Written as the run proceeds in zstd chunks; ``flush()`` closes
-the chunk in progress so the file on disk holds every message up to that point.
-Metadata records the scenario, the FMUs, package versions, the command line and, at the
-end, how the run finished.
+robot and its reference. The Foxglove SDK writes the file (zstd chunks) and serves the
+live view; ``flush()`` closes the chunk in progress so the file on disk holds every
+message up to that point. Metadata records the scenario, the FMUs, package versions, the
+command line, the time base and, at the end, how the run finished.
+
+Message log times are the wall-clock start of the run plus the simulated time since the
+start (``time_base="wall"``, so Foxglove shows a real date) or the simulated time itself
+(``"sim"``); the messages carry the simulated time either way, and readers use that.
 """
 from __future__ import annotations
 
 import json
 import math
 import platform
+import struct
 import sys
+import time as wallclock
 import zipfile
-from dataclasses import dataclass
 from importlib import metadata as pkg_metadata
 from pathlib import Path
 
-import numpy as np
-from mcap.records import Channel, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, Writer
+import foxglove
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from foxglove.messages import PoseInFrame
 
 from .errors import FuzzyslipError
+from .signal_codec import SignalCodec, varint
 
 PROFILE = "fuzzyslip"
 CHUNK_SIZE = 512 * 1024
-POSE_SCHEMA = {
-    "title": "foxglove.PoseInFrame",
-    "type": "object",
-    "properties": {
-        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
-        "frame_id": {"type": "string"},
-        "pose": {"type": "object", "properties": {
-            "position": {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}},
-            "orientation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}}},
-    },
-}
-_POSE_TEMPLATE = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","pose":{"position":{"x":%.17g,'
-                  '"y":%.17g,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%.17g,"w":%.17g}}}')
 POSE_SOURCES = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
+PLANT_MAP_RECORD = "fuzzyslip.plant_map"
+LOG_RECORD = "fuzzyslip.log"
+TIME_BASES = ("wall", "sim")
+LIVE_PORT = 8765  # the Foxglove WebSocket default
+POSE_FRAME = "world"
+# The pose channels feed Foxglove's 3D view, for which 100 poses per simulated second are
+# plenty; the signal channels keep every logged step (plots, readers).
+POSE_PERIOD_S = 0.01
 
 
 def package_versions() -> dict:
     versions = {"python": platform.python_version()}
-    for name in ("fuzzyslip", "fmpy", "pythonfmu", "mcap", "numpy", "scipy"):
+    for name in ("fuzzyslip", "fmpy", "pythonfmu", "mcap", "foxglove-sdk", "numpy", "scipy"):
         try:
             versions[name] = pkg_metadata.version(name)
         except pkg_metadata.PackageNotFoundError:
@@ -54,57 +55,163 @@ def package_versions() -> dict:
     return versions
 
 
-def _time_ns(t: float) -> int:
-    return int(round(t * 1e9))
+class PoseEncoder:
+    """``foxglove.PoseInFrame`` messages (planar pose, frame ``world``) without per-field objects.
+
+    The SDK's message objects cost about 8 us a pose; this writes the same protobuf bytes
+    (checked against the schema by the tests) from a precompiled struct: the timestamp,
+    then ``frame_id``, then the pose with every field present.
+    """
+
+    schema = PoseInFrame.get_schema()
+    _FRAME = b"\x12" + bytes([len(POSE_FRAME)]) + POSE_FRAME.encode()
+    # Pose{position: Vector3{x, y, z}, orientation: Quaternion{x, y, z, w}}: tag, length, then
+    # tag + double per field; the constants are the tags and the nested lengths (27, 36)
+    _POSE = struct.Struct("<BBBBBdBdBdBBBdBdBdBd")
+    _POSE_LENGTH = _POSE.size - 2
+
+    @staticmethod
+    def timestamp(stamp_ns: int) -> bytes:
+        """The ``timestamp`` field (google.protobuf.Timestamp) for a log time in ns."""
+        body = b"\x08" + varint(stamp_ns // 1_000_000_000) + b"\x10" + varint(stamp_ns % 1_000_000_000)
+        return b"\x0a" + bytes([len(body)]) + body
+
+    def encode(self, timestamp: bytes, x: float, y: float, phi: float) -> bytes:
+        pose = self._POSE.pack(0x1A, self._POSE_LENGTH, 0x0A, 27, 0x09, x, 0x11, y, 0x19, 0.0,
+                               0x12, 36, 0x09, 0.0, 0x11, 0.0, 0x19, math.sin(phi / 2), 0x21, math.cos(phi / 2))
+        return timestamp + self._FRAME + pose
 
 
-PLANT_MAP_RECORD = "fuzzyslip.plant_map"
+class LogLayout:
+    """What is logged: a codec per instance and the pose channels, shared by the file and the live view.
+
+    Parameters
+    ----------
+    channels : dict
+        Instance name -> list of :class:`~fuzzyslip.signal_codec.Signal`, in buffer order.
+    roles : dict
+        Role ("plant", "trajectory") -> instance name, for the pose channels.
+    log_interval : float
+        Simulated time between two logged steps [s]; a pose is logged every
+        ``pose_every`` of them (every POSE_PERIOD_S, or every step if they are further apart).
+    """
+
+    def __init__(self, channels: dict, roles: dict, log_interval: float):
+        self.codecs = {name: SignalCodec(name, signals) for name, signals in channels.items()}
+        self.pose_every = max(1, int(round(POSE_PERIOD_S / log_interval)))
+        self.poses = {}
+        for role, inst in roles.items():
+            names = [s.name for s in channels.get(inst, ())]
+            if role in POSE_SOURCES and all(v in names for v in POSE_SOURCES[role]):
+                self.poses[inst] = [names.index(v) for v in POSE_SOURCES[role]]
+
+
+class FoxgloveChannels:
+    """The layout's channels in one Foxglove SDK context, and the encoding of one step into them.
+
+    ``log[name](t, stamp_ns, values)`` writes instance ``name``'s message (and its pose);
+    one bound function per instance keeps the per-step path short.
+    """
+
+    def __init__(self, layout: LogLayout, context):
+        pose_schema = foxglove.Schema(name=PoseEncoder.schema.name, encoding=PoseEncoder.schema.encoding,
+                                      data=PoseEncoder.schema.data)
+        self._poses = PoseEncoder()
+        self._stamp, self._timestamp = None, b""
+        self.log = {}
+        for name, codec in layout.codecs.items():
+            channel = foxglove.Channel(f"/{name}", message_encoding="protobuf", context=context,
+                                       schema=foxglove.Schema(name=codec.schema_name, encoding="protobuf",
+                                                              data=codec.schema_data),
+                                       metadata=codec.channel_metadata())
+            if name in layout.poses:
+                pose = foxglove.Channel(f"/{name}/pose", message_encoding="protobuf", context=context,
+                                        schema=pose_schema, metadata={"fuzzyslip.source": json.dumps(
+                                            [f"{name}.{v}" for v in _pose_variables(layout, name)])})
+                self.log[name] = self._with_pose(codec.encode, channel.base.log, pose.base.log, layout.poses[name],
+                                                 layout.pose_every)
+            else:
+                self.log[name] = self._signals_only(codec.encode, channel.base.log)
+
+    @staticmethod
+    def _signals_only(encode, log):
+        def log_step(t, stamp_ns, values):
+            log(encode(t, values), stamp_ns, None)
+        return log_step
+
+    def _with_pose(self, encode, log, log_pose, index, every):
+        ix, iy, iphi = index
+        steps = [0]
+
+        def log_step(t, stamp_ns, values):
+            log(encode(t, values), stamp_ns, None)
+            if steps[0] % every == 0:
+                if stamp_ns != self._stamp:  # one timestamp encoding per step, shared by the poses
+                    self._stamp, self._timestamp = stamp_ns, PoseEncoder.timestamp(stamp_ns)
+                log_pose(self._poses.encode(self._timestamp, values[ix], values[iy], values[iphi]), stamp_ns, None)
+            steps[0] += 1
+        return log_step
+
+
+def _pose_variables(layout: LogLayout, inst: str) -> list[str]:
+    signals = layout.codecs[inst].signals
+    return [signals[i].name for i in layout.poses[inst]]
+
+
+class TimeBase:
+    """Simulated time -> message log time in ns (see the module docstring)."""
+
+    def __init__(self, kind: str, start_time: float):
+        if kind not in TIME_BASES:
+            raise FuzzyslipError(f"--log-time: '{kind}' is not one of {', '.join(TIME_BASES)}")
+        if kind == "sim" and start_time < 0:
+            raise FuzzyslipError(f"--log-time sim: the run starts at t = {start_time:g} s; MCAP log times "
+                                 f"cannot be negative (use --log-time wall)")
+        self.kind, self.start_time = kind, start_time
+        self.origin_ns = wallclock.time_ns() if kind == "wall" else int(round(start_time * 1e9))
+
+    def stamp(self, t: float) -> int:
+        return self.origin_ns + int(round((t - self.start_time) * 1e9))
+
+    def record(self) -> dict:
+        return {"time_base": self.kind, "start_log_time_ns": str(self.origin_ns), "encoding": "protobuf"}
 
 
 class McapLogger:
-    """Observer writing every logged communication point of every instance.
+    """Observer writing every logged communication point of every instance to an MCAP file.
 
     Parameters
     ----------
     path : Path
-        Output file (parent folders are created).
-    channels : dict
-        Instance name -> list of logged Real output names, in buffer order.
-    roles : dict
-        Role ("plant", "trajectory") -> instance name, for the pose channels and metrics.
+        Output file (parent folders are created; an existing file is replaced: the caller
+        decides whether that is wanted).
+    layout : LogLayout
+        The channels to write.
+    time_base : TimeBase
+        How simulated time maps to the messages' log times.
     """
 
-    def __init__(self, path: Path, channels: dict, roles: dict, scenario, fmus: dict, argv=None, notes=(),
-                 plant_map=None):
+    def __init__(self, path: Path, layout: LogLayout, roles: dict, scenario, fmus: dict, time_base: TimeBase,
+                 argv=None, notes=(), plant_map=None):
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "wb")
         except OSError as exc:
             raise FuzzyslipError(f"{self.path}: cannot write the log ({exc.strerror})") from None
-        self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
-        self._writer.start(profile=PROFILE, library=f"fuzzyslip {package_versions()['fuzzyslip']}")
-        self._sequence = 0
-        self._channels = {}
-        for name, outputs in channels.items():
-            schema = {"title": f"fuzzyslip.{name}", "type": "object",
-                      "properties": {"t": {"type": "number", "description": "simulation time [s]"},
-                                     **{o: {"type": "number"} for o in outputs}}}
-            schema_id = self._writer.register_schema(f"fuzzyslip.{name}", "jsonschema",
-                                                     json.dumps(schema).encode())
-            channel_id = self._writer.register_channel(f"/{name}", "json", schema_id)
-            # A prebuilt format keeps encoding cheap; 17 significant digits round-trip every
-            # double exactly and format a third faster than repr.
-            template = "{" + ",".join(['"t":%.17g'] + [f'"{o}":%.17g' for o in outputs]) + "}"
-            self._channels[name] = (channel_id, template)
-        pose_schema = self._writer.register_schema("foxglove.PoseInFrame", "jsonschema",
-                                                   json.dumps(POSE_SCHEMA).encode())
-        self._poses = {}
-        for role, inst in roles.items():
-            if role in POSE_SOURCES and inst in channels and all(v in channels[inst] for v in POSE_SOURCES[role]):
-                idx = [channels[inst].index(v) for v in POSE_SOURCES[role]]
-                self._poses[inst] = (self._writer.register_channel(f"/{inst}/pose", "json", pose_schema), idx)
-        self._writer.add_metadata("fuzzyslip.scenario", {
+        self._context = foxglove.Context()
+        # compression on the logging thread: measured faster than the SDK's zstd worker threads here
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, chunk_size=CHUNK_SIZE, profile=PROFILE,
+                                   compression_threads=0)
+        try:
+            self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._context,
+                                              writer_options=options)
+        except Exception as exc:  # the SDK raises its own error types for I/O failures
+            raise FuzzyslipError(f"{self.path}: cannot write the log ({exc})") from None
+        self._time = time_base
+        self._log = FoxgloveChannels(layout, self._context).log
+        self._t, self._stamp = None, 0
+        write = self._writer.write_metadata
+        write("fuzzyslip.scenario", {
             "name": scenario.name, "file": str(scenario.source), "description": scenario.description,
             "algorithm": scenario.algorithm, "start_time": repr(scenario.start_time),
             "stop_time": repr(scenario.stop_time), "step": repr(scenario.step),
@@ -112,33 +219,24 @@ class McapLogger:
             "paper_case": "" if scenario.paper_case is None else str(scenario.paper_case),
             "text": _scenario_text(scenario),
             "start_values": json.dumps({name: dict(spec.start) for name, spec in scenario.instances.items()})})
-        self._writer.add_metadata("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
+        write(LOG_RECORD, time_base.record())
+        write("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
         if notes:
-            self._writer.add_metadata("fuzzyslip.substitution", {str(i): note for i, note in enumerate(notes)})
+            write("fuzzyslip.substitution", {str(i): note for i, note in enumerate(notes)})
         if plant_map:
             # the plant's own names and units are logged; readers derive the contract's (read_log)
-            self._writer.add_metadata(PLANT_MAP_RECORD, {
-                m.ours: json.dumps({"variable": m.theirs, "factor": m.factor, "offset": m.offset})
-                for m in plant_map.values()})
-        self._writer.add_metadata("fuzzyslip.versions", package_versions())
-        self._writer.add_metadata("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None
-                                                                                  else sys.argv))})
+            write(PLANT_MAP_RECORD, {m.ours: json.dumps({"variable": m.theirs, "factor": m.factor,
+                                                          "offset": m.offset}) for m in plant_map.values()})
+        write("fuzzyslip.versions", package_versions())
+        write("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None else sys.argv))})
         self.messages = 0
         self.closed = False
 
     def observe(self, t: float, name: str, values) -> None:
         """Log one instance's outputs at communication point ``t``."""
-        channel_id, template = self._channels[name]
-        stamp = _time_ns(t)
-        self._writer.add_message(channel_id, stamp, (template % (t, *values[:])).encode(), stamp, self._sequence)
-        self._sequence += 1
-        pose = self._poses.get(name)
-        if pose is not None:
-            x, y, phi = (values[i] for i in pose[1])
-            text = _POSE_TEMPLATE % (stamp // 1_000_000_000, stamp % 1_000_000_000, x, y,
-                                     math.sin(phi / 2), math.cos(phi / 2))
-            self._writer.add_message(pose[0], stamp, text.encode(), stamp, self._sequence)
-            self._sequence += 1
+        if t != self._t:
+            self._t, self._stamp = t, self._time.stamp(t)
+        self._log[name](t, self._stamp, values)
         self.messages += 1
 
     def flush(self) -> None:
@@ -150,9 +248,49 @@ class McapLogger:
         if self.closed:
             return
         self.closed = True
-        self._writer.add_metadata("fuzzyslip.result", {"status": status, "message": message, "steps": str(steps)})
-        self._writer.finish()
-        self._file.close()
+        self._writer.write_metadata("fuzzyslip.result", {"status": status, "message": message, "steps": str(steps)})
+        self._writer.close()
+
+
+class LiveView:
+    """Observer serving the log's channels over the Foxglove WebSocket protocol while the run goes.
+
+    At most ``rate`` steps per second of wall time are sent (every instance's message of a
+    step together), so a connected client costs the run a few hundred messages a second
+    whatever the step; the file log still gets every step.
+    """
+
+    def __init__(self, layout: LogLayout, time_base: TimeBase, port: int, host: str = "127.0.0.1",
+                 rate: float = 30.0):
+        self._context = foxglove.Context()
+        try:
+            self.server = foxglove.start_server(name="fuzzyslip", host=host, port=port, context=self._context)
+        except Exception as exc:  # the SDK reports a busy or forbidden port with its own error type
+            raise FuzzyslipError(f"--live {port}: cannot serve the live view on {host}:{port} ({exc})") from None
+        self.url = f"ws://{host}:{self.server.port}"
+        self._log = FoxgloveChannels(layout, self._context).log
+        self._time = time_base
+        self._stamp = 0
+        self._period = 1.0 / rate
+        self._next = 0.0
+        self._step_time = None
+        self._sending = False
+
+    def observe(self, t: float, name: str, values) -> None:
+        if t != self._step_time:  # the first instance of a step decides for the whole step
+            self._step_time = t
+            now = wallclock.perf_counter()
+            self._sending = now >= self._next
+            if self._sending:
+                self._next, self._stamp = now + self._period, self._time.stamp(t)
+        if self._sending:
+            self._log[name](t, self._stamp, values)
+
+    def flush(self) -> None:
+        pass
+
+    def close(self, status: str, message: str = "", steps: int = 0) -> None:
+        self.server.stop()
 
 
 def _scenario_text(scenario) -> str:
@@ -167,125 +305,3 @@ def _scenario_text(scenario) -> str:
         return ""
 
 
-@dataclass
-class LogData:
-    """A log read back: per instance, times and signals; the metadata records.
-
-    ``complete`` is False when the file ends early (a run killed before it could finish
-    the log): everything up to the last chunk written is still returned.
-    """
-
-    metadata: dict
-    times: dict          # instance -> np.ndarray
-    signals: dict        # "instance.variable" -> np.ndarray
-    complete: bool = True
-
-
-def _records(path: Path):
-    """Every record of an MCAP file in order, and whether the file ended cleanly.
-
-    Streams the file (no summary needed), so a log truncated by a crash reads up to its
-    last complete record.
-    """
-    records = []
-    complete = True
-    with open(path, "rb") as handle:
-        try:
-            for record in StreamReader(handle, skip_magic=False).records:
-                records.append(record)
-        except Exception as exc:  # a truncated tail ends the stream with a decoding error
-            if not records:
-                raise FuzzyslipError(f"{path}: not a readable MCAP log ({type(exc).__name__}: {exc})") from None
-            complete = False
-    if not any(isinstance(r, Footer) for r in records):
-        complete = False
-    return records, complete
-
-
-def read_log(path: Path | str, instances=None) -> LogData:
-    """Read an MCAP log written by :class:`McapLogger`.
-
-    ``instances``: the instances whose messages to decode (default all), or a callable
-    choosing them from the metadata, which the logger writes before any message.
-    """
-    path = Path(path)
-    if not path.exists():
-        raise FuzzyslipError(f"{path}: log file not found")
-    records, complete = _records(path)
-    meta, schemas, channels = {}, {}, {}
-    columns: dict = {}
-    times: dict = {}
-    wanted = None if instances is None or callable(instances) else set(instances)
-    for record in records:
-        if isinstance(record, Metadata):
-            meta[record.name] = dict(record.metadata)
-        elif isinstance(record, Schema):
-            schemas[record.id] = record
-        elif isinstance(record, Channel):
-            channels[record.id] = record
-        elif isinstance(record, Message):
-            if callable(instances) and wanted is None:
-                wanted = set(instances(meta))
-            channel = channels[record.channel_id]
-            if not schemas[channel.schema_id].name.startswith("fuzzyslip."):
-                continue
-            name = channel.topic[1:]
-            if wanted is not None and name not in wanted:
-                continue
-            values = json.loads(record.data)
-            times.setdefault(name, []).append(values.pop("t"))
-            table = columns.setdefault(name, {})
-            for key, value in values.items():
-                table.setdefault(key, []).append(value)
-    if "fuzzyslip.scenario" not in meta:
-        raise FuzzyslipError(f"{path}: not a fuzzyslip log (no fuzzyslip.scenario metadata)")
-    signals = {f"{name}.{key}": np.asarray(values, dtype=float)
-               for name, table in columns.items() for key, values in table.items()}
-    _add_contract_signals(meta, signals)
-    return LogData(meta, {k: np.asarray(v, dtype=float) for k, v in times.items()}, signals, complete)
-
-
-def _add_contract_signals(meta: dict, signals: dict) -> None:
-    """A plant logged through a plant map: its outputs also under the contract's names and units."""
-    plant = json.loads(meta.get("fuzzyslip.scenario", {}).get("roles", "{}")).get("plant")
-    for ours, text in meta.get(PLANT_MAP_RECORD, {}).items():
-        mapped = json.loads(text)
-        theirs = signals.get(f"{plant}.{mapped['variable']}")
-        if theirs is not None and f"{plant}.{ours}" not in signals:
-            signals[f"{plant}.{ours}"] = mapped["factor"] * theirs + mapped["offset"]
-
-
-def indices_from_log(path: Path | str) -> dict:
-    """The quality indices computed from the log alone (same shape as ``run --json``)."""
-    return indices_and_metadata(path)[0]
-
-
-def indices_and_metadata(path: Path | str) -> tuple[dict, dict]:
-    """The quality indices and the metadata records of a log, from one read of the file."""
-    from .metrics import indices_from_signals
-
-    def metric_instances(meta):
-        roles = json.loads(meta["fuzzyslip.scenario"]["roles"])
-        return [roles[role] for role in ("plant", "trajectory") if role in roles]
-
-    data = read_log(path, metric_instances)
-    scenario = data.metadata["fuzzyslip.scenario"]
-    roles = json.loads(scenario["roles"])
-    if "plant" not in roles or "trajectory" not in roles:
-        raise FuzzyslipError(f"{path}: the logged system has no plant and trajectory roles; no quality indices")
-    plant, trajectory = roles["plant"], roles["trajectory"]
-    if plant not in data.times or trajectory not in data.times:
-        raise FuzzyslipError(f"{path}: the log holds no messages of '{plant}' or '{trajectory}'")
-    n = min(len(data.times[plant]), len(data.times[trajectory]))
-    reference = {k: data.signals[f"{trajectory}.{k}"][:n] for k in ("x_d", "y_d", "phi_d")}
-    pose = {k: data.signals[f"{plant}.{k}"][:n] for k in ("x", "y", "phi")}
-    indices = indices_from_signals(data.times[plant][:n], reference, pose, float(scenario["start_time"]))
-    return indices, data.metadata
-
-
-def read_log_metadata(path: Path | str) -> dict:
-    path = Path(path)
-    if not path.exists():
-        raise FuzzyslipError(f"{path}: log file not found")
-    records, _ = _records(path)
-    return {r.name: dict(r.metadata) for r in records if isinstance(r, Metadata)}

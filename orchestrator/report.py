@@ -21,7 +21,7 @@ from fuzzyslip_models.components import FuzzySettings  # noqa: E402
 from fuzzyslip_models.fuzzy import MembershipGrid  # noqa: E402
 
 from .errors import FuzzyslipError  # noqa: E402
-from .mcap_log import indices_from_log, read_log  # noqa: E402
+from .log_reader import incomplete_warning, indices_of, read_log  # noqa: E402
 from .metrics import ERROR_NAMES, PAPER_TABLES  # noqa: E402
 
 # The paper path's phases [s] (controllers.md section 1).
@@ -46,7 +46,13 @@ class Run:
     fuzzy: str | None
     indices: dict
     start_values: dict
-    stop_time: float
+    stop_time: float            # the time the log covers: the scenario's, or less for an incomplete log
+    incomplete: str | None = None
+
+    @property
+    def title(self) -> str:
+        """The label, marked when the log does not cover the whole run (tables, figure titles)."""
+        return f"{self.label} (incomplete)" if self.incomplete else self.label
 
     def s(self, instance: str | None, name: str):
         return self.signals.get(f"{instance}.{name}")
@@ -59,8 +65,10 @@ def _find_model(scenario: dict, model: str) -> str | None:
     return None
 
 
-def load_run(path: Path) -> Run:
+def load_run(path: Path, strict: bool = False) -> Run:
+    """One log as a run; an incomplete log is said on stderr (or, with ``strict``, refused)."""
     data = read_log(path)
+    incomplete_warning(path, data, "marked in the report", strict)
     meta = data.metadata["fuzzyslip.scenario"]
     roles = json.loads(meta["roles"])
     if "plant" not in roles or "trajectory" not in roles:
@@ -73,10 +81,14 @@ def load_run(path: Path) -> Run:
     # The effective start values (file plus overrides); logs of 0.1 carry the file's only.
     start_values = json.loads(meta["start_values"]) if "start_values" in meta else {
         name: spec.get("start", {}) for name, spec in scenario.get("instances", {}).items()}
-    return Run(Path(path), Path(path).stem, case, data.times[roles["plant"]], data.signals, scenario,
+    indices = indices_of(data, path)
+    times = data.times[roles["plant"]]
+    n = indices["samples"] + 1  # the indices' samples plus the start point: the channels' common length
+    stop_time = float(meta["stop_time"]) if not data.incomplete else float(times[n - 1])
+    return Run(Path(path), Path(path).stem, case, times[:n], {k: v[:n] for k, v in data.signals.items()}, scenario,
                roles["plant"], roles["trajectory"], _find_model(scenario, "KinematicController"),
-               _find_model(scenario, "AdaptiveFuzzyController"), indices_from_log(path), start_values,
-               float(meta["stop_time"]))
+               _find_model(scenario, "AdaptiveFuzzyController"), indices, start_values, stop_time,
+               data.incomplete)
 
 
 def errors(run: Run):
@@ -192,7 +204,7 @@ def figure_desired(run: Run, out: Path) -> Path:
     for a in ax.flat:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
-    fig.suptitle(f"{run.label}: desired motion (paper Fig. 7)")
+    fig.suptitle(f"{run.title}: desired motion (paper Fig. 7)")
     return _save(fig, out, f"fig7_desired_{run.label}.png")
 
 
@@ -211,7 +223,7 @@ def figure_torques(run: Run, out: Path) -> Path | None:
         a.set(title=title, xlabel="t [s]", ylabel="N m")
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
-    fig.suptitle(f"{run.label}: control signals (paper Fig. 8; dotted: f_r step)")
+    fig.suptitle(f"{run.title}: control signals (paper Fig. 8; dotted: f_r step)")
     return _save(fig, out, f"fig8_torques_{run.label}.png")
 
 
@@ -232,7 +244,7 @@ def figure_errors(run: Run, out: Path, number: int) -> Path:
     a.set(title="desired and actual path", xlabel="x [m]", ylabel="y [m]", aspect="equal")
     a.grid(True, alpha=0.3)
     a.legend(fontsize=8)
-    fig.suptitle(f"{run.label}: tracking errors (paper Fig. {number}; shaded: arc, dotted: f_r step)")
+    fig.suptitle(f"{run.title}: tracking errors (paper Fig. {number}; shaded: arc, dotted: f_r step)")
     return _save(fig, out, f"fig{number}_errors_{run.label}.png")
 
 
@@ -261,7 +273,7 @@ def figure_memberships(run: Run, out: Path) -> Path | None:
         a.set(xlabel=label, ylabel="membership", ylim=(0, 1.25))
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
-    fig.suptitle(f"{run.label}: memberships along v_R and omega (paper Fig. 6)")
+    fig.suptitle(f"{run.title}: memberships along v_R and omega (paper Fig. 6)")
     return _save(fig, out, f"fig6_memberships_{run.label}.png")
 
 
@@ -273,7 +285,7 @@ def figure_adaptation(run: Run, out: Path) -> Path | None:
     for name in ("gamma_norm", "gamma_norm_v", "gamma_norm_omega"):
         ax.plot(t, run.s(run.fuzzy, name), label=name)
     ax.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
-    ax.set(title=f"{run.label}: adaptation of Gamma_hat", xlabel="t [s]", ylabel="norm [N m]")
+    ax.set(title=f"{run.title}: adaptation of Gamma_hat", xlabel="t [s]", ylabel="norm [N m]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, out, f"gamma_{run.label}.png")
@@ -295,7 +307,7 @@ def figure_contact(run: Run, out: Path) -> Path | None:
     for a in ax:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8, ncol=4)
-    fig.suptitle(f"{run.label}: wheel slips and loads")
+    fig.suptitle(f"{run.title}: wheel slips and loads")
     return _save(fig, out, f"contact_{run.label}.png")
 
 
@@ -311,7 +323,7 @@ def indices_table(runs: list[Run]) -> str:
             p = PAPER_TABLES[run.paper_case]
             lines.append(f"| paper case {run.paper_case} | " + " | ".join(
                 f"{p[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES) + " |")
-        lines.append(f"| {run.label} | " + " | ".join(
+        lines.append(f"| {run.title} | " + " | ".join(
             f"{run.indices[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES) + " |")
     return "\n".join(lines)
 
@@ -389,11 +401,14 @@ def case_comparison(runs: list[Run]) -> list[str]:
     return lines
 
 
-def write_report(logs, out: Path) -> Path:
-    """Draw every figure for every log and write ``report.md`` (tables, ratios, claims, figures)."""
+def write_report(logs, out: Path, strict: bool = False) -> Path:
+    """Draw every figure for every log and write ``report.md`` (tables, ratios, claims, figures).
+
+    ``strict``: refuse an incomplete log instead of marking it.
+    """
     out = Path(out)
+    runs = [load_run(Path(p), strict) for p in logs]
     out.mkdir(parents=True, exist_ok=True)
-    runs = [load_run(Path(p)) for p in logs]
     figures = []
     for i, run in enumerate(runs):
         number = 10 if run.paper_case == 2 else 9
@@ -407,6 +422,11 @@ def write_report(logs, out: Path) -> Path:
              "", "(e_x, e_y in m, e_phi in rad; " + ", ".join(f"{r.label}: {r.indices['samples']} samples"
                                                           for r in runs) + ".)",
              ""]
+    incomplete = [r for r in runs if r.incomplete]
+    if incomplete:
+        lines += ["## Incomplete logs", "", "These logs do not cover their whole run; their indices, ratios and "
+                  "figures cover only the logged part, and they are compared with no run of another length.", ""]
+        lines += [f"- `{r.label}`: {r.incomplete}" for r in incomplete] + [""]
     comparison = case_comparison(runs)
     if comparison:
         lines += ["## Case 1 against case 2", ""] + comparison + [""]

@@ -179,7 +179,7 @@ def test_native_plant_reports_fmi2error_not_fatal(fmu_dir, tmp_path):
 
 def test_native_plant_matches_the_python_plant_on_the_paper_run(fmu_dir, tmp_path):
     from fuzzyslip.execution import run_fmi
-    from fuzzyslip.mcap_log import read_log
+    from fuzzyslip.log_reader import read_log
 
     scenario = load_scenario(SCENARIOS / "paper_case1.toml")
     python = run_in_process(scenario)

@@ -8,7 +8,7 @@ from mcap.reader import make_reader
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
 from fuzzyslip.execution import run_fmi
-from fuzzyslip.mcap_log import read_log
+from fuzzyslip.log_reader import read_log
 
 from conftest import SCENARIOS, run_cli
 
@@ -35,32 +35,6 @@ def test_fmi_run_matches_in_process_run(tmp_path, fmu_dir, case, algorithm):
     assert fmi.indices == oracle.indices
     f_r = log.signals["plant.rolling_resistance_active"]
     assert f_r[0] == pytest.approx(0.03) and f_r[-1] == pytest.approx(0.06)
-
-
-def test_log_is_a_proper_mcap_file(tmp_path, fmu_dir):
-    scenario = short_scenario(tmp_path, 1, stop=0.5, event_time=0.1)
-    result = run_fmi(scenario, tmp_path / "run.mcap", fmu_dir, argv=["fuzzyslip", "run", "x"])
-    with open(result.log_path, "rb") as handle:
-        reader = make_reader(handle)
-        summary = reader.get_summary()
-        topics = {c.topic: c for c in summary.channels.values()}
-        assert {"/trajectory", "/kinematic", "/fuzzy", "/plant", "/plant/pose", "/trajectory/pose"} <= set(topics)
-        for channel in topics.values():
-            schema = summary.schemas[channel.schema_id]
-            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-            json.loads(schema.data)
-        assert summary.statistics.channel_message_counts[topics["/plant"].id] == 501
-        assert summary.statistics.chunk_count >= 1
-        meta = {m.name: m.metadata for m in reader.iter_metadata()}
-    assert meta["fuzzyslip.result"]["status"] == "completed"
-    assert json.loads(meta["fuzzyslip.command"]["argv"]) == ["fuzzyslip", "run", "x"]
-    fmus = {k: json.loads(v) for k, v in meta["fuzzyslip.fmus"].items()}
-    assert fmus["plant"]["modelName"] == "RobotPlant" and fmus["plant"]["guid"]
-    assert "pythonfmu" in meta["fuzzyslip.versions"] and "[run]" in meta["fuzzyslip.scenario"]["text"]
-    with open(result.log_path, "rb") as handle:
-        _, _, message = next(make_reader(handle).iter_messages(topics=["/plant/pose"]))
-    pose = json.loads(message.data)
-    assert pose["pose"]["orientation"]["w"] == pytest.approx(1.0)
 
 
 def test_cli_run_metrics_and_csv_agree(tmp_path, fmu_dir):

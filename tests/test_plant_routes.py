@@ -14,7 +14,7 @@ import sys
 
 import pytest
 
-from fuzzyslip.mcap_log import indices_from_log, read_log_metadata
+from fuzzyslip.log_reader import indices_from_log, read_log_metadata
 
 from conftest import REPO, run_cli
 

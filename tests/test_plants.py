@@ -7,7 +7,7 @@ from fuzzyslip import FuzzyslipError, load_scenario
 from fuzzyslip.build import FmuBuilder, rewrite_model_description
 from fuzzyslip.contract import check_plant
 from fuzzyslip.execution import run_fmi
-from fuzzyslip.mcap_log import read_log_metadata
+from fuzzyslip.log_reader import read_log_metadata
 
 from conftest import SCENARIOS, run_cli
 

@@ -8,7 +8,7 @@ from lxml import etree
 
 from fuzzyslip import load_scenario
 from fuzzyslip.execution import run_fmi
-from fuzzyslip.mcap_log import read_log
+from fuzzyslip.log_reader import read_log
 from fuzzyslip.ssp import SSV_PATH, export_ssp, scenario_from_ssp
 
 from conftest import SCENARIOS, run_cli
