@@ -173,7 +173,7 @@ class _Algorithm:
 
 
 class GaussSeidel(_Algorithm):
-    """Each instance reads its sources right before its own step (interfaces.md order)."""
+    """Each instance reads its sources right before its own step (the order of docs/orchestrator.md)."""
 
     def exchange_and_exit_initialization(self, t0):
         self.read_all(t0)

@@ -112,7 +112,7 @@ def pose_error_against_radau(scenario) -> float:
                           ours["plant.y"][-1] - reference["plant.y"][-1]))
 
 
-def run_benchmark(scenario_path: Path = Path("scenarios/paper_case1.toml"), repeats: int = 3,
+def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
                   reference: bool = True, fmu_dir: Path = DEFAULT_FMU_DIR, report=print) -> dict:
     scenario = load_scenario(scenario_path)
     build_fmus(fmu_dir)

@@ -13,6 +13,7 @@ import hashlib
 import importlib.util
 import re
 import io
+import os
 import shutil
 import tempfile
 import zipfile
@@ -33,7 +34,19 @@ from fuzzyslip_models.components import COMPONENTS
 from .errors import FuzzyslipError
 from .native_build import NATIVE_SOURCES, NATIVE_TWINS, build_native
 
-DEFAULT_FMU_DIR = Path("build") / "fmus"
+
+
+def default_fmu_dir() -> Path:
+    """Where our FMUs are built and found when no folder is named: ``$FUZZYSLIP_FMU_DIR``, else
+    ``$XDG_CACHE_HOME/fuzzyslip/fmus`` (``~/.cache/fuzzyslip/fmus``): one place, whatever the
+    current folder."""
+    if os.environ.get("FUZZYSLIP_FMU_DIR"):
+        return Path(os.environ["FUZZYSLIP_FMU_DIR"])
+    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(cache) / "fuzzyslip" / "fmus"
+
+
+DEFAULT_FMU_DIR = default_fmu_dir()
 MODEL_NAMES = tuple(COMPONENTS) + tuple(NATIVE_TWINS)
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
 SLAVE_DIR = CORE_DIR / "slaves"
@@ -127,12 +140,12 @@ def component_units(model: str) -> dict:
     return {v.name: v.unit for v in COMPONENTS[model].variables}
 
 
-SHIM_SOURCE = Path(__file__).resolve().parents[1] / "fmus" / "shim" / "status_shim.c"
+SHIM_SOURCE = CORE_DIR / "shim" / "status_shim.c"
 SHIM_INNER_NAME = "pythonfmu_export.so"
 
 
 def build_status_shim(folder: Path) -> Path | None:
-    """Compile the status shim (fmus/shim/status_shim.c), or None without a C compiler."""
+    """Compile the status shim (fmus/fuzzyslip_models/shim/status_shim.c), or None without a C compiler."""
     from .native_host import c_compiler, compile_c
 
     if c_compiler() is None or not SHIM_SOURCE.exists():
@@ -163,13 +176,18 @@ def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) 
     fmu.write_bytes(buffer.getvalue())
 
 
+# what of the math core package a pythonfmu FMU does not need: the slave scripts (each FMU
+# gets its own) and the C sources of the native twins, the shim and the C host
+NOT_IN_PYTHON_FMUS = shutil.ignore_patterns("__pycache__", "*.pyc", "slaves", "native", "shim", "c_host")
+
+
 def build_fmu(model: str, out_dir: Path, digest: str) -> Path:
     """Build one FMU into ``out_dir`` (atomically replaced) and stamp it with ``digest``."""
     target = out_dir / f"{model}.fmu"
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_build_") as tmp:
         tmp = Path(tmp)
         core = tmp / "fuzzyslip_models"
-        shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "slaves", "*.pyc"))
+        shutil.copytree(CORE_DIR, core, ignore=NOT_IN_PYTHON_FMUS)
         # pythonfmu prints its progress; keep the CLI's output clean.
         with contextlib.redirect_stdout(io.StringIO()):
             built = FmuBuilder.build_FMU(SLAVE_DIR / f"{model}.py", dest=tmp / "out", project_files=[core],
@@ -255,10 +273,11 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
 
 
 def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force: bool = False,
-               report=None) -> dict[str, Path]:
+               report=None, report_unchanged: bool = False) -> dict[str, Path]:
     """Build the named models' FMUs where missing or stale; returns name -> path.
 
-    ``report`` (optional callable) receives one line per FMU built or reused.
+    ``report`` (optional callable) receives one line per FMU built (and, with
+    ``report_unchanged``, per FMU found up to date).
     """
     out_dir = Path(out_dir)
     digest = source_digest()
@@ -277,7 +296,7 @@ def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force:
                 build_fmu(model, out_dir, digest)
             if report:
                 report(f"built {target}")
-        elif report:
+        elif report and report_unchanged:
             report(f"up to date {target}")
         paths[model] = target
     return paths

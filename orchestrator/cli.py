@@ -6,6 +6,8 @@ import json
 import os
 import signal
 import sys
+import time
+from importlib import metadata as pkg_metadata
 from pathlib import Path
 
 from .build import DEFAULT_FMU_DIR, MODEL_NAMES
@@ -16,8 +18,11 @@ from .export import export_csv
 from .inprocess import run_in_process
 from .log_reader import incomplete_warning, indices_and_log, read_log
 from .mcap_log import LIVE_PORT, TIME_BASES
-from .metrics import format_table
-from .scenario import MapEntry, load_scenario
+from .metrics import PAPER_TABLES, format_table
+from .run_summary import paper_row_reason, summary_of_log, summary_of_run
+from .scenario import MapEntry, load_scenario, shipped_scenarios
+
+FMU_DIR_HELP = "$FUZZYSLIP_FMU_DIR, else ~/.cache/fuzzyslip/fmus"
 
 
 def parse_assignment(text: str):
@@ -38,23 +43,87 @@ def parse_assignment(text: str):
 
 
 class ProgressBar:
-    """A one-line progress bar on stderr, only when stderr is a terminal."""
+    """Progress on stderr: a bar redrawn in place on a terminal, otherwise a line every
+    ``LINE_INTERVAL_S`` seconds (logs of CI jobs, ``2> file``)."""
+
+    LINE_INTERVAL_S = 5.0
 
     def __init__(self, label: str):
-        self.enabled = sys.stderr.isatty()
+        self.terminal = sys.stderr.isatty()
         self.label = label
+        self._next_line = time.monotonic() + self.LINE_INTERVAL_S
 
     def __call__(self, k: int, n: int) -> None:
-        if self.enabled:
-            filled = int(30 * k / max(n, 1))
-            sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * k / max(n, 1):5.1f} %")
+        share = k / max(n, 1)
+        if self.terminal:
+            filled = int(30 * share)
+            sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * share:5.1f} %")
             if k >= n:
                 sys.stderr.write("\n")
             sys.stderr.flush()
+        elif k < n and time.monotonic() >= self._next_line:
+            self._next_line = time.monotonic() + self.LINE_INTERVAL_S
+            print(f"{self.label}: {100 * share:.0f} % ({k} of {n} steps)", file=sys.stderr, flush=True)
+
+
+def progress_line(line: str) -> None:
+    """Progress of a multi-part command, on stderr (stdout keeps the results)."""
+    print(line, file=sys.stderr, flush=True)
 
 
 def _log_line(result) -> str:
     return f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)"
+
+
+def choose_log_path(requested: Path | None, scenario_name: str, overwrite: bool, say) -> Path:
+    """The log file: ``--log`` as given, else ``out/<name>.mcap``, numbered ``-2``, ``-3`` ...
+    when an earlier run's log is there (``--overwrite`` replaces it instead)."""
+    if requested is not None:
+        if requested.is_dir():
+            raise FuzzyslipError(f"--log {requested}: is a folder; give the log file's path "
+                                 f"(e.g. {requested / (scenario_name + '.mcap')})")
+        if requested.exists():
+            say(f"note: replacing {requested} (named with --log)")
+        return requested
+    default = Path("out") / f"{scenario_name}.mcap"
+    if overwrite or not default.exists():
+        return default
+    n = 2
+    while (candidate := default.with_name(f"{default.stem}-{n}.mcap")).exists():
+        n += 1
+    say(f"note: {default} holds an earlier run; this run logs to {candidate} (--overwrite replaces {default})")
+    return candidate
+
+
+def _overrides_text(overrides) -> str:
+    return ", ".join(f"{key} = {value}" for key, value in overrides)
+
+
+def print_header(scenario, mode: str, say) -> None:
+    """What is about to run: the scenario and its file, the mode, the time grid, the plant, the overrides."""
+    say(f"scenario {scenario.name} ({scenario.source}): {mode}, {scenario.algorithm}, h = {scenario.step:g} s, "
+        f"t = {scenario.start_time:g}..{scenario.stop_time:g} s")
+    plant = scenario.role("plant")
+    if plant is not None and scenario.plant_substituted:
+        spec = scenario.instances[plant]
+        say(f"plant: instance '{plant}' swapped for {spec.fmu if spec.fmu is not None else spec.model}")
+    if scenario.overrides:
+        say(f"overrides: {_overrides_text(scenario.overrides)}")
+
+
+def print_results(info: dict, say, notes=(), log_line: str = "") -> None:
+    for note in notes:
+        say(f"dropped with the plant swap: {note}")
+    if info["rmse"] is None:
+        say("no quality indices: no instances with role 'plant' and 'trajectory' (docs/scenarios.md)")
+    else:
+        reason = paper_row_reason(info)
+        say(format_table({k: info[k] for k in ("rmse", "max", "samples")},
+                         info["paper_case"] if reason is None else None))
+        if reason is not None and info["paper_case"] in PAPER_TABLES:
+            say(f"(the paper's row is not shown: {reason})")
+    if log_line:
+        say(log_line)
 
 
 def cmd_run(args) -> int:
@@ -69,29 +138,29 @@ def cmd_run(args) -> int:
         if args.in_process:
             raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
         scenario = scenario.with_models(TWIN_OF)
+    if args.in_process and (args.live is not None or args.log is not None):
+        raise FuzzyslipError("--in-process writes no log and serves no live view (--log, --live need an FMI run)")
     scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
                                        start_values=[parse_assignment(a) for a in args.set])
-    quiet = args.json or not sys.stdout.isatty()
+    # with --json, stdout holds the JSON object only; what is said goes to stderr
+    say = (lambda line: print(line, file=sys.stderr)) if args.json else print
+    mode = "in-process" if args.in_process else "fmi"
+    print_header(scenario, mode, say)
     if args.in_process:
-        indices, mode, log_line = run_in_process(scenario).indices, "in-process", ""
+        info = summary_of_run(scenario, mode, None, run_in_process(scenario).indices)
+        notes, log_line = (), ""
     else:
-        result = run_fmi(scenario, args.log, args.fmu_dir, progress=ProgressBar(scenario.name),
-                         report=None if quiet else print, argv=sys.argv, log_time=args.log_time, live=args.live,
+        log = choose_log_path(args.log, scenario.name, args.overwrite, say)
+        args.log_in_progress = log
+        result = run_fmi(scenario, log, args.fmu_dir, progress=ProgressBar(scenario.name), report=say,
+                         argv=sys.argv, log_time=args.log_time, live=args.live,
                          on_live=lambda url: print(f"live view: {url} (Foxglove: Open connection, Foxglove "
                                                    f"WebSocket)", file=sys.stderr, flush=True))
-        indices, mode = result.indices, "fmi"
-        log_line = _log_line(result)
-    if indices is None:
-        raise FuzzyslipError(f"{scenario.source}: no instance has role 'plant' and 'trajectory', so there "
-                             f"are no quality indices to print")
+        info = summary_of_run(scenario, mode, result.log_path, result.indices, result.fmus)
+        notes, log_line = result.notes, _log_line(result)
     if args.json:
-        print(json.dumps({**indices, "scenario": scenario.name, "mode": mode, "paper_case": scenario.paper_case}))
-    else:
-        print(f"scenario {scenario.name} ({mode}, {scenario.algorithm}, h = {scenario.step} s, "
-              f"t = {scenario.start_time}..{scenario.stop_time} s)")
-        print(format_table(indices, scenario.paper_case))
-        if log_line:
-            print(log_line)
+        print(json.dumps(info))
+    print_results(info, say, notes, log_line)
     return 0
 
 
@@ -113,23 +182,22 @@ def _run_ssp(args) -> int:
     if args.in_process or args.plant or args.plant_map or args.native or args.live is not None:
         raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map, --native and --live apply to "
                              f"scenario files, not SSP archives")
+    say = (lambda line: print(line, file=sys.stderr)) if args.json else print
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
         scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time)
         scenario = scenario.with_overrides(start_values=[parse_assignment(a) for a in args.set])
-        result = run_fmi(scenario, args.log, args.fmu_dir, progress=ProgressBar(scenario.name), argv=sys.argv,
-                         log_time=args.log_time)
+        print_header(scenario, "fmi-ssp", say)
+        log = choose_log_path(args.log, scenario.name, args.overwrite, say)
+        args.log_in_progress = log
+        result = run_fmi(scenario, log, args.fmu_dir, progress=ProgressBar(scenario.name), argv=sys.argv,
+                         log_time=args.log_time, report=say)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+    info = summary_of_run(scenario, "fmi-ssp", result.log_path, result.indices, result.fmus)
     if args.json:
-        print(json.dumps({**(result.indices or {}), "scenario": scenario.name, "mode": "fmi-ssp",
-                          "log": str(result.log_path)}))
-    else:
-        print(f"SSP {args.scenario} ({scenario.algorithm}, h = {scenario.step} s, t = {scenario.start_time}.."
-              f"{scenario.stop_time} s)")
-        if result.indices is not None:
-            print(format_table(result.indices, scenario.paper_case))
-        print(_log_line(result))
+        print(json.dumps(info))
+    print_results(info, say, result.notes, _log_line(result))
     return 0
 
 
@@ -137,6 +205,12 @@ def cmd_export_ssp(args) -> int:
     from .ssp import export_ssp
 
     scenario = load_scenario(args.scenario)
+    if args.out.is_dir():
+        raise FuzzyslipError(f"{args.out}: is a folder; give the archive's path (e.g. {args.out / (scenario.name + '.ssp')})")
+    if not args.out.parent.exists():
+        print(f"note: creating the folder {args.out.parent}")
+    elif args.out.exists():
+        print(f"note: replacing {args.out}")
     out = export_ssp(scenario, args.out, args.fmu_dir, report=print)
     dropped = " (its events are kept in a fuzzyslip annotation; SSP 1.0 has no events)" if scenario.events else ""
     print(f"wrote {out}{dropped}")
@@ -146,14 +220,13 @@ def cmd_export_ssp(args) -> int:
 def cmd_metrics(args) -> int:
     indices, data = indices_and_log(args.log)
     incomplete_warning(args.log, data, f"indices over {indices['samples']} samples", args.strict)
-    metadata = data.metadata
+    info = summary_of_log(args.log, indices, data.metadata)
     if args.json:
-        print(json.dumps(indices))
-    else:
-        meta = metadata["fuzzyslip.scenario"]
-        case = int(meta["paper_case"]) if meta.get("paper_case") else None
-        print(f"log {args.log} (scenario {meta['name']})")
-        print(format_table(indices, case))
+        print(json.dumps(info))
+        return 0
+    print(f"log {args.log}: scenario {info['scenario']}, t = {info['start_time']:g}..{info['stop_time']:g} s"
+          + (f", overrides: {_overrides_text(info['overrides'].items())}" if info["overrides"] else ""))
+    print_results(info, print)
     return 0
 
 
@@ -169,7 +242,7 @@ def cmd_export_csv(args) -> int:
 def cmd_build(args) -> int:
     from .build import build_fmus
 
-    build_fmus(args.out, args.models or MODEL_NAMES, force=args.force, report=print)
+    build_fmus(args.out, args.models or MODEL_NAMES, force=args.force, report=print, report_unchanged=True)
     return 0
 
 
@@ -206,7 +279,7 @@ def cmd_info(args) -> int:
 def cmd_report(args) -> int:
     from .report import write_report
 
-    print(f"wrote {write_report(args.logs, args.out, strict=args.strict)}")
+    print(f"wrote {write_report(args.logs, args.out, strict=args.strict, progress=progress_line)}")
     return 0
 
 
@@ -241,14 +314,17 @@ def cmd_reproduce(args) -> int:
               str(args.fmu_dir)) for label, file, overrides in REPRODUCTION]
     print(f"running {len(tasks)} FMI runs on {min(len(tasks), os.cpu_count() or 1)} processes ...")
     logs = []
-    for (label, name, paper_case, indices, log), (_, _, overrides) in zip(map_in_processes(_reproduce_run, tasks),
-                                                                          REPRODUCTION):
+    def heartbeat(done, total):
+        progress_line(f"reproduce: {done} of {total} runs done")
+
+    results = map_in_processes(_reproduce_run, tasks, heartbeat=heartbeat)
+    for (label, name, paper_case, indices, log), (_, _, overrides) in zip(results, REPRODUCTION):
         changes = ", ".join(f"{inst}.{var} = {value}" for inst, var, value in overrides)
         print(f"{label}: {name}{' with ' + changes if changes else ''} (log {log})")
         print(format_table(indices, paper_case))
         logs.append(Path(log))
     print("drawing the figures and writing the report ...")
-    report = write_report(logs, args.out)
+    report = write_report(logs, args.out, title="Reproduction report", progress=progress_line)
     print(f"logs in {args.out}; wrote {report} and its figures")
     if args.update_docs:
         print(f"updated the generated part of {update_document(report, args.update_docs)} and its figures")
@@ -285,15 +361,28 @@ def cmd_host_env(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import format_benchmark, run_benchmark
 
-    result = run_benchmark(args.scenario, args.repeats, not args.no_reference, args.fmu_dir,
-                           report=(lambda line: None) if args.json else print)
+    result = run_benchmark(args.scenario, args.repeats, not args.no_reference, args.fmu_dir, report=progress_line)
     print(json.dumps(result) if args.json else format_benchmark(result))
     return 0
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, with its errors as one ``error:`` line and exit status 2 like every other user error."""
+
+    def error(self, message):
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def version() -> str:
+    return pkg_metadata.version("fuzzyslip")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fuzzyslip", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = OneLineParser(prog="fuzzyslip", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"fuzzyslip {version()}")
+    parser.add_argument("--debug", action="store_true",
+                        help="on an internal error (a bug), print the traceback instead of one line")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser, metavar="COMMAND")
     run = sub.add_parser("run", help="run a scenario and print the quality indices")
     run.add_argument("scenario", help="scenario TOML file, or an SSP archive (.ssp)")
     run.add_argument("--in-process", action="store_true",
@@ -312,9 +401,11 @@ def build_parser() -> argparse.ArgumentParser:
                           "or UNIT (repeatable; docs/plants.md)")
     run.add_argument("--native", action="store_true",
                      help="run the native C twin of every instance that has one (no Python inside; docs/fmus.md)")
-    run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap)")
+    run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap, numbered -2, -3 ... "
+                                              "if an earlier run's log is there)")
+    run.add_argument("--overwrite", action="store_true", help="replace out/<scenario name>.mcap instead of numbering")
     run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
-                     help="where our model FMUs are built and found (default: build/fmus)")
+                     help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
     run.add_argument("--log-time", choices=TIME_BASES, default="wall",
                      help="log time of the messages: wall-clock start of the run plus simulated time (wall, the "
                           "default: Foxglove shows a real date) or simulated time (sim); the messages carry the "
@@ -324,33 +415,35 @@ def build_parser() -> argparse.ArgumentParser:
                           f"(default {LIVE_PORT}) while the run goes")
 
     export_ssp = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (docs/ssp.md)")
-    export_ssp.add_argument("scenario", type=Path)
-    export_ssp.add_argument("out", type=Path)
-    export_ssp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    export_ssp.add_argument("scenario", type=Path, help="scenario file or shipped scenario name")
+    export_ssp.add_argument("out", type=Path, help="the SSP archive to write (OUT.ssp)")
+    export_ssp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                            help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
     export_ssp.set_defaults(handler=cmd_export_ssp)
 
     check = sub.add_parser("check-plant", help="check a plant FMU against the plant contract (exit 1 on a violation)")
-    check.add_argument("fmu", type=Path)
+    check.add_argument("fmu", type=Path, help="the plant FMU (FMI 2.0 co-simulation)")
     check.add_argument("--plant-map", action="append", default=[], metavar="OURS=THEIRS[:UNIT]",
                        help="check the FMU through this map (repeatable)")
     check.set_defaults(handler=cmd_check_plant)
 
     metrics = sub.add_parser("metrics", help="quality indices from an MCAP log alone")
-    metrics.add_argument("log", type=Path)
+    metrics.add_argument("log", type=Path, help="an MCAP log written by fuzzyslip run")
     metrics.add_argument("--json", action="store_true", help="print one JSON object (same shape as run --json)")
     metrics.add_argument("--strict", action="store_true",
                        help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
     metrics.set_defaults(handler=cmd_metrics)
 
     export = sub.add_parser("export-csv", help="write the logged signals of an MCAP log as CSV")
-    export.add_argument("log", type=Path)
+    export.add_argument("log", type=Path, help="an MCAP log written by fuzzyslip run")
     export.add_argument("--out", type=Path, help="CSV file (default: the log path with .csv)")
     export.add_argument("--strict", action="store_true",
                        help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
     export.set_defaults(handler=cmd_export_csv)
 
     report = sub.add_parser("report", help="figures, tables and claim checks from MCAP logs")
-    report.add_argument("logs", nargs="+", type=Path, metavar="LOG")
+    report.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="MCAP logs of runs with plant and "
+                                                                         "trajectory roles")
     report.add_argument("--out", type=Path, required=True, help="output folder")
     report.add_argument("--strict", action="store_true",
                        help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
@@ -358,8 +451,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     reproduce = sub.add_parser("reproduce", help="run the paper's cases as FMI co-simulation and write the report")
     reproduce.add_argument("--out", type=Path, default=Path("out") / "reproduction", help="output folder")
-    reproduce.add_argument("--scenarios", type=Path, default=Path("scenarios"), help="folder of the paper scenarios")
-    reproduce.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    reproduce.add_argument("--scenarios", type=Path, default=shipped_scenarios(),
+                           help="folder of the paper scenarios (default: the shipped ones)")
+    reproduce.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                            help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
     reproduce.add_argument("--native", action="store_true", help="run the native C twins of our components")
     reproduce.add_argument("--update-docs", type=Path, metavar="MARKDOWN",
                            help="also put the report's tables and claims into this document's generated part "
@@ -367,7 +462,8 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.set_defaults(handler=cmd_reproduce)
 
     robust = sub.add_parser("robustness", help="both paper cases under other adhesion and disturbances")
-    robust.add_argument("--scenarios", type=Path, default=Path("scenarios"))
+    robust.add_argument("--scenarios", type=Path, default=shipped_scenarios(),
+                        help="folder of the paper scenarios (default: the shipped ones)")
     robust.add_argument("--out", type=Path, help="also write the markdown table here")
     robust.add_argument("--box", action="store_true",
                         help="both cases at the corners and centre of the plant-parameter box (docs/model.md)")
@@ -376,33 +472,36 @@ def build_parser() -> argparse.ArgumentParser:
     robust.set_defaults(handler=cmd_robustness)
 
     bench = sub.add_parser("bench", help="time the paper scenario in-process, as FMI with and without logging")
-    bench.add_argument("--scenario", type=Path, default=Path("scenarios") / "paper_case1.toml")
+    bench.add_argument("--scenario", type=Path, default=Path("paper_case1"),
+                       help="scenario file or shipped scenario name (default: paper_case1)")
     bench.add_argument("--repeats", type=int, default=3, help="median of this many runs (default 3)")
     bench.add_argument("--no-reference", action="store_true", help="skip the 2-minute Radau accuracy run")
-    bench.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    bench.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                            help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
     bench.add_argument("--json", action="store_true")
     bench.set_defaults(handler=cmd_bench)
 
     build = sub.add_parser("build", help="build the FMUs (only those whose sources changed)")
     build.add_argument("models", nargs="*", metavar="MODEL", help=f"subset of {', '.join(MODEL_NAMES)}")
-    build.add_argument("--out", type=Path, default=DEFAULT_FMU_DIR, help="output folder (default: build/fmus)")
+    build.add_argument("--out", type=Path, default=DEFAULT_FMU_DIR, help=f"output folder (default: {FMU_DIR_HELP})")
     build.add_argument("--force", action="store_true", help="rebuild even if up to date")
     build.set_defaults(handler=cmd_build)
 
     compare = sub.add_parser("compare-plants", help="run one scenario with several plants; one table, one "
                                                      "overlay figure, a summary (docs/plants.md)")
-    compare.add_argument("scenario", type=Path)
+    compare.add_argument("scenario", type=Path, help="scenario file or shipped scenario name")
     compare.add_argument("plants", nargs="+", metavar="PLANT",
                          help="one of our plant models, FILE.fmu, or FILE.fmu,OURS=THEIRS[:UNIT],... with a plant map")
     compare.add_argument("--out", type=Path, help="output folder (default: out/compare_<scenario>)")
     compare.add_argument("--stop-time", type=float, help="override [run].stop_time [s]")
     compare.add_argument("--workers", type=int, help="processes (default: the number of cores)")
-    compare.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    compare.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                            help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
     compare.set_defaults(handler=cmd_compare_plants)
 
     build_fmu = sub.add_parser("build-fmu", help="build a pythonfmu slave script (e.g. a plant of yours) into an FMU "
                                                   "with units and the status shim (docs/plants.md)")
-    build_fmu.add_argument("script", type=Path, metavar="FILE.py")
+    build_fmu.add_argument("script", type=Path, metavar="FILE.py", help="a pythonfmu slave script")
     build_fmu.add_argument("--out", type=Path, help="output folder (default: the script's folder)")
     build_fmu.set_defaults(handler=cmd_build_fmu)
 
@@ -413,20 +512,30 @@ def build_parser() -> argparse.ArgumentParser:
 
     layout = sub.add_parser("foxglove-layout", help="write a Foxglove layout for a scenario's log and live view: "
                                                      "3D poses, errors, torques, slips (docs/orchestrator.md)")
-    layout.add_argument("scenario", nargs="?", type=Path, default=Path("scenarios") / "paper_case1.toml",
+    layout.add_argument("scenario", nargs="?", type=Path, default=Path("paper_case1"),
                         help="the scenario whose instance names the layout uses (default: paper case 1)")
     layout.add_argument("--out", type=Path, default=Path("fuzzyslip-layout.json"),
                         help="layout file (default: fuzzyslip-layout.json)")
     layout.set_defaults(handler=cmd_foxglove_layout)
 
     info = sub.add_parser("info", help="list an FMU's variables with causality, unit, start and description")
-    info.add_argument("fmu", type=Path)
+    info.add_argument("fmu", type=Path, help="an FMU file")
     info.set_defaults(handler=cmd_info)
     return parser
 
 
 def _terminate_as_interrupt(signum, frame):
     raise KeyboardInterrupt
+
+
+EXIT_CODES = (  # docs/cli.md
+    (0, "success"),
+    (1, "an internal error (a bug of fuzzyslip: please report it; --debug prints the traceback); "
+        "check-plant: the FMU violates the plant contract"),
+    (2, "wrong input: an option, a file, a key or a variable (one line on stderr naming it)"),
+    (3, "a run or a log that did not complete: a step timeout, an incomplete log read with --strict"),
+    (130, "interrupted (Ctrl-C or SIGTERM); a run's log is finished with everything up to then"),
+)
 
 
 def main(argv=None) -> int:
@@ -441,14 +550,19 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # stdout closed early (e.g. piped into head): not an error of ours
         raise
     except KeyboardInterrupt:
-        print("error: interrupted; the log (if any) was finished with everything up to now", file=sys.stderr)
+        log = getattr(args, "log_in_progress", None)
+        finished = f"the log {log} was finished with every step up to now" if log else "nothing was written"
+        print(f"error: interrupted; {finished}", file=sys.stderr)
         return 130
-    except Exception as exc:  # a bug of ours: still one line, and a non-zero exit
+    except Exception as exc:  # a bug of ours: one line and exit 1, or the traceback with --debug
+        if args.debug:
+            raise
         where = exc.__traceback__
         while where.tb_next is not None:
             where = where.tb_next
         location = f"{Path(where.tb_frame.f_code.co_filename).name}:{where.tb_lineno}"
-        print(f"error: internal error {type(exc).__name__}: {exc} (at {location}; please report it)", file=sys.stderr)
+        print(f"error: internal error {type(exc).__name__}: {exc} (at {location}); this is a bug of fuzzyslip: "
+              f"rerun with --debug for the traceback and please report it", file=sys.stderr)
         return 1
 
 

@@ -1,4 +1,4 @@
-"""The plant contract of interfaces.md, as code: what any plant FMU must offer to be swapped in."""
+"""The plant contract of docs/plants.md, as code: what any plant FMU must offer to be swapped in."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field

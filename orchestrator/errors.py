@@ -18,5 +18,7 @@ class FuzzyslipError(Exception):
 
 def close_match_hint(word: str, candidates) -> str:
     """``" (did you mean 'x'?)"`` for the closest candidate, or ``""``."""
-    match = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
+    candidates = list(candidates)
+    same_letters = [c for c in candidates if c.lower() == word.lower()]
+    match = same_letters or difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
     return f" (did you mean '{match[0]}'?)" if match else ""

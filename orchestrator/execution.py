@@ -16,7 +16,7 @@ import sys
 import tempfile
 import threading
 import time as wallclock
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
@@ -132,6 +132,8 @@ class FmiRunResult:
     steps: int
     wall_time: float
     indices: dict | None
+    fmus: dict = field(default_factory=dict)  # instance -> {"path", "guid", "modelName", "generationTool"}
+    notes: tuple = ()                          # what a plant substitution left out
 
 
 METRIC_SIGNALS = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
@@ -181,6 +183,7 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
     extract_root = Path(tempfile.mkdtemp(prefix="fuzzyslip_run_"))
     try:
         system = build_system(scenario, extract_root, fmu_dir, report)
+        fmus, notes = fmu_records(system), tuple(system.notes)
         try:
             steps, wall = _execute(system, log_path if logging else None, progress, argv, extract_root,
                                    log_time, live, on_live)
@@ -190,7 +193,15 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
         shutil.rmtree(extract_root, ignore_errors=True)
     has_roles = scenario.role("plant") and scenario.role("trajectory")
     indices = indices_from_log(log_path) if logging and read_back and has_roles else None
-    return FmiRunResult(scenario, log_path, steps, wall, indices)
+    return FmiRunResult(scenario, log_path, steps, wall, indices, fmus, notes)
+
+
+def fmu_records(system) -> dict:
+    """Instance -> the FMU's path, GUID, model name and generation tool (log metadata, run results)."""
+    return {name: {"path": str(inst.path), "guid": inst.model_description.guid,
+                   "modelName": inst.model_description.modelName,
+                   "generationTool": inst.model_description.generationTool or ""}
+            for name, inst in system.instances.items()}
 
 
 def logged_signals(observed: dict) -> dict:
@@ -207,10 +218,7 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path, log_tim
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     roles = {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)}
     observed = observed_outputs(system, logging_selection(scenario, roles, system.plant_map))
-    fmus = {name: {"path": str(inst.path), "guid": inst.model_description.guid,
-                   "modelName": inst.model_description.modelName,
-                   "generationTool": inst.model_description.generationTool or ""}
-            for name, inst in system.instances.items()}
+    fmus = fmu_records(system)
     time_base = TimeBase(log_time, t0)
     layout = LogLayout(logged_signals(observed), roles, h * scenario.logging.decimation)
     observers = []

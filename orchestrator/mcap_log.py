@@ -218,7 +218,9 @@ class McapLogger:
             "order": json.dumps(list(scenario.order)), "roles": json.dumps(roles),
             "paper_case": "" if scenario.paper_case is None else str(scenario.paper_case),
             "text": _scenario_text(scenario),
-            "start_values": json.dumps({name: dict(spec.start) for name, spec in scenario.instances.items()})})
+            "start_values": json.dumps({name: dict(spec.start) for name, spec in scenario.instances.items()}),
+            "overrides": json.dumps([list(o) for o in scenario.overrides]),
+            "plant_swapped": json.dumps(scenario.plant_substituted)})
         write(LOG_RECORD, time_base.record())
         write("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
         if notes:

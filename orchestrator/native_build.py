@@ -4,7 +4,7 @@ Each twin takes its variable table from a header generated here from its Python
 component (``fuzzyslip_models.components``), so a twin and its pythonfmu original have the
 same names, value references, units, start values and descriptions; the modelDescription
 is written from the same table. The twins share one FMI skeleton
-(``fmus/native/component.c``) and have one model file each (``fmus/native/*.c``). Where the mingw-w64
+(``fmus/fuzzyslip_models/native/component.c``) and have one model file each (``fmus/fuzzyslip_models/native/*.c``). Where the mingw-w64
 cross compiler is installed, every twin also carries ``binaries/win64/<id>.dll``.
 """
 from __future__ import annotations
@@ -18,12 +18,13 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import fmpy
+import fuzzyslip_models
 import numpy as np
 
 from fuzzyslip_models.component import OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
-FMUS_DIR = Path(__file__).resolve().parents[1] / "fmus"
+FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
 SKELETON = FMUS_DIR / "native" / "component.c"
 WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
 

@@ -1,4 +1,4 @@
-"""Build and run the sample C host (``fmus/c_host/fmu_host.c``) against our FMUs.
+"""Build and run the sample C host (``fmus/fuzzyslip_models/c_host/fmu_host.c``) against our FMUs.
 
 Shows and tests that the FMUs run in a non-Python FMI host. A pythonfmu FMU embeds
 CPython, so the host process needs this Python's libpython preloaded, PYTHONHOME set to
@@ -18,10 +18,11 @@ import tempfile
 from pathlib import Path
 
 import fmpy
+import fuzzyslip_models
 
 from .errors import FuzzyslipError
 
-SOURCE = Path(__file__).resolve().parents[1] / "fmus" / "c_host" / "fmu_host.c"
+SOURCE = Path(fuzzyslip_models.__file__).parent / "c_host" / "fmu_host.c"
 
 
 def fmi_headers() -> Path:

@@ -48,11 +48,18 @@ class Run:
     start_values: dict
     stop_time: float            # the time the log covers: the scenario's, or less for an incomplete log
     incomplete: str | None = None
+    plant_model: str = ""       # the plant FMU's modelName
 
     @property
     def title(self) -> str:
-        """The label, marked when the log does not cover the whole run (tables, figure titles)."""
+        """The label, marked when the log does not cover the whole run (tables)."""
         return f"{self.label} (incomplete)" if self.incomplete else self.label
+
+    @property
+    def heading(self) -> str:
+        """Figure titles: the label, the paper case, the time covered, and the mark."""
+        case = f", paper case {self.paper_case}" if self.paper_case else ""
+        return f"{self.title}{case}, t = {self.times[0]:g}..{self.times[-1]:g} s"
 
     def s(self, instance: str | None, name: str):
         return self.signals.get(f"{instance}.{name}")
@@ -88,7 +95,8 @@ def load_run(path: Path, strict: bool = False) -> Run:
     return Run(Path(path), Path(path).stem, case, times[:n], {k: v[:n] for k, v in data.signals.items()}, scenario,
                roles["plant"], roles["trajectory"], _find_model(scenario, "KinematicController"),
                _find_model(scenario, "AdaptiveFuzzyController"), indices, start_values, stop_time,
-               data.incomplete)
+               data.incomplete, json.loads(data.metadata.get("fuzzyslip.fmus", {}).get(roles["plant"], "{}"))
+               .get("modelName", ""))
 
 
 def errors(run: Run):
@@ -174,6 +182,32 @@ def claim_checks(run: Run) -> list[tuple[str, str, str]]:
 
 
 # --------------------------------------------------------------------------- figures
+def _phases(a, t) -> None:
+    """The arc (shaded) and the f_r step (dotted) where they fall inside the run's time span."""
+    start, end = float(t[0]), float(t[-1])
+    if ARC[0] < end and ARC[1] > start:
+        a.axvspan(max(ARC[0], start), min(ARC[1], end), color="orange", alpha=0.08)
+    if start <= DISTURBANCE <= end:
+        a.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
+
+
+def _plot(a, x, y, *args, **kwargs) -> None:
+    """Plot ``y`` over ``x`` if the log has it (a swapped-in plant may lack optional outputs)."""
+    if x is not None and y is not None:
+        a.plot(x, y, *args, **kwargs)
+
+
+def _finish(a, legend: bool = True) -> None:
+    a.grid(True, alpha=0.3)
+    if legend and a.get_legend_handles_labels()[0]:
+        a.legend(fontsize=8)
+
+
+def _path_axes(a) -> None:
+    # equal scales, but the limits follow the data: a short run's path stays readable
+    a.set_aspect("equal", adjustable="datalim")
+
+
 def _save(fig, out: Path, name: str) -> Path:
     path = out / name
     fig.tight_layout()
@@ -186,25 +220,23 @@ def figure_desired(run: Run, out: Path) -> Path:
     """Fig. 7: desired kinematics, wheel speeds and path."""
     t = run.times
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
-    ax[0, 0].plot(t, run.s(run.trajectory, "x_d"), label="x_d")
-    ax[0, 0].plot(t, run.s(run.trajectory, "y_d"), label="y_d")
-    ax[0, 0].plot(t, run.s(run.trajectory, "phi_d"), label="phi_d [rad]")
+    _plot(ax[0, 0], t, run.s(run.trajectory, "x_d"), label="x_d [m]")
+    _plot(ax[0, 0], t, run.s(run.trajectory, "y_d"), label="y_d [m]")
+    _plot(ax[0, 0], t, run.s(run.trajectory, "phi_d"), label="phi_d [rad]")
     ax[0, 0].set(title="a) desired pose of R", xlabel="t [s]", ylabel="x_d, y_d [m]; phi_d [rad]")
-    ax[0, 1].plot(t, run.s(run.trajectory, "v_d"), label="v_d [m/s]")
-    ax[0, 1].plot(t, run.s(run.trajectory, "omega_d"), label="omega_d [rad/s]")
+    _plot(ax[0, 1], t, run.s(run.trajectory, "v_d"), label="v_d [m/s]")
+    _plot(ax[0, 1], t, run.s(run.trajectory, "omega_d"), label="omega_d [rad/s]")
     ax[0, 1].set(title="b) desired velocities", xlabel="t [s]", ylabel="v_d [m/s], omega_d [rad/s]")
     for side in ("left", "right"):
-        desired = run.s(run.trajectory, f"omega_wheel_{side}_d")
-        if desired is not None:
-            ax[1, 0].plot(t, desired, label=f"desired {side}")
-        ax[1, 0].plot(t, run.s(run.plant, f"omega_wheel_{side}"), "--", label=f"actual {side}")
+        _plot(ax[1, 0], t, run.s(run.trajectory, f"omega_wheel_{side}_d"), label=f"desired {side}")
+        _plot(ax[1, 0], t, run.s(run.plant, f"omega_wheel_{side}"), "--", label=f"actual {side}")
     ax[1, 0].set(title="c) wheel spin rates", xlabel="t [s]", ylabel="rad/s")
-    ax[1, 1].plot(run.s(run.trajectory, "x_d"), run.s(run.trajectory, "y_d"), label="desired path")
-    ax[1, 1].set(title="d) desired path of R", xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    _plot(ax[1, 1], run.s(run.trajectory, "x_d"), run.s(run.trajectory, "y_d"), label="desired path")
+    ax[1, 1].set(title="d) desired path of R", xlabel="x [m]", ylabel="y [m]")
+    _path_axes(ax[1, 1])
     for a in ax.flat:
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=8)
-    fig.suptitle(f"{run.title}: desired motion (paper Fig. 7)")
+        _finish(a)
+    fig.suptitle(f"{run.heading}: desired motion (paper Fig. 7)")
     return _save(fig, out, f"fig7_desired_{run.label}.png")
 
 
@@ -218,34 +250,47 @@ def figure_torques(run: Run, out: Path) -> Path | None:
              ("tau_robust", "d) robust term")]
     for a, (prefix, title) in zip(ax.flat, parts):
         for side in ("left", "right"):
-            a.plot(t, run.s(run.fuzzy, f"{prefix}_{side}"), label=f"{prefix}_{side}")
-        a.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
+            _plot(a, t, run.s(run.fuzzy, f"{prefix}_{side}"), label=f"{prefix}_{side}")
+        _phases(a, t)
         a.set(title=title, xlabel="t [s]", ylabel="N m")
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=8)
-    fig.suptitle(f"{run.title}: control signals (paper Fig. 8; dotted: f_r step)")
+        _finish(a)
+    fig.suptitle(f"{run.heading}: control signals (paper Fig. 8; dotted: f_r step)")
     return _save(fig, out, f"fig8_torques_{run.label}.png")
 
 
-def figure_errors(run: Run, out: Path, number: int) -> Path:
-    """Fig. 9 / Fig. 10: tracking errors and desired vs actual path."""
-    t = run.times
-    e = errors(run)
+PAPER_ERROR_FIGURE = {1: 9, 2: 10}  # the paper's figure of each case's tracking errors
+
+
+def figure_errors(runs: list[Run], out: Path, name: str, title: str) -> Path:
+    """Fig. 9 / Fig. 10: tracking errors and desired vs actual path, of one run or several
+    runs overlaid on shared axes (case 1 against case 2)."""
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
-    for a, values, name, unit in zip(ax.flat[:3], e, ERROR_NAMES, ("m", "m", "rad")):
-        a.plot(t, values)
-        a.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
-        a.axvspan(*ARC, color="orange", alpha=0.08)
-        a.set(title=name, xlabel="t [s]", ylabel=f"{name} [{unit}]")
-        a.grid(True, alpha=0.3)
+    for run in runs:
+        label = run.title if len(runs) > 1 else None
+        for a, values in zip(ax.flat[:3], errors(run)):
+            a.plot(run.times, values, label=label)
+    for a, error, unit in zip(ax.flat[:3], ERROR_NAMES, ("m", "m", "rad")):
+        _phases(a, runs[0].times)
+        a.set(title=error, xlabel="t [s]", ylabel=f"{error} [{unit}]")
+        _finish(a)
     a = ax[1, 1]
-    a.plot(run.s(run.trajectory, "x_d"), run.s(run.trajectory, "y_d"), label="trajd")
-    a.plot(run.s(run.plant, "x"), run.s(run.plant, "y"), "--", label="traj")
-    a.set(title="desired and actual path", xlabel="x [m]", ylabel="y [m]", aspect="equal")
-    a.grid(True, alpha=0.3)
-    a.legend(fontsize=8)
-    fig.suptitle(f"{run.title}: tracking errors (paper Fig. {number}; shaded: arc, dotted: f_r step)")
-    return _save(fig, out, f"fig{number}_errors_{run.label}.png")
+    a.plot(runs[0].s(runs[0].trajectory, "x_d"), runs[0].s(runs[0].trajectory, "y_d"), color="black", lw=1,
+           label="desired path")
+    for run in runs:
+        a.plot(run.s(run.plant, "x"), run.s(run.plant, "y"), "--",
+               label="actual path" + (f" ({run.title})" if len(runs) > 1 else ""))
+    a.set(title="desired and actual path", xlabel="x [m]", ylabel="y [m]")
+    _path_axes(a)
+    _finish(a)
+    fig.suptitle(f"{title} (shaded: arc, dotted: f_r step)")
+    return _save(fig, out, name)
+
+
+def figure_run_errors(run: Run, out: Path) -> Path:
+    number = PAPER_ERROR_FIGURE.get(run.paper_case)
+    paper = f" (paper Fig. {number})" if number else ""
+    name = f"fig{number}_errors_{run.label}.png" if number else f"errors_{run.label}.png"
+    return figure_errors([run], out, name, f"{run.heading}: tracking errors{paper}")
 
 
 def membership_settings(run: Run) -> FuzzySettings:
@@ -268,12 +313,15 @@ def figure_memberships(run: Run, out: Path) -> Path | None:
         x = np.linspace(lo, hi, 400)
         for c, w in zip(centres, widths):
             a.plot(x, np.exp(-((x - c) / w) ** 2), label=f"c = {c:g}")
-        a.hist(visited, bins=60, density=True, alpha=0.25, color="grey",
-               weights=np.full(visited.shape, 1.0), label="visited (density)")
-        a.set(xlabel=label, ylabel="membership", ylim=(0, 1.25))
+        a.set(xlabel=label, ylabel="membership", ylim=(0, 1.05))
+        # the visited density on its own axis, so that no bar is cut off
+        density = a.twinx()
+        density.hist(visited, bins=60, density=True, alpha=0.25, color="grey", label="visited")
+        density.set(ylabel="density of visited values")
+        handles = a.get_legend_handles_labels()[0] + density.get_legend_handles_labels()[0]
+        a.legend(handles=handles, fontsize=8)
         a.grid(True, alpha=0.3)
-        a.legend(fontsize=8)
-    fig.suptitle(f"{run.title}: memberships along v_R and omega (paper Fig. 6)")
+    fig.suptitle(f"{run.heading}: memberships along v_R and omega (paper Fig. 6)")
     return _save(fig, out, f"fig6_memberships_{run.label}.png")
 
 
@@ -283,31 +331,34 @@ def figure_adaptation(run: Run, out: Path) -> Path | None:
     t = run.times
     fig, ax = plt.subplots(figsize=(8, 3.6))
     for name in ("gamma_norm", "gamma_norm_v", "gamma_norm_omega"):
-        ax.plot(t, run.s(run.fuzzy, name), label=name)
-    ax.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
-    ax.set(title=f"{run.title}: adaptation of Gamma_hat", xlabel="t [s]", ylabel="norm [N m]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+        _plot(ax, t, run.s(run.fuzzy, name), label=name)
+    _phases(ax, t)
+    ax.set(title=f"{run.heading}: adaptation of Gamma_hat", xlabel="t [s]", ylabel="norm [N m]")
+    _finish(ax)
     return _save(fig, out, f"gamma_{run.label}.png")
 
 
+WHEELS = {1: ("FL", "tab:blue", "-"), 2: ("FR", "tab:red", "-"), 3: ("RL", "tab:blue", "--"),
+          4: ("RR", "tab:red", "--")}  # left blue, right red; front solid, rear dashed
+
+
 def figure_contact(run: Run, out: Path) -> Path | None:
-    if run.s(run.plant, "slip_long_1") is None:
+    kinds = ("slip_long", "slip_lat", "normal_force")
+    if any(run.s(run.plant, f"{kind}_{i}") is None for kind in kinds for i in WHEELS):
         return None
     t = run.times
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    labels = {1: "FL", 2: "FR", 3: "RL", 4: "RR"}
-    for i in range(1, 5):
-        ax[0].plot(t, run.s(run.plant, f"slip_long_{i}"), label=labels[i])
-        ax[1].plot(t, run.s(run.plant, f"slip_lat_{i}"), label=labels[i])
-        ax[2].plot(t, run.s(run.plant, f"normal_force_{i}"), label=labels[i])
-    ax[0].set(title="longitudinal slip", ylabel="1")
-    ax[1].set(title="lateral slip", ylabel="1")
+    for a, kind in zip(ax, kinds):
+        for i, (label, color, style) in WHEELS.items():
+            a.plot(t, run.s(run.plant, f"{kind}_{i}"), ls=style, color=color, lw=1, label=label)
+        _phases(a, t)
+    ax[0].set(title="longitudinal slip", ylabel="slip (dimensionless)")
+    ax[1].set(title="lateral slip", ylabel="slip (dimensionless)")
     ax[2].set(title="normal loads", ylabel="N", xlabel="t [s]")
     for a in ax:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8, ncol=4)
-    fig.suptitle(f"{run.title}: wheel slips and loads")
+    fig.suptitle(f"{run.heading}: wheel slips and loads (dotted: f_r step)")
     return _save(fig, out, f"contact_{run.label}.png")
 
 
@@ -318,7 +369,7 @@ def indices_table(runs: list[Run]) -> str:
     lines = [head, "|" + "---|" * 7]
     shown = set()
     for run in runs:
-        if run.paper_case in PAPER_TABLES and run.paper_case not in shown:
+        if run.paper_case in PAPER_TABLES and run.paper_case not in shown and _full_length(run):
             shown.add(run.paper_case)
             p = PAPER_TABLES[run.paper_case]
             lines.append(f"| paper case {run.paper_case} | " + " | ".join(
@@ -329,8 +380,9 @@ def indices_table(runs: list[Run]) -> str:
 
 
 def _settings_changed(run: Run, base: Run) -> list[str]:
-    """``instance.variable = value`` for every start value in which ``run`` differs from ``base``."""
-    changed = []
+    """``plant = MODEL`` if the plants differ, and ``instance.variable = value`` for every start
+    value in which ``run`` differs from ``base``."""
+    changed = [f"plant = {run.plant_model}"] if run.plant_model != base.plant_model else []
     for inst in sorted(set(run.start_values) | set(base.start_values)):
         ours, theirs = run.start_values.get(inst, {}), base.start_values.get(inst, {})
         for var in sorted(set(ours) | set(theirs)):
@@ -378,45 +430,77 @@ def variant_table(runs: list[Run]) -> str:
         base = bases[run.paper_case]
         if run is base or run.stop_time != base.stop_time:
             continue
-        changed = ", ".join(_settings_changed(run, base)) or "nothing in the start values"
+        changed = ", ".join(_settings_changed(run, base)) or "nothing in the plant or the start values"
         rows.append(_ratio_row(f"{run.label} / {base.label} ({changed})", _ratio_cells(run.indices, base.indices)))
     return "\n".join([RATIO_HEAD.format("ratio (what differs)")] + rows) if rows else ""
 
 
-def case_comparison(runs: list[Run]) -> list[str]:
-    """Case 2 / case 1 for every pair of the same length whose settings differ from their bases alike."""
+def compared_pairs(runs: list[Run]) -> tuple[list[tuple[Run, Run]], list[str]]:
+    """The (case 1, case 2) pairs that may be compared, and a line for each pair that may not.
+
+    A pair is compared when both runs cover the same time span and differ from the base
+    run of their case in the same settings (case 1 and case 2 as the paper compares them)."""
     bases = base_runs(runs)
     changed = {id(run): {c.split(" = ")[0] for c in _settings_changed(run, bases[run.paper_case])} for run in runs}
-    names = [f"{k} {n}" for k in ("RMSE", "max") for n in ERROR_NAMES]
-    lines = []
+    pairs, refused = [], []
     for one in (r for r in runs if r.paper_case == 1):
         for two in (r for r in runs if r.paper_case == 2):
-            if one.stop_time != two.stop_time or changed[id(one)] != changed[id(two)]:
-                continue
-            ratios = _ratio_cells(two.indices, one.indices)
-            better = sum(1 for r in ratios if r > 1.0)
-            lines.append(f"- `{one.label}` is better than `{two.label}` on {better} of 6 indices; "
-                         f"`{two.label}` / `{one.label}`: {min(ratios):.2f}-{max(ratios):.2f} ("
-                         + ", ".join(f"{name} {r:.2f}" for name, r in zip(names, ratios)) + ")")
-    return lines
+            if (one.times[0], one.times[-1]) != (two.times[0], two.times[-1]):
+                refused.append(f"- `{one.label}` and `{two.label}` are not compared: they cover t = "
+                               f"{one.times[0]:g}..{one.times[-1]:g} s and {two.times[0]:g}..{two.times[-1]:g} s")
+            elif changed[id(one)] != changed[id(two)]:
+                continue  # variants of different settings: each is compared with its own counterpart
+            else:
+                pairs.append((one, two))
+    return pairs, refused
 
 
-def write_report(logs, out: Path, strict: bool = False) -> Path:
+def case_comparison(runs: list[Run]) -> list[str]:
+    """Case 2 / case 1 for every pair that may be compared; why not, for the others."""
+    names = [f"{k} {n}" for k in ("RMSE", "max") for n in ERROR_NAMES]
+    pairs, refused = compared_pairs(runs)
+    lines = []
+    for one, two in pairs:
+        ratios = _ratio_cells(two.indices, one.indices)
+        better = sum(1 for r in ratios if r > 1.0)
+        lines.append(f"- `{one.label}` is better than `{two.label}` on {better} of 6 indices; "
+                     f"`{two.label}` / `{one.label}`: {min(ratios):.2f}-{max(ratios):.2f} ("
+                     + ", ".join(f"{name} {r:.2f}" for name, r in zip(names, ratios)) + ")")
+    return lines + refused
+
+
+FIGURES = (  # (figure, caption) for every run
+    (figure_desired, "desired pose, velocities, wheel spin rates (desired and actual), path"),
+    (figure_torques, "drive torques and their fuzzy, P and robust parts"),
+    (figure_run_errors, "tracking errors e_x, e_y, e_phi and the paths"),
+    (figure_memberships, "membership functions along v_R and omega, and where the run was"),
+    (figure_adaptation, "norms of the adapted parameters Gamma_hat"),
+    (figure_contact, "longitudinal and lateral slips and normal loads of the four wheels"),
+)
+
+
+def write_report(logs, out: Path, strict: bool = False, title: str | None = None, progress=None) -> Path:
     """Draw every figure for every log and write ``report.md`` (tables, ratios, claims, figures).
 
-    ``strict``: refuse an incomplete log instead of marking it.
+    ``strict``: refuse an incomplete log instead of marking it. ``title``: the report's
+    title (default: the logs' names). ``progress(line)`` is told what is being drawn.
     """
     out = Path(out)
     runs = [load_run(Path(p), strict) for p in logs]
     out.mkdir(parents=True, exist_ok=True)
-    figures = []
-    for i, run in enumerate(runs):
-        number = 10 if run.paper_case == 2 else 9
-        for path in (figure_desired(run, out), figure_torques(run, out), figure_errors(run, out, number),
-                     figure_memberships(run, out), figure_adaptation(run, out), figure_contact(run, out)):
+    figures = []  # (path, caption)
+    for run in runs:
+        if progress:
+            progress(f"report: drawing the figures of {run.path}")
+        for draw, caption in FIGURES:
+            path = draw(run, out)
             if path is not None:
-                figures.append(path)
-    lines = ["# Reproduction report", "", f"Generated by `fuzzyslip report` from {len(runs)} log(s): "
+                figures.append((path, f"{run.heading}: {caption}"))
+    for one, two in compared_pairs(runs)[0]:
+        caption = f"{one.title} and {two.title} on shared axes: tracking errors and paths"
+        figures.append((figure_errors([one, two], out, f"cases_{one.label}_vs_{two.label}.png", caption), caption))
+    title = title or "Report on " + ", ".join(r.label for r in runs)
+    lines = [f"# {title}", "", f"Generated by `fuzzyslip report` from {len(runs)} log(s): "
              + ", ".join(f"`{r.path.name}`" for r in runs) + ". Every number below is computed from them.",
              "", "## Quality indices", "", indices_table(runs),
              "", "(e_x, e_y in m, e_phi in rad; " + ", ".join(f"{r.label}: {r.indices['samples']} samples"
@@ -454,9 +538,11 @@ def write_report(logs, out: Path, strict: bool = False) -> Path:
         if checks:
             lines.append(f"- {counted.count(HOLDS)} of {len(counted)} applicable claims hold")
         lines.append("")
-    lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
+    lines += ["## Figures", ""]
+    for path, caption in figures:
+        lines += [f"![{caption}]({path.name})", "", f"*{caption}*", ""]
     report = out / "report.md"
-    report.write_text("\n".join(lines) + "\n")
+    report.write_text("\n".join(lines).rstrip() + "\n")
     return report
 
 

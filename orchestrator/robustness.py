@@ -42,6 +42,9 @@ VARIANTS = [
 def robustness_table(scenarios: Path = Path("scenarios"), report=print) -> str:
     rows = ["| case | variant | " + " | ".join(f"RMSE {n}" for n in ERROR_NAMES) + " | "
             + " | ".join(f"max {n}" for n in ERROR_NAMES) + " | bounded |", "|" + "---|" * 9]
+    if report:
+        report(rows[0])
+        report(rows[1])
     for case in (1, 2):
         base = load_scenario(scenarios / f"paper_case{case}.toml")
         for label, overrides, step in VARIANTS:
@@ -107,6 +110,9 @@ def parameter_box(scenarios: Path = Path("scenarios"), stop_time: float | None =
     ``non-finite`` (a fault: never expected).
     """
     tasks = [(str(scenarios), case, point, stop_time) for case in (1, 2) for point in box_points()]
+    if report:
+        for line in box_header():
+            report(line)
     rows = []
     for row in map_in_processes(_box_run, tasks, workers):
         rows.append(row)
@@ -125,7 +131,11 @@ def format_box_row(row: dict) -> str:
     return f"| {row['case']} | {point} | {row['outcome']} | {detail} |"
 
 
-def box_table(rows: list[dict]) -> str:
+def box_header() -> list[str]:
     head = "| case | " + " | ".join(name for name, _, _ in BOX) + " | outcome | " + \
         " | ".join(f"RMSE {n}" for n in ERROR_NAMES) + " |"
-    return "\n".join([head, "|" + "---|" * (len(BOX) + 5)] + [format_box_row(r) for r in rows])
+    return [head, "|" + "---|" * (len(BOX) + 5)]
+
+
+def box_table(rows: list[dict]) -> str:
+    return "\n".join(box_header() + [format_box_row(r) for r in rows])

@@ -8,6 +8,7 @@ naming the file, the key and the closest valid key.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import re
 import tomllib
@@ -123,6 +124,8 @@ class Scenario:
     description: str = ""
     step_timeout: float = DEFAULT_STEP_TIMEOUT
     plant_substituted: bool = False
+    # what the command line changed: ("inst.var" | "stop_time" | "step", value), in order
+    overrides: tuple = ()
 
     @property
     def steps(self) -> int:
@@ -149,8 +152,16 @@ class Scenario:
         old = self.instances[name]
         if plant.endswith(".fmu"):
             path = Path(plant)
+            if not path.is_file():
+                raise FuzzyslipError(f"{where} {plant}: " + ("is a folder, not an FMU" if path.is_dir()
+                                                              else "file not found"))
             spec = InstanceSpec(name, None, path, "plant", dict(old.start), tuple(plant_map))
         else:
+            from .build import MODEL_NAMES
+
+            if plant not in MODEL_NAMES:
+                raise FuzzyslipError(f"{where} {plant}: neither one of our models ({', '.join(MODEL_NAMES)}) "
+                                     f"nor an .fmu file{close_match_hint(plant, MODEL_NAMES)}")
             if plant_map:
                 raise FuzzyslipError(f"{plant_map[0].where}: a plant map applies to an FMU file, not to our "
                                      f"model {plant}")
@@ -167,14 +178,18 @@ class Scenario:
     def with_overrides(self, stop_time=None, step=None, start_values=()) -> "Scenario":
         """Copy with CLI overrides applied (``start_values``: ``(instance, variable, value)``)."""
         instances = dict(self.instances)
+        overrides = list(self.overrides)
         for inst, var, value in start_values:
             if inst not in instances:
                 raise FuzzyslipError(f"--set {inst}.{var}: no instance '{inst}' in {self.source}"
                                      f"{close_match_hint(inst, instances)}")
             spec = instances[inst]
             instances[inst] = dataclasses.replace(spec, start={**spec.start, var: value})
+            overrides.append((f"{inst}.{var}", value))
+        overrides += [(key, float(value)) for key, value in (("stop_time", stop_time), ("step", step))
+                      if value is not None]
         scenario = dataclasses.replace(
-            self, instances=instances,
+            self, instances=instances, overrides=tuple(overrides),
             stop_time=self.stop_time if stop_time is None else float(stop_time),
             step=self.step if step is None else float(step))
         _check_time_grid(scenario.start_time, scenario.stop_time, scenario.step, "command line")
@@ -258,15 +273,41 @@ def _check_time_grid(start_time: float, stop_time: float, step: float, where: st
                              f"whole number of steps of {step} s")
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; raises :class:`FuzzyslipError` with a one-line message."""
+def shipped_scenarios() -> Path:
+    """The folder of the scenarios that come with fuzzyslip (the package ``fuzzyslip.scenarios``:
+    ``scenarios/`` in a checkout, inside the installed package otherwise)."""
+    spec = importlib.util.find_spec("fuzzyslip.scenarios")
+    return Path(next(iter(spec.submodule_search_locations)))
+
+
+def resolve_scenario_path(path: str | Path) -> Path:
+    """``path`` itself, or for a bare name that is no file here (``paper_case1``,
+    ``paper_case2.toml``) the shipped scenario of that name."""
     source = Path(path)
+    if source.exists() or source.parent != Path("."):
+        return source
+    shipped = shipped_scenarios() / (source.name if source.suffix == ".toml" else f"{source.name}.toml")
+    return shipped if shipped.exists() else source
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file (or a shipped scenario by name, :func:`resolve_scenario_path`);
+    raises :class:`FuzzyslipError` with a one-line message."""
+    source = resolve_scenario_path(path)
+    if source.is_dir():
+        raise FuzzyslipError(f"{source}: is a folder, not a scenario file")
+    if source.suffix.lower() == ".fmu":
+        raise FuzzyslipError(f"{source}: is an FMU, not a scenario: name it in a scenario's [instances] "
+                             f"(docs/scenarios.md) or swap it in as the plant with --plant")
     try:
         text = source.read_text()
     except FileNotFoundError:
         raise FuzzyslipError(f"{source}: scenario file not found") from None
     except OSError as exc:
         raise FuzzyslipError(f"{source}: cannot read the scenario file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise FuzzyslipError(f"{source}: not a scenario file (binary content; scenarios are TOML text, "
+                             f"SSP archives end in .ssp)") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

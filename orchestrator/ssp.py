@@ -119,8 +119,12 @@ def export_ssp(scenario: Scenario, out: Path, fmu_dir: Path = DEFAULT_FMU_DIR, r
             _type_element(parameter, SSV, variables[name][var], value)
     validate_tree(ssv, "SystemStructureParameterValues.xsd")
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as archive:
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        archive = zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED)
+    except OSError as exc:
+        raise FuzzyslipError(f"{out}: cannot write the SSP archive ({exc.strerror})") from None
+    with archive:
         archive.writestr("SystemStructure.ssd", etree.tostring(root, pretty_print=True, xml_declaration=True,
                                                                 encoding="UTF-8"))
         archive.writestr(SSV_PATH, etree.tostring(ssv, pretty_print=True, xml_declaration=True, encoding="UTF-8"))

@@ -101,10 +101,12 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
             return True
 
         start_values = {}
+        from_command_line = dict(scenario.overrides)
         for name, spec in scenario.instances.items():
-            where = f"{scenario.source}: [instances.{name}.start]"
             checked = []
             for var, value in spec.start.items():
+                where = (f"--set {name}.{var}={value}" if f"{name}.{var}" in from_command_line
+                         else f"{scenario.source}: [instances.{name}.start]")
                 if not offered(name, var, "start value"):
                     continue
                 variable = instances[name].variable(fmu_name(name, var), where)
@@ -151,9 +153,6 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
             where = f"{scenario.source}: event at t = {event.time}"
             v = instances[event.instance].variable(event.variable, where)
             check_event_target(event, v.type, v.causality, v.variability == "tunable", scenario.source)
-        for note in notes:
-            if report:
-                report(note)
         return System(scenario, instances, links, start_values, paths, tuple(events), notes, mapped)
     except BaseException:
         for instance in instances.values():

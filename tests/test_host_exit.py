@@ -1,8 +1,8 @@
 """Our pythonfmu FMUs in a C host that frees, unloads and exits normally, as real tools do.
 
-The C host (fmus/c_host/fmu_host.c) calls fmi2FreeInstance, dlclose and exit(): pythonfmu
+The C host (fmus/fuzzyslip_models/c_host/fmu_host.c) calls fmi2FreeInstance, dlclose and exit(): pythonfmu
 0.7's teardown at exit used to read freed memory there (fixed in the status shim,
-fmus/shim/status_shim.c). The environment is exactly what `fuzzyslip host-env` prints.
+fmus/fuzzyslip_models/shim/status_shim.c). The environment is exactly what `fuzzyslip host-env` prints.
 """
 import os
 import shlex

@@ -45,10 +45,13 @@ def test_cli_run_metrics_and_csv_agree(tmp_path, fmu_dir):
     metrics = run_cli("metrics", log, "--json")
     assert metrics.returncode == 0, metrics.stderr
     ran, measured = json.loads(run.stdout), json.loads(metrics.stdout)
-    assert ran["mode"] == "fmi"
-    assert {k: ran[k] for k in ("rmse", "max", "samples")} == measured
+    assert ran["mode"] == "fmi" and ran["log"] == str(log) and ran["stop_time"] == 1.0
+    assert ran == measured  # one shape, the same values, from the run and from its log alone
     table = run_cli("run", scenario.source, "--log", log, "--fmu-dir", fmu_dir)
-    assert table.returncode == 0 and "paper case 2" in table.stdout and "log: " in table.stdout
+    assert table.returncode == 0 and "log: " in table.stdout
+    # a 1 s run is not set beside the paper's 23 s table
+    assert "paper case 2" not in table.stdout
+    assert "(the paper's row is not shown: it covers t = 0..1 s, the paper's run 0..23 s)" in table.stdout
     exported = run_cli("export-csv", log, "--out", tmp_path / "x.csv")
     assert exported.returncode == 0, exported.stderr
     lines = (tmp_path / "x.csv").read_text().splitlines()

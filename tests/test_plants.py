@@ -82,7 +82,11 @@ def test_foreign_plant_swaps_in_without_editing(tmp_path, fmu_dir):
     proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--plant", foreign, "--fmu-dir", fmu_dir,
                    "--log", log, "--stop-time", "2")
     assert proc.returncode == 0, proc.stderr
-    assert "event at t = 12.0: 'plant.rolling_resistance' left out" not in proc.stdout  # event outside 2 s
+    # the swap and what it dropped are said on stdout, and the paper's row is not set beside it
+    assert f"plant: instance 'plant' swapped for {foreign}" in proc.stdout
+    assert ("dropped with the plant swap: event at t = 12.0: 'plant.rolling_resistance' left out, the substituted "
+            "plant (Foreign.fmu) does not offer it") in proc.stdout
+    assert "paper case 1" not in proc.stdout and "its plant is swapped (Foreign)" in proc.stdout
     notes = read_log_metadata(log)["fuzzyslip.substitution"]
     assert any("rolling_resistance" in n for n in notes.values())
     fmus = json.loads(read_log_metadata(log)["fuzzyslip.fmus"]["plant"])

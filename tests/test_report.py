@@ -36,11 +36,35 @@ def test_report_writes_every_figure_and_the_tables(short_logs, tmp_path):
     rows = [line for line in section.splitlines() if line.startswith("| ")]
     assert rows[0].startswith("| run | RMSE e_x")
     table = {r.split("|")[1].strip(): [float(c) for c in r.split("|")[2:8]] for r in rows[1:]}
-    assert set(table) == {"paper case 1", "case1", "paper case 2", "case2"}
-    assert table["paper case 1"][0] == 0.0101
+    # 1.5 s runs are not set beside the paper's 23 s tables
+    assert set(table) == {"case1", "case2"}
     assert all(v > 0 for v in table["case1"])
     for name in expected:
         assert f"({name})" in text
+    # case 1 and case 2 on shared axes, every figure with its caption, the title names the logs
+    assert "cases_case1_vs_case2.png" in written
+    assert "*case1, paper case 1, t = 0..1.5 s: tracking errors e_x, e_y, e_phi and the paths*" in text
+    assert text.startswith("# Report on case1, case2\n")
+    assert "- `case1` is better than `case2` on" in text
+
+
+def test_report_on_a_swapped_plant_and_runs_of_other_lengths(short_logs, tmp_path, fmu_dir):
+    """A plant that meets the contract but has none of the optional outputs, and a 2 s run
+    beside 1.5 s runs: every figure that can be drawn is, and nothing is compared unfairly."""
+    from test_plants import build_foreign
+
+    foreign = build_foreign(tmp_path, "Foreign")
+    swapped = run_cli("run", SCENARIOS / "paper_case2.toml", "--plant", foreign, "--fmu-dir", fmu_dir,
+                      "--log", tmp_path / "foreign.mcap", "--stop-time", "2")
+    assert swapped.returncode == 0, swapped.stderr
+    proc = run_cli("report", *short_logs, tmp_path / "foreign.mcap", "--out", tmp_path / "report")
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "(foreign.png)" not in text and "fig10_errors_foreign.png" in text
+    assert "contact_foreign.png" not in text  # no slips or loads to draw
+    assert ("- `case1` and `foreign` are not compared: they cover t = 0..1.5 s and 0..2 s") in text
+    assert "`foreign` is better" not in text and "`case1` is better than `foreign`" not in text
 
 
 def test_claims_are_not_invented_for_short_runs(short_logs):

@@ -1,8 +1,8 @@
 """The co-simulation components: thin adapters from FMI variables to the math core.
 
 Three plants, the reference trajectory and the two controllers. Variable names, units and
-the execution semantics follow the project's interface spec (interfaces.md), documented
-for users in docs/fmus.md and docs/plants.md.
+the execution semantics follow the project's interface specification, documented for
+users in docs/fmus.md, docs/plants.md and docs/orchestrator.md.
 """
 from __future__ import annotations
 

@@ -1,0 +1,72 @@
+"""What ran, in one shape for ``run --json``, ``run FILE.ssp --json`` and ``metrics --json``.
+
+Keys: ``scenario, mode, log, samples, start_time, stop_time, overrides, plant, rmse, max,
+paper_case`` (docs/cli.md). ``plant`` is ``{"instance", "model", "swapped"}`` (model: the FMU's modelName) or None
+for a system without a plant role; ``rmse``, ``max`` and ``samples`` are None for a system
+without plant and trajectory roles (no quality indices).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .metrics import PAPER_TABLES
+
+PAPER_SPAN = (0.0, 23.0)
+KEYS = ("scenario", "mode", "log", "samples", "start_time", "stop_time", "overrides", "plant", "rmse", "max",
+        "paper_case")
+
+
+def summary(scenario: str, mode: str, log, indices: dict | None, start_time: float, stop_time: float,
+            overrides, plant: dict | None, paper_case: int | None) -> dict:
+    return {"scenario": scenario, "mode": mode, "log": None if log is None else str(log),
+            "samples": None if indices is None else indices["samples"], "start_time": start_time,
+            "stop_time": stop_time, "overrides": {key: value for key, value in overrides}, "plant": plant,
+            "rmse": None if indices is None else indices["rmse"], "max": None if indices is None else indices["max"],
+            "paper_case": paper_case}
+
+
+def mode_of(source) -> str:
+    return "fmi-ssp" if Path(source).suffix == ".ssp" else "fmi"
+
+
+def summary_of_run(scenario, mode: str, log, indices, fmus: dict | None = None) -> dict:
+    """The summary of a run just made (``fmus``: the FMU records of an FMI run)."""
+    name = scenario.role("plant")
+    plant = None
+    if name is not None:
+        model = (fmus or {}).get(name, {}).get("modelName") or scenario.instances[name].model
+        plant = {"instance": name, "model": model, "swapped": scenario.plant_substituted}
+    return summary(scenario.name, mode, log, indices, scenario.start_time, scenario.stop_time, scenario.overrides,
+                   plant, scenario.paper_case)
+
+
+def summary_of_log(path, indices: dict | None, metadata: dict) -> dict:
+    """The same summary from a log's metadata (what ``metrics`` prints)."""
+    meta = metadata["fuzzyslip.scenario"]
+    roles = json.loads(meta.get("roles", "{}"))
+    fmus = {k: json.loads(v) for k, v in metadata.get("fuzzyslip.fmus", {}).items()}
+    plant = None
+    if "plant" in roles:
+        name = roles["plant"]
+        plant = {"instance": name, "model": fmus.get(name, {}).get("modelName"),
+                 "swapped": json.loads(meta.get("plant_swapped", "false"))}
+    case = int(meta["paper_case"]) if meta.get("paper_case") else None
+    return summary(meta["name"], mode_of(meta.get("file", "")), path, indices, float(meta["start_time"]),
+                   float(meta["stop_time"]), json.loads(meta.get("overrides", "[]")), plant, case)
+
+
+def paper_row_reason(info: dict) -> str | None:
+    """Why the paper's row is not printed beside this run, or None when it is comparable."""
+    if info["paper_case"] not in PAPER_TABLES:
+        return "not a paper case"
+    reasons = []
+    if (info["start_time"], info["stop_time"]) != PAPER_SPAN:
+        reasons.append(f"it covers t = {info['start_time']:g}..{info['stop_time']:g} s, the paper's run "
+                       f"{PAPER_SPAN[0]:g}..{PAPER_SPAN[1]:g} s")
+    if info["plant"] is not None and info["plant"]["swapped"]:
+        reasons.append(f"its plant is swapped ({info['plant']['model']})")
+    changed = [key for key in info["overrides"] if key not in ("stop_time",)]
+    if changed:
+        reasons.append("it overrides " + ", ".join(changed))
+    return "; ".join(reasons) or None
