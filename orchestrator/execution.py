@@ -222,18 +222,18 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path, log_tim
     time_base = TimeBase(log_time, t0)
     layout = LogLayout(logged_signals(observed), roles, h * scenario.logging.decimation)
     observers = []
+    if live is not None:  # first: a busy port then leaves no log file behind
+        observers.append(LiveView(layout, time_base, live))
     if log_path is not None:
-        observers.append(McapLogger(log_path, layout, roles, scenario, fmus, time_base, argv, system.notes,
-                                    system.plant_map))
-    if live is not None:
         try:
-            observers.append(LiveView(layout, time_base, live))
+            observers.append(McapLogger(log_path, layout, roles, scenario, fmus, time_base, argv, system.notes,
+                                        system.plant_map))
         except FuzzyslipError:
             for observer in observers:
-                observer.close("failed", "the live view could not start", 0)
+                observer.close("failed", "the log could not be written", 0)
             raise
-        if on_live is not None:
-            on_live(observers[-1].url)
+    if live is not None and on_live is not None:
+        on_live(observers[0].url)
     if not observers:
         observed = {}
     logger = observers[0] if len(observers) == 1 else Observers(observers)

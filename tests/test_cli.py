@@ -103,8 +103,8 @@ def test_a_second_default_run_keeps_the_first_log(tmp_path, fmu_dir):
     second = run_cli("run", "paper_case1", "--stop-time", "0.02", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert second.returncode == 0, second.stderr
     assert log.read_bytes() == before
-    assert (f"note: out/paper_case1.mcap holds an earlier run; this run logs to out/paper_case1-2.mcap "
-            f"(--overwrite replaces out/paper_case1.mcap)") in second.stdout
+    assert ("note: out/paper_case1.mcap holds an earlier run; this run logs to out/paper_case1-2.mcap "
+            "(--overwrite replaces out/paper_case1.mcap)") in second.stdout
     assert "log: out/paper_case1-2.mcap" in second.stdout
     third = run_cli("run", "paper_case1", "--stop-time", "0.02", "--fmu-dir", fmu_dir, "--overwrite", cwd=tmp_path)
     assert third.returncode == 0 and log.read_bytes() != before
@@ -155,3 +155,17 @@ def test_every_markdown_link_in_the_repository_resolves():
             if not path.exists():
                 broken.append(f"{page.relative_to(REPO)}: {target}")
     assert not broken, "\n".join(broken)
+
+
+def test_a_system_without_plant_and_trajectory_runs_and_says_so(tmp_path):
+    from test_orchestrator import build_third_party
+
+    build_third_party(tmp_path, "Clock", "unused_in", "signal", 2.0, "self.gain * (t + h)")
+    (tmp_path / "clock.toml").write_text('name = "clock"\n[run]\nstop_time = 0.5\nstep = 0.01\n'
+                                         '[instances.clock]\nfmu = "Clock.fmu"\n')
+    proc = run_cli("run", tmp_path / "clock.toml", "--log", tmp_path / "clock.mcap")
+    assert proc.returncode == 0, proc.stderr
+    assert "no quality indices: no instances with role 'plant' and 'trajectory'" in proc.stdout
+    assert "log: " in proc.stdout and "50 steps" in proc.stdout
+    as_json = json.loads(run_cli("run", tmp_path / "clock.toml", "--log", tmp_path / "clock.mcap", "--json").stdout)
+    assert as_json["rmse"] is None and as_json["plant"] is None and as_json["log"] == str(tmp_path / "clock.mcap")

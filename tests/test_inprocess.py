@@ -40,12 +40,22 @@ def test_errors_are_of_the_papers_order(paper_results):
         assert result["max"]["e_phi"] < 0.2
 
 
-def test_table_output_names_the_paper_values():
+def test_the_paper_row_is_printed_only_beside_a_comparable_run():
     proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--in-process", "--stop-time", "1.0")
     assert proc.returncode == 0, proc.stderr
-    assert "paper case 1" in proc.stdout
-    assert f"{PAPER_TABLES[1]['rmse']['e_y']:.6g}" in proc.stdout
-    assert "1000 samples" in proc.stdout
+    assert "paper case 1" not in proc.stdout and "1000 samples" in proc.stdout
+    assert "(the paper's row is not shown: it covers t = 0..1 s, the paper's run 0..23 s)" in proc.stdout
+    from fuzzyslip.metrics import format_table
+    from fuzzyslip.run_summary import paper_row_reason, summary_of_run
+
+    scenario = load_scenario(SCENARIOS / "paper_case1.toml")
+    indices = {"rmse": PAPER_TABLES[1]["rmse"], "max": PAPER_TABLES[1]["max"], "samples": 23000}
+    assert paper_row_reason(summary_of_run(scenario, "fmi", None, indices)) is None
+    assert f"{PAPER_TABLES[1]['rmse']['e_y']:.6g}" in format_table(indices, 1)
+    changed = scenario.with_overrides(start_values=[("fuzzy", "gamma_v", 300.0)])
+    assert paper_row_reason(summary_of_run(changed, "fmi", None, indices)) == "it overrides fuzzy.gamma_v"
+    swapped = scenario.with_plant("IdealPlant")
+    assert paper_row_reason(summary_of_run(swapped, "fmi", None, indices)) == "its plant is swapped (IdealPlant)"
 
 
 def test_errors_bounded_through_the_disturbance():

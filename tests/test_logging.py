@@ -213,7 +213,8 @@ def test_a_truncated_log_is_read_as_far_as_it_goes_and_flagged(truncated_log, tm
     assert len((tmp_path / "x.csv").read_text().splitlines()) == 1 + min(len(t) for t in data.times.values())
     report = run_cli("report", full, cut, "--out", tmp_path / "r")
     assert report.returncode == 0, report.stderr
-    assert report.stderr.count("\n") == 1 and "marked in the report" in report.stderr
+    warnings = [line for line in report.stderr.splitlines() if line.startswith("warning: ")]
+    assert warnings == [f"warning: {cut} is incomplete ({data.incomplete}); marked in the report"]
     text = (tmp_path / "r" / "report.md").read_text()
     assert "| cut (incomplete) |" in text and f"- `cut`: {data.incomplete}" in text
     assert "`full` is better" not in text and "`cut` is better" not in text

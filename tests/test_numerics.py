@@ -60,7 +60,8 @@ def test_stiff_tyre_stays_finite_and_converges(monkeypatch):
 
 @pytest.mark.parametrize("where", [("--in-process",), ("--plant", "RobotPlant"), ("--plant", "NativePlant")])
 def test_tolerance_floor_is_a_clear_error(where, tmp_path, fmu_dir):
-    proc = run_cli("run", SCENARIOS / "paper_case1.toml", *where, "--fmu-dir", fmu_dir, "--log", tmp_path / "t.mcap",
+    log = () if where == ("--in-process",) else ("--log", tmp_path / "t.mcap")  # in-process runs write no log
+    proc = run_cli("run", SCENARIOS / "paper_case1.toml", *where, "--fmu-dir", fmu_dir, *log,
                    "--stop-time", "0.05", "--set", "plant.rtol=1e-12", "--set", "plant.atol=1e-14",
                    "--set", "plant.max_substeps=2")
     assert proc.returncode == 2, proc.stderr
