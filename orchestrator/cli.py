@@ -301,7 +301,7 @@ def _reproduce_run(task):
     if native:
         scenario = scenario.with_models(TWIN_OF)
     result = run_fmi(scenario, Path(log), Path(fmu_dir))
-    return label, scenario.name, scenario.paper_case, result.indices, str(result.log_path)
+    return label, summary_of_run(scenario, "fmi", result.log_path, result.indices, result.fmus)
 
 
 def cmd_reproduce(args) -> int:
@@ -314,15 +314,16 @@ def cmd_reproduce(args) -> int:
               str(args.fmu_dir)) for label, file, overrides in REPRODUCTION]
     print(f"running {len(tasks)} FMI runs on {min(len(tasks), os.cpu_count() or 1)} processes ...")
     logs = []
-    def heartbeat(done, total):
-        progress_line(f"reproduce: {done} of {total} runs done")
+    started = time.monotonic()
 
-    results = map_in_processes(_reproduce_run, tasks, heartbeat=heartbeat)
-    for (label, name, paper_case, indices, log), (_, _, overrides) in zip(results, REPRODUCTION):
-        changes = ", ".join(f"{inst}.{var} = {value}" for inst, var, value in overrides)
-        print(f"{label}: {name}{' with ' + changes if changes else ''} (log {log})")
-        print(format_table(indices, paper_case))
-        logs.append(Path(log))
+    def heartbeat(done, total):
+        progress_line(f"reproduce: {done} of {total} runs done ({time.monotonic() - started:.0f} s)")
+
+    for label, info in map_in_processes(_reproduce_run, tasks, heartbeat=heartbeat):
+        changes = _overrides_text(info["overrides"].items())
+        print(f"{label}: {info['scenario']}{' with ' + changes if changes else ''} (log {info['log']})")
+        print_results(info, print)
+        logs.append(Path(info["log"]))
     print("drawing the figures and writing the report ...")
     report = write_report(logs, args.out, title="Reproduction report", progress=progress_line)
     print(f"logs in {args.out}; wrote {report} and its figures")
