@@ -435,11 +435,16 @@ def variant_table(runs: list[Run]) -> str:
     return "\n".join([RATIO_HEAD.format("ratio (what differs)")] + rows) if rows else ""
 
 
+def _settings_text(start: dict | None) -> str:
+    return ", ".join(f"{key} = {value}" for key, value in (start or {}).items()) or "its defaults"
+
+
 def compared_pairs(runs: list[Run]) -> tuple[list[tuple[Run, Run]], list[str]]:
     """The (case 1, case 2) pairs that may be compared, and a line for each pair that may not.
 
-    A pair is compared when both runs cover the same time span and differ from the base
-    run of their case in the same settings (case 1 and case 2 as the paper compares them)."""
+    A pair is compared when both runs cover the same time span, follow the same reference
+    trajectory and differ from the base run of their case in the same settings (case 1 and
+    case 2 as the paper compares them)."""
     bases = base_runs(runs)
     changed = {id(run): {c.split(" = ")[0] for c in _settings_changed(run, bases[run.paper_case])} for run in runs}
     pairs, refused = [], []
@@ -448,6 +453,10 @@ def compared_pairs(runs: list[Run]) -> tuple[list[tuple[Run, Run]], list[str]]:
             if (one.times[0], one.times[-1]) != (two.times[0], two.times[-1]):
                 refused.append(f"- `{one.label}` and `{two.label}` are not compared: they cover t = "
                                f"{one.times[0]:g}..{one.times[-1]:g} s and {two.times[0]:g}..{two.times[-1]:g} s")
+            elif one.start_values.get(one.trajectory) != two.start_values.get(two.trajectory):
+                refused.append(f"- `{one.label}` and `{two.label}` are not compared: they follow different "
+                               f"reference trajectories ({_settings_text(one.start_values.get(one.trajectory))} and "
+                               f"{_settings_text(two.start_values.get(two.trajectory))})")
             elif changed[id(one)] != changed[id(two)]:
                 continue  # variants of different settings: each is compared with its own counterpart
             else:

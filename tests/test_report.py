@@ -109,3 +109,16 @@ def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
     assert "`case1` is better than `case2` on 6 of 6 indices" in generated
     case2 = dict((claim, verdict) for claim, verdict, _ in claim_checks(load_run(tmp_path / "out" / "case2.mcap")))
     assert case2["e_x falls on the arc as adaptation proceeds"] == "n/a"
+
+
+def test_runs_on_other_reference_trajectories_are_not_compared(short_logs):
+    import dataclasses
+
+    from fuzzyslip.report import case_comparison
+
+    one, two = (load_run(p) for p in short_logs)
+    assert case_comparison([one, two])[0].startswith("- `case1` is better than `case2` on")
+    eight = dataclasses.replace(two, start_values={**two.start_values, "trajectory": {"shape": "figure_eight"}})
+    assert case_comparison([one, eight]) == [
+        "- `case1` and `case2` are not compared: they follow different reference trajectories "
+        "(shape = paper and shape = figure_eight)"]
