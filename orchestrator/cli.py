@@ -1,4 +1,6 @@
-"""Command line interface: ``fuzzyslip run | ...`` (docs/cli.md)."""
+"""fuzzyslip: the adaptive fuzzy tracking controller of a skid-steered robot with wheel slip, as FMI
+co-simulation. `fuzzyslip COMMAND --help` for one command; every command, option and exit code:
+docs/cli.md of the source tree (the README lists them too)."""
 from __future__ import annotations
 
 import argparse
