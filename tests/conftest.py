@@ -31,3 +31,17 @@ def fmu_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("fmus")
     build_fmus(out)
     return out
+
+
+# The files holding the longest tests (the Radau reference run, the parameter box, the
+# reproduction rerun) are handed to the pytest-xdist workers first, so that they overlap
+# the rest of the suite instead of running alone at its end.
+LONG_FILES_FIRST = ("test_integrator.py", "test_numerics.py", "test_report.py", "test_plant_routes.py")
+
+
+def pytest_collection_modifyitems(items):
+    def rank(item):
+        name = item.path.name
+        return LONG_FILES_FIRST.index(name) if name in LONG_FILES_FIRST else len(LONG_FILES_FIRST)
+
+    items.sort(key=rank)  # stable: the order inside each file is kept
