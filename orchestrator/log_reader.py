@@ -115,7 +115,10 @@ class _Scan:
             opcode, length = frame(data, pos)
             body = pos + _FRAME.size
             if opcode == message_opcode:
-                offsets, lengths = payloads[header(data, body)[0]]
+                channel_id = header(data, body)[0]
+                if channel_id not in payloads:
+                    raise McapError(f"a message on channel {channel_id}, which no channel record defines")
+                offsets, lengths = payloads[channel_id]
                 offsets.append(base + body + _MESSAGE_HEADER.size)
                 lengths.append(length - _MESSAGE_HEADER.size)
             elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
@@ -144,9 +147,13 @@ def _scan(path: Path) -> tuple[_Scan, bool]:
                 scan.add_record(channel)
             for record in reader.iter_metadata():
                 scan.add_record(record)
-            for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
-                handle.seek(index.chunk_start_offset + _FRAME.size)
-                scan.add_chunk(Chunk.read(ReadDataStream(handle)))
+            try:
+                for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+                    handle.seek(index.chunk_start_offset + _FRAME.size)
+                    scan.add_chunk(Chunk.read(ReadDataStream(handle)))
+            except Exception as exc:  # a damaged chunk in a file whose summary is intact: the mcap
+                # library and the decompressors raise their own error types
+                raise FuzzyslipError(f"{path}: a damaged MCAP log ({type(exc).__name__}: {exc})") from None
             return scan, True
         handle.seek(0)
         complete, count = False, 0

@@ -305,3 +305,15 @@ def test_the_shipped_foxglove_layout_is_generated_and_plots_logged_signals(short
         assert f"{topic[1:]}.{field}" in data.signals
     three_d = next(p for p in panels if p["panelType"] == "ThreeDee")
     assert set(three_d["config"]["topics"]) == {"/plant/pose", "/trajectory/pose"} <= set(fields)
+
+
+def test_a_damaged_chunk_is_a_clear_error(short_log, tmp_path):
+    """Bytes overwritten in the middle of a log whose summary is intact: one error line, exit 2."""
+    data = bytearray(short_log.read_bytes())
+    middle = len(data) // 2
+    data[middle:middle + 64] = bytes(64)
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    proc = run_cli("metrics", damaged)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith(f"error: {damaged}: a damaged MCAP log (") and proc.stderr.count("\n") == 1
