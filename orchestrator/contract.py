@@ -6,7 +6,7 @@ from pathlib import Path
 
 from .build import UNITS
 from .errors import FuzzyslipError, close_match_hint
-from .fmu_info import load_model_description
+from .fmu_info import load_model_description, variable_unit
 from .units import SiUnit, UnitError, resolve_unit
 
 
@@ -72,7 +72,7 @@ def _defined_unit(md, name: str) -> SiUnit | None:
 
 def declared_unit(md, variable) -> tuple[str | None, SiUnit | None]:
     """A variable's unit name and its SI form from the FMU's UnitDefinitions (or pint)."""
-    name = variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
+    name = variable_unit(variable)
     if not name:
         return None, None
     return name, _defined_unit(md, name) or resolve_unit(name)
@@ -137,7 +137,7 @@ def _base_exponents(md, unit_name: str):
 
 def unit_matches(md, variable, expected: str) -> bool:
     """Same unit name, or a unit whose SI base exponents equal ours (factor 1, offset 0)."""
-    unit = variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
+    unit = variable_unit(variable)
     if unit == expected:
         return True
     return unit is not None and _base_exponents(md, unit) == UNITS.get(expected)
@@ -176,8 +176,7 @@ def check_requirement(md, req: Requirement, mapped: dict | None = None):
     if req.variability and v.variability != req.variability:
         return f"is {v.variability}, must be {req.variability}"
     if not unit_matches(md, v, req.unit):
-        found = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
-        return f"has unit '{found or 'none'}', must be '{req.unit}'"
+        return f"has unit '{variable_unit(v) or 'none'}', must be '{req.unit}'"
     return None
 
 

@@ -10,6 +10,11 @@ from fmpy import read_model_description
 from .errors import FuzzyslipError
 
 
+def variable_unit(variable) -> str | None:
+    """The unit of an fmpy ScalarVariable: its own, else its declared type's, else None."""
+    return variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
+
+
 def open_archive(path: Path, member: str, kind: str) -> zipfile.ZipFile:
     """The zip archive at ``path`` (an FMU or SSP, named by ``kind``) that holds ``member``."""
     if not path.exists():

@@ -15,6 +15,7 @@ from .build import DEFAULT_FMU_DIR, MODEL_NAMES, build_fmus
 from .contract import require_plant
 from .errors import FuzzyslipError, close_match_hint
 from .fmu import FmuInstance
+from .fmu_info import variable_unit
 from .scenario import Scenario, check_event_target, check_start_value
 
 
@@ -66,11 +67,6 @@ def resolve_fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, repor
             if spec.model is not None:
                 paths[name] = built[spec.model]
     return paths
-
-
-def _unit(variable) -> str:
-    return variable.declaredType.unit if variable.unit is None and variable.declaredType is not None \
-        else (variable.unit or "")
 
 
 def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> System:
@@ -137,8 +133,9 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
             if c.target == plant and c.target_variable in mapped:  # theirs = (ours - o) / f
                 m = mapped[c.target_variable]
                 factor, offset, through_map = factor / m.factor, (offset - m.offset) / m.factor, True
-            if _unit(src) != _unit(dst) and not (c.transformed or through_map):
-                raise FuzzyslipError(f"{where}: units differ ('{_unit(src) or 'none'}' -> '{_unit(dst) or 'none'}'); "
+            src_unit, dst_unit = variable_unit(src) or "", variable_unit(dst) or ""
+            if src_unit != dst_unit and not (c.transformed or through_map):
+                raise FuzzyslipError(f"{where}: units differ ('{src_unit or 'none'}' -> '{dst_unit or 'none'}'); "
                                      f"connect variables of the same unit")
             links.append(Link(instances[c.source], src, instances[c.target], dst, str(c), factor, offset))
         events = []
