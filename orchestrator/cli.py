@@ -144,25 +144,36 @@ def cmd_run(args) -> int:
         raise FuzzyslipError("--in-process writes no log and serves no live view (--log, --live need an FMI run)")
     scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
                                        start_values=[parse_assignment(a) for a in args.set])
-    # with --json, stdout holds the JSON object only; what is said goes to stderr
-    say = (lambda line: print(line, file=sys.stderr)) if args.json else print
-    mode = "in-process" if args.in_process else "fmi"
-    print_header(scenario, mode, say)
+    say = _say(args)
     if args.in_process:
-        info = summary_of_run(scenario, mode, None, run_in_process(scenario).indices)
-        notes, log_line = (), ""
-    else:
-        log = choose_log_path(args.log, scenario.name, args.overwrite, say)
-        args.log_in_progress = log
-        result = run_fmi(scenario, log, args.fmu_dir, progress=ProgressBar(scenario.name), report=say,
-                         argv=sys.argv, log_time=args.log_time, live=args.live,
-                         on_live=lambda url: print(f"live view: {url} (Foxglove: Open connection, Foxglove "
-                                                   f"WebSocket)", file=sys.stderr, flush=True))
-        info = summary_of_run(scenario, mode, result.log_path, result.indices, result.fmus)
-        notes, log_line = result.notes, _log_line(result)
+        print_header(scenario, "in-process", say)
+        _print_summary(args, summary_of_run(scenario, "in-process", None, run_in_process(scenario).indices), say)
+        return 0
+    return _run_fmi_and_print(args, scenario, "fmi", say, live=args.live,
+                              on_live=lambda url: progress_line(f"live view: {url} (Foxglove: Open connection, "
+                                                                f"Foxglove WebSocket)"))
+
+
+def _say(args):
+    """Where a command's lines go: stdout, or stderr with --json (stdout holds the JSON object only)."""
+    return progress_line if args.json else print
+
+
+def _print_summary(args, info: dict, say, notes=(), log_line: str = "") -> None:
     if args.json:
         print(json.dumps(info))
     print_results(info, say, notes, log_line)
+
+
+def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
+    """``run`` of a scenario file or an SSP archive as FMI: header, log path, run, summary."""
+    print_header(scenario, mode, say)
+    log = choose_log_path(args.log, scenario.name, args.overwrite, say)
+    args.log_in_progress = log
+    result = run_fmi(scenario, log, args.fmu_dir, progress=ProgressBar(scenario.name), report=say, argv=sys.argv,
+                     log_time=args.log_time, **options)
+    _print_summary(args, summary_of_run(scenario, mode, result.log_path, result.indices, result.fmus), say,
+                   result.notes, _log_line(result))
     return 0
 
 
@@ -184,23 +195,13 @@ def _run_ssp(args) -> int:
     if args.in_process or args.plant or args.plant_map or args.native or args.live is not None:
         raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map, --native and --live apply to "
                              f"scenario files, not SSP archives")
-    say = (lambda line: print(line, file=sys.stderr)) if args.json else print
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
         scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time)
         scenario = scenario.with_overrides(start_values=[parse_assignment(a) for a in args.set])
-        print_header(scenario, "fmi-ssp", say)
-        log = choose_log_path(args.log, scenario.name, args.overwrite, say)
-        args.log_in_progress = log
-        result = run_fmi(scenario, log, args.fmu_dir, progress=ProgressBar(scenario.name), argv=sys.argv,
-                         log_time=args.log_time, report=say)
+        return _run_fmi_and_print(args, scenario, "fmi-ssp", _say(args))
     finally:
         shutil.rmtree(folder, ignore_errors=True)
-    info = summary_of_run(scenario, "fmi-ssp", result.log_path, result.indices, result.fmus)
-    if args.json:
-        print(json.dumps(info))
-    print_results(info, say, result.notes, _log_line(result))
-    return 0
 
 
 def cmd_export_ssp(args) -> int:

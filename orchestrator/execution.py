@@ -22,6 +22,7 @@ from pathlib import Path
 from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
 from .build import DEFAULT_FMU_DIR
 from .errors import FuzzyslipError
+from .fmu_info import variable_unit
 from .manipulators import EventManipulator
 from .log_reader import indices_from_log
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
@@ -185,7 +186,7 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
         system = build_system(scenario, extract_root, fmu_dir, report)
         fmus, notes = fmu_records(system), tuple(system.notes)
         try:
-            steps, wall = _execute(system, log_path if logging else None, progress, argv, extract_root,
+            steps, wall = _execute(system, fmus, log_path if logging else None, progress, argv, extract_root,
                                    log_time, live, on_live)
         finally:
             system.close()
@@ -206,19 +207,18 @@ def fmu_records(system) -> dict:
 
 def logged_signals(observed: dict) -> dict:
     """Instance -> the :class:`Signal` (name, unit, description) of each observed ScalarVariable."""
-    def unit(v):
-        return v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
-
-    return {name: [Signal(v.name, unit(v), v.description or "") for v in outs] for name, outs in observed.items()}
+    return {name: [Signal(v.name, variable_unit(v) or "", v.description or "") for v in outs]
+            for name, outs in observed.items()}
 
 
-def _execute(system, log_path: Path, progress, argv, extract_root: Path, log_time: str = "wall",
+def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: Path, log_time: str = "wall",
              live: int | None = None, on_live=None) -> tuple[int, float]:
     scenario = system.scenario
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     roles = {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)}
-    observed = observed_outputs(system, logging_selection(scenario, roles, system.plant_map))
-    fmus = fmu_records(system)
+    observed = {}
+    if log_path is not None or live is not None:
+        observed = observed_outputs(system, logging_selection(scenario, roles, system.plant_map))
     time_base = TimeBase(log_time, t0)
     layout = LogLayout(logged_signals(observed), roles, h * scenario.logging.decimation)
     observers = []
@@ -234,8 +234,6 @@ def _execute(system, log_path: Path, progress, argv, extract_root: Path, log_tim
             raise
     if live is not None and on_live is not None:
         on_live(observers[0].url)
-    if not observers:
-        observed = {}
     logger = observers[0] if len(observers) == 1 else Observers(observers)
     instances = system.instances
     k = 0

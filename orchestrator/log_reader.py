@@ -76,10 +76,18 @@ def _float(text):
         return None
 
 
-class _Scan:
-    """Schemas, channels, metadata and each channel's message payload positions in the chunks."""
+def _undefined_channel(channel_id: int) -> McapError:
+    return McapError(f"a message on channel {channel_id}, which no channel record defines")
 
-    def __init__(self):
+
+class _Scan:
+    """Schemas, channels, metadata and each channel's message payload positions in the chunks.
+
+    ``messages=False`` keeps the metadata only: chunks are not decompressed.
+    """
+
+    def __init__(self, messages: bool = True):
+        self.messages = messages
         self.schemas, self.channels, self.metadata = {}, {}, {}
         self.pieces: list[bytes] = []
         self.size = 0
@@ -93,13 +101,19 @@ class _Scan:
             self.payloads.setdefault(record.id, ([], []))
         elif isinstance(record, Metadata):
             self.metadata[record.name] = dict(record.metadata)
-        elif isinstance(record, Message):
-            offsets, lengths = self.payloads.setdefault(record.channel_id, ([], []))
+        elif isinstance(record, Message) and self.messages:
+            offsets, lengths = self._payloads_of(record.channel_id)
             offsets.append(self.size)
             lengths.append(len(record.data))
             self._append(record.data)
-        elif isinstance(record, Chunk):
+        elif isinstance(record, Chunk) and self.messages:
             self.add_chunk(record)
+
+    def _payloads_of(self, channel_id: int) -> tuple[list, list]:
+        entry = self.payloads.get(channel_id)
+        if entry is None:
+            raise _undefined_channel(channel_id)
+        return entry
 
     def _append(self, data: bytes) -> None:
         self.pieces.append(data)
@@ -114,11 +128,12 @@ class _Scan:
         while pos < size:
             opcode, length = frame(data, pos)
             body = pos + _FRAME.size
-            if opcode == message_opcode:
+            if opcode == message_opcode:  # the hot loop: the lookup inline, not through _payloads_of
                 channel_id = header(data, body)[0]
-                if channel_id not in payloads:
-                    raise McapError(f"a message on channel {channel_id}, which no channel record defines")
-                offsets, lengths = payloads[channel_id]
+                entry = payloads.get(channel_id)
+                if entry is None:
+                    raise _undefined_channel(channel_id)
+                offsets, lengths = entry
                 offsets.append(base + body + _MESSAGE_HEADER.size)
                 lengths.append(length - _MESSAGE_HEADER.size)
             elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
@@ -131,9 +146,10 @@ class _Scan:
         return np.frombuffer(b"".join(self.pieces), dtype=np.uint8)
 
 
-def _scan(path: Path) -> tuple[_Scan, bool]:
-    """Everything :func:`read_log` needs from the file, and whether the file ended cleanly."""
-    scan = _Scan()
+def _scan(path: Path, messages: bool = True) -> tuple[_Scan, bool]:
+    """Everything :func:`read_log` needs from the file (``messages=False``: its metadata
+    only), and whether the file ended cleanly."""
+    scan = _Scan(messages)
     with open(path, "rb") as handle:
         try:
             reader = SeekingReader(handle)
@@ -147,6 +163,8 @@ def _scan(path: Path) -> tuple[_Scan, bool]:
                 scan.add_record(channel)
             for record in reader.iter_metadata():
                 scan.add_record(record)
+            if not messages:
+                return scan, True
             try:
                 for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
                     handle.seek(index.chunk_start_offset + _FRAME.size)
@@ -298,4 +316,4 @@ def read_log_metadata(path: Path | str) -> dict:
     """The metadata records of a log (name -> dict), without decoding any message."""
     path = Path(path)
     _check_file(path)
-    return _scan(path)[0].metadata
+    return _scan(path, messages=False)[0].metadata

@@ -231,7 +231,6 @@ class McapLogger:
                                                           "offset": m.offset}) for m in plant_map.values()})
         write("fuzzyslip.versions", package_versions())
         write("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None else sys.argv))})
-        self.messages = 0
         self.closed = False
 
     def observe(self, t: float, name: str, values) -> None:
@@ -239,7 +238,6 @@ class McapLogger:
         if t != self._t:
             self._t, self._stamp = t, self._time.stamp(t)
         self._log[name](t, self._stamp, values)
-        self.messages += 1
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to disk (the log is readable up to here)."""

@@ -8,10 +8,9 @@ buffer order. Foxglove and any protobuf library decode these messages from the s
 Writing every field, zeros included, in field-number order gives each message the same
 bytes layout: a tag, then eight little-endian bytes, per field. The encoder is that
 layout as a byte template and the positions of the value bytes in it, so encoding a step
-is one fancy-indexed numpy copy from the FMU's output buffer and a ``tobytes()`` (no
-per-value Python). The decoder reads a
-whole channel at once: the payloads gathered into an ``(n, size)`` byte matrix, the tags
-checked, the value columns viewed as float64. Messages of another layout (a tool that
+is one fancy-indexed numpy copy from the FMU's output buffer and a ``bytes()`` (no
+per-value Python). The decoder reads a whole channel at once: the payloads gathered into
+an ``(n, size)`` byte matrix, the tags checked, the value columns viewed as float64. Messages of another layout (a tool that
 omits zero fields, say) are decoded by a protobuf parser instead (:func:`decode_messages`).
 """
 from __future__ import annotations
@@ -98,10 +97,9 @@ class SignalCodec:
         self.layout = FixedLayout(range(1, len(self.fields) + 1))
         self._message = bytearray(self.layout.template)
         self._message_bytes = np.frombuffer(self._message, dtype=np.uint8)
-        offsets = np.asarray(self.layout.value_offsets)
-        self._time_offset = int(offsets[0])
-        # where each byte of the output buffer goes in the message
-        self._value_bytes = (offsets[1:, None] + np.arange(8)).ravel()
+        self._time_offset = self.layout.value_offsets[0]
+        # where each byte of the output buffer goes in the message (after the time's 8 bytes)
+        self._value_bytes = self.layout.value_bytes[8:]
         self._source, self._source_bytes = None, None
 
     def _file_descriptor_set(self) -> bytes:
@@ -143,8 +141,7 @@ class FixedLayout:
     """The bytes of a message that writes every one of the given double fields, in order."""
 
     def __init__(self, numbers):
-        self.numbers = list(numbers)
-        tags = [_tag(n) for n in self.numbers]
+        tags = [_tag(n) for n in numbers]
         self.template = b"".join(tag + bytes(8) for tag in tags)
         self.size = len(self.template)
         self.value_offsets, self.tag_spans = [], []
@@ -154,6 +151,8 @@ class FixedLayout:
             offset += len(tag)
             self.value_offsets.append(offset)
             offset += 8
+        # the positions of every value's 8 bytes in a message, field by field
+        self.value_bytes = (np.asarray(self.value_offsets)[:, None] + np.arange(8)).ravel()
 
     def decode(self, payloads: np.ndarray) -> np.ndarray | None:
         """``(n, size)`` uint8 payloads -> ``(n, fields)`` float64, or None if not this layout."""
@@ -162,8 +161,7 @@ class FixedLayout:
         if not np.array_equal(payloads[:, tag_columns], np.broadcast_to(expected[tag_columns],
                                                                         (len(payloads), tag_columns.size))):
             return None
-        value_columns = (np.asarray(self.value_offsets)[:, None] + np.arange(8)).ravel()
-        return np.ascontiguousarray(payloads[:, value_columns]).view("<f8")
+        return np.ascontiguousarray(payloads[:, self.value_bytes]).view("<f8")
 
 
 def schema_fields(schema_name: str, schema_data: bytes) -> list[tuple[str, int, int]] | None:
