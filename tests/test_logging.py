@@ -195,7 +195,9 @@ def test_a_truncated_log_is_read_as_far_as_it_goes_and_flagged(truncated_log, tm
     assert 0 < n < len(whole.times["plant"]) and data.complete is False
     for key, values in data.signals.items():
         np.testing.assert_array_equal(values, whole.signals[key][:len(values)])
-    covered = data.times["plant"][-1]
+    # the cut may fall inside a step, between two instances' messages: the log covers
+    # up to the latest message of any instance
+    covered = max(times[-1] for times in data.times.values())
     assert data.incomplete == (f"the file ends before the run's end record; messages up to t = {covered:g} s "
                                f"of 6 s")
     metrics = run_cli("metrics", cut)
