@@ -19,7 +19,7 @@ import websockets
 
 from fuzzyslip import load_scenario
 from fuzzyslip.build import DEFAULT_FMU_DIR, build_fmus
-from fuzzyslip.execution import run_fmi
+from fuzzyslip.fmi_run import run_fmi
 from fuzzyslip.native_build import TWIN_OF
 
 REPO = Path(__file__).resolve().parents[1]

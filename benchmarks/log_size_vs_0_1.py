@@ -20,10 +20,10 @@ from pathlib import Path
 import zstandard
 from fuzzyslip import load_scenario
 from fuzzyslip.build import DEFAULT_FMU_DIR, build_fmus
-from fuzzyslip.execution import run_fmi
-from fuzzyslip.log_reader import read_log
-from fuzzyslip.mcap_log import LogLayout, McapLogger, TimeBase
-from fuzzyslip.signal_codec import Signal
+from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.cosim.log_reader import read_log
+from fuzzyslip.cosim.mcap_log import LogLayout, McapLogger, TimeBase
+from fuzzyslip.cosim.signal_codec import Signal
 
 REPO = Path(__file__).resolve().parents[1]
 BASELINE = "6cb857f"

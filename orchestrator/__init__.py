@@ -1,12 +1,16 @@
 """fuzzyslip: co-simulation of an adaptive fuzzy controller for a skid-steered robot with slip.
 
-The orchestrator (this package) loads scenario files, runs them in process on the math
-core (:mod:`fuzzyslip_models`) or as FMI 2.0 co-simulation, and computes the paper's
-quality indices.
+The generic co-simulation engine is :mod:`fuzzyslip.cosim` (FMI 2.0 and 3.0, any FMUs);
+this package adds the paper's layer on top: our models and roles, the in-process oracle on
+the math core (:mod:`fuzzyslip_models`), the plant contract and the quality indices.
 """
-from .errors import FuzzyslipError
-from .inprocess import RunResult, run_in_process
-from .scenario import Scenario, load_scenario
+from importlib import metadata
 
-__version__ = "0.1.0"
-__all__ = ["FuzzyslipError", "RunResult", "Scenario", "load_scenario", "run_in_process", "__version__"]
+from .cosim.errors import FuzzyslipError
+from .cosim.scenario import Scenario
+from .fmi_run import run_fmi
+from .inprocess import RunResult, run_in_process
+from .scenario import load_scenario
+
+__version__ = metadata.version("fuzzyslip")
+__all__ = ["FuzzyslipError", "RunResult", "Scenario", "load_scenario", "run_fmi", "run_in_process", "__version__"]

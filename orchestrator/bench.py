@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from .build import DEFAULT_FMU_DIR, build_fmus
-from .execution import run_fmi
+from .fmi_run import fmu_paths, run_fmi
 from .inprocess import run_in_process
-from .log_reader import indices_from_log
+from .log_indices import indices_from_log
 from .native_build import TWIN_OF
-from .scenario import load_scenario
+from .scenario import load_scenario, with_plant
 
 TRIVIAL_SLAVE = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
@@ -129,7 +129,7 @@ def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
         report("timing the quality indices read back from the log ...")
         read_back = _median_time(lambda: indices_from_log(tmp / "on.mcap"), repeats)
         report("timing the FMI run with the native C plant and full logging ...")
-        native_on = _median_time(lambda: run_fmi(scenario.with_plant("NativePlant"), tmp / "native.mcap", fmu_dir,
+        native_on = _median_time(lambda: run_fmi(with_plant(scenario, "NativePlant"), tmp / "native.mcap", fmu_dir,
                                                  read_back=False), repeats)
         report("timing the FMI run with all four native C twins and full logging ...")
         all_native = _median_time(lambda: run_fmi(scenario.with_models(TWIN_OF), tmp / "all_native.mcap", fmu_dir,
@@ -141,8 +141,8 @@ def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
         report("timing fmpy's simulate_ssp on the same chain ...")
         from fmpy.ssp.simulation import simulate_ssp
 
-        from .ssp import export_ssp
-        chain_ssp = export_ssp(chain, tmp / "chain.ssp", tmp)
+        from .cosim.ssp import export_ssp
+        chain_ssp = export_ssp(chain, tmp / "chain.ssp", fmu_paths(chain, tmp))
         ssp_time = _median_time(lambda: simulate_ssp(str(chain_ssp), stop_time=chain.stop_time, step_size=chain.step),
                                 repeats)
         ssp_per_fmu_step = ssp_time / (chain.steps * len(chain.instances))

@@ -31,7 +31,7 @@ import fmpy
 import fuzzyslip_models
 from fuzzyslip_models.components import COMPONENTS
 
-from .errors import FuzzyslipError
+from .cosim.errors import FuzzyslipError
 from .native_build import NATIVE_SOURCES, NATIVE_TWINS, build_native
 
 
@@ -48,30 +48,12 @@ def default_fmu_dir() -> Path:
 
 DEFAULT_FMU_DIR = default_fmu_dir()
 MODEL_NAMES = tuple(COMPONENTS) + tuple(NATIVE_TWINS)
+# the models that are plants (the role their instances get by default)
+PLANT_MODELS = ("RobotPlant", "ReducedPlant", "IdealPlant", "NativePlant")
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
 SLAVE_DIR = CORE_DIR / "slaves"
 
 # name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
-UNITS = {
-    "1": {},
-    "m": {"m": 1},
-    "kg": {"kg": 1},
-    "s": {"s": 1},
-    "rad": {"rad": 1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "kg.m2": {"kg": 1, "m": 2},
-    "m/s": {"m": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "rad/s": {"rad": 1, "s": -1},
-    "rad/s2": {"rad": 1, "s": -2},
-    "1/s": {"s": -1},
-    "rad/m": {"rad": 1, "m": -1},
-    "rad/m2": {"rad": 1, "m": -2},
-    "N.s/m": {"kg": 1, "s": -1},
-    "N.m.s/m": {"kg": 1, "m": 1, "s": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-}
 
 
 def source_digest() -> str:
@@ -87,7 +69,7 @@ def source_digest() -> str:
 
 def unit_definitions(units) -> ET.Element:
     """``<UnitDefinitions>`` for the named units: SI base-unit exponents, factor and offset."""
-    from .units import resolve_unit
+    from .cosim.units import resolve_unit
 
     definitions = ET.Element("UnitDefinitions")
     for unit in sorted(units):
@@ -103,7 +85,7 @@ def unit_definitions(units) -> ET.Element:
 
 def complete_model_description(xml: bytes, units: dict) -> bytes:
     """Add units (``units``: variable name -> unit), unit definitions and initial unknowns."""
-    from .units import UnitError, resolve_unit
+    from .cosim.units import UnitError, resolve_unit
 
     root = ET.fromstring(xml)
     used_units = []
@@ -241,7 +223,7 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
                              f"Fmi2Slave)")
     class_name = match.group(1)
     units = slave_units(script, class_name)
-    from .units import UnitError, resolve_unit
+    from .cosim.units import UnitError, resolve_unit
 
     for name, unit in units.items():
         try:

@@ -14,15 +14,17 @@ from pathlib import Path
 
 from .build import DEFAULT_FMU_DIR, MODEL_NAMES
 from .native_build import TWIN_OF
-from .errors import FuzzyslipError
-from .execution import run_fmi
+from .cosim.errors import FuzzyslipError
+from .fmi_run import fmu_paths, run_fmi
 from .export import export_csv
 from .inprocess import run_in_process
-from .log_reader import incomplete_warning, indices_and_log, read_log
-from .mcap_log import LIVE_PORT, TIME_BASES
+from .cosim.log_reader import incomplete_warning, read_log
+from .log_indices import indices_and_log
+from .cosim.mcap_log import LIVE_PORT, TIME_BASES
 from .metrics import PAPER_TABLES, format_table
 from .run_summary import paper_row_reason, summary_of_log, summary_of_run
-from .scenario import MapEntry, load_scenario, shipped_scenarios
+from .cosim.scenario import MapEntry
+from .scenario import CATALOGUE, load_scenario, plant_substituted, shipped_scenarios, with_plant
 
 FMU_DIR_HELP = "$FUZZYSLIP_FMU_DIR, else ~/.cache/fuzzyslip/fmus"
 
@@ -106,7 +108,7 @@ def print_header(scenario, mode: str, say) -> None:
     say(f"scenario {scenario.name} ({scenario.source}): {mode}, {scenario.algorithm}, h = {scenario.step:g} s, "
         f"t = {scenario.start_time:g}..{scenario.stop_time:g} s")
     plant = scenario.role("plant")
-    if plant is not None and scenario.plant_substituted:
+    if plant is not None and plant_substituted(scenario):
         spec = scenario.instances[plant]
         say(f"plant: instance '{plant}' swapped for {spec.fmu if spec.fmu is not None else spec.model}")
     if scenario.overrides:
@@ -135,7 +137,7 @@ def cmd_run(args) -> int:
     if args.plant_map and not args.plant:
         raise FuzzyslipError("--plant-map needs --plant FMU (the plant whose variables it maps)")
     if args.plant:
-        scenario = scenario.with_plant(args.plant, plant_map=[MapEntry.from_option(m) for m in args.plant_map])
+        scenario = with_plant(scenario, args.plant, plant_map=[MapEntry.from_option(m, "--plant-map") for m in args.plant_map])
     if args.native:
         if args.in_process:
             raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
@@ -180,7 +182,7 @@ def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
 def cmd_check_plant(args) -> int:
     from .contract import check_plant
 
-    report = check_plant(args.fmu, [MapEntry.from_option(m) for m in args.plant_map],
+    report = check_plant(args.fmu, [MapEntry.from_option(m, "--plant-map") for m in args.plant_map],
                          warn=lambda line: print(line, file=sys.stderr))
     print(report.text())
     return 0 if report.ok else 1
@@ -190,14 +192,15 @@ def _run_ssp(args) -> int:
     import shutil
     import tempfile
 
-    from .ssp import scenario_from_ssp
+    from .cosim.ssp import scenario_from_ssp
 
     if args.in_process or args.plant or args.plant_map or args.native or args.live is not None:
         raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map, --native and --live apply to "
                              f"scenario files, not SSP archives")
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
-        scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time)
+        scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time,
+                                     catalogue=CATALOGUE)
         scenario = scenario.with_overrides(start_values=[parse_assignment(a) for a in args.set])
         return _run_fmi_and_print(args, scenario, "fmi-ssp", _say(args))
     finally:
@@ -205,7 +208,7 @@ def _run_ssp(args) -> int:
 
 
 def cmd_export_ssp(args) -> int:
-    from .ssp import export_ssp
+    from .cosim.ssp import export_ssp
 
     scenario = load_scenario(args.scenario)
     if args.out.is_dir():
@@ -214,7 +217,7 @@ def cmd_export_ssp(args) -> int:
         print(f"note: creating the folder {args.out.parent}")
     elif args.out.exists():
         print(f"note: replacing {args.out}")
-    out = export_ssp(scenario, args.out, args.fmu_dir, report=print)
+    out = export_ssp(scenario, args.out, fmu_paths(scenario, args.fmu_dir, report=print))
     dropped = " (its events are kept in a fuzzyslip annotation; SSP 1.0 has no events)" if scenario.events else ""
     print(f"wrote {out}{dropped}")
     return 0
@@ -273,7 +276,7 @@ def cmd_foxglove_layout(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .fmu_info import describe_fmu
+    from .cosim.fmu_info import describe_fmu
 
     print(describe_fmu(args.fmu))
     return 0
@@ -309,7 +312,7 @@ def _reproduce_run(task):
 
 def cmd_reproduce(args) -> int:
     from .build import build_fmus
-    from .parallel import map_in_processes
+    from .cosim.parallel import map_in_processes
     from .report import update_document, write_report
 
     build_fmus(args.fmu_dir, report=print)  # once here, not in every worker

@@ -11,10 +11,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .build import MODEL_NAMES, build_fmus
-from .errors import FuzzyslipError
+from .cosim.errors import FuzzyslipError
 from .metrics import ERROR_NAMES
-from .parallel import map_in_processes
-from .scenario import MapEntry, load_scenario
+from .cosim.parallel import map_in_processes
+from .cosim.scenario import MapEntry
+from .scenario import load_scenario, with_plant
 
 
 @dataclass(frozen=True)
@@ -36,7 +37,7 @@ class PlantChoice:
             raise FuzzyslipError(f"plant {text!r}: FMU file not found: {plant}")
         if entries and not plant.endswith(".fmu"):
             raise FuzzyslipError(f"plant {text!r}: a plant map applies to an FMU file, not to our model {plant}")
-        plant_map = tuple(MapEntry.from_option(entry) for entry in entries)
+        plant_map = tuple(MapEntry.from_option(entry, "--plant-map") for entry in entries)
         return cls(text, plant, plant_map, Path(plant).stem)
 
 
@@ -50,10 +51,10 @@ def _unique_labels(choices: list) -> list:
 
 def _run_one(task) -> dict:
     scenario_path, overrides, choice, label, log_path, fmu_dir = task
-    from .execution import run_fmi
-    from .log_reader import read_log_metadata
+    from .fmi_run import run_fmi
+    from .cosim.log_reader import read_log_metadata
 
-    scenario = load_scenario(scenario_path).with_plant(choice.plant, plant_map=choice.plant_map)
+    scenario = with_plant(load_scenario(scenario_path), choice.plant, plant_map=choice.plant_map)
     scenario = scenario.with_overrides(**overrides)
     try:
         result = run_fmi(scenario, Path(log_path), Path(fmu_dir))
@@ -70,7 +71,7 @@ def compare_plants(scenario_path: Path, plants: list[str], out: Path, fmu_dir: P
     base = load_scenario(scenario_path)  # checks the file before anything runs
     choices = [PlantChoice.parse(p) for p in plants]
     for choice in choices:
-        base.with_plant(choice.plant, plant_map=choice.plant_map)
+        with_plant(base, choice.plant, plant_map=choice.plant_map)
     labels = _unique_labels(choices)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -4,10 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .build import UNITS
-from .errors import FuzzyslipError, close_match_hint
-from .fmu_info import load_model_description, variable_unit
-from .units import SiUnit, UnitError, resolve_unit
+from .cosim.errors import FuzzyslipError, close_match_hint
+from .cosim.fmu_info import FMI_VERSIONS, is_float64, load_model_description, variable_unit
+from .cosim.system import VariableMap
+from .cosim.units import UNITS, SiUnit, UnitError, resolve_unit
 
 
 @dataclass(frozen=True)
@@ -46,19 +46,6 @@ OPTIONAL = (
 CONTRACT = {req.name: req for req in REQUIRED + OPTIONAL}
 
 
-@dataclass(frozen=True)
-class MappedVariable:
-    """The FMU variable behind a contract variable: ``ours = factor * theirs + offset``."""
-
-    ours: str
-    theirs: str
-    factor: float = 1.0
-    offset: float = 0.0
-
-    def to_theirs(self, value: float) -> float:
-        return (value - self.offset) / self.factor
-
-
 def _defined_unit(md, name: str) -> SiUnit | None:
     """The SI form the FMU's own UnitDefinitions give the unit ``name``, if any."""
     for unit in md.unitDefinitions:
@@ -79,7 +66,7 @@ def declared_unit(md, variable) -> tuple[str | None, SiUnit | None]:
 
 
 def resolve_plant_map(md, entries, path, warn=None) -> dict:
-    """Check a plant map against the FMU's model description: contract name -> MappedVariable.
+    """Check a plant map against the FMU's model description: contract name -> VariableMap.
 
     Every mistake is one :class:`FuzzyslipError` naming the map entry; ``warn`` receives a
     line for each variable without a unit anywhere (taken to be in the contract's unit).
@@ -101,8 +88,9 @@ def resolve_plant_map(md, entries, path, warn=None) -> dict:
         if variable.causality != requirement.causality:
             raise FuzzyslipError(f"{where}: '{entry.theirs}' is an {variable.causality} of {path.name}, but "
                                  f"'{entry.ours}' is an {requirement.causality} of the contract")
-        if variable.type != "Real":
-            raise FuzzyslipError(f"{where}: '{entry.theirs}' is {variable.type}, the contract needs Real")
+        if not is_float64(variable):
+            raise FuzzyslipError(f"{where}: '{entry.theirs}' is {variable.type}, the contract needs Real "
+                                 f"(FMI 2.0) or Float64 (FMI 3.0)")
         if entry.theirs in used:
             raise FuzzyslipError(f"{where}: {path.name} variable '{entry.theirs}' is already mapped to "
                                  f"'{used[entry.theirs]}'")
@@ -121,8 +109,8 @@ def resolve_plant_map(md, entries, path, warn=None) -> dict:
         elif not unit.same_dimension(contract):
             raise FuzzyslipError(f"{where}: unit '{unit_name}' of '{entry.theirs}' is not compatible with "
                                  f"'{requirement.unit}' of '{entry.ours}'")
-        mapped[entry.ours] = MappedVariable(entry.ours, entry.theirs, unit.factor / contract.factor,
-                                            (unit.offset - contract.offset) / contract.factor)
+        mapped[entry.ours] = VariableMap(entry.ours, entry.theirs, unit.factor / contract.factor,
+                                         (unit.offset - contract.offset) / contract.factor, requirement.unit)
         used[entry.theirs] = entry.ours
     return mapped
 
@@ -149,7 +137,7 @@ class ContractReport:
     lines: list
     violations: list
     missing_optional: list
-    mapped: dict = field(default_factory=dict)  # contract name -> MappedVariable
+    mapped: dict = field(default_factory=dict)  # contract name -> VariableMap
 
     @property
     def ok(self) -> bool:
@@ -171,8 +159,8 @@ def check_requirement(md, req: Requirement, mapped: dict | None = None):
         return "missing"
     if v.causality != req.causality:
         return f"is an {v.causality}, must be an {req.causality}"
-    if v.type != "Real":
-        return f"is {v.type}, must be Real"
+    if not is_float64(v):
+        return f"is {v.type}, must be Real (FMI 2.0) or Float64 (FMI 3.0)"
     if req.variability and v.variability != req.variability:
         return f"is {v.variability}, must be {req.variability}"
     if not unit_matches(md, v, req.unit):
@@ -187,12 +175,12 @@ def check_plant(path: Path | str, plant_map=(), warn=None) -> ContractReport:
     md = load_model_description(path)
     mapped = resolve_plant_map(md, plant_map, path, warn)
     lines, violations, missing_optional = [], [], []
-    version_ok = md.fmiVersion == "2.0"
+    version_ok = md.fmiVersion in FMI_VERSIONS
     cs_ok = md.coSimulation is not None
-    lines.append(f"  FMI version {md.fmiVersion}: {'ok' if version_ok else 'must be 2.0'}")
+    lines.append(f"  FMI version {md.fmiVersion}: {'ok' if version_ok else 'must be 2.0 or 3.0'}")
     lines.append(f"  co-simulation: {'ok' if cs_ok else 'missing (model exchange only)'}")
     if not version_ok:
-        violations.append(f"FMI version {md.fmiVersion}, must be 2.0")
+        violations.append(f"FMI version {md.fmiVersion}, must be 2.0 or 3.0")
     if not cs_ok:
         violations.append("no co-simulation interface")
     def shown(req):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import foxglove.layouts as fl
 
-from .errors import FuzzyslipError
+from .cosim.errors import FuzzyslipError
 from .native_build import TWIN_OF
 
 SIDES = ("left", "right")

@@ -20,8 +20,10 @@ import numpy as np  # noqa: E402
 from fuzzyslip_models.components import FuzzySettings  # noqa: E402
 from fuzzyslip_models.fuzzy import MembershipGrid  # noqa: E402
 
-from .errors import FuzzyslipError  # noqa: E402
-from .log_reader import incomplete_warning, indices_of, read_log  # noqa: E402
+from .cosim.errors import FuzzyslipError  # noqa: E402
+from .cosim.log_reader import incomplete_warning, read_log  # noqa: E402
+from .log_indices import indices_of  # noqa: E402
+from .scenario import paper_case_of_log  # noqa: E402
 from .metrics import ERROR_NAMES, PAPER_TABLES  # noqa: E402
 
 # The paper path's phases [s] (controllers.md section 1).
@@ -84,7 +86,7 @@ def load_run(path: Path, strict: bool = False) -> Run:
         scenario = tomllib.loads(meta.get("text", ""))
     except tomllib.TOMLDecodeError:  # logs of SSP runs carry the SSD (XML), not a scenario file
         scenario = {}
-    case = int(meta["paper_case"]) if meta.get("paper_case") else None
+    case = paper_case_of_log(meta)
     # The effective start values (file plus overrides); logs of 0.1 carry the file's only.
     start_values = json.loads(meta["start_values"]) if "start_values" in meta else {
         name: spec.get("start", {}) for name, spec in scenario.get("instances", {}).items()}

@@ -14,11 +14,12 @@ import numpy as np
 
 from fuzzyslip_models.components import PlantSettings
 
-from .errors import FuzzyslipError
+from .cosim.errors import FuzzyslipError
 from .inprocess import run_in_process
 from .metrics import ERROR_NAMES
-from .parallel import map_in_processes
-from .scenario import Event, load_scenario
+from .cosim.parallel import map_in_processes
+from .cosim.scenario import Event
+from .scenario import load_scenario
 
 # The plant-parameter box (issue: a user sweeping tyre and load parameters): name, low, high.
 # "mass_scale" scales every mass and the yaw inertia together (the spin inertia follows the

@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from .metrics import PAPER_TABLES
+from .scenario import paper_case, paper_case_of_log, plant_substituted, plant_swapped_in_log
 
 PAPER_SPAN = (0.0, 23.0)
 KEYS = ("scenario", "mode", "log", "samples", "start_time", "stop_time", "overrides", "plant", "rmse", "max",
@@ -36,9 +37,9 @@ def summary_of_run(scenario, mode: str, log, indices, fmus: dict | None = None) 
     plant = None
     if name is not None:
         model = (fmus or {}).get(name, {}).get("modelName") or scenario.instances[name].model
-        plant = {"instance": name, "model": model, "swapped": scenario.plant_substituted}
+        plant = {"instance": name, "model": model, "swapped": plant_substituted(scenario)}
     return summary(scenario.name, mode, log, indices, scenario.start_time, scenario.stop_time, scenario.overrides,
-                   plant, scenario.paper_case)
+                   plant, paper_case(scenario))
 
 
 def summary_of_log(path, indices: dict | None, metadata: dict) -> dict:
@@ -50,8 +51,8 @@ def summary_of_log(path, indices: dict | None, metadata: dict) -> dict:
     if "plant" in roles:
         name = roles["plant"]
         plant = {"instance": name, "model": fmus.get(name, {}).get("modelName"),
-                 "swapped": json.loads(meta.get("plant_swapped", "false"))}
-    case = int(meta["paper_case"]) if meta.get("paper_case") else None
+                 "swapped": plant_swapped_in_log(meta)}
+    case = paper_case_of_log(meta)
     return summary(meta["name"], mode_of(meta.get("file", "")), path, indices, float(meta["start_time"]),
                    float(meta["stop_time"]), json.loads(meta.get("overrides", "[]")), plant, case)
 

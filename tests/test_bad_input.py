@@ -97,10 +97,10 @@ FMU_CASES = {
         tmp, fmus, "broken.fmu", edit_xml=lambda x: x[: len(x) // 2]), "broken modelDescription.xml"),
     "fmi-1": (lambda tmp, fmus: plant_fmu_variant(
         tmp, fmus, "fmi1.fmu", edit_xml=lambda x: x.replace('fmiVersion="2.0"', 'fmiVersion="1.0"', 1)),
-        "FMI version 1.0; fuzzyslip runs FMI 2.0 co-simulation FMUs"),
+        "FMI version 1.0; fuzzyslip runs FMI 2.0 and 3.0 co-simulation FMUs"),
     "model-exchange-only": (lambda tmp, fmus: plant_fmu_variant(
         tmp, fmus, "me.fmu", edit_xml=lambda x: x.replace("<CoSimulation", "<ModelExchange", 1)),
-        "model exchange only; instance 'plant' needs a co-simulation FMU"),
+        "violates the plant contract: no co-simulation interface"),
     "other-platform": (lambda tmp, fmus: plant_fmu_variant(tmp, fmus, "win.fmu", drop="binaries/linux64"),
                        "no binary for this platform (linux64); the FMU has win64"),
     "zip-slip": (lambda tmp, fmus: plant_fmu_variant(tmp, fmus, "slip.fmu", extra={"../evil.txt": "x"}),

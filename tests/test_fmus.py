@@ -6,9 +6,10 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
+from fuzzyslip.scenario import with_plant
 from fuzzyslip.native_build import NATIVE_TWINS, TWIN_OF
 from fuzzyslip.build import MODEL_NAMES, build_fmus, source_digest
-from fuzzyslip.fmu import FmuInstance
+from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip_models.components import COMPONENTS
 
 from conftest import SCENARIOS, run_cli
@@ -178,12 +179,12 @@ def test_native_plant_reports_fmi2error_not_fatal(fmu_dir, tmp_path):
 
 
 def test_native_plant_matches_the_python_plant_on_the_paper_run(fmu_dir, tmp_path):
-    from fuzzyslip.execution import run_fmi
-    from fuzzyslip.log_reader import read_log
+    from fuzzyslip.fmi_run import run_fmi
+    from fuzzyslip.cosim.log_reader import read_log
 
     scenario = load_scenario(SCENARIOS / "paper_case1.toml")
     python = run_in_process(scenario)
-    native = read_log(run_fmi(scenario.with_plant("NativePlant"), tmp_path / "n.mcap", fmu_dir).log_path)
+    native = read_log(run_fmi(with_plant(scenario, "NativePlant"), tmp_path / "n.mcap", fmu_dir).log_path)
     for name in ("plant.x", "plant.y", "plant.phi", "plant.v_x", "plant.omega_wheel_left", "fuzzy.tau_left"):
         difference = float(np.max(np.abs(native.signals[name] - python.signals[name])))
         print(name, difference)

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from fuzzyslip.build import COMPONENTS
-from fuzzyslip.fmu import safe_extract
+from fuzzyslip.cosim.fmu import safe_extract
 from fuzzyslip.native_host import build_host
 
 from conftest import REPO, run_cli

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from fuzzyslip import load_scenario, run_in_process
+from fuzzyslip.scenario import with_plant
 from fuzzyslip.metrics import PAPER_TABLES, quality_indices
 
 from conftest import SCENARIOS, run_cli
@@ -54,7 +55,7 @@ def test_the_paper_row_is_printed_only_beside_a_comparable_run():
     assert f"{PAPER_TABLES[1]['rmse']['e_y']:.6g}" in format_table(indices, 1)
     changed = scenario.with_overrides(start_values=[("fuzzy", "gamma_v", 300.0)])
     assert paper_row_reason(summary_of_run(changed, "fmi", None, indices)) == "it overrides fuzzy.gamma_v"
-    swapped = scenario.with_plant("IdealPlant")
+    swapped = with_plant(scenario, "IdealPlant")
     assert paper_row_reason(summary_of_run(swapped, "fmi", None, indices)) == "its plant is swapped (IdealPlant)"
 
 

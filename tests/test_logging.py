@@ -15,10 +15,11 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from fuzzyslip.execution import run_fmi
-from fuzzyslip.log_reader import indices_from_log, read_log
-from fuzzyslip.mcap_log import POSE_PERIOD_S
-from fuzzyslip.signal_codec import Signal, SignalCodec, decode_fixed
+from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.cosim.log_reader import read_log
+from fuzzyslip.log_indices import indices_from_log
+from fuzzyslip.cosim.mcap_log import POSE_PERIOD_S
+from fuzzyslip.cosim.signal_codec import Signal, SignalCodec, decode_fixed
 
 from conftest import REPO, SCENARIOS, run_cli
 from test_orchestrator import short_scenario
@@ -82,7 +83,7 @@ def test_every_channel_is_protobuf_that_a_generic_decoder_reads_as_we_do(short_l
 
 
 def test_every_signal_carries_the_unit_and_description_of_its_fmu_variable(short_log, fmu_dir):
-    from fuzzyslip.fmu_info import load_model_description
+    from fuzzyslip.cosim.fmu_info import load_model_description
 
     data = read_log(short_log)
     md = load_model_description(fmu_dir / "RobotPlant.fmu")

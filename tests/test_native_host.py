@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from fuzzyslip.build import MODEL_NAMES
-from fuzzyslip.fmu import FmuInstance, safe_extract
+from fuzzyslip.cosim.fmu import FmuInstance, safe_extract
 from fuzzyslip.native_build import TWIN_OF
 from fuzzyslip.native_host import build_host, run_host
 

@@ -10,8 +10,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from fuzzyslip.execution import run_fmi
-from fuzzyslip.fmu import FmuInstance, safe_extract
+from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.cosim.fmu import FmuInstance, safe_extract
 from fuzzyslip.inprocess import run_in_process
 from fuzzyslip.native_build import NATIVE_TWINS, TWIN_OF, WIN64_COMPILER
 from fuzzyslip.scenario import load_scenario

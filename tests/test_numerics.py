@@ -78,7 +78,7 @@ def test_native_plant_equals_python_plant_under_error_control(fmu_dir, tmp_path,
     order (docs/model.md), so the outputs agree to the last bit; the bound leaves room for
     a compiler that contracts multiply-adds.
     """
-    from fuzzyslip.fmu import FmuInstance
+    from fuzzyslip.cosim.fmu import FmuInstance
     from fuzzyslip_models.components import RobotPlant
 
     counter = TrialCounter(monkeypatch)

@@ -7,8 +7,8 @@ import pytest
 from mcap.reader import make_reader
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
-from fuzzyslip.execution import run_fmi
-from fuzzyslip.log_reader import read_log
+from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.cosim.log_reader import read_log
 
 from conftest import SCENARIOS, run_cli
 

@@ -14,7 +14,8 @@ import sys
 
 import pytest
 
-from fuzzyslip.log_reader import indices_from_log, read_log_metadata
+from fuzzyslip.cosim.log_reader import read_log_metadata
+from fuzzyslip.log_indices import indices_from_log
 
 from conftest import REPO, run_cli
 
@@ -68,8 +69,8 @@ def test_route_2_the_foreign_plant_tracks_as_the_si_one(workspace):
         for kind in ("rmse", "max"):
             for name, value in si[kind].items():
                 assert foreign[kind][name] == pytest.approx(value, rel=1e-9), (log, kind, name)
-    recorded = read_log_metadata(workspace / "out" / "foreign_case1.mcap")["fuzzyslip.plant_map"]
-    assert json.loads(recorded["x"]) == {"variable": "PosX", "factor": 0.001, "offset": 0.0}
+    recorded = read_log_metadata(workspace / "out" / "foreign_case1.mcap")["fuzzyslip.variable_map"]
+    assert json.loads(recorded["plant"])["x"] == {"variable": "PosX", "factor": 0.001, "offset": 0.0, "unit": "m"}
 
 
 def test_route_3_compare_plants_writes_the_table_and_the_figure(workspace):

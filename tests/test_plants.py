@@ -4,10 +4,11 @@ import json
 import pytest
 
 from fuzzyslip import FuzzyslipError, load_scenario
+from fuzzyslip.scenario import plant_substituted, with_plant
 from fuzzyslip.build import FmuBuilder, rewrite_model_description
 from fuzzyslip.contract import check_plant
-from fuzzyslip.execution import run_fmi
-from fuzzyslip.log_reader import read_log_metadata
+from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.cosim.log_reader import read_log_metadata
 
 from conftest import SCENARIOS, run_cli
 
@@ -71,7 +72,7 @@ def test_contract_violations_are_reported(tmp_path):
 
 def test_orchestrator_refuses_a_plant_that_violates_the_contract(tmp_path, fmu_dir):
     no_phi = build_foreign(tmp_path, "NoPhi2", outputs=("x", "y", "v_meas", "omega_meas"))
-    scenario = load_scenario(SCENARIOS / "paper_case1.toml").with_plant(str(no_phi)).with_overrides(stop_time=0.1)
+    scenario = with_plant(load_scenario(SCENARIOS / "paper_case1.toml"), str(no_phi)).with_overrides(stop_time=0.1)
     with pytest.raises(FuzzyslipError, match="violates the plant contract: 'phi' missing"):
         run_fmi(scenario, tmp_path / "x.mcap", fmu_dir)
 
@@ -99,13 +100,13 @@ def test_scenario_key_selects_the_plant(tmp_path, fmu_dir):
     path = tmp_path / "ideal.toml"
     path.write_text(text)
     scenario = load_scenario(path).with_overrides(stop_time=1.0)
-    assert scenario.instances["plant"].model == "IdealPlant" and scenario.plant_substituted
+    assert scenario.instances["plant"].model == "IdealPlant" and plant_substituted(scenario)
     result = run_fmi(scenario, tmp_path / "ideal.mcap", fmu_dir)
     assert result.indices["samples"] == 1000
 
 
 @pytest.mark.parametrize("model", ["ReducedPlant", "IdealPlant", "NativePlant"])
 def test_substitute_plants_run_the_paper_case(fmu_dir, tmp_path, model):
-    scenario = load_scenario(SCENARIOS / "paper_case1.toml").with_plant(model).with_overrides(stop_time=8.0)
+    scenario = with_plant(load_scenario(SCENARIOS / "paper_case1.toml"), model).with_overrides(stop_time=8.0)
     result = run_fmi(scenario, tmp_path / f"{model}.mcap", fmu_dir)
     assert result.indices["max"]["e_x"] < 0.05 and result.indices["max"]["e_phi"] < 0.1

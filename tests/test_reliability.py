@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from fuzzyslip.log_reader import read_log
+from fuzzyslip.cosim.log_reader import read_log
 
 from conftest import REPO, SCENARIOS
 from faulty import build_faulty, faulty_scenario

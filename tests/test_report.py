@@ -2,7 +2,7 @@
 import pytest
 
 from fuzzyslip import load_scenario
-from fuzzyslip.execution import run_fmi
+from fuzzyslip.fmi_run import run_fmi
 from fuzzyslip.report import claim_checks, load_run
 
 from conftest import SCENARIOS, run_cli

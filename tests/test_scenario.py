@@ -29,6 +29,11 @@ def write(tmp_path, text, name="s.toml"):
     ("stop_time = 23.0", 'stop_time = "23"', "stop_time must be of type float"),
     ('model = "RobotPlant"', 'model = "RobotPlant"\nfmu = "x.fmu"', "exactly one of 'model'"),
     ('"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"', "driven twice"),
+    ('model = "RobotPlant"', 'model = "RobotPlnt"', "did you mean 'RobotPlant'"),
+    ('model = "KinematicController"', 'model = "KinematicController"\nstep = 0.0025',
+     "[instances.kinematic].step = 0.0025 s is not a whole multiple of [run].step = 0.001 s"),
+    ('model = "KinematicController"', 'model = "KinematicController"\nstep = 0.007',
+     "[instances.kinematic].step = 0.007 s does not divide the run"),
 ])
 def test_bad_scenarios(tmp_path, old, new, fragment):
     assert old in BASE
@@ -42,7 +47,6 @@ def test_bad_scenarios(tmp_path, old, new, fragment):
 @pytest.mark.parametrize("old, new, fragment", [
     ('"plant.x -> kinematic.x"', '"plant.xx -> kinematic.x"', "has no variable 'xx' (did you mean 'x'?)"),
     ('"plant.x -> kinematic.x"', '"kinematic.v_cmd -> plant.x"', "a connection must go from an output to an input"),
-    ('model = "RobotPlant"', 'model = "RobotPlnt"', "did you mean 'RobotPlant'"),
     ('start = { shape = "paper" }', 'start = { shap = "paper" }', "has no variable 'shap' (did you mean 'shape'?)"),
     ('start = { shape = "paper" }', 'start = { shape = 3 }', "shape is String, got 3"),
     ('start = { shape = "paper" }', 'start = { x_d = 3.0 }', "only parameters and inputs take start values"),

@@ -7,19 +7,26 @@ from fmpy.ssp.ssd import read_ssd, read_ssv, validate_tree
 from lxml import etree
 
 from fuzzyslip import load_scenario
-from fuzzyslip.execution import run_fmi
-from fuzzyslip.log_reader import read_log
-from fuzzyslip.ssp import SSV_PATH, export_ssp, scenario_from_ssp
+from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.cosim.log_reader import read_log
+from fuzzyslip.cosim.ssp import SSV_PATH, export_ssp, scenario_from_ssp
+from fuzzyslip.fmi_run import fmu_paths
+from fuzzyslip.scenario import CATALOGUE
 
 from conftest import SCENARIOS, run_cli
 
+
+
+def export(scenario, tmp_path, fmu_dir):
+    """``scenario`` as tmp_path/p.ssp, with our models built into ``fmu_dir``."""
+    return export_ssp(scenario, tmp_path / "p.ssp", fmu_paths(scenario, fmu_dir))
 
 def short(case=1, stop=1.0):
     return load_scenario(SCENARIOS / f"paper_case{case}.toml").with_overrides(stop_time=stop)
 
 
 def test_export_is_a_valid_ssp(tmp_path, fmu_dir):
-    archive = export_ssp(short(), tmp_path / "p.ssp", fmu_dir)
+    archive = export(short(), tmp_path, fmu_dir)
     with zipfile.ZipFile(archive) as z:
         names = set(z.namelist())
         root = etree.fromstring(z.read("SystemStructure.ssd"))
@@ -36,7 +43,7 @@ def test_export_is_a_valid_ssp(tmp_path, fmu_dir):
 
 def test_our_master_runs_the_exported_ssp_like_the_scenario(tmp_path, fmu_dir):
     scenario = short(1, stop=2.0).with_overrides()
-    archive = export_ssp(load_scenario(SCENARIOS / "paper_case1.toml"), tmp_path / "p.ssp", fmu_dir)
+    archive = export(load_scenario(SCENARIOS / "paper_case1.toml"), tmp_path, fmu_dir)
     proc = run_cli("run", archive, "--stop-time", "2", "--log", tmp_path / "ssp.mcap", "--fmu-dir", fmu_dir, "--json")
     assert proc.returncode == 0, proc.stderr
     direct = run_fmi(scenario, tmp_path / "toml.mcap", fmu_dir)
@@ -46,12 +53,12 @@ def test_our_master_runs_the_exported_ssp_like_the_scenario(tmp_path, fmu_dir):
 
 
 def test_fmpy_simulate_ssp_agrees_with_our_jacobi_master(tmp_path, fmu_dir):
-    archive = export_ssp(short(1, stop=1.0), tmp_path / "p.ssp", fmu_dir)
+    archive = export(short(1, stop=1.0), tmp_path, fmu_dir)
     parameters = read_ssv(str(archive), resource=SSV_PATH)
     # fmpy's simulate_ssp cannot set String parameters (ours are at their defaults here)
     parameters.parameters = [p for p in parameters.parameters if p.type != "String"]
     theirs = simulate_ssp(str(archive), stop_time=1.0, step_size=0.001, parameter_set=parameters)
-    scenario = scenario_from_ssp(archive, tmp_path / "x", stop_time=1.0)
+    scenario = scenario_from_ssp(archive, tmp_path / "x", stop_time=1.0, catalogue=CATALOGUE)
     import dataclasses
     scenario = dataclasses.replace(scenario, algorithm="jacobi")
     ours = read_log(run_fmi(scenario, tmp_path / "jacobi.mcap", fmu_dir).log_path)
@@ -63,7 +70,7 @@ def test_fmpy_simulate_ssp_agrees_with_our_jacobi_master(tmp_path, fmu_dir):
 
 
 def test_linear_transformation_is_honoured(tmp_path, fmu_dir):
-    archive = export_ssp(short(2, stop=0.5), tmp_path / "p.ssp", fmu_dir)
+    archive = export(short(2, stop=0.5), tmp_path, fmu_dir)
     with zipfile.ZipFile(archive) as z:
         members = {n: z.read(n) for n in z.namelist()}
     text = members["SystemStructure.ssd"].decode()
@@ -75,7 +82,7 @@ def test_linear_transformation_is_honoured(tmp_path, fmu_dir):
     with zipfile.ZipFile(edited, "w") as z:
         for name, data in members.items():
             z.writestr(name, data)
-    scenario = scenario_from_ssp(edited, tmp_path / "x")
+    scenario = scenario_from_ssp(edited, tmp_path / "x", catalogue=CATALOGUE)
     result = read_log(run_fmi(scenario, tmp_path / "t.mcap", fmu_dir).log_path)
     # the plant's left torque is the constant 1.5 N m whatever the controller says
     f = result.signals
@@ -84,7 +91,7 @@ def test_linear_transformation_is_honoured(tmp_path, fmu_dir):
 
 
 def test_ssp_with_a_dangling_connection_is_refused(tmp_path, fmu_dir):
-    archive = export_ssp(short(1, stop=0.5), tmp_path / "p.ssp", fmu_dir)
+    archive = export(short(1, stop=0.5), tmp_path, fmu_dir)
     with zipfile.ZipFile(archive) as z:
         members = {n: z.read(n) for n in z.namelist()}
     members["SystemStructure.ssd"] = members["SystemStructure.ssd"].replace(

@@ -1,9 +1,12 @@
-"""One FMU 2.0 co-simulation instance: thin fmpy calls, every status checked.
+"""One FMI 2.0 or 3.0 co-simulation instance: thin fmpy calls, every status checked.
 
 fmpy raises on any status worse than warning; this layer turns that into a one-line
 :class:`FuzzyslipError` naming the instance, the FMI function, the simulation time and the
 FMU's own last log message. Value references are looked up by name from fmpy's model
-description, once.
+description, once. The two versions differ here only where the standard does: FMI 3.0 has
+no ``setupExperiment`` (start and stop time go to ``enterInitializationMode``), typed
+accessors (``getFloat64``...), a ``doStep`` that may ask to end the simulation, and one log
+callback per instance.
 """
 from __future__ import annotations
 
@@ -18,11 +21,14 @@ import fmpy
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave
 
 from .errors import FuzzyslipError, close_match_hint
-from .fmu_info import load_model_description
+from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature
 
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
+# FMI 3.0 accessor suffix of each variable type (FMI 2.0 has Real, Integer, Boolean, String)
+_FMI3_INTEGERS = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
 # pythonfmu reports a Python exception as "Fatal py exception encountered: [where] ...\nValueError('...')"
 _PYTHONFMU_EXCEPTION = re.compile(r"Fatal py exception encountered: \[(\w+)\][^\n]*\n(\w+)\((['\"])(.*)\3\)\s*$", re.S)
 _PYTHONFMU_BARE = re.compile(r"Fatal py exception encountered: \[(\w+)\][^\n]*\s(['\"])(.*)\2\s*$", re.S)
@@ -100,28 +106,34 @@ class FmuInstance:
     def __init__(self, name: str, path: Path, extract_root: Path):
         self.name, self.path = name, Path(path)
         md = load_model_description(self.path)
-        if md.fmiVersion != "2.0":
-            raise FuzzyslipError(f"{self.path}: FMI version {md.fmiVersion}; instance '{name}' needs an FMI 2.0 FMU")
-        if md.coSimulation is None:
-            raise FuzzyslipError(f"{self.path}: model exchange only; instance '{name}' needs a co-simulation FMU")
+        if md.fmiVersion not in FMI_VERSIONS:
+            raise FuzzyslipError(f"{self.path}: FMI version {md.fmiVersion}; instance '{name}' needs an FMI "
+                                 f"{' or '.join(FMI_VERSIONS)} FMU")
+        problem = unsupported_feature(md)
+        if problem:
+            raise FuzzyslipError(f"{self.path}: {problem}; instance '{name}' cannot run it")
         self.model_description = md
+        self.fmi3 = md.fmiVersion == "3.0"
         identifier = md.coSimulation.modelIdentifier
-        binary = PurePosixPath("binaries", fmpy.platform, identifier + fmpy.sharedLibraryExtension)
+        platform = fmpy.platform_tuple if self.fmi3 else fmpy.platform
+        binary = PurePosixPath("binaries", platform, identifier + fmpy.sharedLibraryExtension)
         with zipfile.ZipFile(self.path) as archive:
             if str(binary) not in archive.namelist():
                 platforms = sorted({PurePosixPath(n).parts[1] for n in archive.namelist()
                                     if n.startswith("binaries/") and len(PurePosixPath(n).parts) > 2})
-                raise FuzzyslipError(f"{self.path}: no binary for this platform ({fmpy.platform}); the FMU has "
+                raise FuzzyslipError(f"{self.path}: no binary for this platform ({platform}); the FMU has "
                                      f"{', '.join(platforms) or 'no binaries'}")
         self.unzip_dir = safe_extract(self.path, Path(extract_root) / name)
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages = collections.deque(maxlen=16)
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier,
-                               instanceName=name)
+        slave = FMU3Slave if self.fmi3 else FMU2Slave
+        token = md.instantiationToken if self.fmi3 else md.guid
+        self.slave = slave(guid=token, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier,
+                           instanceName=name)
         self.instantiated = False
         self.initialized = False
         self.fatal = False
-
+        self._experiment = (0.0, None)
 
     def last_message(self) -> str:
         """The most severe recent log message of the FMU, or ``""``."""
@@ -141,7 +153,15 @@ class FmuInstance:
                 # FMI 2.0 (2.1.3): after fmi2Fatal no function of the FMU may be called,
                 # fmi2FreeInstance included (pythonfmu would free its objects twice).
                 self.fatal = True
-            raise self.failure(f"fmi2{function[0].upper()}{function[1:]}", label, time) from None
+            raise self.failure(self.function_name(function), label, time) from None
+
+    def function_name(self, method: str) -> str:
+        """The FMI function behind fmpy's method ``method`` (``doStep`` -> ``fmi3DoStep``)."""
+        return f"fmi{3 if self.fmi3 else 2}{method[0].upper()}{method[1:]}"
+
+    def raw_function(self, fmi2: str, fmi3: str):
+        """The FMU's C function (fmpy has set its argument types) for the fast paths."""
+        return self.slave._functions[fmi3 if self.fmi3 else fmi2]
 
     def failure(self, function: str, label: str, time: float | None) -> FuzzyslipError:
         when = f" at t = {time:g}" if time is not None else ""
@@ -150,13 +170,58 @@ class FmuInstance:
                               + (f": {detail}" if detail else ""))
 
     def instantiate(self) -> None:
-        _MESSAGES[self.name] = self.messages
         try:
-            self.slave.instantiate(callbacks=_callbacks(), loggingOn=True)
-        except Exception as exc:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
+            if self.fmi3:
+                self.slave.instantiate(loggingOn=True, logMessage=self._log_message)
+            else:
+                _MESSAGES[self.name] = self.messages
+                self.slave.instantiate(callbacks=_callbacks(), loggingOn=True)
+        except Exception as exc:  # fmpy raises a bare Exception when instantiation returns NULL
             detail = self.last_message() or str(exc)
-            raise FuzzyslipError(f"instance '{self.name}' ({self.path.name}): fmi2Instantiate failed: {detail}") from None
+            function = "fmi3InstantiateCoSimulation" if self.fmi3 else "fmi2Instantiate"
+            raise FuzzyslipError(f"instance '{self.name}' ({self.path.name}): {function} failed: {detail}") from None
         self.instantiated = True
+
+    def _log_message(self, environment, status, category, message) -> None:
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        self.messages.append((int(status), readable_log_message(text)))
+
+    def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
+        """FMI 2.0 ``setupExperiment``; FMI 3.0 keeps the times for ``enterInitializationMode``."""
+        if self.fmi3:
+            self._experiment = (start_time, stop_time)
+        else:
+            self.call("setupExperiment", None, start_time, stop_time, time=start_time)
+
+    def enter_initialization(self) -> None:
+        start, stop = self._experiment
+        if self.fmi3:
+            self.call("enterInitializationMode", None, start, stop, time=start)
+        else:
+            self.call("enterInitializationMode", time=start)
+        self.initialized = True
+
+    def do_step(self, t: float, h: float) -> None:
+        """One communication step; an FMI 3.0 FMU that asks to end the simulation stops the run."""
+        if not self.fmi3:
+            self.call("doStep", t, h, time=t)
+            return
+        _, terminate, early, last = self.call("doStep", t, h, time=t)
+        if terminate:
+            detail = self.last_message()
+            raise FuzzyslipError(f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to terminate the "
+                                 f"simulation at t = {last:g}" + (f": {detail}" if detail else ""))
+
+    # -- state --------------------------------------------------------------------------
+    def get_state(self):
+        """A copy of the FMU's state (``fmi2GetFMUstate`` / ``fmi3GetFMUState``)."""
+        return self.call("getFMUState" if self.fmi3 else "getFMUstate")
+
+    def set_state(self, state) -> None:
+        self.call("setFMUState" if self.fmi3 else "setFMUstate", state)
+
+    def free_state(self, state) -> None:
+        self.call("freeFMUState" if self.fmi3 else "freeFMUstate", state)
 
     # -- variables ----------------------------------------------------------------------
     def variable(self, name: str, where: str = ""):
@@ -170,7 +235,12 @@ class FmuInstance:
     def set_value(self, name: str, value, time: float | None = None) -> None:
         v = self.variable(name)
         vr = [v.valueReference]
-        if v.type == "Real":
+        if self.fmi3:
+            kind = "Int64" if v.type == "Enumeration" else v.type
+            convert = float if kind.startswith("Float") else int if kind in _FMI3_INTEGERS else \
+                bool if kind == "Boolean" else str
+            self.call(f"set{kind}", vr, [convert(value)], time=time)
+        elif v.type == "Real":
             self.call("setReal", vr, [float(value)], time=time)
         elif v.type in ("Integer", "Enumeration"):
             self.call("setInteger", vr, [int(value)], time=time)
@@ -182,6 +252,10 @@ class FmuInstance:
     def get_value(self, name: str, time: float | None = None):
         v = self.variable(name)
         vr = [v.valueReference]
+        if self.fmi3:
+            kind = "Int64" if v.type == "Enumeration" else v.type
+            value = self.call(f"get{kind}", vr, time=time)[0]  # fmpy decodes strings itself here
+            return bool(value) if kind == "Boolean" else value
         if v.type == "Real":
             return self.call("getReal", vr, time=time)[0]
         if v.type in ("Integer", "Enumeration"):

@@ -3,8 +3,8 @@
 One channel per instance (``/<instance>``, protobuf messages ``fuzzyslip.<instance>``
 from :mod:`fuzzyslip.signal_codec`: the simulated time ``t`` and every logged Real
 output, units and descriptions in the channel metadata), plus ``/<instance>/pose`` as
-``foxglove.PoseInFrame`` for the plant and the trajectory so Foxglove's 3D panel shows the
-robot and its reference. The Foxglove SDK writes the file (zstd chunks) and serves the
+``foxglove.PoseInFrame`` for the instances whose planar pose the caller names (the robot and
+its reference, for our scenarios) so Foxglove's 3D panel shows them. The Foxglove SDK writes the file (zstd chunks) and serves the
 live view; ``flush()`` closes the chunk in progress so the file on disk holds every
 message up to that point. Metadata records the scenario, the FMUs, package versions, the
 command line, the time base and, at the end, how the run finished.
@@ -34,8 +34,7 @@ from .signal_codec import SignalCodec, varint
 
 PROFILE = "fuzzyslip"
 CHUNK_SIZE = 512 * 1024
-POSE_SOURCES = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
-PLANT_MAP_RECORD = "fuzzyslip.plant_map"
+VARIABLE_MAP_RECORD = "fuzzyslip.variable_map"
 LOG_RECORD = "fuzzyslip.log"
 TIME_BASES = ("wall", "sim")
 LIVE_PORT = 8765  # the Foxglove WebSocket default
@@ -89,21 +88,24 @@ class LogLayout:
     ----------
     channels : dict
         Instance name -> list of :class:`~fuzzyslip.signal_codec.Signal`, in buffer order.
-    roles : dict
-        Role ("plant", "trajectory") -> instance name, for the pose channels.
-    log_interval : float
-        Simulated time between two logged steps [s]; a pose is logged every
-        ``pose_every`` of them (every POSE_PERIOD_S, or every step if they are further apart).
+    poses : dict
+        Instance name -> the names of its x [m], y [m] and heading [rad] outputs, for a pose
+        channel (an instance that does not log all three gets none).
+    log_intervals : dict
+        Instance name -> simulated time between two of its logged steps [s]; its pose is
+        logged every ``pose_every[name]`` of them (every POSE_PERIOD_S, or every logged step
+        if they are further apart).
     """
 
-    def __init__(self, channels: dict, roles: dict, log_interval: float):
+    def __init__(self, channels: dict, poses: dict, log_intervals: dict):
         self.codecs = {name: SignalCodec(name, signals) for name, signals in channels.items()}
-        self.pose_every = max(1, int(round(POSE_PERIOD_S / log_interval)))
+        self.pose_every = {name: max(1, int(round(POSE_PERIOD_S / interval)))
+                           for name, interval in log_intervals.items()}
         self.poses = {}
-        for role, inst in roles.items():
+        for inst, variables in poses.items():
             names = [s.name for s in channels.get(inst, ())]
-            if role in POSE_SOURCES and all(v in names for v in POSE_SOURCES[role]):
-                self.poses[inst] = [names.index(v) for v in POSE_SOURCES[role]]
+            if all(v in names for v in variables):
+                self.poses[inst] = [names.index(v) for v in variables]
 
 
 class FoxgloveChannels:
@@ -129,7 +131,7 @@ class FoxgloveChannels:
                                         schema=pose_schema, metadata={"fuzzyslip.source": json.dumps(
                                             [f"{name}.{v}" for v in _pose_variables(layout, name)])})
                 self.log[name] = self._with_pose(codec.encode, channel.base.log, pose.base.log, layout.poses[name],
-                                                 layout.pose_every)
+                                                 layout.pose_every[name])
             else:
                 self.log[name] = self._signals_only(codec.encode, channel.base.log)
 
@@ -191,8 +193,8 @@ class McapLogger:
         How simulated time maps to the messages' log times.
     """
 
-    def __init__(self, path: Path, layout: LogLayout, roles: dict, scenario, fmus: dict, time_base: TimeBase,
-                 argv=None, notes=(), plant_map=None):
+    def __init__(self, path: Path, layout: LogLayout, scenario, fmus: dict, time_base: TimeBase,
+                 argv=None, notes=(), variable_maps=None):
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -215,20 +217,23 @@ class McapLogger:
             "name": scenario.name, "file": str(scenario.source), "description": scenario.description,
             "algorithm": scenario.algorithm, "start_time": repr(scenario.start_time),
             "stop_time": repr(scenario.stop_time), "step": repr(scenario.step),
-            "order": json.dumps(list(scenario.order)), "roles": json.dumps(roles),
-            "paper_case": "" if scenario.paper_case is None else str(scenario.paper_case),
+            "order": json.dumps(list(scenario.order)), "roles": json.dumps(scenario.roles()),
+            "report": json.dumps(scenario.report),
+            "steps": json.dumps({name: scenario.instance_step(name) for name in scenario.order}),
             "text": _scenario_text(scenario),
             "start_values": json.dumps({name: dict(spec.start) for name, spec in scenario.instances.items()}),
             "overrides": json.dumps([list(o) for o in scenario.overrides]),
-            "plant_swapped": json.dumps(scenario.plant_substituted)})
+            "substituted": json.dumps(list(scenario.substituted))})
         write(LOG_RECORD, time_base.record())
         write("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
         if notes:
             write("fuzzyslip.substitution", {str(i): note for i, note in enumerate(notes)})
-        if plant_map:
-            # the plant's own names and units are logged; readers derive the contract's (read_log)
-            write(PLANT_MAP_RECORD, {m.ours: json.dumps({"variable": m.theirs, "factor": m.factor,
-                                                          "offset": m.offset}) for m in plant_map.values()})
+        if variable_maps:
+            # the FMU's own names and units are logged; readers derive the scenario's (read_log)
+            write(VARIABLE_MAP_RECORD, {inst: json.dumps({m.ours: {"variable": m.theirs, "factor": m.factor,
+                                                                   "offset": m.offset, "unit": m.unit}
+                                                          for m in maps.values()})
+                                        for inst, maps in variable_maps.items() if maps})
         write("fuzzyslip.versions", package_versions())
         write("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None else sys.argv))})
         self.closed = False

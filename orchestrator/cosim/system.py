@@ -7,16 +7,30 @@ here steps or writes FMU values.
 from __future__ import annotations
 
 import dataclasses
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .build import DEFAULT_FMU_DIR, MODEL_NAMES, build_fmus
-from .contract import require_plant
-from .errors import FuzzyslipError, close_match_hint
+from .errors import FuzzyslipError
 from .fmu import FmuInstance
-from .fmu_info import variable_unit
+from .fmu_info import value_kind, variable_unit
 from .scenario import Scenario, check_event_target, check_start_value
+
+
+@dataclass(frozen=True)
+class VariableMap:
+    """The FMU variable behind a name the scenario uses: ``ours = factor * theirs + offset``.
+
+    ``unit`` is the unit of ``ours`` (the FMU's own variable has its own unit).
+    """
+
+    ours: str
+    theirs: str
+    factor: float = 1.0
+    offset: float = 0.0
+    unit: str = ""
+
+    def to_theirs(self, value: float) -> float:
+        return (value - self.offset) / self.factor
 
 
 @dataclass
@@ -40,58 +54,60 @@ class System:
     start_values: dict                  # name -> list of (variable name, value)
     fmu_paths: dict = field(default_factory=dict)
     events: tuple = ()
-    notes: list = field(default_factory=list)  # what a plant substitution left out
-    plant_map: dict = field(default_factory=dict)  # contract name -> contract.MappedVariable
+    notes: list = field(default_factory=list)  # what a model substitution left out
+    variable_maps: dict = field(default_factory=dict)  # instance -> {scenario name: VariableMap}
 
     def close(self) -> None:
         for instance in self.instances.values():
             instance.close()
 
 
-def resolve_fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> dict:
-    """Instance name -> FMU file; our models are built into ``fmu_dir`` if missing or stale."""
-    paths, needed = {}, []
+def resolve_fmu_paths(scenario: Scenario, resolve_models=None) -> dict:
+    """Instance name -> FMU file. Instances naming a ``model`` get the files
+    ``resolve_models(model names)`` returns (model name -> path): the application's builder."""
+    paths, needed = {}, set()
     for name, spec in scenario.instances.items():
         if spec.model is not None:
-            if spec.model not in MODEL_NAMES:
-                raise FuzzyslipError(f"{scenario.source}: [instances.{name}].model = {spec.model!r} is not one of "
-                                     f"{', '.join(MODEL_NAMES)}{close_match_hint(spec.model, MODEL_NAMES)}")
-            needed.append(spec.model)
+            needed.add(spec.model)
+        elif not spec.fmu.exists():
+            raise FuzzyslipError(f"{scenario.source}: [instances.{name}].fmu: file not found: {spec.fmu}")
         else:
-            if not spec.fmu.exists():
-                raise FuzzyslipError(f"{scenario.source}: [instances.{name}].fmu: file not found: {spec.fmu}")
             paths[name] = spec.fmu
     if needed:
-        built = build_fmus(fmu_dir, sorted(set(needed)), report=report)
+        if resolve_models is None:
+            raise FuzzyslipError(f"{scenario.source}: names models ({', '.join(sorted(needed))}) but no builder "
+                                 f"for them was given")
+        built = resolve_models(sorted(needed))
         for name, spec in scenario.instances.items():
             if spec.model is not None:
                 paths[name] = built[spec.model]
     return paths
 
 
-def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> System:
-    """Load and check everything the scenario names; on error every loaded instance is released."""
-    paths = resolve_fmu_paths(scenario, fmu_dir, report)
+def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_maps=None) -> System:
+    """Load and check everything the scenario names, with the FMU files ``paths``
+    (:func:`resolve_fmu_paths`) and, per instance, the :class:`VariableMap` of the names the
+    scenario uses for its variables; on error every loaded instance is released."""
+    variable_maps = variable_maps or {}
     instances = {}
     notes = []
     try:
         for name in scenario.order:
             instances[name] = FmuInstance(name, paths[name], extract_root)
-        plant = scenario.role("plant")
-        mapped = {}
-        if plant is not None:
-            mapped = require_plant(paths[plant], plant, scenario.instances[plant].plant_map,
-                                   warn=lambda line: print(line, file=sys.stderr)).mapped
-        # After a plant substitution, what the new plant does not offer is left out, not an error.
-        lenient = plant if scenario.plant_substituted else None
+
+        def mapping(inst: str, var: str):
+            return variable_maps.get(inst, {}).get(var)
 
         def fmu_name(inst: str, var: str) -> str:
-            """The FMU's own name of ``inst.var`` (a mapped plant calls it differently)."""
-            return mapped[var].theirs if inst == plant and var in mapped else var
+            """The FMU's own name of ``inst.var`` (a mapped instance calls it differently)."""
+            m = mapping(inst, var)
+            return m.theirs if m is not None else var
 
         def offered(inst: str, var: str, what: str) -> bool:
-            if inst == lenient and fmu_name(inst, var) not in instances[inst].variables:
-                notes.append(f"{what}: '{inst}.{var}' left out, the substituted plant "
+            # after a model substitution, what the new FMU does not offer is left out, not an error
+            if inst in scenario.substituted and fmu_name(inst, var) not in instances[inst].variables:
+                role = scenario.instances[inst].role
+                notes.append(f"{what}: '{inst}.{var}' left out, the substituted {role or 'instance'} "
                              f"({paths[inst].name}) does not offer it")
                 return False
             return True
@@ -107,8 +123,8 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
                     continue
                 variable = instances[name].variable(fmu_name(name, var), where)
                 value = check_start_value(var, variable.type, variable.causality, value, where)
-                if name == plant and var in mapped:
-                    value = mapped[var].to_theirs(value)
+                if mapping(name, var) is not None:
+                    value = mapping(name, var).to_theirs(value)
                 checked.append((variable.name, value))
             start_values[name] = checked
         links = []
@@ -123,15 +139,19 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
                 if v.causality != wanted:
                     raise FuzzyslipError(f"{where}: '{inst}.{v.name}' is an {v.causality}, a connection must go "
                                          f"from an output to an input")
-            if src.type != dst.type:
+            for v in (src, dst):
+                if v.type in ("Binary", "Clock"):
+                    raise FuzzyslipError(f"{where}: '{v.name}' is {v.type}; connections of {v.type} variables "
+                                         f"are not supported")
+            if value_kind(src) != value_kind(dst):
                 raise FuzzyslipError(f"{where}: types differ ({src.type} -> {dst.type})")
             factor, offset = c.factor, c.offset
             through_map = False
-            if c.source == plant and c.source_variable in mapped:  # ours = f theirs + o, then the link
-                m = mapped[c.source_variable]
+            m = mapping(c.source, c.source_variable)
+            if m is not None:  # ours = f theirs + o, then the link
                 factor, offset, through_map = factor * m.factor, factor * m.offset + offset, True
-            if c.target == plant and c.target_variable in mapped:  # theirs = (ours - o) / f
-                m = mapped[c.target_variable]
+            m = mapping(c.target, c.target_variable)
+            if m is not None:  # theirs = (ours - o) / f
                 factor, offset, through_map = factor / m.factor, (offset - m.offset) / m.factor, True
             src_unit, dst_unit = variable_unit(src) or "", variable_unit(dst) or ""
             if src_unit != dst_unit and not (c.transformed or through_map):
@@ -142,15 +162,15 @@ def build_system(scenario: Scenario, extract_root: Path, fmu_dir: Path = DEFAULT
         for event in scenario.events:
             if not offered(event.instance, event.variable, f"event at t = {event.time}"):
                 continue
-            if event.instance == plant and event.variable in mapped:
-                m = mapped[event.variable]
+            m = mapping(event.instance, event.variable)
+            if m is not None:
                 value = event.value / m.factor if event.action == "bias" else m.to_theirs(event.value)
                 event = dataclasses.replace(event, variable=m.theirs, value=value)
             events.append(event)
             where = f"{scenario.source}: event at t = {event.time}"
             v = instances[event.instance].variable(event.variable, where)
             check_event_target(event, v.type, v.causality, v.variability == "tunable", scenario.source)
-        return System(scenario, instances, links, start_values, paths, tuple(events), notes, mapped)
+        return System(scenario, instances, links, start_values, paths, tuple(events), notes, variable_maps)
     except BaseException:
         for instance in instances.values():
             instance.close()

@@ -9,6 +9,38 @@ from fmpy import read_model_description
 
 from .errors import FuzzyslipError
 
+FMI_VERSIONS = ("2.0", "3.0")
+# FMI 2.0 and 3.0 names of the same kind of value: connections between them are allowed
+_SAME_KIND = {"Real": "Float64", "Integer": "Int32"}
+
+
+def value_kind(variable) -> str:
+    """The variable's type with FMI 2.0 names in FMI 3.0 terms (``Real`` -> ``Float64``)."""
+    return _SAME_KIND.get(variable.type, variable.type)
+
+
+def is_float64(variable) -> bool:
+    """A 64-bit floating-point variable (FMI 2.0 Real, FMI 3.0 Float64): the fast path's kind."""
+    return value_kind(variable) == "Float64"
+
+
+def is_real(variable) -> bool:
+    """A floating-point variable of either version and either precision."""
+    return variable.type in ("Real", "Float64", "Float32")
+
+
+def unsupported_feature(md) -> str | None:
+    """What in an FMU's model description this engine does not run, in words, or None."""
+    if md.coSimulation is None:
+        return ("scheduled execution only (not supported)" if getattr(md, "scheduledExecution", None)
+                else "model exchange only; a co-simulation FMU is needed")
+    for v in md.modelVariables:
+        if v.dimensions:
+            return f"variable '{v.name}' is an array (FMI 3.0 arrays are not supported)"
+        if v.type == "Clock" or v.clocks:
+            return f"variable '{v.name}' is or depends on a clock (FMI 3.0 clocks are not supported)"
+    return None
+
 
 def variable_unit(variable) -> str | None:
     """The unit of an fmpy ScalarVariable: its own, else its declared type's, else None."""
@@ -33,8 +65,8 @@ def load_model_description(path: Path | str):
     path = Path(path)
     with open_archive(path, "modelDescription.xml", "FMU") as archive:
         version = _fmi_version(archive)
-    if version is not None and version != "2.0":
-        raise FuzzyslipError(f"{path}: FMI version {version}; fuzzyslip runs FMI 2.0 co-simulation FMUs")
+    if version is not None and version not in FMI_VERSIONS:
+        raise FuzzyslipError(f"{path}: FMI version {version}; fuzzyslip runs FMI 2.0 and 3.0 co-simulation FMUs")
     try:
         return read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises bare Exceptions and lxml errors for broken XML

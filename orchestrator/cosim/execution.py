@@ -20,11 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
-from .build import DEFAULT_FMU_DIR
 from .errors import FuzzyslipError
 from .fmu_info import variable_unit
 from .manipulators import EventManipulator
-from .log_reader import indices_from_log
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
 from .scenario import Scenario
 from .signal_codec import Signal
@@ -127,35 +125,24 @@ class InterruptGuard:
 
 
 @dataclass
-class FmiRunResult:
+class RunResult:
+    """How a run went: the log written (if any), the steps done, the FMUs that ran."""
+
     scenario: Scenario
-    log_path: Path
+    log_path: Path | None
     steps: int
     wall_time: float
-    indices: dict | None
     fmus: dict = field(default_factory=dict)  # instance -> {"path", "guid", "modelName", "generationTool"}
-    notes: tuple = ()                          # what a plant substitution left out
+    notes: tuple = ()                          # what a model substitution left out
 
 
-METRIC_SIGNALS = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
-
-
-def logging_selection(scenario: Scenario, roles: dict, plant_map=None):
-    """The ``[logging].variables`` patterns as a predicate, or None for every output.
-
-    The signals the quality indices need (plant pose, reference pose) are always logged,
-    under the plant's own names where a plant map renames them.
-    """
+def logging_selection(scenario: Scenario, always=()):
+    """The ``[logging].variables`` patterns as a predicate, or None for every output;
+    the ``always`` names (``"instance.variable"``, the FMU's own names) are logged regardless."""
     patterns = scenario.logging.variables
     if not patterns:
         return None
-    plant_map = plant_map or {}
-
-    def own_name(role, var):
-        return plant_map[var].theirs if role == "plant" and var in plant_map else var
-
-    always = {f"{roles[role]}.{own_name(role, var)}" for role, names in METRIC_SIGNALS.items() if role in roles
-              for var in names}
+    always = set(always)
 
     def selected(instance: str, variable: str) -> bool:
         key = f"{instance}.{variable}"
@@ -168,33 +155,34 @@ def default_log_path(scenario: Scenario) -> Path:
     return Path("out") / f"{scenario.name}.mcap"
 
 
-def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
-            progress=None, report=None, argv=None, logging: bool = True, read_back: bool = True,
-            log_time: str = "wall", live: int | None = None, on_live=None) -> FmiRunResult:
-    """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
+def run_system(scenario: Scenario, paths: dict, log_path: Path | None = None, variable_maps=None, always_logged=(),
+               poses=None, progress=None, argv=None, logging: bool = True, log_time: str = "wall",
+               live: int | None = None, on_live=None) -> RunResult:
+    """Run ``scenario`` with the FMU files ``paths`` (instance -> file, see
+    :func:`~fuzzyslip.cosim.system.resolve_fmu_paths`) as an FMI co-simulation logged to MCAP.
 
-    ``progress(k, n)`` is called now and then; ``report(line)`` receives build messages.
-    ``logging=False`` runs without any observer (for benchmarks): no log, no indices;
-    ``read_back=False`` writes the log but does not read the indices back from it.
-    ``log_time``: ``"wall"`` or ``"sim"``, the messages' log time base (docs/orchestrator.md).
-    ``live``: a TCP port to serve the channels on over the Foxglove WebSocket protocol while
-    the run goes (0 picks a free port); ``on_live(url)`` is told where, before the first step.
+    ``variable_maps``: instance -> {scenario name: VariableMap} (:func:`build_system`);
+    ``always_logged``: ``"instance.variable"`` names logged whatever ``[logging].variables``
+    selects; ``poses``: instance -> (x, y, heading) output names for Foxglove pose channels.
+    ``progress(k, n)`` is called now and then. ``logging=False`` runs without any observer
+    (for benchmarks): no log. ``log_time``: ``"wall"`` or ``"sim"``, the messages' log time base
+    (docs/orchestrator.md). ``live``: a TCP port to serve the channels on over the Foxglove
+    WebSocket protocol while the run goes (0 picks a free port); ``on_live(url)`` is told
+    where, before the first step.
     """
     log_path = Path(log_path) if log_path is not None else default_log_path(scenario)
     extract_root = Path(tempfile.mkdtemp(prefix="fuzzyslip_run_"))
     try:
-        system = build_system(scenario, extract_root, fmu_dir, report)
+        system = build_system(scenario, extract_root, paths, variable_maps)
         fmus, notes = fmu_records(system), tuple(system.notes)
         try:
             steps, wall = _execute(system, fmus, log_path if logging else None, progress, argv, extract_root,
-                                   log_time, live, on_live)
+                                   log_time, live, on_live, always_logged, poses or {})
         finally:
             system.close()
     finally:
         shutil.rmtree(extract_root, ignore_errors=True)
-    has_roles = scenario.role("plant") and scenario.role("trajectory")
-    indices = indices_from_log(log_path) if logging and read_back and has_roles else None
-    return FmiRunResult(scenario, log_path, steps, wall, indices, fmus, notes)
+    return RunResult(scenario, log_path if logging else None, steps, wall, fmus, notes)
 
 
 def fmu_records(system) -> dict:
@@ -212,22 +200,22 @@ def logged_signals(observed: dict) -> dict:
 
 
 def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: Path, log_time: str = "wall",
-             live: int | None = None, on_live=None) -> tuple[int, float]:
+             live: int | None = None, on_live=None, always_logged=(), poses=None) -> tuple[int, float]:
     scenario = system.scenario
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
-    roles = {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)}
     observed = {}
     if log_path is not None or live is not None:
-        observed = observed_outputs(system, logging_selection(scenario, roles, system.plant_map))
+        observed = observed_outputs(system, logging_selection(scenario, always_logged))
     time_base = TimeBase(log_time, t0)
-    layout = LogLayout(logged_signals(observed), roles, h * scenario.logging.decimation)
+    layout = LogLayout(logged_signals(observed), poses or {},
+                       {name: scenario.instance_step(name) * scenario.logging.decimation for name in observed})
     observers = []
     if live is not None:  # first: a busy port then leaves no log file behind
         observers.append(LiveView(layout, time_base, live))
     if log_path is not None:
         try:
-            observers.append(McapLogger(log_path, layout, roles, scenario, fmus, time_base, argv, system.notes,
-                                        system.plant_map))
+            observers.append(McapLogger(log_path, layout, scenario, fmus, time_base, argv, system.notes,
+                                        system.variable_maps))
         except FuzzyslipError:
             for observer in observers:
                 observer.close("failed", "the log could not be written", 0)
@@ -251,34 +239,40 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
             for inst in instances.values():
                 inst.instantiate()
             for name, inst in instances.items():
-                inst.call("setupExperiment", None, t0, scenario.stop_time, time=t0)
+                inst.setup_experiment(t0, scenario.stop_time)
                 for var, value in system.start_values[name]:
                     inst.set_value(var, value, time=t0)
             for inst in instances.values():
-                inst.call("enterInitializationMode", time=t0)
-                inst.initialized = True
+                inst.enter_initialization()
             decimation = scenario.logging.decimation
             # logging every step: the algorithm's own reads after each step carry the observed outputs
             every_step = decimation == 1
             slots = make_slots(system, observed if every_step else None)
             algorithm = ALGORITHMS[scenario.algorithm](slots)
             algorithm.exchange_and_exit_initialization(t0)
+            # an instance is logged at every decimation-th of its own communication points
+            period = {slot.name: slot.ratio * decimation for slot in slots}
             if every_step:
-                views = [(slot.name, slot.observed_values) for slot in slots if slot.n_observed]
+                views = [(slot.name, slot.observed_values, period[slot.name]) for slot in slots if slot.n_observed]
 
-                def observe(t):
-                    for name, values in views:
-                        logger.observe(t, name, values)
+                def observe(k1):
+                    t = t0 + k1 * h
+                    for name, values, every in views:
+                        if k1 % every == 0:
+                            logger.observe(t, name, values)
             else:
                 readers = [(name, OutputReader(instances[name], [v.name for v in outs],
-                                               [v.valueReference for v in outs])) for name, outs in observed.items()]
+                                               [v.valueReference for v in outs]), period[name])
+                           for name, outs in observed.items()]
 
-                def observe(t):
-                    for name, reader in readers:
-                        logger.observe(t, name, reader.read(t))
+                def observe(k1):
+                    t = t0 + k1 * h
+                    for name, reader, every in readers:
+                        if k1 % every == 0:
+                            logger.observe(t, name, reader.read(t))
 
             events = EventManipulator(system.events, lambda inst, var: instances[inst].get_value(var))
-            observe(t0)
+            observe(0)
             logger.flush()
             last_flush = last_progress = wallclock.perf_counter()
             for k in range(n):
@@ -288,9 +282,9 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
                 watchdog.arm(t)
                 for inst, var, value in events.writes_at(t):
                     instances[inst].set_value(var, value, time=t)
-                algorithm.step(t, h, watchdog)
+                algorithm.step(k, t, h, watchdog)
                 if (k + 1) % decimation == 0:
-                    observe(t0 + (k + 1) * h)
+                    observe(k + 1)
                 now = wallclock.perf_counter()
                 if now - last_flush >= FLUSH_INTERVAL_S:
                     logger.flush()

@@ -19,12 +19,12 @@ from lxml import etree
 
 from fmpy.ssp.ssd import read_ssd, validate_tree
 
-from .build import DEFAULT_FMU_DIR, UNITS
 from .errors import FuzzyslipError, close_match_hint
 from .fmu import safe_extract
 from .fmu_info import load_model_description, open_archive
-from .scenario import Connection, Event, InstanceSpec, LoggingSpec, Scenario, check_single_driver
-from .system import resolve_fmu_paths
+from .scenario import (FLOAT_TYPES, FMU_FILES_ONLY, INTEGER_RANGES, Catalogue, Connection, Event, InstanceSpec,
+                       LoggingSpec, Scenario, check_instance_steps, check_single_driver)
+from .units import UNITS
 
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -44,15 +44,25 @@ def _type_element(parent, ns, variable, value=None):
     if value is not None:
         attributes["value"] = str(value).lower() if isinstance(value, bool) else repr(value) \
             if isinstance(value, float) else str(value)
-    if variable.type == "Real" and variable.unit and value is None:
+    kind = ssp_type(variable)
+    if kind == "Real" and variable.unit and value is None:
         attributes["unit"] = variable.unit
-    return etree.SubElement(parent, _q(ns, variable.type), attributes)
+    return etree.SubElement(parent, _q(ns, kind), attributes)
 
 
-def export_ssp(scenario: Scenario, out: Path, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> Path:
-    """Write ``scenario`` as an SSP 1.0 archive at ``out``; returns the path."""
+def ssp_type(variable) -> str:
+    """SSP 1.0's type for an FMI 2.0 or 3.0 variable (``Float64`` -> ``Real``, ``UInt8`` -> ``Integer``)."""
+    if variable.type in FLOAT_TYPES:
+        return "Real"
+    if variable.type in INTEGER_RANGES and variable.type != "Enumeration":
+        return "Integer"
+    return variable.type
+
+
+def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
+    """Write ``scenario`` as an SSP 1.0 archive at ``out`` with the FMU files ``paths``
+    (instance -> path); returns the path."""
     out = Path(out)
-    paths = resolve_fmu_paths(scenario, fmu_dir, report)
     descriptions = {name: load_model_description(paths[name]) for name in scenario.order}
     variables = {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()}
 
@@ -85,7 +95,7 @@ def export_ssp(scenario: Scenario, out: Path, fmu_dir: Path = DEFAULT_FMU_DIR, r
         for var_name, v in used[name].items():
             connector = etree.SubElement(connectors, _q(SSD, "Connector"), name=var_name, kind=v.causality)
             _type_element(connector, SSC, v)
-            if v.type == "Real" and v.unit:
+            if ssp_type(v) == "Real" and v.unit:
                 units.add(v.unit)
     connections = etree.SubElement(system, _q(SSD, "Connections"))
     for c in scenario.connections:
@@ -105,8 +115,8 @@ def export_ssp(scenario: Scenario, out: Path, fmu_dir: Path = DEFAULT_FMU_DIR, r
     annotation = etree.SubElement(annotations, _q(SSC, "Annotation"), type=ANNOTATION_TYPE)
     etree.SubElement(annotation, _q(FUZZYSLIP_NS, "Scenario"), nsmap={"fz": FUZZYSLIP_NS}, json=json.dumps({
         "step": scenario.step, "algorithm": scenario.algorithm, "order": list(scenario.order),
-        "roles": {role: scenario.role(role) for role in ("plant", "trajectory") if scenario.role(role)},
-        "paper_case": scenario.paper_case,
+        "roles": scenario.roles(), "report": scenario.report,
+        "steps": {name: spec.step for name, spec in scenario.instances.items() if spec.step is not None},
         "events": [e.__dict__ for e in scenario.events]}))
     validate_tree(root, "SystemStructureDescription.xsd")
 
@@ -144,8 +154,9 @@ def _parse_value(parameter):
 
 
 def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
-                      stop_time: float | None = None) -> Scenario:
-    """A Scenario running the SSP archive at ``path`` (extracted into ``extract_root``)."""
+                      stop_time: float | None = None, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
+    """A Scenario running the SSP archive at ``path`` (extracted into ``extract_root``);
+    the roles and ``[report]`` table our annotation carries are kept if ``catalogue`` has them."""
     path = Path(path)
     with open_archive(path, "SystemStructure.ssd", "SSP archive") as archive:
         root = etree.fromstring(archive.read("SystemStructure.ssd"))
@@ -179,7 +190,11 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
                     raise FuzzyslipError(f"{path}: parameter '{parameter.name}' names no component"
                                          f"{close_match_hint(inst, starts)}")
                 starts[inst][var] = _parse_value(parameter)
-    roles = extra.get("roles", {})
+    roles = {role: inst for role, inst in extra.get("roles", {}).items() if role in catalogue.roles}
+    # archives written by 0.1 carry paper_case at the top of the annotation
+    report = extra.get("report", {"paper_case": extra["paper_case"]} if extra.get("paper_case") else {})
+    report = {key: value for key, value in report.items() if key in catalogue.report_keys}
+    steps = extra.get("steps", {})
     instances = {}
     for element in system.elements:
         if element.source is None:
@@ -187,7 +202,7 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
                                  f"and signal dictionaries are not supported)")
         role = next((r for r, inst in roles.items() if inst == element.name), None)
         instances[element.name] = InstanceSpec(element.name, None, folder / element.source, role,
-                                               starts[element.name])
+                                               starts[element.name], step=steps.get(element.name))
     connections = []
     for c in system.connections:
         for element, connector in ((c.startElement, c.startConnector), (c.endElement, c.endConnector)):
@@ -201,7 +216,9 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
     check_single_driver(connections, str(path))
     events = tuple(Event(**e) for e in extra.get("events", ()))
     order = tuple(extra.get("order", names))
-    return Scenario(name=ssd.name or path.stem, source=path, start_time=start_time, stop_time=stop, step=h,
-                    algorithm=extra.get("algorithm", "jacobi"), order=order, instances=instances,
-                    connections=tuple(connections), events=events, logging=LoggingSpec(),
-                    paper_case=extra.get("paper_case"), description=system.description or "")
+    scenario = Scenario(name=ssd.name or path.stem, source=path, start_time=start_time, stop_time=stop, step=h,
+                        algorithm=extra.get("algorithm", "jacobi"), order=order, instances=instances,
+                        connections=tuple(connections), events=events, logging=LoggingSpec(), report=report,
+                        description=system.description or "", catalogue=catalogue)
+    check_instance_steps(scenario, str(path))
+    return scenario

@@ -26,7 +26,7 @@ from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
 
 from .errors import FuzzyslipError
-from .mcap_log import PLANT_MAP_RECORD
+from .mcap_log import VARIABLE_MAP_RECORD
 from .signal_codec import TIME_FIELD, decode_fixed, decode_messages
 
 _FRAME = struct.Struct("<BQ")
@@ -236,7 +236,7 @@ def read_log(path: Path | str, instances=None) -> LogData:
             row = described.get(field_name, {"variable": field_name, "unit": "", "description": ""})
             key = f"{name}.{row['variable']}"
             signals[key], units[key], descriptions[key] = values, row["unit"], row["description"]
-    _add_contract_signals(meta, signals, units)
+    _add_mapped_signals(meta, signals, units)
     return LogData(meta, times, signals, complete, units, descriptions)
 
 
@@ -250,55 +250,14 @@ def _check_file(path: Path) -> None:
             raise FuzzyslipError(f"{path}: not an MCAP log (it does not start with the MCAP magic bytes)")
 
 
-def _add_contract_signals(meta: dict, signals: dict, units: dict) -> None:
-    """A plant logged through a plant map: its outputs also under the contract's names and units."""
-    from .contract import CONTRACT
-
-    plant = json.loads(meta.get("fuzzyslip.scenario", {}).get("roles", "{}")).get("plant")
-    for ours, text in meta.get(PLANT_MAP_RECORD, {}).items():
-        mapped = json.loads(text)
-        theirs = signals.get(f"{plant}.{mapped['variable']}")
-        if theirs is not None and f"{plant}.{ours}" not in signals:
-            signals[f"{plant}.{ours}"] = mapped["factor"] * theirs + mapped["offset"]
-            units[f"{plant}.{ours}"] = CONTRACT[ours].unit if ours in CONTRACT else ""
-
-
-def indices_from_log(path: Path | str) -> dict:
-    """The quality indices computed from the log alone (same shape as ``run --json``)."""
-    return indices_and_metadata(path)[0]
-
-
-def indices_and_metadata(path: Path | str) -> tuple[dict, dict]:
-    """The quality indices and the metadata records of a log, from one read of the file."""
-    indices, data = indices_and_log(path)
-    return indices, data.metadata
-
-
-def indices_and_log(path: Path | str) -> tuple[dict, LogData]:
-    """The quality indices and the log's plant and trajectory channels, from one read of the file."""
-    def metric_instances(meta):
-        roles = json.loads(meta["fuzzyslip.scenario"]["roles"])
-        return [roles[role] for role in ("plant", "trajectory") if role in roles]
-
-    data = read_log(path, metric_instances)
-    return indices_of(data, path), data
-
-
-def indices_of(data: LogData, path) -> dict:
-    """The quality indices of a log read back (over the points both plant and trajectory logged)."""
-    from .metrics import indices_from_signals
-
-    scenario = data.metadata["fuzzyslip.scenario"]
-    roles = json.loads(scenario["roles"])
-    if "plant" not in roles or "trajectory" not in roles:
-        raise FuzzyslipError(f"{path}: the logged system has no plant and trajectory roles; no quality indices")
-    plant, trajectory = roles["plant"], roles["trajectory"]
-    if plant not in data.times or trajectory not in data.times:
-        raise FuzzyslipError(f"{path}: the log holds no messages of '{plant}' or '{trajectory}'")
-    n = min(len(data.times[plant]), len(data.times[trajectory]))
-    reference = {k: data.signals[f"{trajectory}.{k}"][:n] for k in ("x_d", "y_d", "phi_d")}
-    pose = {k: data.signals[f"{plant}.{k}"][:n] for k in ("x", "y", "phi")}
-    return indices_from_signals(data.times[plant][:n], reference, pose, float(scenario["start_time"]))
+def _add_mapped_signals(meta: dict, signals: dict, units: dict) -> None:
+    """An instance logged through a variable map: its outputs also under the scenario's names and units."""
+    for inst, text in meta.get(VARIABLE_MAP_RECORD, {}).items():
+        for ours, mapped in json.loads(text).items():
+            theirs = signals.get(f"{inst}.{mapped['variable']}")
+            if theirs is not None and f"{inst}.{ours}" not in signals:
+                signals[f"{inst}.{ours}"] = mapped["factor"] * theirs + mapped["offset"]
+                units[f"{inst}.{ours}"] = mapped["unit"]
 
 
 def incomplete_warning(path, data: LogData, covered: str, strict: bool) -> None:

@@ -12,6 +12,28 @@ import re
 from dataclasses import dataclass
 from functools import lru_cache
 
+# SI base-unit exponents of the unit symbols our FMUs use, read without pint
+UNITS = {
+    "1": {},
+    "m": {"m": 1},
+    "kg": {"kg": 1},
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "kg.m2": {"kg": 1, "m": 2},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "1/s": {"s": -1},
+    "rad/m": {"rad": 1, "m": -1},
+    "rad/m2": {"rad": 1, "m": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.m.s/m": {"kg": 1, "m": 1, "s": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+}
+
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 # pint dimension -> FMI BaseUnit attribute
 _DIMENSIONS = {"[mass]": "kg", "[length]": "m", "[time]": "s", "[current]": "A", "[temperature]": "K",
@@ -69,8 +91,6 @@ def _pint_factor(symbol: str) -> tuple[dict, float, float]:
 @lru_cache(maxsize=None)
 def resolve_unit(symbol: str) -> SiUnit:
     """The SI form of a unit symbol; raises :class:`UnitError` naming it if unknown."""
-    from .build import UNITS
-
     symbol = symbol.strip()
     if symbol in ("", "1"):
         return SiUnit(())

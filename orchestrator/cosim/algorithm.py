@@ -1,8 +1,16 @@
 """Master algorithms: how the system steps (Gauss-Seidel or Jacobi), with lean FMI calls.
 
-Value references and ctypes buffers are resolved once; each step calls the raw fmi2
-functions (fmpy's helpers build new arrays per call) and checks every status. Real
-connections go through this fast path; connections of other types use fmpy's helpers.
+Value references and ctypes buffers are resolved once; each step calls the raw FMI
+functions (fmpy's helpers build new arrays per call) and checks every status. Connections
+of 64-bit floats (FMI 2.0 Real, FMI 3.0 Float64, in any mix) go through this fast path;
+connections of other types use fmpy's typed helpers.
+
+Multi-rate: an instance whose own step is ``r`` run steps steps only at the communication
+points ``t_k`` with ``k % r == 0``, from ``t_k`` over ``r h``. Its inputs are sampled there
+(what it is given between its points is never seen) and its outputs, read after its step,
+hold until its next step (sample-and-hold at both ends). Gauss-Seidel keeps the stepping
+order among the instances stepping at a point; Jacobi gives them all the outputs held at
+the point.
 """
 from __future__ import annotations
 
@@ -12,6 +20,7 @@ from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 
 from .errors import FuzzyslipError
 from .fmu import STATUS_LABELS
+from .fmu_info import is_float64
 from .system import System
 
 _WARNING = 1
@@ -49,8 +58,12 @@ class OutputReader:
         self.vrs = (fmi2ValueReference * self.count)(*vrs)
         self.buf = (fmi2Real * self.count)()
         self.values = memoryview(self.buf).cast("B").cast("d")
-        self.get_real = instance.slave._functions["fmi2GetReal"]
+        self.get_real = instance.raw_function("fmi2GetReal", "fmi3GetFloat64")
+        self.function = instance.function_name("getReal" if not instance.fmi3 else "getFloat64")
         self.component = instance.slave.component
+        if instance.fmi3:  # fmi3GetFloat64 also takes the number of values
+            get_float64 = self.get_real
+            self.get_real = lambda component, vrs, n, buf: get_float64(component, vrs, n, buf, n)
 
     # Runs for every instance at every step: the status is compared inline and the raw
     # ctypes function (argtypes set by fmpy) is called directly.
@@ -58,7 +71,7 @@ class OutputReader:
         if self.count:
             status = self.get_real(self.component, self.vrs, self.count, self.buf)
             if status > _WARNING:
-                raise_status(self.instance, status, "fmi2GetReal", time)
+                raise_status(self.instance, status, self.function, time)
             check_finite(self.values, self.names, self.instance.name, time)
         return self.values
 
@@ -66,14 +79,20 @@ class OutputReader:
 class Slot:
     """One instance in the stepping order with its resolved buffers."""
 
-    def __init__(self, instance):
+    def __init__(self, instance, ratio: int = 1):
         self.instance = instance
         self.name = instance.name
-        functions = instance.slave._functions
+        self.ratio = ratio  # its own step in run steps (multi-rate)
         self.component = instance.slave.component
-        self.set_real = functions["fmi2SetReal"]
-        self.do_step = functions["fmi2DoStep"]
-        self.exit_initialization = functions["fmi2ExitInitializationMode"]
+        self.set_real = instance.raw_function("fmi2SetReal", "fmi3SetFloat64")
+        self.set_real_name = instance.function_name("setFloat64" if instance.fmi3 else "setReal")
+        if instance.fmi3:
+            set_float64 = self.set_real
+            self.set_real = lambda component, vrs, n, buf: set_float64(component, vrs, n, buf, n)
+        self.fmi3 = instance.fmi3
+        self.do_step = instance.raw_function("fmi2DoStep", "fmi3DoStep")
+        self.exit_initialization = instance.raw_function("fmi2ExitInitializationMode", "fmi3ExitInitializationMode")
+        self.exit_initialization_name = instance.function_name("exitInitializationMode")
         # Real outputs read for connections (reader.values holds them after read_outputs())
         self.out_vrs: list[int] = []
         self.out_names: list[str] = []
@@ -122,7 +141,7 @@ class Slot:
         if self.n_in:
             status = self.set_real(self.component, self.in_vr_array, self.n_in, buf)
             if status > _WARNING:
-                self.check(status, "fmi2SetReal", time)
+                self.check(status, self.set_real_name, time)
         for link in self.other_links:
             link.target.set_value(link.target_variable.name, link.source.get_value(link.source_variable.name, time),
                                   time)
@@ -130,6 +149,9 @@ class Slot:
     def step(self, t: float, h: float, watchdog=None) -> None:
         if watchdog is not None:
             watchdog.current = self.name
+        if self.fmi3:  # its doStep has out-arguments (a request to terminate among them)
+            self.instance.do_step(t, h)
+            return
         status = self.do_step(self.component, t, h, fmi2True)
         if status > _WARNING:
             self.check(status, "fmi2DoStep", t)
@@ -142,14 +164,16 @@ def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
     along with the connected ones, first in each reader's buffer
     (``slot.observed_values``), so that logging every step costs no extra fmi2GetReal.
     """
-    slots = {name: Slot(inst) for name, inst in system.instances.items()}
+    scenario = system.scenario
+    slots = {name: Slot(inst, int(round(scenario.instance_step(name) / scenario.step)))
+             for name, inst in system.instances.items()}
     for name, variables in (observed or {}).items():
         for variable in variables:
             slots[name].add_output(variable)
         slots[name].n_observed = len(slots[name].out_vrs)
     for link in system.links:
         src, dst = slots[link.source.name], slots[link.target.name]
-        if link.source_variable.type != "Real":
+        if not (is_float64(link.source_variable) and is_float64(link.target_variable)):
             dst.other_links.append(link)
             continue
         index = src.add_output(link.source_variable)
@@ -160,16 +184,24 @@ def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
         dst.in_vrs.append(link.target_variable.valueReference)
     for slot in slots.values():
         slot.finish()
-    return [slots[name] for name in system.scenario.order]
+    return [slots[name] for name in scenario.order]
 
 
 class _Algorithm:
     def __init__(self, slots):
         self.slots = slots
+        self.multi_rate = any(slot.ratio > 1 for slot in slots)
 
     def read_all(self, t: float) -> None:
         for slot in self.slots:
             slot.read_outputs(t)
+
+    def step(self, k: int, t: float, h: float, watchdog=None) -> None:
+        """The step from communication point ``k`` (at ``t``) to ``k + 1``."""
+        if self.multi_rate:
+            self.step_multi_rate([slot for slot in self.slots if k % slot.ratio == 0], t, h, watchdog)
+        else:
+            self.step_all(t, h, watchdog)
 
 
 class GaussSeidel(_Algorithm):
@@ -179,14 +211,20 @@ class GaussSeidel(_Algorithm):
         self.read_all(t0)
         for slot in self.slots:
             slot.write_inputs(t0)
-            slot.check(slot.exit_initialization(slot.component), "fmi2ExitInitializationMode", t0)
+            slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
             slot.read_outputs(t0)
 
-    def step(self, t: float, h: float, watchdog=None) -> None:
+    def step_all(self, t: float, h: float, watchdog=None) -> None:
         for slot in self.slots:
             slot.write_inputs(t)
             slot.step(t, h, watchdog)
             slot.read_outputs(t + h)
+
+    def step_multi_rate(self, stepping, t: float, h: float, watchdog=None) -> None:
+        for slot in stepping:
+            slot.write_inputs(t)
+            slot.step(t, slot.ratio * h, watchdog)
+            slot.read_outputs(t + slot.ratio * h)
 
 
 class Jacobi(_Algorithm):
@@ -197,15 +235,23 @@ class Jacobi(_Algorithm):
         for slot in self.slots:
             slot.write_inputs(t0)
         for slot in self.slots:
-            slot.check(slot.exit_initialization(slot.component), "fmi2ExitInitializationMode", t0)
+            slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
         self.read_all(t0)
 
-    def step(self, t: float, h: float, watchdog=None) -> None:
+    def step_all(self, t: float, h: float, watchdog=None) -> None:
         for slot in self.slots:
             slot.write_inputs(t)
         for slot in self.slots:
             slot.step(t, h, watchdog)
         self.read_all(t + h)
+
+    def step_multi_rate(self, stepping, t: float, h: float, watchdog=None) -> None:
+        for slot in stepping:
+            slot.write_inputs(t)
+        for slot in stepping:
+            slot.step(t, slot.ratio * h, watchdog)
+        for slot in stepping:
+            slot.read_outputs(t + slot.ratio * h)
 
 
 ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
@@ -219,7 +265,7 @@ def observed_outputs(system: System, selected=None) -> dict:
     """
     plan = {}
     for name, instance in system.instances.items():
-        outs = [v for v in instance.model_description.modelVariables if v.causality == "output" and v.type == "Real"
+        outs = [v for v in instance.model_description.modelVariables if v.causality == "output" and is_float64(v)
                 and (selected is None or selected(name, v.name))]
         if outs:
             plan[name] = outs

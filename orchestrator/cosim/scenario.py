@@ -1,0 +1,497 @@
+"""Scenario files: plain TOML data describing one co-simulation (docs/scenarios.md).
+
+A scenario names FMU instances (an FMU file, or a model name an application's
+:class:`Catalogue` resolves to one), their start values, connections
+``instance.variable -> instance.variable``, the algorithm, the time grid, events and
+logging. Nothing in it is executed. Every key is checked: a typo is an error naming the
+file, the key and the closest valid key.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import FuzzyslipError, close_match_hint
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
+EVENT_ACTIONS = ("set", "bias", "ramp")
+# value types of FMI 2.0 and 3.0 that take numbers (integers: their range)
+FLOAT_TYPES = ("Real", "Float64", "Float32")
+INTEGER_RANGES = {"Integer": (-2**31, 2**31 - 1), "Enumeration": (-2**63, 2**63 - 1),
+                  **{f"Int{n}": (-2**(n - 1), 2**(n - 1) - 1) for n in (8, 16, 32, 64)},
+                  **{f"UInt{n}": (0, 2**n - 1) for n in (8, 16, 32, 64)}}
+_CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
+
+
+@dataclass(frozen=True)
+class Catalogue:
+    """What an application adds to the scenario format: named models, roles, a [report] table.
+
+    Parameters
+    ----------
+    models : tuple of str
+        The names ``[instances.X].model`` accepts (the application builds them into FMUs).
+    roles : tuple of str
+        The labels ``[instances.X].role`` accepts; a top-level key named like a role
+        (``plant = "..."``) makes the instance of that role run another model or FMU.
+    default_roles : dict
+        Model name -> the role its instances get when the scenario names none.
+    report_keys : tuple of str
+        The keys the ``[report]`` table accepts (kept, unread, in :attr:`Scenario.report`).
+    """
+
+    models: tuple = ()
+    roles: tuple = ()
+    default_roles: dict = field(default_factory=dict)
+    report_keys: tuple = ()
+
+
+# A scenario of FMU files only: no model names, no roles, no [report] keys.
+FMU_FILES_ONLY = Catalogue()
+
+
+@dataclass(frozen=True)
+class InstanceSpec:
+    """One FMU instance: ``model`` (a catalogue name) or ``fmu`` (a file path).
+
+    ``step``: the instance's own communication step (a whole multiple of the run's), or None
+    to step at the run's step; ``variable_map``: :class:`MapEntry` items, the FMU's variables
+    under other names or units.
+    """
+
+    name: str
+    model: str | None
+    fmu: Path | None
+    role: str | None
+    start: dict
+    variable_map: tuple = ()
+    step: float | None = None
+
+
+@dataclass(frozen=True)
+class MapEntry:
+    """``OURS=THEIRS[:UNIT]``: the variable the scenario calls ``ours`` is the FMU's ``theirs``."""
+
+    ours: str
+    theirs: str
+    unit: str | None
+    where: str  # how the user wrote it, for messages
+
+    @classmethod
+    def parse(cls, ours: str, text, where: str) -> "MapEntry":
+        if not isinstance(text, str) or not text.split(":", 1)[0].strip():
+            raise FuzzyslipError(f"{where}: must read OURS=THEIRS[:UNIT], got {text!r}")
+        theirs, _, unit = text.partition(":")
+        return cls(ours.strip(), theirs.strip(), unit.strip() or None, where)
+
+    @classmethod
+    def from_option(cls, text: str, option: str) -> "MapEntry":
+        where = f"{option} {text}"
+        if "=" not in text:
+            raise FuzzyslipError(f"{where}: must read OURS=THEIRS[:UNIT]")
+        ours, theirs = text.split("=", 1)
+        return cls.parse(ours, theirs, where)
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``target = factor * source + offset`` (an SSP linear transformation; identity by default)."""
+
+    source: str
+    source_variable: str
+    target: str
+    target_variable: str
+    factor: float = 1.0
+    offset: float = 0.0
+
+    @property
+    def transformed(self) -> bool:
+        return self.factor != 1.0 or self.offset != 0.0
+
+    def __str__(self) -> str:
+        return f"{self.source}.{self.source_variable} -> {self.target}.{self.target_variable}"
+
+
+@dataclass(frozen=True)
+class Event:
+    """At ``time``, apply ``action`` to ``instance.variable``.
+
+    ``set``: the value becomes ``value``; ``bias``: ``value`` is added to the value at the
+    event; ``ramp``: the value moves linearly from its value at the event to ``value``
+    over ``duration`` seconds, updated at every communication point.
+    """
+
+    time: float
+    instance: str
+    variable: str
+    action: str
+    value: float
+    duration: float = 0.0
+
+
+@dataclass(frozen=True)
+class LoggingSpec:
+    decimation: int = 1
+    variables: tuple = ()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. ``source`` is the file it came from (for messages and paths)."""
+
+    name: str
+    source: Path
+    start_time: float
+    stop_time: float
+    step: float
+    algorithm: str
+    order: tuple
+    instances: dict
+    connections: tuple
+    events: tuple
+    logging: LoggingSpec
+    report: dict = field(default_factory=dict)  # the application's [report] table, unread here
+    description: str = ""
+    step_timeout: float = DEFAULT_STEP_TIMEOUT
+    # instances whose model was replaced (with_role_model): what the new FMU lacks is left out
+    substituted: tuple = ()
+    # what the command line changed: ("inst.var" | "stop_time" | "step", value), in order
+    overrides: tuple = ()
+    catalogue: Catalogue = field(default=FMU_FILES_ONLY, compare=False, repr=False)
+
+    @property
+    def steps(self) -> int:
+        """Number of communication steps n with t_n = start + n h = stop."""
+        return int(round((self.stop_time - self.start_time) / self.step))
+
+    def role(self, role: str) -> str | None:
+        """Instance name with the given role, if any."""
+        for spec in self.instances.values():
+            if spec.role == role:
+                return spec.name
+        return None
+
+    def roles(self) -> dict:
+        """Role -> instance name, for the instances that have one."""
+        return {spec.role: spec.name for spec in self.instances.values() if spec.role is not None}
+
+    def instance_step(self, name: str) -> float:
+        """The communication step of instance ``name`` [s]: its own ``step`` or the run's."""
+        own = self.instances[name].step
+        return self.step if own is None else own
+
+    def with_role_model(self, role: str, model: str, where: str, variable_map=()) -> "Scenario":
+        """Copy whose instance of role ``role`` runs ``model``: a catalogue name or an FMU file,
+        whose variables may have other names and units (``variable_map``: :class:`MapEntry`).
+
+        Connections, start values and events of the old instance that the new FMU lacks are
+        then dropped (and reported) instead of being errors.
+        """
+        name = self.role(role)
+        if name is None:
+            raise FuzzyslipError(f"{where}: {self.source} has no instance with role '{role}' to replace")
+        old = self.instances[name]
+        if model.endswith(".fmu"):
+            path = Path(model)
+            if not path.is_file():
+                raise FuzzyslipError(f"{where} {model}: " + ("is a folder, not an FMU" if path.is_dir()
+                                                              else "file not found"))
+            spec = dataclasses.replace(old, model=None, fmu=path, variable_map=tuple(variable_map))
+        else:
+            models = self.catalogue.models
+            if model not in models:
+                ours = f"one of the models ({', '.join(models)}) " if models else "a model name "
+                raise FuzzyslipError(f"{where} {model}: neither {ours}nor an .fmu file"
+                                     f"{close_match_hint(model, models)}")
+            if variable_map:
+                raise FuzzyslipError(f"{variable_map[0].where}: a variable map applies to an FMU file, not to "
+                                     f"the model {model}")
+            spec = dataclasses.replace(old, model=model, fmu=None, variable_map=())
+        return dataclasses.replace(self, instances={**self.instances, name: spec},
+                                   substituted=tuple(sorted({*self.substituted, name})))
+
+    def with_models(self, replacements: dict) -> "Scenario":
+        """Copy in which every instance of a model in ``replacements`` runs the replacement
+        instead (same name, role, start values and connections); e.g. the native twins."""
+        instances = {name: dataclasses.replace(spec, model=replacements[spec.model])
+                     if spec.model in replacements else spec for name, spec in self.instances.items()}
+        return dataclasses.replace(self, instances=instances)
+
+    def with_overrides(self, stop_time=None, step=None, start_values=()) -> "Scenario":
+        """Copy with CLI overrides applied (``start_values``: ``(instance, variable, value)``)."""
+        instances = dict(self.instances)
+        overrides = list(self.overrides)
+        for inst, var, value in start_values:
+            if inst not in instances:
+                raise FuzzyslipError(f"--set {inst}.{var}: no instance '{inst}' in {self.source}"
+                                     f"{close_match_hint(inst, instances)}")
+            spec = instances[inst]
+            instances[inst] = dataclasses.replace(spec, start={**spec.start, var: value})
+            overrides.append((f"{inst}.{var}", value))
+        overrides += [(key, float(value)) for key, value in (("stop_time", stop_time), ("step", step))
+                      if value is not None]
+        scenario = dataclasses.replace(
+            self, instances=instances, overrides=tuple(overrides),
+            stop_time=self.stop_time if stop_time is None else float(stop_time),
+            step=self.step if step is None else float(step))
+        _check_time_grid(scenario.start_time, scenario.stop_time, scenario.step, "command line")
+        check_instance_steps(scenario, "command line")
+        return scenario
+
+
+class _Table:
+    """One TOML table with its allowed keys; an unknown key is rejected at once."""
+
+    def __init__(self, data, where: str, source: Path, keys: tuple):
+        if not isinstance(data, dict):
+            raise FuzzyslipError(f"{source}: {where} must be a table")
+        self.data, self.where, self.source = data, where, source
+        for key in data:
+            if key not in keys:
+                raise FuzzyslipError(f"{source}: unknown key '{key}' in {where}{close_match_hint(key, keys)}")
+
+    def get(self, key, kind, default=None, required=False):
+        if key not in self.data:
+            if required:
+                raise FuzzyslipError(f"{self.source}: {self.where} is missing the key '{key}'")
+            return default
+        value = self.data[key]
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+            names = kind.__name__ if isinstance(kind, type) else "/".join(k.__name__ for k in kind)
+            raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be of type {names}, "
+                                 f"got {value!r}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be a finite number, got {value!r}")
+        return value
+
+
+def check_start_value(name: str, kind: str, causality: str, value, where: str):
+    """``value`` as a start value of variable ``name`` (FMI type ``kind``), or why it cannot be one."""
+    if causality not in ("parameter", "input"):
+        raise FuzzyslipError(f"{where}: '{name}' is an {causality}; only parameters and inputs take start values")
+    integer = isinstance(value, int) and not isinstance(value, bool)
+    if kind in FLOAT_TYPES and (integer or isinstance(value, float)):
+        return float(value)
+    if kind in INTEGER_RANGES and integer:
+        low, high = INTEGER_RANGES[kind]
+        if not low <= value <= high:
+            raise FuzzyslipError(f"{where}: {name} is {kind}, {value} is outside [{low}, {high}]")
+        return value
+    if (kind == "Boolean" and isinstance(value, bool)) or (kind == "String" and isinstance(value, str)):
+        return value
+    raise FuzzyslipError(f"{where}: {name} is {kind}, got {value!r}")
+
+
+def check_event_target(event: Event, kind: str, causality: str, tunable: bool, where) -> None:
+    """Events write floating-point inputs and tunable floating-point parameters only."""
+    if kind not in FLOAT_TYPES or not (causality == "input" or (causality == "parameter" and tunable)):
+        raise FuzzyslipError(f"{where}: event at t = {event.time} targets '{event.instance}.{event.variable}', "
+                             f"which is not a Real input or tunable parameter")
+
+
+def check_single_driver(connections, where: str) -> None:
+    """Every input is driven by at most one connection."""
+    driven = {}
+    for c in connections:
+        key = (c.target, c.target_variable)
+        if key in driven:
+            raise FuzzyslipError(f"{where}: input '{c.target}.{c.target_variable}' is driven twice "
+                                 f"(by '{driven[key]}' and '{c}')")
+        driven[key] = str(c)
+
+
+def parse_connection(text: str, where: str) -> Connection:
+    match = _CONNECTION.match(text) if isinstance(text, str) else None
+    if not match:
+        raise FuzzyslipError(f"{where}: connection {text!r} must read 'instance.variable -> instance.variable'")
+    return Connection(*match.groups())
+
+
+def check_instance_steps(scenario: Scenario, where: str) -> None:
+    """Every instance's own step is a whole multiple of the run's step (multi-rate) and
+    divides the run; its instance then steps at every ``own / step``-th communication point."""
+    for name, spec in scenario.instances.items():
+        if spec.step is None:
+            continue
+        ratio = spec.step / scenario.step
+        if spec.step <= 0.0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+            raise FuzzyslipError(f"{where}: [instances.{name}].step = {spec.step:g} s is not a whole multiple "
+                                 f"of [run].step = {scenario.step:g} s")
+        if scenario.steps % int(round(ratio)):
+            raise FuzzyslipError(f"{where}: [instances.{name}].step = {spec.step:g} s does not divide the run "
+                                 f"({scenario.stop_time - scenario.start_time:g} s in steps of "
+                                 f"[run].step = {scenario.step:g} s)")
+
+
+def _check_time_grid(start_time: float, stop_time: float, step: float, where: str) -> None:
+    if step <= 0.0:
+        raise FuzzyslipError(f"{where}: step must be > 0, got {step}")
+    if stop_time <= start_time:
+        raise FuzzyslipError(f"{where}: stop_time ({stop_time}) must be after start_time ({start_time})")
+    n = (stop_time - start_time) / step
+    if abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise FuzzyslipError(f"{where}: stop_time - start_time ({stop_time - start_time}) must be a "
+                             f"whole number of steps of {step} s")
+
+
+def load_scenario(path: str | Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
+    """Read and validate a scenario file whose model names and roles are ``catalogue``'s;
+    raises :class:`FuzzyslipError` with a one-line message."""
+    source = Path(path)
+    if source.is_dir():
+        raise FuzzyslipError(f"{source}: is a folder, not a scenario file")
+    if source.suffix.lower() == ".fmu":
+        raise FuzzyslipError(f"{source}: is an FMU, not a scenario: name it in a scenario's [instances] "
+                             f"(docs/scenarios.md)")
+    try:
+        text = source.read_text()
+    except FileNotFoundError:
+        raise FuzzyslipError(f"{source}: scenario file not found") from None
+    except OSError as exc:
+        raise FuzzyslipError(f"{source}: cannot read the scenario file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise FuzzyslipError(f"{source}: not a scenario file (binary content; scenarios are TOML text, "
+                             f"SSP archives end in .ssp)") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FuzzyslipError(f"{source}: invalid TOML: {exc}") from None
+    return scenario_from_dict(data, source, catalogue)
+
+
+def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
+    top = _Table(data, "the scenario", source,
+                 ("name", "description", "run", "instances", "connections", "events", "logging", "report",
+                  *catalogue.roles))
+    name = top.get("name", str, source.stem)
+    description = top.get("description", str, "")
+
+    run = _Table(top.get("run", dict, required=True), "[run]", source,
+               ("start_time", "stop_time", "step", "algorithm", "order", "step_timeout"))
+    start_time = run.get("start_time", float, 0.0)
+    stop_time = run.get("stop_time", float, required=True)
+    step = run.get("step", float, required=True)
+    algorithm = run.get("algorithm", str, "gauss-seidel")
+    if algorithm not in ALGORITHMS:
+        raise FuzzyslipError(f"{source}: [run].algorithm = {algorithm!r} must be one of "
+                             f"{', '.join(ALGORITHMS)}{close_match_hint(algorithm, ALGORITHMS)}")
+    order = run.get("order", list, None)
+    step_timeout = run.get("step_timeout", float, DEFAULT_STEP_TIMEOUT)
+    if step_timeout <= 0.0:
+        raise FuzzyslipError(f"{source}: [run].step_timeout must be > 0 s, got {step_timeout}")
+    _check_time_grid(start_time, stop_time, step, str(source))
+
+    instances = {}
+    raw_instances = top.get("instances", dict, required=True)
+    for inst_name, raw in raw_instances.items():
+        t = _Table(raw, f"[instances.{inst_name}]", source, ("model", "fmu", "role", "start", "map", "step"))
+        model = t.get("model", str)
+        fmu = t.get("fmu", str)
+        role = t.get("role", str)
+        start = t.get("start", dict, {})
+        raw_map = t.get("map", dict, {})
+        own_step = t.get("step", float)
+        if (model is None) == (fmu is None):
+            what = "'model' (a model name) or " if catalogue.models else ""
+            raise FuzzyslipError(f"{source}: [instances.{inst_name}] needs exactly one of {what}"
+                                 f"'fmu' (a path to an .fmu file)")
+        if model is not None and model not in catalogue.models:
+            known = f"one of {', '.join(catalogue.models)}" if catalogue.models else "a known model (none here)"
+            raise FuzzyslipError(f"{source}: [instances.{inst_name}].model = {model!r} is not {known}"
+                                 f"{close_match_hint(model, catalogue.models)}")
+        roles = catalogue.roles
+        if role is not None and role not in roles:
+            raise FuzzyslipError(f"{source}: [instances.{inst_name}].role = {role!r} must be one of "
+                                 f"{', '.join(roles) or '(no roles here)'}{close_match_hint(role, roles)}")
+        for key, value in start.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise FuzzyslipError(f"{source}: [instances.{inst_name}.start].{key} must be finite, got {value}")
+            if not isinstance(value, (bool, int, float, str)):
+                raise FuzzyslipError(f"{source}: [instances.{inst_name}.start].{key} must be a number, "
+                                     f"boolean or string, got {value!r}")
+        if role is None:
+            role = catalogue.default_roles.get(model)
+        if raw_map and fmu is None:
+            raise FuzzyslipError(f"{source}: [instances.{inst_name}].map applies to an FMU file, not to a model")
+        variable_map = tuple(MapEntry.parse(ours, theirs, f"{source}: [instances.{inst_name}.map].{ours}")
+                             for ours, theirs in raw_map.items())
+        fmu_path = (source.parent / fmu) if fmu is not None else None
+        instances[inst_name] = InstanceSpec(inst_name, model, fmu_path, role, dict(start), variable_map, own_step)
+    if not instances:
+        raise FuzzyslipError(f"{source}: [instances] must define at least one instance")
+
+    if order is None:
+        order = list(instances)
+    for inst_name in order:
+        if inst_name not in instances:
+            raise FuzzyslipError(f"{source}: [run].order names unknown instance '{inst_name}'"
+                                 f"{close_match_hint(inst_name, instances)}")
+    if sorted(order) != sorted(instances):
+        missing = sorted(set(instances) - set(order))
+        raise FuzzyslipError(f"{source}: [run].order must list every instance exactly once "
+                             f"(missing or repeated: {', '.join(missing) or 'a repeated name'})")
+
+    connections = []
+    for i, text in enumerate(top.get("connections", list, [])):
+        c = parse_connection(text, f"{source}: connections[{i}]")
+        for inst in (c.source, c.target):
+            if inst not in instances:
+                raise FuzzyslipError(f"{source}: connection '{c}' names unknown instance '{inst}'"
+                                     f"{close_match_hint(inst, instances)}")
+        connections.append(c)
+    check_single_driver(connections, str(source))
+
+    events = []
+    for i, raw in enumerate(top.get("events", list, [])):
+        t = _Table(raw, f"events[{i}]", source, ("time", "variable", "action", "value", "duration"))
+        time = t.get("time", float, required=True)
+        target = t.get("variable", str, required=True)
+        action = t.get("action", str, "set")
+        value = t.get("value", float, required=True)
+        duration = t.get("duration", float, 0.0)
+        if action not in EVENT_ACTIONS:
+            raise FuzzyslipError(f"{source}: events[{i}].action = {action!r} must be one of "
+                                 f"{', '.join(EVENT_ACTIONS)}{close_match_hint(action, EVENT_ACTIONS)}")
+        if "." not in target:
+            raise FuzzyslipError(f"{source}: events[{i}].variable = {target!r} must read 'instance.variable'")
+        inst, var = target.split(".", 1)
+        if inst not in instances:
+            raise FuzzyslipError(f"{source}: events[{i}].variable names unknown instance '{inst}'"
+                                 f"{close_match_hint(inst, instances)}")
+        if action == "ramp" and duration <= 0.0:
+            raise FuzzyslipError(f"{source}: events[{i}] is a ramp and needs duration > 0")
+        if not start_time <= time < stop_time:
+            raise FuzzyslipError(f"{source}: events[{i}].time = {time} lies outside the run "
+                                 f"[{start_time}, {stop_time})")
+        events.append(Event(time, inst, var, action, value, duration))
+
+    log_table = _Table(top.get("logging", dict, {}), "[logging]", source, ("decimation", "variables"))
+    decimation = log_table.get("decimation", int, 1)
+    variables = tuple(log_table.get("variables", list, []))
+    for pattern in variables:
+        if not isinstance(pattern, str) or "." not in pattern:
+            raise FuzzyslipError(f"{source}: [logging].variables entry {pattern!r} must read 'instance.variable' "
+                                 f"(wildcards * and ? allowed, e.g. 'plant.slip_*')")
+    if decimation < 1:
+        raise FuzzyslipError(f"{source}: [logging].decimation must be >= 1, got {decimation}")
+
+    report = dict(_Table(top.get("report", dict, {}), "[report]", source, catalogue.report_keys).data)
+
+    scenario = Scenario(name, source, start_time, stop_time, step, algorithm, tuple(order), instances,
+                        tuple(connections), tuple(sorted(events, key=lambda e: e.time)),
+                        LoggingSpec(decimation, variables), report, description, step_timeout,
+                        catalogue=catalogue)
+    check_instance_steps(scenario, str(source))
+    for role in catalogue.roles:
+        model = top.get(role, str)
+        if model is not None:
+            resolved = model if not model.endswith(".fmu") else str(source.parent / model)
+            scenario = scenario.with_role_model(role, resolved, f"{source}: {role}")
+    return scenario

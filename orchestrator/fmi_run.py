@@ -1,0 +1,74 @@
+"""Our FMI runs: a scenario with our models and roles on the engine
+(:func:`fuzzyslip.cosim.execution.run_system`), with the paper's quality indices read back.
+
+What this layer adds to the engine: our models built into FMUs (:mod:`fuzzyslip.build`),
+the plant contract checked and its variable map applied to the plant-role instance
+(:mod:`fuzzyslip.contract`), the pose and reference signals the indices need always logged,
+the Foxglove pose channels of the plant and the trajectory, and the indices themselves.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from .build import DEFAULT_FMU_DIR, build_fmus
+from .contract import require_plant
+from .cosim.execution import RunResult, run_system
+from .cosim.scenario import Scenario
+from .cosim.system import resolve_fmu_paths
+from .log_indices import indices_from_log
+
+# The outputs the quality indices read, by role; they are also the pose channels' sources.
+METRIC_SIGNALS = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
+
+
+@dataclass
+class FmiRunResult(RunResult):
+    indices: dict | None = None  # the paper's quality indices, where the roles exist
+
+
+def fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> dict:
+    """Instance -> FMU file; our models are built into ``fmu_dir`` if missing or stale."""
+    return resolve_fmu_paths(scenario, lambda models: build_fmus(fmu_dir, models, report=report))
+
+
+def plant_variable_maps(scenario: Scenario, paths: dict) -> dict:
+    """The plant contract's check of the plant-role instance, and its variable map
+    (``{plant instance: {contract name: VariableMap}}``; empty without a plant)."""
+    plant = scenario.role("plant")
+    if plant is None:
+        return {}
+    report = require_plant(paths[plant], plant, scenario.instances[plant].variable_map,
+                           warn=lambda line: print(line, file=sys.stderr))
+    return {plant: report.mapped}
+
+
+def metric_outputs(scenario: Scenario, variable_maps: dict) -> dict:
+    """Role instance -> the FMU's own names of the outputs the indices need (and the poses show)."""
+    own = {}
+    for role, names in METRIC_SIGNALS.items():
+        instance = scenario.role(role)
+        if instance is not None:
+            maps = variable_maps.get(instance, {})
+            own[instance] = tuple(maps[n].theirs if n in maps else n for n in names)
+    return own
+
+
+def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
+            progress=None, report=None, argv=None, logging: bool = True, read_back: bool = True,
+            log_time: str = "wall", live: int | None = None, on_live=None) -> FmiRunResult:
+    """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
+
+    ``report(line)`` receives build messages; ``read_back=False`` writes the log but does not
+    read the indices back from it. The other arguments are :func:`run_system`'s.
+    """
+    paths = fmu_paths(scenario, fmu_dir, report)
+    maps = plant_variable_maps(scenario, paths)
+    poses = metric_outputs(scenario, maps)
+    always = [f"{instance}.{name}" for instance, names in poses.items() for name in names]
+    result = run_system(scenario, paths, log_path, maps, always, poses, progress, argv, logging, log_time,
+                        live, on_live)
+    has_roles = scenario.role("plant") and scenario.role("trajectory")
+    indices = indices_from_log(result.log_path) if logging and read_back and has_roles else None
+    return FmiRunResult(**vars(result), indices=indices)
