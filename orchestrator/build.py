@@ -84,20 +84,25 @@ def unit_definitions(units) -> ET.Element:
 
 
 def complete_model_description(xml: bytes, units: dict) -> bytes:
-    """Add units (``units``: variable name -> unit), unit definitions and initial unknowns."""
+    """Add units (``units``: variable name -> unit), unit definitions and initial unknowns
+    to an FMI 2.0 or 3.0 modelDescription.xml."""
     from .cosim.units import UnitError, resolve_unit
 
     root = ET.fromstring(xml)
-    used_units = []
-    scalar_variables = root.find("ModelVariables").findall("ScalarVariable")
-    for sv in scalar_variables:
-        real = sv.find("Real")
-        unit = units.get(sv.get("name"), "")
-        if real is not None and unit:
+    fmi3 = root.get("fmiVersion") == "3.0"
+    used_units = ["s"] if fmi3 else []  # FMI 3.0: the independent variable time
+    if fmi3:
+        reals = [(v.get("name"), v) for v in root.find("ModelVariables") if v.tag == "Float64"]
+    else:
+        reals = [(sv.get("name"), sv.find("Real")) for sv in root.find("ModelVariables").findall("ScalarVariable")
+                 if sv.find("Real") is not None]
+    for name, real in reals:
+        unit = "s" if fmi3 and real.get("causality") == "independent" else units.get(name, "")
+        if unit:
             try:
                 resolve_unit(unit)
             except UnitError as exc:
-                raise FuzzyslipError(f"variable '{sv.get('name')}': {exc}; give an SI symbol such as m, "
+                raise FuzzyslipError(f"variable '{name}': {exc}; give an SI symbol such as m, "
                                      f"N.m, rad/s or one pint knows (mm, deg, km/h)") from None
             real.set("unit", unit)
             if unit not in used_units:
@@ -109,6 +114,12 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
     root.insert(position, definitions)
 
     structure = root.find("ModelStructure")
+    if fmi3:
+        if structure.find("InitialUnknown") is None:
+            for output in structure.findall("Output"):
+                ET.SubElement(structure, "InitialUnknown", valueReference=output.get("valueReference"))
+        ET.indent(root)
+        return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     outputs = structure.find("Outputs")
     if outputs is not None and structure.find("InitialUnknowns") is None:
         initial = ET.SubElement(structure, "InitialUnknowns")
@@ -163,18 +174,41 @@ def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) 
 NOT_IN_PYTHON_FMUS = shutil.ignore_patterns("__pycache__", "*.pyc", "slaves", "native", "shim", "c_host")
 
 
-def build_fmu(model: str, out_dir: Path, digest: str) -> Path:
-    """Build one FMU into ``out_dir`` (atomically replaced) and stamp it with ``digest``."""
+# The slave script of an FMI 3.0 FMU: pythonfmu3's loader finds the class by "class X(Fmi3Slave):".
+FMI3_SLAVE_SCRIPT = '''"""{model} FMI 3.0 slave: registers the component's variables and delegates (fmi3_slave.py)."""
+from fuzzyslip_models.fmi3_slave import ComponentSlave3 as Fmi3Slave
+
+
+class {model}(Fmi3Slave):
+    component = "{model}"
+'''
+
+
+def build_fmu(model: str, out_dir: Path, digest: str, fmi_version: int = 2) -> Path:
+    """Build one FMU into ``out_dir`` (atomically replaced) and stamp it with ``digest``:
+    FMI 2.0 with pythonfmu and the status shim, or FMI 3.0 with pythonfmu3."""
     target = out_dir / f"{model}.fmu"
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_build_") as tmp:
         tmp = Path(tmp)
         core = tmp / "fuzzyslip_models"
         shutil.copytree(CORE_DIR, core, ignore=NOT_IN_PYTHON_FMUS)
-        # pythonfmu prints its progress; keep the CLI's output clean.
-        with contextlib.redirect_stdout(io.StringIO()):
-            built = FmuBuilder.build_FMU(SLAVE_DIR / f"{model}.py", dest=tmp / "out", project_files=[core],
-                                         canGetAndSetFMUstate=True, needsExecutionTool=True)
-        rewrite_model_description(Path(built), component_units(model), build_status_shim(tmp))
+        if fmi_version == 3:
+            from pythonfmu3 import FmuBuilder as Fmu3Builder
+
+            script = tmp / f"{model}.py"
+            script.write_text(FMI3_SLAVE_SCRIPT.format(model=model))
+            with contextlib.redirect_stdout(io.StringIO()):
+                built = Fmu3Builder.build_FMU(script, dest=tmp / "out", project_files=[core],
+                                              canGetAndSetFMUState=True, canSerializeFMUState=True,
+                                              canHandleVariableCommunicationStepSize=True,
+                                              needsExecutionTool=True)
+            rewrite_model_description(Path(built), component_units(model))
+        else:
+            # pythonfmu prints its progress; keep the CLI's output clean.
+            with contextlib.redirect_stdout(io.StringIO()):
+                built = FmuBuilder.build_FMU(SLAVE_DIR / f"{model}.py", dest=tmp / "out", project_files=[core],
+                                             canGetAndSetFMUstate=True, needsExecutionTool=True)
+            rewrite_model_description(Path(built), component_units(model), build_status_shim(tmp))
         out_dir.mkdir(parents=True, exist_ok=True)
         partial = target.with_suffix(".fmu.partial")
         shutil.copyfile(built, partial)
@@ -254,15 +288,26 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
     return target
 
 
+FMI_VERSIONS = (2, 3)
+
+
+def versioned_fmu_dir(fmu_dir: Path | str, fmi_version: int) -> Path:
+    """Where a run finds our FMUs of FMI ``fmi_version``: ``fmu_dir`` (2.0), ``fmu_dir/fmi3`` (3.0)."""
+    return Path(fmu_dir) if fmi_version == 2 else Path(fmu_dir) / f"fmi{fmi_version}"
+
+
 def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force: bool = False,
-               report=None, report_unchanged: bool = False) -> dict[str, Path]:
-    """Build the named models' FMUs where missing or stale; returns name -> path.
+               report=None, report_unchanged: bool = False, fmi_version: int = 2) -> dict[str, Path]:
+    """Build the named models' FMUs for FMI ``fmi_version`` (2 or 3) into ``out_dir`` where
+    missing or stale; returns name -> path.
 
     ``report`` (optional callable) receives one line per FMU built (and, with
     ``report_unchanged``, per FMU found up to date).
     """
     out_dir = Path(out_dir)
-    digest = source_digest()
+    if fmi_version not in FMI_VERSIONS:
+        raise FuzzyslipError(f"--fmi-version: {fmi_version} is not one of {', '.join(map(str, FMI_VERSIONS))}")
+    digest = f"{source_digest()} fmi{fmi_version}"
     paths = {}
     for model in models:
         if model not in MODEL_NAMES:
@@ -272,10 +317,10 @@ def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force:
         fresh = target.exists() and stamp.exists() and stamp.read_text() == digest
         if force or not fresh:
             if model in NATIVE_TWINS:
-                build_native(model, out_dir, digest, report)
+                build_native(model, out_dir, digest, report, fmi_version)
                 target.with_suffix(".fmu.stamp").write_text(digest)
             else:
-                build_fmu(model, out_dir, digest)
+                build_fmu(model, out_dir, digest, fmi_version)
             if report:
                 report(f"built {target}")
         elif report and report_unchanged:

@@ -12,7 +12,7 @@ import time
 from importlib import metadata as pkg_metadata
 from pathlib import Path
 
-from .build import DEFAULT_FMU_DIR, MODEL_NAMES
+from .build import DEFAULT_FMU_DIR, FMI_VERSIONS, MODEL_NAMES, versioned_fmu_dir
 from .native_build import TWIN_OF
 from .cosim.errors import FuzzyslipError
 from .fmi_run import fmu_paths, run_fmi
@@ -144,6 +144,8 @@ def cmd_run(args) -> int:
         scenario = scenario.with_models(TWIN_OF)
     if args.in_process and (args.live is not None or args.log is not None):
         raise FuzzyslipError("--in-process writes no log and serves no live view (--log, --live need an FMI run)")
+    if args.in_process and args.fmi_version != 2:
+        raise FuzzyslipError("--fmi-version and --in-process exclude each other (an in-process run loads no FMUs)")
     scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
                                        start_values=[parse_assignment(a) for a in args.set])
     say = _say(args)
@@ -151,7 +153,8 @@ def cmd_run(args) -> int:
         print_header(scenario, "in-process", say)
         _print_summary(args, summary_of_run(scenario, "in-process", None, run_in_process(scenario).indices), say)
         return 0
-    return _run_fmi_and_print(args, scenario, "fmi", say, live=args.live,
+    mode = "fmi" if args.fmi_version == 2 else f"fmi{args.fmi_version}"
+    return _run_fmi_and_print(args, scenario, mode, say, live=args.live, fmi_version=args.fmi_version,
                               on_live=lambda url: progress_line(f"live view: {url} (Foxglove: Open connection, "
                                                                 f"Foxglove WebSocket)"))
 
@@ -194,9 +197,10 @@ def _run_ssp(args) -> int:
 
     from .cosim.ssp import scenario_from_ssp
 
-    if args.in_process or args.plant or args.plant_map or args.native or args.live is not None:
-        raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map, --native and --live apply to "
-                             f"scenario files, not SSP archives")
+    if args.in_process or args.plant or args.plant_map or args.native or args.live is not None \
+            or args.fmi_version != 2:
+        raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map, --native, --live and "
+                             f"--fmi-version apply to scenario files, not SSP archives (which carry their FMUs)")
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
         scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time,
@@ -248,7 +252,9 @@ def cmd_export_csv(args) -> int:
 def cmd_build(args) -> int:
     from .build import build_fmus
 
-    build_fmus(args.out, args.models or MODEL_NAMES, force=args.force, report=print, report_unchanged=True)
+    out = args.out if args.out is not None else versioned_fmu_dir(DEFAULT_FMU_DIR, args.fmi_version)
+    build_fmus(out, args.models or MODEL_NAMES, force=args.force, report=print, report_unchanged=True,
+               fmi_version=args.fmi_version)
     return 0
 
 
@@ -413,6 +419,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help="replace out/<scenario name>.mcap instead of numbering")
     run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
                      help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
+    run.add_argument("--fmi-version", type=int, choices=FMI_VERSIONS, default=2,
+                     help="run our models as FMI 2.0 (the default) or 3.0 FMUs (3.0 ones are built into the "
+                          "fmi3 folder of --fmu-dir); FMU files run as they are")
     run.add_argument("--log-time", choices=TIME_BASES, default="wall",
                      help="log time of the messages: wall-clock start of the run plus simulated time (wall, the "
                           "default: Foxglove shows a real date) or simulated time (sim); the messages carry the "
@@ -490,7 +499,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     build = sub.add_parser("build", help="build the FMUs (only those whose sources changed)")
     build.add_argument("models", nargs="*", metavar="MODEL", help=f"subset of {', '.join(MODEL_NAMES)}")
-    build.add_argument("--out", type=Path, default=DEFAULT_FMU_DIR, help=f"output folder (default: {FMU_DIR_HELP})")
+    build.add_argument("--out", type=Path, help=f"output folder (default: {FMU_DIR_HELP}; FMI 3.0: its fmi3 "
+                                                f"folder, where run --fmi-version 3 finds them)")
+    build.add_argument("--fmi-version", type=int, choices=FMI_VERSIONS, default=2,
+                       help="FMI 2.0 (the default) or 3.0 co-simulation FMUs (docs/fmus.md: which to pick for "
+                            "which tool)")
     build.add_argument("--force", action="store_true", help="rebuild even if up to date")
     build.set_defaults(handler=cmd_build)
 

@@ -12,7 +12,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from .build import DEFAULT_FMU_DIR, build_fmus
+from .build import DEFAULT_FMU_DIR, build_fmus, versioned_fmu_dir
 from .contract import require_plant
 from .cosim.execution import RunResult, run_system
 from .cosim.scenario import Scenario
@@ -28,9 +28,12 @@ class FmiRunResult(RunResult):
     indices: dict | None = None  # the paper's quality indices, where the roles exist
 
 
-def fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, report=None) -> dict:
-    """Instance -> FMU file; our models are built into ``fmu_dir`` if missing or stale."""
-    return resolve_fmu_paths(scenario, lambda models: build_fmus(fmu_dir, models, report=report))
+def fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, report=None, fmi_version: int = 2) -> dict:
+    """Instance -> FMU file; our models are built for FMI ``fmi_version`` into ``fmu_dir``
+    (FMI 3.0: ``fmu_dir/fmi3``) if missing or stale."""
+    folder = versioned_fmu_dir(fmu_dir, fmi_version)
+    return resolve_fmu_paths(scenario, lambda models: build_fmus(folder, models, report=report,
+                                                                 fmi_version=fmi_version))
 
 
 def plant_variable_maps(scenario: Scenario, paths: dict) -> dict:
@@ -57,13 +60,14 @@ def metric_outputs(scenario: Scenario, variable_maps: dict) -> dict:
 
 def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
             progress=None, report=None, argv=None, logging: bool = True, read_back: bool = True,
-            log_time: str = "wall", live: int | None = None, on_live=None) -> FmiRunResult:
+            log_time: str = "wall", live: int | None = None, on_live=None, fmi_version: int = 2) -> FmiRunResult:
     """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
 
     ``report(line)`` receives build messages; ``read_back=False`` writes the log but does not
-    read the indices back from it. The other arguments are :func:`run_system`'s.
+    read the indices back from it; ``fmi_version``: our models as FMI 2.0 or 3.0 FMUs (FMU
+    files run as they are). The other arguments are :func:`run_system`'s.
     """
-    paths = fmu_paths(scenario, fmu_dir, report)
+    paths = fmu_paths(scenario, fmu_dir, report, fmi_version)
     maps = plant_variable_maps(scenario, paths)
     poses = metric_outputs(scenario, maps)
     always = [f"{instance}.{name}" for instance, names in poses.items() for name in names]

@@ -3,9 +3,10 @@
 Each twin takes its variable table from a header generated here from its Python
 component (``fuzzyslip_models.components``), so a twin and its pythonfmu original have the
 same names, value references, units, start values and descriptions; the modelDescription
-is written from the same table. The twins share one FMI skeleton
-(``fmus/fuzzyslip_models/native/component.c``) and have one model file each (``fmus/fuzzyslip_models/native/*.c``). Where the mingw-w64
-cross compiler is installed, every twin also carries ``binaries/win64/<id>.dll``.
+is written from the same table. The twins share one skeleton (``native/component.c``)
+with an API per FMI version (``native/fmi2.c``, ``native/fmi3.c``) and have one model file
+each (``native/<model>.c``, all inside ``fmus/fuzzyslip_models``). Where the mingw-w64
+cross compiler is installed, every twin also carries a win64 DLL.
 """
 from __future__ import annotations
 
@@ -26,6 +27,12 @@ from fuzzyslip_models.components import COMPONENTS
 
 FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
 SKELETON = FMUS_DIR / "native" / "component.c"
+# the FMI API over the skeleton, per FMI version, and the compiler flags that select it
+FMI_API = {2: FMUS_DIR / "native" / "fmi2.c", 3: FMUS_DIR / "native" / "fmi3.c"}
+FMI_FLAGS = {2: (), 3: ("-DFUZZYSLIP_FMI3",)}
+# binaries/<platform> folder names: FMI 2.0's and FMI 3.0's platform tuples
+PLATFORMS = {2: {"linux": fmpy.platform, "windows": "win64"}, 3: {"linux": fmpy.platform_tuple,
+                                                                   "windows": "x86_64-windows"}}
 WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
 
 
@@ -42,23 +49,24 @@ class NativeTwin:
 
 
 NATIVE_TWINS = {twin.name: twin for twin in (
-    NativeTwin("NativePlant", "RobotPlant", (SKELETON, FMUS_DIR / "native" / "plant.c"), FMUS_DIR / "native" / "plant.h",
+    NativeTwin("NativePlant", "RobotPlant", (FMUS_DIR / "native" / "plant.c",), FMUS_DIR / "native" / "plant.h",
                "Full slip model (spec plant.md sections 1-5) in C: no Python needed at run time.", True),
-    NativeTwin("NativeReferenceTrajectory", "ReferenceTrajectory", (SKELETON, FMUS_DIR / "native" / "trajectory.c"),
+    NativeTwin("NativeReferenceTrajectory", "ReferenceTrajectory", (FMUS_DIR / "native" / "trajectory.c",),
                FMUS_DIR / "native" / "trajectory.h",
                "Reference trajectory in C (paper, straight, circle, figure eight): no Python needed at run time.",
                True),
-    NativeTwin("NativeKinematicController", "KinematicController", (SKELETON, FMUS_DIR / "native" / "kinematic.c"),
+    NativeTwin("NativeKinematicController", "KinematicController", (FMUS_DIR / "native" / "kinematic.c",),
                FMUS_DIR / "native" / "kinematic.h",
                "Kinematic controller (paper eq. 5-6) in C: no Python needed at run time.", True),
     NativeTwin("NativeAdaptiveFuzzyController", "AdaptiveFuzzyController",
-               (SKELETON, FMUS_DIR / "native" / "fuzzy.c"), FMUS_DIR / "native" / "fuzzy.h",
+               (FMUS_DIR / "native" / "fuzzy.c",), FMUS_DIR / "native" / "fuzzy.h",
                "Adaptive fuzzy velocity controller (paper eq. 12-35) in C: no Python needed at run time.", True),
 )}
 # the model each of our components has a native twin as
 TWIN_OF = {twin.component: twin.name for twin in NATIVE_TWINS.values()}
 # everything a native FMU is built from (for the build's source digest)
 NATIVE_SOURCES = tuple(sorted({path for twin in NATIVE_TWINS.values() for path in twin.sources}
+                              | {SKELETON, *FMI_API.values()}
                               | {twin.model_header for twin in NATIVE_TWINS.values() if twin.model_header}
                               | {SKELETON.with_suffix(".h")}))
 GL_POINTS = 16  # Gauss-Legendre nodes of the trajectory quadrature (trajectory.py)
@@ -109,7 +117,10 @@ def generate_header(twin: NativeTwin, guid: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def model_description(twin: NativeTwin, guid: str) -> bytes:
+def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> bytes:
+    """The twin's modelDescription.xml for FMI ``fmi_version`` (2 or 3)."""
+    if fmi_version == 3:
+        return model_description_3(twin, guid)
     from .build import unit_definitions
 
     root = ET.Element("fmiModelDescription", fmiVersion="2.0", modelName=twin.name, guid=guid,
@@ -153,15 +164,67 @@ def model_description(twin: NativeTwin, guid: str) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+# our components' FMI 2.0 types in FMI 3.0
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+
+
+def model_description_3(twin: NativeTwin, token: str) -> bytes:
+    """The FMI 3.0 modelDescription.xml of a twin: the same variables (Real -> Float64,
+    Integer -> Int32) plus the independent variable ``time`` after them."""
+    from .build import unit_definitions
+
+    root = ET.Element("fmiModelDescription", fmiVersion="3.0", modelName=twin.name, instantiationToken=token,
+                      description=twin.description, generationTool="fuzzyslip native_build",
+                      variableNamingConvention="structured", author="fuzzyslip", license="MIT")
+    ET.SubElement(root, "CoSimulation", modelIdentifier=twin.name, needsExecutionTool="false",
+                  canHandleVariableCommunicationStepSize="true", canGetAndSetFMUState="true",
+                  canSerializeFMUState="true" if twin.serializable else "false", hasEventMode="false",
+                  providesIntermediateUpdate="false")
+    variables = COMPONENTS[twin.component].variables
+    root.append(unit_definitions({"s"} | {v.unit for v in variables if v.type_name == "Real" and v.unit}))
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="23.0", stepSize="0.001")
+    model_variables = ET.SubElement(root, "ModelVariables")
+    outputs = []
+    for i, v in enumerate(variables):
+        if v.causality == PARAMETER:
+            variability = "tunable" if v.tunable else "fixed"
+        else:
+            variability = "continuous" if v.type_name == "Real" else "discrete"
+        attributes = {"name": v.name, "valueReference": str(i), "description": v.description,
+                      "causality": v.causality, "variability": variability}
+        if v.type_name == "Real" and v.unit:
+            attributes["unit"] = v.unit
+        if v.causality != OUTPUT and v.type_name != "String":
+            attributes["start"] = (repr(float(v.start)) if v.type_name == "Real" else
+                                   ("true" if v.start else "false") if v.type_name == "Boolean" else str(v.start))
+        element = ET.SubElement(model_variables, FMI3_TYPES[v.type_name], attributes)
+        if v.causality != OUTPUT and v.type_name == "String":
+            ET.SubElement(element, "Start", value=str(v.start))
+        if v.causality == OUTPUT:
+            outputs.append(i)
+    ET.SubElement(model_variables, "Float64", name="time", valueReference=str(len(variables)),
+                  causality="independent", variability="continuous", unit="s",
+                  description="simulation time")
+    structure = ET.SubElement(root, "ModelStructure")
+    for tag in ("Output", "InitialUnknown"):
+        for vr in outputs:
+            ET.SubElement(structure, tag, valueReference=str(vr))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
 def win64_compiler() -> str | None:
     return shutil.which(WIN64_COMPILER)
 
 
-def build_native(name: str, out_dir: Path, digest: str, report=None) -> Path:
-    """Compile the twin ``name`` and package it as ``out_dir/<name>.fmu`` (linux64, and win64 where possible)."""
+def build_native(name: str, out_dir: Path, digest: str, report=None, fmi_version: int = 2) -> Path:
+    """Compile the twin ``name`` for FMI ``fmi_version`` and package it as ``out_dir/<name>.fmu``
+    (linux, and win64 where possible)."""
     from .native_host import compile_c
 
     twin = NATIVE_TWINS[name]
+    sources = (SKELETON, FMI_API[fmi_version], *twin.sources)
+    platforms = PLATFORMS[fmi_version]
     guid = native_guid(name, digest)
     target = out_dir / f"{name}.fmu"
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_native_") as tmp:
@@ -169,23 +232,23 @@ def build_native(name: str, out_dir: Path, digest: str, report=None) -> Path:
         (tmp / "variables.h").write_text(generate_header(twin, guid))
         if twin.model_header is not None:
             shutil.copyfile(twin.model_header, tmp / "model.h")
-        includes = ("-I", str(tmp), "-I", str(SKELETON.parent))
+        includes = ("-I", str(tmp), "-I", str(SKELETON.parent), *FMI_FLAGS[fmi_version])
         library = tmp / f"{name}.so"
-        compile_c(twin.sources, library, name, flags=("-Wextra", "-shared", "-fPIC", *includes), libraries=("-lm",))
+        compile_c(sources, library, name, flags=("-Wextra", "-shared", "-fPIC", *includes), libraries=("-lm",))
         dll = None
         if win64_compiler() is not None:
-            dll = compile_c(twin.sources, tmp / f"{name}.dll", f"{name} (win64)", flags=("-Wextra", "-shared",
+            dll = compile_c(sources, tmp / f"{name}.dll", f"{name} (win64)", flags=("-Wextra", "-shared",
                             "-static-libgcc", *includes), libraries=("-lm",), compiler=win64_compiler())
         elif report:
             report(f"{name}: no {WIN64_COMPILER} on PATH, so linux64 only (apt-get install gcc-mingw-w64-x86-64)")
         out_dir.mkdir(parents=True, exist_ok=True)
         partial = target.with_suffix(".fmu.partial")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
-            fmu.writestr("modelDescription.xml", model_description(twin, guid))
-            fmu.write(library, f"binaries/{fmpy.platform}/{name}.so")
+            fmu.writestr("modelDescription.xml", model_description(twin, guid, fmi_version))
+            fmu.write(library, f"binaries/{platforms['linux']}/{name}.so")
             if dll is not None:
-                fmu.write(dll, f"binaries/win64/{name}.dll")
-            for source in twin.sources:
+                fmu.write(dll, f"binaries/{platforms['windows']}/{name}.dll")
+            for source in sources:
                 fmu.write(source, f"sources/{source.name}")
             if twin.model_header is not None:
                 fmu.write(SKELETON.with_suffix(".h"), "sources/component.h")
