@@ -195,7 +195,9 @@ def build_fmu(model: str, out_dir: Path, digest: str, fmi_version: int = 2) -> P
         if fmi_version == 3:
             from pythonfmu3 import FmuBuilder as Fmu3Builder
 
-            script = tmp / f"{model}.py"
+            # the FMU's Python module is named after the script: not <model>, which the FMI 2.0
+            # FMU of the model uses, so that both load in one interpreter (sys.modules is shared)
+            script = tmp / f"{model}_fmi3.py"
             script.write_text(FMI3_SLAVE_SCRIPT.format(model=model))
             with contextlib.redirect_stdout(io.StringIO()):
                 built = Fmu3Builder.build_FMU(script, dest=tmp / "out", project_files=[core],

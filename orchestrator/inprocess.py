@@ -3,6 +3,8 @@
 Same algorithm as the FMI master (docs/orchestrator.md): start values, initialization
 with an output exchange in the stepping order, then fixed steps ``t_k = t0 + k h`` in
 Gauss-Seidel or Jacobi order, events applied at communication points before the step.
+An instance with its own step of ``r h`` (multi-rate) steps at the points ``k % r == 0``
+only, over ``r h``; its outputs hold in between (they are attributes only its step changes).
 Kept deliberately simple: it is the reference the FMI run must match.
 """
 from __future__ import annotations
@@ -73,23 +75,25 @@ def _resolve_connections(scenario: Scenario, components: dict) -> dict:
 
 
 def exchange_and_call(order, algorithm: str, call) -> None:
-    """Copy connected outputs to inputs and ``call`` each component, in the algorithm's order.
+    """Copy connected outputs to inputs and ``call`` each component of ``order``, in the
+    algorithm's order.
 
     Gauss-Seidel: each component reads its sources just before its call, so it sees the
     outputs its upstream produced in this step. Jacobi: every input is read first.
+    ``order`` holds ``(name, component, links, ratio)``; ``call(component, ratio)``.
     """
     if algorithm == "jacobi":
-        values = [[getattr(src, src_var) for src, src_var, _ in links] for _, _, links in order]
-        for (_, component, links), row in zip(order, values):
+        values = [[getattr(src, src_var) for src, src_var, _ in links] for _, _, links, _ in order]
+        for (_, component, links, _), row in zip(order, values):
             for (_, _, dst_var), value in zip(links, row):
                 setattr(component, dst_var, value)
-        for _, component, _ in order:
-            call(component)
+        for _, component, _, ratio in order:
+            call(component, ratio)
     else:
-        for _, component, links in order:
+        for _, component, links, ratio in order:
             for source, src_var, dst_var in links:
                 setattr(component, dst_var, getattr(source, src_var))
-            call(component)
+            call(component, ratio)
 
 
 def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResult:
@@ -101,12 +105,13 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResul
     components = _make_components(scenario, COMPONENTS if registry is None else registry)
     wiring = _resolve_connections(scenario, components)
     _check_event_targets(scenario, components)
-    order = [(name, components[name], wiring[name]) for name in scenario.order]
+    ratios = {name: int(round(scenario.instance_step(name) / scenario.step)) for name in scenario.order}
+    order = [(name, components[name], wiring[name], ratios[name]) for name in scenario.order]
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     decimation = scenario.logging.decimation
 
     outputs = [(name, comp, [v.name for v in comp.variables if v.causality == OUTPUT])
-               for name, comp, _ in order]
+               for name, comp, _, _ in order]
     rows = n // decimation + 1
     times = np.empty(rows)
     table = {f"{name}.{var}": np.empty(rows) for name, _, outs in outputs for var in outs}
@@ -120,22 +125,23 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResul
     events = EventManipulator(scenario.events, lambda inst, var: components[inst].get(var))
     current = "initialization"
     try:
-        for name, component, _ in order:
+        for name, component, _, _ in order:
             current = f"initialization of instance '{name}'"
             component.enter_initialization(t0)
-        exchange_and_call(order, scenario.algorithm, lambda c: c.exit_initialization())
+        exchange_and_call(order, scenario.algorithm, lambda c, ratio: c.exit_initialization())
         record(0, t0)
         for k in range(n):
             t = t0 + k * h
             current = f"the step from t = {t:.9g} s"
             for inst, var, value in events.writes_at(t):
                 components[inst].set(var, value)
-            exchange_and_call(order, scenario.algorithm, lambda c: c.do_step(t, h))
+            stepping = [entry for entry in order if k % entry[3] == 0]
+            exchange_and_call(stepping, scenario.algorithm, lambda c, ratio: c.do_step(t, ratio * h))
             if (k + 1) % decimation == 0:
                 record((k + 1) // decimation, t0 + (k + 1) * h)
     except (ParameterError, ToleranceError) as exc:
         raise FuzzyslipError(f"{current}: {exc}") from None
-    return RunResult(scenario, times, table, scenario_indices(scenario, times, table))
+    return RunResult(scenario, times, table, scenario_indices(scenario, times, table, ratios))
 
 
 def _check_event_targets(scenario: Scenario, components: dict) -> None:
@@ -149,11 +155,15 @@ def _check_event_targets(scenario: Scenario, components: dict) -> None:
         check_event_target(event, v.type_name, v.causality, v.tunable, scenario.source)
 
 
-def scenario_indices(scenario: Scenario, times, signals: dict) -> dict | None:
-    """Quality indices from the trajectory and plant instances' signals, if both are present."""
+def scenario_indices(scenario: Scenario, times, signals: dict, ratios: dict) -> dict | None:
+    """Quality indices from the trajectory and plant instances' signals, if both are present,
+    over the points at which both step (every row unless one runs at a slower step of its
+    own; ``ratios``: instance -> its step in run steps), as the FMI run's log has them."""
     plant, trajectory = scenario.role("plant"), scenario.role("trajectory")
     if plant is None or trajectory is None:
         return None
-    reference = {k: signals[f"{trajectory}.{k}"] for k in ("x_d", "y_d", "phi_d")}
-    pose = {k: signals[f"{plant}.{k}"] for k in ("x", "y", "phi")}
-    return indices_from_signals(times, reference, pose, scenario.start_time)
+    rows = np.arange(len(times)) * scenario.logging.decimation
+    both = (rows % ratios[plant] == 0) & (rows % ratios[trajectory] == 0)
+    reference = {k: signals[f"{trajectory}.{k}"][both] for k in ("x_d", "y_d", "phi_d")}
+    pose = {k: signals[f"{plant}.{k}"][both] for k in ("x", "y", "phi")}
+    return indices_from_signals(times[both], reference, pose, scenario.start_time)

@@ -9,6 +9,7 @@ removed, and the log is always finished with a record of how the run ended.
 from __future__ import annotations
 
 import fnmatch
+import math
 import os
 import shutil
 import signal
@@ -207,8 +208,9 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
     if log_path is not None or live is not None:
         observed = observed_outputs(system, logging_selection(scenario, always_logged))
     time_base = TimeBase(log_time, t0)
+    ratios = {name: int(round(scenario.instance_step(name) / h)) for name in observed}
     layout = LogLayout(logged_signals(observed), poses or {},
-                       {name: scenario.instance_step(name) * scenario.logging.decimation for name in observed})
+                       {name: h * math.lcm(ratio, scenario.logging.decimation) for name, ratio in ratios.items()})
     observers = []
     if live is not None:  # first: a busy port then leaves no log file behind
         observers.append(LiveView(layout, time_base, live))
@@ -250,8 +252,9 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
             slots = make_slots(system, observed if every_step else None)
             algorithm = ALGORITHMS[scenario.algorithm](slots)
             algorithm.exchange_and_exit_initialization(t0)
-            # an instance is logged at every decimation-th of its own communication points
-            period = {slot.name: slot.ratio * decimation for slot in slots}
+            # an instance is logged at the logged points (every decimation-th) that are its own
+            # communication points (multi-rate): every lcm(its ratio, decimation) steps
+            period = {slot.name: math.lcm(slot.ratio, decimation) for slot in slots}
             if every_step:
                 views = [(slot.name, slot.observed_values, period[slot.name]) for slot in slots if slot.n_observed]
 
