@@ -21,26 +21,7 @@ from .inprocess import run_in_process
 from .log_indices import indices_from_log
 from .native_build import TWIN_OF
 from .scenario import load_scenario, with_plant
-
-TRIVIAL_SLAVE = '''
-from pythonfmu import Fmi2Causality, Fmi2Slave, Real
-
-
-class Trivial{index}(Fmi2Slave):
-    description = "pass-through y = u + 1, for measuring master overhead"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.u = 0.0
-        self.y = 0.0
-        self.register_variable(Real("u", causality=Fmi2Causality.input, description="input"))
-        self.register_variable(Real("y", causality=Fmi2Causality.output, description="output"))
-
-    def do_step(self, t, h):
-        self.y = self.u + 1.0
-        return True
-'''
-
+from .trivial_fmus import trivial_chain
 
 def _median_time(fn, repeats: int) -> float:
     times = []
@@ -60,26 +41,6 @@ def _interleaved_times(first, second, repeats: int) -> tuple[float, float]:
             fn()
             out.append(time.perf_counter() - start)
     return statistics.median(times[0]), statistics.median(times[1])
-
-
-def trivial_chain(folder: Path, length: int = 4, steps: int = 23000) -> Path:
-    """Build ``length`` trivial FMUs and a scenario chaining them; returns the scenario."""
-    from .build import FmuBuilder
-
-    names = []
-    for i in range(length):
-        script = folder / f"Trivial{i}.py"
-        script.write_text(TRIVIAL_SLAVE.format(index=i))
-        FmuBuilder.build_FMU(script, dest=folder)
-        names.append(f"t{i}")
-    lines = ['name = "trivial_chain"',
-             "connections = [" + ", ".join(f'"t{i}.y -> t{i + 1}.u"' for i in range(length - 1)) + "]",
-             "[run]", f"stop_time = {steps * 0.001}", "step = 0.001"]
-    for i in range(length):
-        lines += [f"[instances.t{i}]", f'fmu = "Trivial{i}.fmu"']
-    path = folder / "trivial_chain.toml"
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 def integrator_cost(repeats: int = 5) -> dict:
@@ -198,7 +159,7 @@ def format_benchmark(result: dict) -> str:
                                            f"of the logged run)"),
         ("FMI / in-process", f"{result['ratio_fmi_vs_inprocess']:.2f}"),
         ("logging on / off", f"{result['ratio_logging_on_vs_off']:.2f}"),
-        ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (4 trivial pythonfmu FMUs)"),
+        ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (a chain of 4 trivial C FMUs)"),
         ("fmpy simulate_ssp per FMU-step", f"{result['simulate_ssp_us_per_fmu_step']:.1f} us on the same chain: "
                                            f"{result['ratio_simulate_ssp_vs_master']:.2f}x our master's cost"),
         ("plant step (ROS2) / Radau step", f"{result['plant_ros2_step_us']:.0f} us / {result['plant_radau_step_us']:.0f} us"),

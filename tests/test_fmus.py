@@ -40,7 +40,8 @@ def test_build_is_incremental(fmu_dir):
     lines = []
     build_fmus(fmu_dir, report=lines.append)
     assert all(line.startswith("up to date") for line in lines)
-    assert (fmu_dir / "RobotPlant.fmu.stamp").read_text() == source_digest()
+    # the stamp: the sources' digest and the FMI version built (an FMI 3.0 build is another build)
+    assert (fmu_dir / "RobotPlant.fmu.stamp").read_text() == f"{source_digest()} fmi2"
 
 
 def open_instance(fmu_dir, model, tmp_path, name="i", start=None):

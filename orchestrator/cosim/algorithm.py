@@ -14,6 +14,7 @@ the point.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 
 from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
@@ -24,6 +25,16 @@ from .fmu_info import is_float64
 from .system import System
 
 _WARNING = 1
+
+
+def unconverted(function):
+    """``function`` (an fmpy-loaded FMI function returning a status) without argument types.
+
+    ctypes converts every argument by its declared type at every call (half the cost of a
+    GetReal); the fast paths instead pass objects already of the C types: the instance as a
+    ``c_void_p``, arrays, ``c_size_t`` counts, ``c_double`` times, an int Boolean.
+    """
+    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
 
 
 def check_finite(values, names, instance: str, time: float) -> None:
@@ -58,21 +69,24 @@ class OutputReader:
         self.vrs = (fmi2ValueReference * self.count)(*vrs)
         self.buf = (fmi2Real * self.count)()
         self.values = memoryview(self.buf).cast("B").cast("d")
-        self.get_real = instance.raw_function("fmi2GetReal", "fmi3GetFloat64")
         self.function = instance.function_name("getReal" if not instance.fmi3 else "getFloat64")
-        self.component = instance.slave.component
+        self.component = ctypes.c_void_p(instance.slave.component)
+        self.n = ctypes.c_size_t(self.count)
+        get_real = unconverted(instance.raw_function("fmi2GetReal", "fmi3GetFloat64"))
         if instance.fmi3:  # fmi3GetFloat64 also takes the number of values
-            get_float64 = self.get_real
-            self.get_real = lambda component, vrs, n, buf: get_float64(component, vrs, n, buf, n)
+            self.get_real = lambda component, vrs, n, buf: get_real(component, vrs, n, buf, n)
+        else:
+            self.get_real = get_real
 
     # Runs for every instance at every step: the status is compared inline and the raw
     # ctypes function (argtypes set by fmpy) is called directly.
     def read(self, time):
         if self.count:
-            status = self.get_real(self.component, self.vrs, self.count, self.buf)
+            status = self.get_real(self.component, self.vrs, self.n, self.buf)
             if status > _WARNING:
                 raise_status(self.instance, status, self.function, time)
-            check_finite(self.values, self.names, self.instance.name, time)
+            if not math.isfinite(sum(self.values)):
+                check_finite(self.values, self.names, self.instance.name, time)
         return self.values
 
 
@@ -84,11 +98,12 @@ class Slot:
         self.name = instance.name
         self.ratio = ratio  # its own step in run steps (multi-rate)
         self.component = instance.slave.component
-        self.set_real = instance.raw_function("fmi2SetReal", "fmi3SetFloat64")
+        set_real = unconverted(instance.raw_function("fmi2SetReal", "fmi3SetFloat64"))
         self.set_real_name = instance.function_name("setFloat64" if instance.fmi3 else "setReal")
-        if instance.fmi3:
-            set_float64 = self.set_real
-            self.set_real = lambda component, vrs, n, buf: set_float64(component, vrs, n, buf, n)
+        if instance.fmi3:  # fmi3SetFloat64 also takes the number of values
+            self.set_real = lambda component, vrs, n, buf: set_real(component, vrs, n, buf, n)
+        else:
+            self.set_real = set_real
         self.fmi3 = instance.fmi3
         self.do_step = instance.raw_function("fmi2DoStep", "fmi3DoStep")
         self.exit_initialization = instance.raw_function("fmi2ExitInitializationMode", "fmi3ExitInitializationMode")
@@ -117,6 +132,7 @@ class Slot:
         return self.out_index[vr]
 
     def finish(self) -> None:
+        """Allocate the buffers (the readers of every slot exist before :meth:`compile`)."""
         self.reader = OutputReader(self.instance, self.out_names, self.out_vrs)
         self.observed_values = self.reader.values[:self.n_observed]
         self.n_in = len(self.in_vrs)
@@ -127,34 +143,55 @@ class Slot:
         if status > _WARNING:
             raise_status(self.instance, status, function, time)
 
-    # The calls below run for every instance at every step: statuses are compared inline
-    # and the raw ctypes functions (argtypes set by fmpy) take Python floats.
     def read_outputs(self, time) -> None:
         self.reader.read(time)
 
-    def write_inputs(self, time) -> None:
-        buf = self.in_buf
-        for source, src_index, dst_index in self.copy_plan:
-            buf[dst_index] = source.reader.values[src_index]
-        for source, src_index, dst_index, factor, offset in self.transformed_plan:
-            buf[dst_index] = factor * source.reader.values[src_index] + offset
-        if self.n_in:
-            status = self.set_real(self.component, self.in_vr_array, self.n_in, buf)
-            if status > _WARNING:
-                self.check(status, self.set_real_name, time)
-        for link in self.other_links:
-            link.target.set_value(link.target_variable.name, link.source.get_value(link.source_variable.name, time),
-                                  time)
+    # write_inputs and step run for every instance at every step: they are closures over
+    # their buffers and raw ctypes functions (argtypes set by fmpy), statuses compared inline,
+    # built once here (a closure's local lookups cost a fraction of attribute lookups).
+    def compile(self) -> None:
+        """Build :attr:`write_inputs` (None when the instance has no inputs) and :attr:`step`."""
+        copies = [(source.reader.values, src, dst) for source, src, dst in self.copy_plan]
+        transformed = [(source.reader.values, src, dst, factor, offset)
+                       for source, src, dst, factor, offset in self.transformed_plan]
+        buf, n, vrs, set_real = self.in_buf, self.n_in, self.in_vr_array, self.set_real
+        component, count = ctypes.c_void_p(self.component), ctypes.c_size_t(self.n_in)
+        others, check, set_real_name = self.other_links, self.check, self.set_real_name
 
-    def step(self, t: float, h: float, watchdog=None) -> None:
-        if watchdog is not None:
-            watchdog.current = self.name
+        def write_inputs(time) -> None:
+            for values, src, dst in copies:
+                buf[dst] = values[src]
+            for values, src, dst, factor, offset in transformed:
+                buf[dst] = factor * values[src] + offset
+            if n:
+                status = set_real(component, vrs, count, buf)
+                if status > _WARNING:
+                    check(status, set_real_name, time)
+            for link in others:
+                link.target.set_value(link.target_variable.name,
+                                      link.source.get_value(link.source_variable.name, time), time)
+
+        self.write_inputs = write_inputs if (n or others) else None
+        name, do_step, instance = self.name, unconverted(self.do_step), self.instance
+        c_double = ctypes.c_double
+
         if self.fmi3:  # its doStep has out-arguments (a request to terminate among them)
-            self.instance.do_step(t, h)
-            return
-        status = self.do_step(self.component, t, h, fmi2True)
-        if status > _WARNING:
-            self.check(status, "fmi2DoStep", t)
+            def step(t: float, h: float, watchdog=None) -> None:
+                if watchdog is not None:
+                    watchdog.current = name
+                instance.do_step(t, h)
+        else:
+            def step(t: float, h: float, watchdog=None) -> None:
+                if watchdog is not None:
+                    watchdog.current = name
+                status = do_step(component, c_double(t), c_double(h), fmi2True)
+                if status > _WARNING:
+                    check(status, "fmi2DoStep", t)
+        self.step = step
+
+    def write_all_inputs(self, time) -> None:
+        if self.write_inputs is not None:
+            self.write_inputs(time)
 
 
 def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
@@ -184,6 +221,8 @@ def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
         dst.in_vrs.append(link.target_variable.valueReference)
     for slot in slots.values():
         slot.finish()
+    for slot in slots.values():
+        slot.compile()
     return [slots[name] for name in scenario.order]
 
 
@@ -191,6 +230,10 @@ class _Algorithm:
     def __init__(self, slots):
         self.slots = slots
         self.multi_rate = any(slot.ratio > 1 for slot in slots)
+        # per slot, in order: its input writer (None without inputs), its step, its output reader
+        # (None without outputs to read)
+        self.plan = [(slot.write_inputs, slot.step, slot.reader.read if slot.reader.count else None)
+                     for slot in slots]
 
     def read_all(self, t: float) -> None:
         for slot in self.slots:
@@ -210,19 +253,22 @@ class GaussSeidel(_Algorithm):
     def exchange_and_exit_initialization(self, t0):
         self.read_all(t0)
         for slot in self.slots:
-            slot.write_inputs(t0)
+            slot.write_all_inputs(t0)
             slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
             slot.read_outputs(t0)
 
     def step_all(self, t: float, h: float, watchdog=None) -> None:
-        for slot in self.slots:
-            slot.write_inputs(t)
-            slot.step(t, h, watchdog)
-            slot.read_outputs(t + h)
+        after = t + h
+        for write, step, read in self.plan:
+            if write is not None:
+                write(t)
+            step(t, h, watchdog)
+            if read is not None:
+                read(after)
 
     def step_multi_rate(self, stepping, t: float, h: float, watchdog=None) -> None:
         for slot in stepping:
-            slot.write_inputs(t)
+            slot.write_all_inputs(t)
             slot.step(t, slot.ratio * h, watchdog)
             slot.read_outputs(t + slot.ratio * h)
 
@@ -233,21 +279,25 @@ class Jacobi(_Algorithm):
     def exchange_and_exit_initialization(self, t0):
         self.read_all(t0)
         for slot in self.slots:
-            slot.write_inputs(t0)
+            slot.write_all_inputs(t0)
         for slot in self.slots:
             slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
         self.read_all(t0)
 
     def step_all(self, t: float, h: float, watchdog=None) -> None:
-        for slot in self.slots:
-            slot.write_inputs(t)
-        for slot in self.slots:
-            slot.step(t, h, watchdog)
-        self.read_all(t + h)
+        for write, _, _ in self.plan:
+            if write is not None:
+                write(t)
+        for _, step, _ in self.plan:
+            step(t, h, watchdog)
+        after = t + h
+        for _, _, read in self.plan:
+            if read is not None:
+                read(after)
 
     def step_multi_rate(self, stepping, t: float, h: float, watchdog=None) -> None:
         for slot in stepping:
-            slot.write_inputs(t)
+            slot.write_all_inputs(t)
         for slot in stepping:
             slot.step(t, slot.ratio * h, watchdog)
         for slot in stepping:

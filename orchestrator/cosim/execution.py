@@ -37,9 +37,12 @@ FLUSH_INTERVAL_S = 0.5
 class StepWatchdog(threading.Thread):
     """Ends the process if one communication step takes longer than ``timeout`` seconds.
 
-    A hung FMU call cannot be interrupted from Python, so on expiry the watchdog finishes
-    the log (the main thread is blocked inside the FMU, not in the logger), removes the
-    extraction folder, prints the error and exits with status 3.
+    The master only writes the index (``step``) and time of the step it starts; the
+    watchdog's thread notices when the index stops changing. A hung FMU call cannot be
+    interrupted from Python, so on expiry the watchdog finishes the log (the main thread is
+    blocked inside the FMU, not in the logger), removes the extraction folder, prints the
+    error and exits with status 3. It fires between ``timeout`` and ``1.5 timeout`` after
+    the step began (it looks every ``timeout / 4``, at most every 50 ms).
     """
 
     EXIT_CODE = 3
@@ -49,20 +52,21 @@ class StepWatchdog(threading.Thread):
         self.timeout, self.on_expiry = timeout, on_expiry
         self.current = ""
         self.time = 0.0
-        self._deadline = None
+        self.step = None  # the step in progress; None before the first
         self._stop_event = threading.Event()
-
-    def arm(self, t: float) -> None:
-        self.time = t
-        self._deadline = wallclock.monotonic() + self.timeout
 
     def stop(self) -> None:
         self._stop_event.set()
 
     def run(self) -> None:
+        seen, since = None, 0.0
         while not self._stop_event.wait(min(0.05, self.timeout / 4)):
-            deadline = self._deadline
-            if deadline is not None and wallclock.monotonic() > deadline:
+            step, now = self.step, wallclock.monotonic()
+            if step is None:
+                continue
+            if step != seen:
+                seen, since = step, now
+            elif now - since > self.timeout:
                 message = (f"instance '{self.current}' did not finish the step from t = {self.time:g} within "
                            f"the step timeout of {self.timeout:g} s (scenario [run].step_timeout)")
                 self.on_expiry(message)
@@ -278,15 +282,20 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
             observe(0)
             logger.flush()
             last_flush = last_progress = wallclock.perf_counter()
+            observing, step_all, multi_rate = bool(observed), algorithm.step_all, algorithm.multi_rate
             for k in range(n):
                 if guard.requested:
                     raise KeyboardInterrupt
                 t = t0 + k * h
-                watchdog.arm(t)
-                for inst, var, value in events.writes_at(t):
-                    instances[inst].set_value(var, value, time=t)
-                algorithm.step(k, t, h, watchdog)
-                if (k + 1) % decimation == 0:
+                watchdog.time, watchdog.step = t, k
+                if t >= events.next_time:
+                    for inst, var, value in events.writes_at(t):
+                        instances[inst].set_value(var, value, time=t)
+                if multi_rate:
+                    algorithm.step(k, t, h, watchdog)
+                else:
+                    step_all(t, h, watchdog)
+                if observing and (k + 1) % decimation == 0:
                     observe(k + 1)
                 now = wallclock.perf_counter()
                 if now - last_flush >= FLUSH_INTERVAL_S:

@@ -1,6 +1,7 @@
 """Manipulators: scenario events that write inputs or tunable parameters during a run."""
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 from .scenario import Event
@@ -24,6 +25,14 @@ class EventManipulator:
         self._pending = sorted(events, key=lambda e: e.time)
         self._ramps: list[tuple[Event, float]] = []
         self._read = read
+        self._update_next_time()
+
+    def _update_next_time(self) -> None:
+        # before next_time, writes_at has nothing to write: the master skips the call
+        if self._ramps:
+            self.next_time = -math.inf
+        else:
+            self.next_time = self._pending[0].time - _TIME_TOLERANCE if self._pending else math.inf
 
     def writes_at(self, t: float) -> list[tuple[str, str, float]]:
         """The writes to apply at communication point ``t`` before the step from ``t``."""
@@ -44,4 +53,5 @@ class EventManipulator:
             if fraction < 1.0:
                 still_running.append((event, base))
         self._ramps = still_running
+        self._update_next_time()
         return writes
