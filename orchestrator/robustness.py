@@ -103,14 +103,17 @@ def _box_run(task) -> dict:
 
 
 def parameter_box(scenarios: Path = Path("scenarios"), stop_time: float | None = None, workers: int | None = None,
-                  report=None) -> list[dict]:
-    """Both paper cases at every :func:`box_points` point, in process, on ``workers`` processes.
+                  report=None, runs=None) -> list[dict]:
+    """Both paper cases at every :func:`box_points` point, in process, on ``workers`` processes
+    (``runs``: other ``(case, point)`` pairs instead).
 
     Each row has the point, ``case`` and ``outcome``: ``tracks``, ``lost`` (finite, but the
     errors passed the bounds above), ``stopped`` (the clear error, in ``message``) or
     ``non-finite`` (a fault: never expected).
     """
-    tasks = [(str(scenarios), case, point, stop_time) for case in (1, 2) for point in box_points()]
+    if runs is None:
+        runs = [(case, point) for case in (1, 2) for point in box_points()]
+    tasks = [(str(scenarios), case, point, stop_time) for case, point in runs]
     if report:
         for line in box_header():
             report(line)

@@ -114,8 +114,14 @@ def test_native_plant_equals_python_plant_under_error_control(fmu_dir, tmp_path,
 
 
 def test_parameter_box_never_gives_nan_or_an_internal_error():
-    rows = parameter_box(SCENARIOS, stop_time=BOX_HORIZON_S, workers=2)
-    assert len(rows) == 2 * len(box_points()) == 66
+    # every corner once, the case in a checkerboard over the corners (each case meets every
+    # parameter at its low and its high end 8 times), the centre in both cases: the full box
+    # (66 runs) is `fuzzyslip robustness --box`; the plant's numerics are the same in both
+    # cases, and this halves the suite's longest test
+    *corners, centre = box_points()
+    runs = [(1 + bin(i).count("1") % 2, point) for i, point in enumerate(corners)] + [(1, centre), (2, centre)]
+    rows = parameter_box(SCENARIOS, stop_time=BOX_HORIZON_S, workers=2, runs=runs)
+    assert len(rows) == len(box_points()) + 1 == 34
     outcomes = {row["outcome"] for row in rows}
     assert outcomes <= {"tracks", "lost", "stopped"}, outcomes
     for row in rows:
