@@ -52,22 +52,30 @@ class ProgressBar:
 
     LINE_INTERVAL_S = 5.0
 
-    def __init__(self, label: str):
+    def __init__(self, label: str, unit: str = "steps", eta: bool = False):
         self.terminal = sys.stderr.isatty()
-        self.label = label
-        self._next_line = time.monotonic() + self.LINE_INTERVAL_S
+        self.label, self.unit, self.eta = label, unit, eta
+        self._start = time.monotonic()
+        self._next_line = self._start + self.LINE_INTERVAL_S
+
+    def _remaining(self, k: int, n: int) -> str:
+        if not self.eta or k == 0 or k >= n:
+            return ""
+        return f", ETA {(time.monotonic() - self._start) / k * (n - k):.0f} s"
 
     def __call__(self, k: int, n: int) -> None:
         share = k / max(n, 1)
         if self.terminal:
             filled = int(30 * share)
-            sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * share:5.1f} %")
+            sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * share:5.1f} %"
+                             f"{self._remaining(k, n)}   ")
             if k >= n:
                 sys.stderr.write("\n")
             sys.stderr.flush()
         elif k < n and time.monotonic() >= self._next_line:
             self._next_line = time.monotonic() + self.LINE_INTERVAL_S
-            print(f"{self.label}: {100 * share:.0f} % ({k} of {n} steps)", file=sys.stderr, flush=True)
+            print(f"{self.label}: {100 * share:.0f} % ({k} of {n} {self.unit}{self._remaining(k, n)})",
+                  file=sys.stderr, flush=True)
 
 
 def progress_line(line: str) -> None:
@@ -345,17 +353,41 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_robustness(args) -> int:
-    from .robustness import box_table, parameter_box, robustness_table
+    from .robustness import box_table, parameter_box
 
-    if args.box:
-        table = box_table(parameter_box(args.scenarios, args.stop_time, args.workers, report=print))
-    else:
-        table = robustness_table(args.scenarios, report=print)
+    if not args.box:  # the sweep of the shipped design
+        if args.stop_time is not None:
+            raise FuzzyslipError("--stop-time applies to --box (the robustness design runs the full paper cases)")
+        args.design = shipped_scenarios() / "robustness.toml"
+        return cmd_sweep(args)
+    if args.dask is not None or args.resume or args.keep_logs:
+        raise FuzzyslipError("--dask, --resume and --keep-logs apply to the robustness sweep, not to --box")
+    table = box_table(parameter_box(args.scenarios, args.stop_time, args.workers, report=print))
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(table + "\n")
         print(f"wrote {args.out}")
     return 0
+
+
+def cmd_sweep(args) -> int:
+    from .sweep import load_design, read_results, run_sweep, write_summary
+
+    design = load_design(args.design)
+    out = args.out if args.out is not None else Path("out") / design.name
+    total = len(design.points())
+    print(f"sweep {design.name} ({design.source}): {total} runs of {design.scenario}, {design.mode}, "
+          f"runner {design.runner}; results in {out / 'results.csv'}")
+    rows = run_sweep(design, out, args.workers, args.dask, args.resume, args.keep_logs, args.fmu_dir,
+                     progress=ProgressBar(design.name, unit="runs", eta=True))
+    summary = write_summary(design, out)
+    every = read_results(out / "results.csv")
+    failed = [row for row in every if row["status"] != "ok"]
+    print(f"{len(rows)} runs now, {len(every)} of {total} in {out / 'results.csv'}; {len(failed)} failed; "
+          f"summary: {summary}")
+    for row in failed[:5]:
+        print(f"  run {row['run']}: {row['status']}")
+    return 1 if failed else 0
 
 
 def cmd_host_env(args) -> int:
@@ -388,6 +420,19 @@ class OneLineParser(argparse.ArgumentParser):
 
 def version() -> str:
     return pkg_metadata.version("fuzzyslip")
+
+
+def add_study_options(parser) -> None:
+    """The executor and results options of a study (sweep, robustness)."""
+    parser.add_argument("--workers", type=int, help="local worker processes (default: the number of cores)")
+    parser.add_argument("--dask", metavar="ADDRESS|local[:N]",
+                        help="run on a Dask distributed scheduler (tcp://host:8786) or a LocalCluster of N "
+                             "workers started for the study")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue a killed study: run only the points results.csv lacks")
+    parser.add_argument("--keep-logs", action="store_true", help="keep every FMI run's MCAP log in OUT/logs")
+    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                        help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -477,14 +522,23 @@ def build_parser() -> argparse.ArgumentParser:
                                 "(docs/reproduction.md) and copy the case figures beside it")
     reproduce.set_defaults(handler=cmd_reproduce)
 
-    robust = sub.add_parser("robustness", help="both paper cases under other adhesion and disturbances")
+    sweep = sub.add_parser("sweep", help="run a parameter study: a scenario at many points, in parallel "
+                                         "(docs/sweeps.md)")
+    sweep.add_argument("design", type=Path, help="design file (TOML, docs/sweeps.md)")
+    sweep.add_argument("--out", type=Path, help="results folder (default: out/<design name>)")
+    add_study_options(sweep)
+    sweep.set_defaults(handler=cmd_sweep)
+
+    robust = sub.add_parser("robustness", help="both paper cases under other adhesion and disturbances: the sweep "
+                                               "of the shipped design robustness.toml (docs/sweeps.md)")
     robust.add_argument("--scenarios", type=Path, default=shipped_scenarios(),
-                        help="folder of the paper scenarios (default: the shipped ones)")
-    robust.add_argument("--out", type=Path, help="also write the markdown table here")
+                        help="with --box: folder of the paper scenarios (default: the shipped ones)")
+    robust.add_argument("--out", type=Path, help="the sweep's results folder (default: out/robustness); with "
+                                                 "--box: also write the markdown table to this file")
     robust.add_argument("--box", action="store_true",
                         help="both cases at the corners and centre of the plant-parameter box (docs/model.md)")
     robust.add_argument("--stop-time", type=float, help="with --box: shorten the runs [s]")
-    robust.add_argument("--workers", type=int, help="with --box: processes (default: the number of cores)")
+    add_study_options(robust)
     robust.set_defaults(handler=cmd_robustness)
 
     bench = sub.add_parser("bench", help="time the paper scenario in-process, as FMI with and without logging")

@@ -1,12 +1,9 @@
-"""``fuzzyslip robustness``: the paper cases under other road conditions and disturbances.
-
-In-process runs (the oracle) of both paper cases with the peak adhesion mu_p in
-{0.3, 0.5, 0.8, 1.0}, a larger rolling-resistance step and a constant disturbance torque;
-and (``--box``) at the corners and the centre of the plant-parameter box a user would sweep.
+"""``fuzzyslip robustness --box``: both paper cases at the corners and the centre of the
+plant-parameter box a user would sweep, in process. (``fuzzyslip robustness`` without
+``--box`` is the sweep of the shipped design ``scenarios/robustness.toml``, docs/sweeps.md.)
 """
 from __future__ import annotations
 
-import dataclasses
 import itertools
 from pathlib import Path
 
@@ -18,7 +15,6 @@ from .cosim.errors import FuzzyslipError
 from .inprocess import run_in_process
 from .metrics import ERROR_NAMES
 from .cosim.parallel import map_in_processes
-from .cosim.scenario import Event
 from .scenario import load_scenario
 
 # The plant-parameter box (issue: a user sweeping tyre and load parameters): name, low, high.
@@ -29,41 +25,6 @@ BOX = (("peak_slip", 0.02, 0.5), ("peak_adhesion", 0.1, 1.2), ("lateral_friction
 SCALED_BY_MASS = ("mass_platform", "mass_wheel", "mass_belt", "yaw_inertia")
 # Tracking counts as kept while position errors stay below 0.5 m and the heading error below 1 rad.
 LOST_POSITION_M, LOST_HEADING_RAD = 0.5, 1.0
-
-VARIANTS = [
-    ("mu_p = 0.3", (("plant", "peak_adhesion", 0.3),), None),
-    ("mu_p = 0.5", (("plant", "peak_adhesion", 0.5),), None),
-    ("mu_p = 0.8 (default)", (), None),
-    ("mu_p = 1.0", (("plant", "peak_adhesion", 1.0),), None),
-    ("f_r step +0.09 (3x)", (), 0.09),
-    ("tau_dist = -0.5 N m on the left from 0 s", (("plant", "tau_dist_left", -0.5),), None),
-]
-
-
-def robustness_table(scenarios: Path = Path("scenarios"), report=print) -> str:
-    rows = ["| case | variant | " + " | ".join(f"RMSE {n}" for n in ERROR_NAMES) + " | "
-            + " | ".join(f"max {n}" for n in ERROR_NAMES) + " | bounded |", "|" + "---|" * 9]
-    if report:
-        report(rows[0])
-        report(rows[1])
-    for case in (1, 2):
-        base = load_scenario(scenarios / f"paper_case{case}.toml")
-        for label, overrides, step in VARIANTS:
-            scenario = base.with_overrides(start_values=overrides)
-            if step is not None:
-                scenario = dataclasses.replace(scenario, events=tuple(
-                    dataclasses.replace(e, value=step) if isinstance(e, Event) and e.variable == "rolling_resistance"
-                    else e for e in scenario.events))
-            result = run_in_process(scenario)
-            i = result.indices
-            bounded = _finite(result) and _tracking_kept(i)
-            rows.append(f"| {case} | {label} | " + " | ".join(f"{i[k][n]:.4g}" for k in ("rmse", "max")
-                                                             for n in ERROR_NAMES)
-                        + f" | {'yes' if bounded else 'no'} |")
-            if report:
-                report(rows[-1])
-    return "\n".join(rows)
-
 
 def _finite(result) -> bool:
     return all(np.isfinite(v).all() for v in result.signals.values())

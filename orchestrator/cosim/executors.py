@@ -1,0 +1,92 @@
+"""Where independent runs go: a local process pool (the default) or a Dask cluster.
+
+Both take a picklable ``function`` and its tasks and yield ``(index, result)`` as the runs
+finish, so that a study writes every result as soon as it exists. The local pool spawns
+fresh interpreters (no FMU or interpreter state is inherited); a Dask cluster is an
+existing scheduler (``tcp://host:8786``) or ``local[:N]``, a ``LocalCluster`` of N worker
+processes started for the study and closed after it.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import re
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from .errors import FuzzyslipError
+
+_LOCAL_CLUSTER = re.compile(r"^local(?::(\d+))?$")
+
+
+class LocalPool:
+    """Up to ``workers`` spawned processes (default: one per core)."""
+
+    def __init__(self, workers: int | None = None):
+        if workers is not None and workers < 1:
+            raise FuzzyslipError(f"--workers: must be >= 1, got {workers}")
+        self.workers = workers or os.cpu_count() or 1
+        self.name = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
+
+    def map_unordered(self, function, tasks):
+        tasks = list(tasks)
+        if not tasks:
+            return
+        workers = min(self.workers, len(tasks))
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(function, task): index for index, task in enumerate(tasks)}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+
+
+class DaskCluster:
+    """Runs on a Dask distributed scheduler at ``address``, or on a ``LocalCluster`` of N
+    single-threaded worker processes for ``local[:N]`` (N: the cores by default)."""
+
+    def __init__(self, address: str):
+        self.address = address
+        match = _LOCAL_CLUSTER.match(address)
+        self.local_workers = (int(match.group(1)) if match.group(1) else os.cpu_count() or 1) if match else None
+        if self.local_workers is not None and self.local_workers < 1:
+            raise FuzzyslipError(f"--dask {address}: a local cluster needs at least one worker")
+        if match is None and "://" not in address and ":" not in address:
+            raise FuzzyslipError(f"--dask {address}: give a scheduler address (tcp://host:8786) or local[:N]")
+        self.name = (f"Dask LocalCluster of {self.local_workers} workers" if self.local_workers is not None
+                     else f"Dask scheduler {address}")
+
+    def map_unordered(self, function, tasks):
+        from distributed import Client, LocalCluster, as_completed as dask_completed
+
+        tasks = list(tasks)
+        if not tasks:
+            return
+        cluster = None
+        try:
+            if self.local_workers is not None:
+                cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+                client = Client(cluster)
+            else:
+                client = Client(self.address, timeout="10s")
+        except OSError as exc:
+            if cluster is not None:
+                cluster.close()
+            raise FuzzyslipError(f"--dask {self.address}: cannot reach the scheduler ({exc})") from None
+        try:
+            # pure=False: a task with the same arguments is still a run of its own
+            futures = {client.submit(function, task, pure=False): index for index, task in enumerate(tasks)}
+            for future in dask_completed(futures):
+                yield futures[future], future.result()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def executor(workers: int | None = None, dask: str | None = None):
+    """The local pool, or the Dask cluster ``dask`` names (``--workers`` and ``--dask`` exclude each other)."""
+    if dask is not None:
+        if workers is not None:
+            raise FuzzyslipError("--workers and --dask exclude each other (a Dask cluster has its own workers: "
+                                 "--dask local:N)")
+        return DaskCluster(dask)
+    return LocalPool(workers)

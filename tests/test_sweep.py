@@ -1,0 +1,153 @@
+"""Sweeps: the same rows whatever the executor (local pool, Dask LocalCluster), a point equal
+to the single run, failed points recorded, --resume after a kill, the summary."""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from fuzzyslip.sweep import columns, design_from_dict, load_design, run_sweep
+
+from conftest import REPO, SCENARIOS, run_cli
+
+GRID = """
+[sweep]
+scenario = "{scenario}"
+stop_time = 0.3
+mode = "grid"
+[parameters]
+"plant.peak_adhesion" = [0.5, 0.8]
+"fuzzy.gamma_v" = [500.0, 1500.0]
+"""
+
+
+def write_design(tmp_path, text, name="design.toml", scenario=SCENARIOS / "paper_case1.toml"):
+    path = tmp_path / name
+    path.write_text(text.format(scenario=scenario.as_posix()))
+    return path
+
+
+def rows_of(results):
+    with open(results, newline="") as handle:
+        rows = sorted(csv.DictReader(handle), key=lambda row: int(row["run"]))
+    return [{k: v for k, v in row.items() if k not in ("wall_s", "log")} for row in rows]
+
+
+def test_a_grid_gives_the_same_rows_on_every_executor_and_a_point_equals_the_single_run(tmp_path, fmu_dir):
+    design = write_design(tmp_path, GRID)
+    results = {}
+    for label, options in (("one", ("--workers", "1")), ("two", ("--workers", "2")), ("dask", ("--dask", "local:2"))):
+        proc = run_cli("sweep", design, "--out", tmp_path / label, "--fmu-dir", fmu_dir, *options)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        results[label] = rows_of(tmp_path / label / "results.csv")
+    assert len(results["one"]) == 4 and all(row["status"] == "ok" for row in results["one"])
+    assert results["one"] == results["two"] == results["dask"]  # every index to the last bit (repr)
+    point = results["one"][3]
+    assert (point["plant.peak_adhesion"], point["fuzzy.gamma_v"]) == ("0.8", "1500.0")
+    single = run_cli("run", SCENARIOS / "paper_case1.toml", "--stop-time", "0.3", "--set", "plant.peak_adhesion=0.8",
+                     "--set", "fuzzy.gamma_v=1500.0", "--fmu-dir", fmu_dir, "--log", tmp_path / "single.mcap",
+                     "--json")
+    indices = json.loads(single.stdout)
+    for kind in ("rmse", "max"):
+        for name, value in indices[kind].items():
+            assert point[f"{kind}_{name}"] == repr(value)
+    summary = (tmp_path / "one" / "summary.md").read_text()
+    assert "4 runs, 4 ok, 0 failed" in summary and (tmp_path / "one" / "sweep_heatmaps.png").stat().st_size > 0
+
+
+def test_an_invalid_point_is_recorded_and_the_others_finish(tmp_path):
+    design = write_design(tmp_path, """
+[sweep]
+scenario = "{scenario}"
+stop_time = 0.2
+runner = "in-process"
+[parameters]
+"plant.peak_adhesion" = [0.5, -1.0, 0.8]
+""")
+    proc = run_cli("sweep", design, "--out", tmp_path / "out", "--workers", "2")
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    rows = rows_of(tmp_path / "out" / "results.csv")
+    assert [row["status"] == "ok" for row in rows] == [True, False, True]
+    assert "peak_adhesion" in rows[1]["status"] and rows[1]["rmse_e_x"] == ""
+    assert "run 1: " in proc.stdout and (tmp_path / "out" / "sweep_plant.peak_adhesion.png").exists()
+
+
+def test_resume_after_a_killed_sweep_runs_only_the_missing_points(tmp_path):
+    design = write_design(tmp_path, """
+[sweep]
+scenario = "{scenario}"
+stop_time = 1.5
+runner = "in-process"
+[parameters]
+"fuzzy.gamma_v" = [400.0, 800.0, 1200.0, 1600.0, 2000.0, 2400.0]
+""")
+    out = tmp_path / "out"
+    results = out / "results.csv"
+    sweep = subprocess.Popen([sys.executable, "-m", "fuzzyslip", "sweep", str(design), "--out", str(out),
+                              "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not results.exists() or len(results.read_text().splitlines()) < 3):
+        time.sleep(0.1)
+    os.killpg(sweep.pid, signal.SIGKILL)
+    sweep.wait()
+    finished = {row["run"] for row in rows_of(results)}
+    assert 2 <= len(finished) < 6, finished
+    refused = run_cli("sweep", design, "--out", out)
+    assert refused.returncode == 2 and "--resume" in refused.stderr
+    proc = run_cli("sweep", design, "--out", out, "--resume", "--workers", "2")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert f"{6 - len(finished)} runs now, 6 of 6" in proc.stdout
+    rows = rows_of(results)
+    assert [row["run"] for row in rows] == [str(i) for i in range(6)]
+    assert all(row["status"] == "ok" for row in rows)
+
+
+def test_the_python_api_takes_a_dict_and_gives_the_rows(tmp_path):
+    design = design_from_dict({"sweep": {"scenario": "paper_case1.toml", "stop_time": 0.2, "runner": "in-process",
+                                         "mode": "random", "samples": 3, "seed": 7},
+                               "parameters": {"fuzzy.gamma_v": {"low": 100.0, "high": 3000.0, "scale": "log"},
+                                              "plant": ["RobotPlant", "IdealPlant"]}},
+                              SCENARIOS / "study.toml")
+    points = design.points()
+    assert points == design.points() and len(points) == 3  # the seed fixes the draws
+    assert all(100.0 <= p["fuzzy.gamma_v"] <= 3000.0 and p["plant"] in ("RobotPlant", "IdealPlant") for p in points)
+    rows = run_sweep(design, tmp_path / "api", workers=1)
+    assert sorted(row["run"] for row in rows) == [0, 1, 2] and all(row["status"] == "ok" for row in rows)
+    assert columns(design)[:3] == ["run", "fuzzy.gamma_v", "plant"]
+
+
+def test_the_shipped_robustness_design_is_valid():
+    design = load_design(REPO / "scenarios" / "robustness.toml")
+    points = design.points()
+    assert design.mode == "zip" and design.runner == "in-process" and len(points) == 12
+    assert {p["events[0].value"] for p in points} == {0.03, 0.09}
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[sweep]\nscenario = '{scenario}'\nmode = 'grd'\n[parameters]\n'plant.x0' = [1]", "did you mean 'grid'"),
+    ("[sweep]\nscenario = '{scenario}'\nrunr = 'fmi'\n[parameters]\n'plant.x0' = [1]",
+     "unknown key 'runr' in [sweep] (did you mean 'runner'?)"),
+    ("[sweep]\nscenario = '{scenario}'\nmode = 'zip'\n[parameters]\n'a.b' = [1, 2]\n'c.d' = [1]",
+     "zip mode needs lists of one length (a.b: 2, c.d: 1)"),
+    ("[sweep]\nscenario = '{scenario}'\n[parameters]\n'a.b' = {{ low = 1.0, high = 2.0 }}",
+     "a range {low, high} applies to random mode"),
+    ("[sweep]\nscenario = '{scenario}'\nmode = 'random'\n[parameters]\n'a.b' = [1.0]",
+     "[sweep].samples (>= 1) is needed in random mode"),
+    ("[sweep]\nscenario = 'missing.toml'\n[parameters]\n'a.b' = [1.0]", "scenario file not found"),
+    ("[sweep]\nscenario = '{scenario}'\n[parameters]\ngain = [1.0]", "a parameter is 'instance.variable'"),
+    ("[sweep]\nscenario = '{scenario}'\n[parameters]", "has no [parameters]"),
+])
+def test_bad_designs_are_one_line_errors(tmp_path, text, message):
+    proc = run_cli("sweep", write_design(tmp_path, text), "--out", tmp_path / "out")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert message in proc.stderr and "design.toml" in proc.stderr, proc.stderr
+
+
+def test_workers_and_dask_exclude_each_other(tmp_path):
+    proc = run_cli("sweep", write_design(tmp_path, GRID), "--workers", "2", "--dask", "local:2")
+    assert proc.returncode == 2 and "--workers and --dask exclude each other" in proc.stderr
