@@ -43,6 +43,26 @@ def _interleaved_times(first, second, repeats: int) -> tuple[float, float]:
     return statistics.median(times[0]), statistics.median(times[1])
 
 
+SWEEP_RUN_S = 4.0  # simulated time of each of the 16 runs (at most; less if the scenario is shorter)
+
+
+def sweep_times(folder: Path, scenario) -> tuple[float, float]:
+    """Wall time of the same sweep on one and on two local workers (pool start included):
+    16 in-process runs of the scenario's first 4 s, each with its own learning rate."""
+    from .sweep import design_from_dict, run_sweep
+
+    stop = min(scenario.start_time + SWEEP_RUN_S, scenario.stop_time)
+    design = design_from_dict({"sweep": {"scenario": str(scenario.source), "stop_time": stop, "runner": "in-process"},
+                               "parameters": {"fuzzy.gamma_v": [250.0 * (i + 1) for i in range(16)]}},
+                              folder / "bench_sweep.toml")
+    times = []
+    for workers in (1, 2):
+        start = time.perf_counter()
+        run_sweep(design, folder / f"sweep_{workers}", workers=workers)
+        times.append(time.perf_counter() - start)
+    return times[0], times[1]
+
+
 def integrator_cost(repeats: int = 5) -> dict:
     """Cost of one plant communication step (ROS2) and of the Radau reference on the same step."""
     from scipy.integrate import solve_ivp
@@ -107,6 +127,8 @@ def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
         ssp_time = _median_time(lambda: simulate_ssp(str(chain_ssp), stop_time=chain.stop_time, step_size=chain.step),
                                 repeats)
         ssp_per_fmu_step = ssp_time / (chain.steps * len(chain.instances))
+        report("timing a sweep of 16 short runs on 1 and on 2 workers ...")
+        sweep_one, sweep_two = sweep_times(tmp, scenario)
         report("timing the plant integrator ...")
         cost = integrator_cost()
         pose_error = None
@@ -138,6 +160,9 @@ def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
         "master_chain_s": chain_time,
         "simulate_ssp_us_per_fmu_step": ssp_per_fmu_step * 1e6,
         "ratio_simulate_ssp_vs_master": ssp_per_fmu_step / per_fmu_step,
+        "sweep_16_runs_1_worker_s": sweep_one,
+        "sweep_16_runs_2_workers_s": sweep_two,
+        "sweep_speedup_2_workers": sweep_one / sweep_two,
         "plant_ros2_step_us": cost["ros2_step_us"],
         "plant_radau_step_us": cost["radau_step_us"],
         "plant_pose_error_m": pose_error,
@@ -162,6 +187,9 @@ def format_benchmark(result: dict) -> str:
         ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (a chain of 4 trivial C FMUs)"),
         ("fmpy simulate_ssp per FMU-step", f"{result['simulate_ssp_us_per_fmu_step']:.1f} us on the same chain: "
                                            f"{result['ratio_simulate_ssp_vs_master']:.2f}x our master's cost"),
+        ("sweep of 16 short runs, 2 workers vs 1", f"{result['sweep_speedup_2_workers']:.2f}x faster "
+                                                   f"({result['sweep_16_runs_1_worker_s']:.1f} s -> "
+                                                   f"{result['sweep_16_runs_2_workers_s']:.1f} s)"),
         ("plant step (ROS2) / Radau step", f"{result['plant_ros2_step_us']:.0f} us / {result['plant_radau_step_us']:.0f} us"),
         ("plant pose error at the end vs Radau",
          "not measured (--no-reference)" if result["plant_pose_error_m"] is None

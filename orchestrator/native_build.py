@@ -131,6 +131,19 @@ def generate_header(twin: NativeTwin, guid: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _variability(v) -> str:
+    if v.causality == PARAMETER:
+        return "tunable" if v.tunable else "fixed"
+    return "continuous" if v.type_name == "Real" else "discrete"
+
+
+def _start_text(v) -> str:
+    """A variable's start value as modelDescription.xml writes it."""
+    if v.type_name == "Real":
+        return repr(float(v.start))
+    return ("true" if v.start else "false") if v.type_name == "Boolean" else str(v.start)
+
+
 def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> bytes:
     """The twin's modelDescription.xml for FMI ``fmi_version`` (2 or 3)."""
     if fmi_version == 3:
@@ -150,20 +163,12 @@ def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> byte
     model_variables = ET.SubElement(root, "ModelVariables")
     outputs = []
     for i, v in enumerate(variables):
-        if v.causality == PARAMETER:
-            variability = "tunable" if v.tunable else "fixed"
-        else:
-            variability = "continuous" if v.type_name == "Real" else "discrete"
+        variability = _variability(v)
         sv = ET.SubElement(model_variables, "ScalarVariable", name=v.name, valueReference=str(i),
                            description=v.description, causality=v.causality, variability=variability)
         attributes = {}
         if v.causality != OUTPUT:
-            if v.type_name == "Real":
-                attributes["start"] = repr(float(v.start))
-            elif v.type_name == "Boolean":
-                attributes["start"] = "true" if v.start else "false"
-            else:
-                attributes["start"] = str(v.start)
+            attributes["start"] = _start_text(v)
         if v.type_name == "Real" and v.unit:
             attributes["unit"] = v.unit
         ET.SubElement(sv, v.type_name, attributes)
@@ -200,17 +205,13 @@ def model_description_3(twin: NativeTwin, token: str) -> bytes:
     model_variables = ET.SubElement(root, "ModelVariables")
     outputs = []
     for i, v in enumerate(variables):
-        if v.causality == PARAMETER:
-            variability = "tunable" if v.tunable else "fixed"
-        else:
-            variability = "continuous" if v.type_name == "Real" else "discrete"
+        variability = _variability(v)
         attributes = {"name": v.name, "valueReference": str(i), "description": v.description,
                       "causality": v.causality, "variability": variability}
         if v.type_name == "Real" and v.unit:
             attributes["unit"] = v.unit
         if v.causality != OUTPUT and v.type_name != "String":
-            attributes["start"] = (repr(float(v.start)) if v.type_name == "Real" else
-                                   ("true" if v.start else "false") if v.type_name == "Boolean" else str(v.start))
+            attributes["start"] = _start_text(v)
         element = ET.SubElement(model_variables, FMI3_TYPES[v.type_name], attributes)
         if v.causality != OUTPUT and v.type_name == "String":
             ET.SubElement(element, "Start", value=str(v.start))

@@ -69,6 +69,21 @@ int set_string(Instance *c, unsigned vr, const char *value) {
     return 1;
 }
 
+Values *copy_state(Instance *c, void *existing) {
+    Values *copy = existing != NULL ? (Values *)existing : malloc(sizeof(Values));
+    if (copy) memcpy(copy, &c->v, sizeof(Values));
+    return copy;
+}
+
+int restore_state(Instance *c, const void *state) {
+    if (state == NULL) {
+        log_error(c, "setting the state: no state given");
+        return 0;
+    }
+    memcpy(&c->v, state, sizeof(Values));
+    return 1;
+}
+
 static const size_t HEADER = sizeof(GUID);
 
 size_t serialized_size(void) { return HEADER + sizeof(Values); }

@@ -64,6 +64,10 @@ int configure_parameters(Instance *c);             /* check and apply the parame
 int valid_reference(Instance *c, unsigned vr, const int *is_type, const char *type, int writing);
 void changed(Instance *c, unsigned vr);             /* a parameter changed: configure at the next step */
 int set_string(Instance *c, unsigned vr, const char *value);
+/* FMU state: a copy of every value and the model state (plain data, no pointers); into
+ * `existing` if given. NULL if out of memory. */
+Values *copy_state(Instance *c, void *existing);
+int restore_state(Instance *c, const void *state);
 /* Serialized state: the GUID (bytes of another model or build are refused), then the values. */
 size_t serialized_size(void);
 int serialize(Instance *c, const Values *state, unsigned char *bytes, size_t n);

@@ -141,19 +141,15 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
     return fmi2OK;
 }
 
-/* FMU state: a copy of every value and the model state (plain data, no pointers). */
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
-    Values *copy = *state != NULL ? (Values *)*state : malloc(sizeof(Values));
+    Values *copy = copy_state(comp, *state);
     if (!copy) return fmi2Error;
-    memcpy(copy, &((Instance *)comp)->v, sizeof(Values));
     *state = copy;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
-    if (state == NULL) return fmi2Error;
-    memcpy(&((Instance *)comp)->v, state, sizeof(Values));
-    return fmi2OK;
+    return restore_state(comp, state) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {

@@ -249,19 +249,15 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
     return not_offered(c, "fmi3GetVariableDependencies");
 }
 
-/* FMU state: a copy of every value and the model state (plain data, no pointers). */
 fmi3Status fmi3GetFMUState(fmi3Instance comp, fmi3FMUState *state) {
-    Values *copy = *state != NULL ? (Values *)*state : malloc(sizeof(Values));
+    Values *copy = copy_state(comp, *state);
     if (!copy) return fmi3Error;
-    memcpy(copy, &((Instance *)comp)->v, sizeof(Values));
     *state = copy;
     return fmi3OK;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance comp, fmi3FMUState state) {
-    if (state == NULL) return fmi3Error;
-    memcpy(&((Instance *)comp)->v, state, sizeof(Values));
-    return fmi3OK;
+    return restore_state(comp, state) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state) {
