@@ -356,13 +356,15 @@ def cmd_robustness(args) -> int:
     from .robustness import box_table, parameter_box
 
     if not args.box:  # the sweep of the shipped design
-        if args.stop_time is not None:
-            raise FuzzyslipError("--stop-time applies to --box (the robustness design runs the full paper cases)")
+        if args.stop_time is not None or args.scenarios is not None:
+            raise FuzzyslipError("--stop-time and --scenarios apply to --box (the robustness sweep is the shipped "
+                                 "design scenarios/robustness.toml; run your own copy with fuzzyslip sweep)")
         args.design = shipped_scenarios() / "robustness.toml"
         return cmd_sweep(args)
     if args.dask is not None or args.resume or args.keep_logs:
         raise FuzzyslipError("--dask, --resume and --keep-logs apply to the robustness sweep, not to --box")
-    table = box_table(parameter_box(args.scenarios, args.stop_time, args.workers, report=print))
+    scenarios = args.scenarios if args.scenarios is not None else shipped_scenarios()
+    table = box_table(parameter_box(scenarios, args.stop_time, args.workers, report=print))
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(table + "\n")
@@ -531,7 +533,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     robust = sub.add_parser("robustness", help="both paper cases under other adhesion and disturbances: the sweep "
                                                "of the shipped design robustness.toml (docs/sweeps.md)")
-    robust.add_argument("--scenarios", type=Path, default=shipped_scenarios(),
+    robust.add_argument("--scenarios", type=Path,
                         help="with --box: folder of the paper scenarios (default: the shipped ones)")
     robust.add_argument("--out", type=Path, help="the sweep's results folder (default: out/robustness); with "
                                                  "--box: also write the markdown table to this file")

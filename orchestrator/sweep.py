@@ -106,6 +106,9 @@ def _keys(table, allowed, where, source):
 def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> Design:
     """A :class:`Design` from the dict a design file holds (paths relative to ``source``'s folder)."""
     source = Path(source)
+    if "sweep" not in data and ("run" in data or "instances" in data):
+        raise FuzzyslipError(f"{source}: is a scenario, not a design file (a design has a [sweep] table naming "
+                             f"its scenario; docs/sweeps.md)")
     _keys(data, ("sweep", "parameters"), "the design", source)
     sweep = data.get("sweep")
     if sweep is None:

@@ -55,7 +55,10 @@ def odd_cases(f, fmu_dir):
               ("foxglove-layout", scenario, "--out", unwritable / "layout.json"),
               ("compare-plants", f / "missing.toml", "RobotPlant"), ("compare-plants", scenario, f / "missing.fmu"),
               ("reproduce", "--scenarios", f / "sub", "--fmu-dir", fmu_dir, "--out", f / "repro"),
-              ("robustness", "--scenarios", f / "sub"), ("bench", "--scenario", f / "missing.toml"),
+              ("robustness", "--box", "--scenarios", f / "sub"), ("robustness", "--scenarios", f / "sub"),
+              ("sweep", f / "sub"), ("sweep", f / "missing.toml"), ("sweep", f / "binary.toml"),
+              ("sweep", f / "empty.toml"), ("sweep", scenario), ("robustness", "--dask", "nowhere"),
+              ("bench", "--scenario", f / "missing.toml"),
               ("build", "NoSuchModel"), ("nosuchcommand",), ()]
     return cases
 
