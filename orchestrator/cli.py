@@ -392,6 +392,24 @@ def cmd_sweep(args) -> int:
     return 1 if failed else 0
 
 
+def cmd_calibrate(args) -> int:
+    from .calibrate import load_calibration, run_calibration
+
+    calibration = load_calibration(args.config)
+    out = args.out if args.out is not None else Path("out") / f"calibrate_{calibration.name}"
+    if (out / "history.csv").exists() and not args.overwrite:
+        raise FuzzyslipError(f"{out / 'history.csv'}: exists (an earlier calibration); --overwrite to replace it, "
+                             f"or another --out")
+    print(f"calibration {calibration.name} ({calibration.source}): {', '.join(calibration.parameters)} against "
+          f"{len(calibration.targets)} targets; results in {out}")
+    result = run_calibration(calibration, out, args.workers, args.dask, progress=progress_line)
+    print(f"best objective {result['objective']:.4g} after {result['evaluations']} evaluations: "
+          + ", ".join(f"{name} = {value:.5g}" for name, value in result["values"].items()))
+    print(f"wrote {out / 'calibration.md'}, {out / 'history.csv'}, {out / 'objective.png'} and the calibrated "
+          f"scenarios")
+    return 0 if result["status"] == "ok" else 1
+
+
 def cmd_host_env(args) -> int:
     from .native_host import check_host_environment, format_environment, host_environment
 
@@ -530,6 +548,16 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--out", type=Path, help="results folder (default: out/<design name>)")
     add_study_options(sweep)
     sweep.set_defaults(handler=cmd_sweep)
+
+    calibrate = sub.add_parser("calibrate", help="fit bounded instance parameters to quality indices or a reference "
+                                                 "trajectory (docs/calibration.md)")
+    calibrate.add_argument("config", type=Path, help="calibration file (TOML, docs/calibration.md)")
+    calibrate.add_argument("--out", type=Path, help="results folder (default: out/calibrate_<name>)")
+    calibrate.add_argument("--overwrite", action="store_true", help="replace an earlier calibration in --out")
+    calibrate.add_argument("--workers", type=int, help="local worker processes (default: the number of cores)")
+    calibrate.add_argument("--dask", metavar="ADDRESS|local[:N]",
+                           help="evaluate on a Dask distributed scheduler or a LocalCluster of N workers")
+    calibrate.set_defaults(handler=cmd_calibrate)
 
     robust = sub.add_parser("robustness", help="both paper cases under other adhesion and disturbances: the sweep "
                                                "of the shipped design robustness.toml (docs/sweeps.md)")

@@ -1,7 +1,9 @@
 """Where independent runs go: a local process pool (the default) or a Dask cluster.
 
 Both take a picklable ``function`` and its tasks and yield ``(index, result)`` as the runs
-finish, so that a study writes every result as soon as it exists. The local pool spawns
+finish, so that a study writes every result as soon as it exists. Used as a context
+manager (``with executor(...) as pool:``), the processes or the cluster live for the whole
+block: an optimiser mapping generation after generation pays their start-up once. The local pool spawns
 fresh interpreters (no FMU or interpreter state is inherited); a Dask cluster is an
 existing scheduler (``tcp://host:8786``) or ``local[:N]``, a ``LocalCluster`` of N worker
 processes started for the study and closed after it.
@@ -26,16 +28,32 @@ class LocalPool:
             raise FuzzyslipError(f"--workers: must be >= 1, got {workers}")
         self.workers = workers or os.cpu_count() or 1
         self.name = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
+        self._pool = None
+
+    def _start(self, workers: int) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def __enter__(self):
+        self._pool = self._start(self.workers)
+        return self
+
+    def __exit__(self, *exc):
+        self._pool.shutdown()
+        self._pool = None
+        return False
 
     def map_unordered(self, function, tasks):
         tasks = list(tasks)
         if not tasks:
             return
-        workers = min(self.workers, len(tasks))
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pool = self._pool or self._start(min(self.workers, len(tasks)))
+        try:
             futures = {pool.submit(function, task): index for index, task in enumerate(tasks)}
             for future in as_completed(futures):
                 yield futures[future], future.result()
+        finally:
+            if pool is not self._pool:
+                pool.shutdown()
 
 
 class DaskCluster:
@@ -52,34 +70,54 @@ class DaskCluster:
             raise FuzzyslipError(f"--dask {address}: give a scheduler address (tcp://host:8786) or local[:N]")
         self.name = (f"Dask LocalCluster of {self.local_workers} workers" if self.local_workers is not None
                      else f"Dask scheduler {address}")
+        self._connection = None
 
-    def map_unordered(self, function, tasks):
-        from distributed import Client, LocalCluster, as_completed as dask_completed
+    def _connect(self):
+        from distributed import Client, LocalCluster
 
-        tasks = list(tasks)
-        if not tasks:
-            return
         cluster = None
         try:
             if self.local_workers is not None:
                 cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
                                        dashboard_address=None)
-                client = Client(cluster)
-            else:
-                client = Client(self.address, timeout="10s")
+                return Client(cluster), cluster
+            return Client(self.address, timeout="10s"), None
         except OSError as exc:
             if cluster is not None:
                 cluster.close()
             raise FuzzyslipError(f"--dask {self.address}: cannot reach the scheduler ({exc})") from None
+
+    @staticmethod
+    def _close(connection) -> None:
+        client, cluster = connection
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+    def __enter__(self):
+        self._connection = self._connect()
+        return self
+
+    def __exit__(self, *exc):
+        self._close(self._connection)
+        self._connection = None
+        return False
+
+    def map_unordered(self, function, tasks):
+        from distributed import as_completed as dask_completed
+
+        tasks = list(tasks)
+        if not tasks:
+            return
+        connection = self._connection or self._connect()
         try:
             # pure=False: a task with the same arguments is still a run of its own
-            futures = {client.submit(function, task, pure=False): index for index, task in enumerate(tasks)}
+            futures = {connection[0].submit(function, task, pure=False): index for index, task in enumerate(tasks)}
             for future in dask_completed(futures):
                 yield futures[future], future.result()
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            if connection is not self._connection:
+                self._close(connection)
 
 
 def executor(workers: int | None = None, dask: str | None = None):

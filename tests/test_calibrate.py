@@ -1,0 +1,101 @@
+"""Calibration: a plant parameter recovered from indices and from a reference trajectory
+that a known value produced; the outputs; bad configurations."""
+import csv
+
+import pytest
+
+from fuzzyslip import load_scenario, run_in_process
+
+from conftest import REPO, SCENARIOS, run_cli
+
+TRUTH = 0.05  # plant.rolling_resistance that made the targets
+
+
+@pytest.fixture(scope="module")
+def truth_run():
+    scenario = load_scenario(SCENARIOS / "paper_case1.toml").with_overrides(
+        stop_time=1.0, start_values=[("plant", "rolling_resistance", TRUTH)])
+    return run_in_process(scenario)
+
+
+def config(tmp_path, target: str) -> str:
+    path = tmp_path / "calibrate.toml"
+    path.write_text(f"""
+[calibrate]
+name = "synthetic"
+runner = "in-process"
+stop_time = 1.0
+maxiter = 3
+popsize = 4
+polish_evaluations = 8
+
+[parameters]
+"plant.rolling_resistance" = {{ low = 0.01, high = 0.15 }}
+
+[[targets]]
+scenario = "{(SCENARIOS / 'paper_case1.toml').as_posix()}"
+{target}
+""")
+    return path
+
+
+def fitted(out):
+    text = (out / "calibration.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| plant.rolling_resistance |"))
+    return float(row.split("|")[4])
+
+
+def test_indices_of_a_known_plant_give_its_parameter_back(tmp_path, truth_run):
+    indices = truth_run.indices
+    target = (f"rmse = {{ e_x = {indices['rmse']['e_x']!r}, e_phi = {indices['rmse']['e_phi']!r} }}\n"
+              f"max = {{ e_x = {indices['max']['e_x']!r} }}")
+    out = tmp_path / "out"
+    proc = run_cli("calibrate", config(tmp_path, target), "--out", out, "--workers", "2")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert fitted(out) == pytest.approx(TRUTH, rel=0.02)
+    with open(out / "history.csv", newline="") as handle:
+        history = list(csv.DictReader(handle))
+    stages = {row["stage"] for row in history}
+    assert stages == {"global", "polish", "sensitivity"} and len(history) >= 4 * 4
+    assert min(float(row["objective"]) for row in history) < 1e-3
+    calibrated = load_scenario(out / "paper_case1_calibrated.toml")
+    assert calibrated.instances["plant"].start["rolling_resistance"] == pytest.approx(TRUTH, rel=0.02)
+    assert calibrated.name == "paper_case1_calibrated" and (out / "objective.png").stat().st_size > 0
+    text = (out / "calibration.md").read_text()
+    assert "| RMSE e_x |" in text and "Sensitivity" in text
+    again = run_cli("calibrate", config(tmp_path, target), "--out", out)
+    assert again.returncode == 2 and "--overwrite" in again.stderr
+
+
+def test_a_reference_trajectory_gives_the_parameter_back(tmp_path, truth_run):
+    reference = tmp_path / "reference.csv"
+    with reference.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["t", "x", "y", "phi"])
+        for k in range(0, len(truth_run.times), 10):
+            writer.writerow([repr(float(truth_run.times[k]))]
+                            + [repr(float(truth_run.signals[f"plant.{v}"][k])) for v in ("x", "y", "phi")])
+    out = tmp_path / "out"
+    proc = run_cli("calibrate", config(tmp_path, f'reference = "{reference.as_posix()}"'), "--out", out)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert fitted(out) == pytest.approx(TRUTH, rel=0.02)
+
+
+def test_the_shipped_paper_calibration_is_valid():
+    from fuzzyslip.calibrate import load_calibration
+
+    calibration = load_calibration(REPO / "scenarios" / "calibrate_paper.toml")
+    assert set(calibration.parameters) == {"plant.lateral_friction_ratio", "plant.peak_slip"}
+    assert [t.indices["rmse"]["e_x"] for t in calibration.targets] == [0.0101, 0.01324]
+
+
+@pytest.mark.parametrize("target, message", [
+    ("", "give either indices (paper, rmse, max) or a reference trajectory"),
+    ("paper = 3", "targets[0].paper = 3 must be one of [1, 2]"),
+    ("rmse = { e_z = 1.0 }", "unknown key 'e_z' in targets[0].rmse"),
+    ('reference = "nowhere.csv"', "targets[0].reference: file not found"),
+])
+def test_bad_calibrations_are_one_line_errors(tmp_path, target, message):
+    proc = run_cli("calibrate", config(tmp_path, target), "--out", tmp_path / "out")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert message in proc.stderr and "calibrate.toml" in proc.stderr, proc.stderr
