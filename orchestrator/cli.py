@@ -312,6 +312,9 @@ REPRODUCTION = (  # (log name, scenario file, overrides): the runs of docs/repro
     ("case1_body_velocity", "paper_case1.toml", (("plant", "measurement", "body"),)),
     ("case1_lateral_friction_0.5", "paper_case1.toml", (("plant", "lateral_friction_ratio", 0.5),)),
     ("case1_learning_rate_3200", "paper_case1.toml", (("fuzzy", "gamma_v", 3200.0), ("fuzzy", "gamma_omega", 3200.0))),
+    # the plant calibrated against the paper's tables (scenarios/calibrate_paper.toml, docs/calibration.md)
+    ("case1_calibrated", "paper_case1_calibrated.toml", ()),
+    ("case2_calibrated", "paper_case2_calibrated.toml", ()),
 )
 
 

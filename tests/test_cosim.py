@@ -23,8 +23,6 @@ from fuzzyslip.trivial_fmus import COUNTER, INTEGRATOR, TYPED_SINK, build_trivia
 from conftest import REPO, SCENARIOS, run_cli
 
 COSIM = REPO / "orchestrator" / "cosim"
-PAPER_LAYER = ("indices", "metrics", "log_indices", "report", "contract", "robustness", "bench", "build",
-               "native_build", "scenario", "fmi_run", "inprocess", "cli")
 
 
 def test_the_engine_imports_nothing_of_the_paper_layer_or_the_math_core():
