@@ -107,6 +107,11 @@ def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
     assert all(r < 0.9 for r in variants["case1_lateral_friction_0.5"])
     assert all(0.9 < r < 1.1 for r in variants["case1_learning_rate_3200"])
     assert "`case1` is better than `case2` on 6 of 6 indices" in generated
+    # the calibrated plant (docs/calibration.md): 10 of the 12 indices within 1.5x of the
+    # tables (the 11 is not reached), case 1 still better than case 2 on all six
+    calibrated = against_paper["case1_calibrated"] + against_paper["case2_calibrated"]
+    assert sum(1 / 1.5 <= r <= 1.5 for r in calibrated) >= 10, calibrated
+    assert "`case1_calibrated` is better than `case2_calibrated` on 6 of 6 indices" in generated
     case2 = dict((claim, verdict) for claim, verdict, _ in claim_checks(load_run(tmp_path / "out" / "case2.mcap")))
     assert case2["e_x falls on the arc as adaptation proceeds"] == "n/a"
 
