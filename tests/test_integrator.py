@@ -1,4 +1,4 @@
-"""ROS2 at the 1 ms communication step against a scipy Radau reference (rtol 1e-10)."""
+"""ROS2 at the 1 ms communication step against a scipy Radau reference (rtol 1e-9)."""
 import numpy as np
 import pytest
 

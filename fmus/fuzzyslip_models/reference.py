@@ -6,12 +6,14 @@ from scipy.integrate import solve_ivp
 
 from .components import RobotPlant
 
-REFERENCE_RTOL = 1e-10
-REFERENCE_ATOL = 1e-12
+# 1e-9: a thousand times tighter than the ROS2 run's measured pose error, at two thirds of
+# the cost of 1e-10 (the reference run is the test suite's longest part; docs/model.md)
+REFERENCE_RTOL = 1e-9
+REFERENCE_ATOL = 1e-11
 
 
 class RadauRobotPlant(RobotPlant):
-    """:class:`RobotPlant` whose communication step is solved by Radau IIA (rtol 1e-10).
+    """:class:`RobotPlant` whose communication step is solved by Radau IIA (rtol 1e-9).
 
     Same model, same held torques, same outputs: only the integrator differs, so a run with
     this plant is the reference for the ROS2 run. Slow (about 1 ms per step).
