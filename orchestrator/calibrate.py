@@ -16,16 +16,16 @@ from __future__ import annotations
 import csv
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .cosim.errors import FuzzyslipError, close_match_hint
+from .cosim.errors import FuzzyslipError
+from .cosim.scenario import check_keys, read_toml
 from .cosim.executors import executor as make_executor
 from .metrics import ERROR_NAMES, PAPER_TABLES
-from .scenario import load_scenario
+from .scenario import file_named_in, load_scenario
 
 KINDS = ("rmse", "max")
 # Sensitivity: the elasticity d ln(index) / d ln(parameter), by central differences of this size
@@ -44,6 +44,8 @@ class Target:
     weights: dict = field(default_factory=dict)
     reference: Path | None = None
     heading_weight: float = 1.0
+    # the reference's t, x, y, phi arrays, read once with the configuration
+    trajectory: dict | None = field(default=None, compare=False, repr=False)
 
     def label(self) -> str:
         return self.scenario.stem
@@ -65,37 +67,14 @@ class Calibration:
 
 def load_calibration(path: Path | str) -> Calibration:
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise FuzzyslipError(f"{path}: calibration file not found") from None
-    except IsADirectoryError:
-        raise FuzzyslipError(f"{path}: is a folder, not a calibration file") from None
-    except UnicodeDecodeError:
-        raise FuzzyslipError(f"{path}: not a calibration file (binary content)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FuzzyslipError(f"{path}: invalid TOML: {exc}") from None
-    return calibration_from_dict(data, path)
-
-
-def _keys(table, allowed, where, source):
-    if not isinstance(table, dict):
-        raise FuzzyslipError(f"{source}: {where} must be a table")
-    for key in table:
-        if key not in allowed:
-            raise FuzzyslipError(f"{source}: unknown key '{key}' in {where}{close_match_hint(key, allowed)}")
-
-
-def _path(source: Path, text: str) -> Path:
-    path = source.parent / text
-    return path if path.exists() or Path(text).parent != Path(".") else Path(text)
+    return calibration_from_dict(read_toml(path, "calibration"), path)
 
 
 def calibration_from_dict(data: dict, source: Path | str = Path("calibration.toml")) -> Calibration:
     source = Path(source)
-    _keys(data, ("calibrate", "parameters", "targets"), "the calibration", source)
+    check_keys(data, ("calibrate", "parameters", "targets"), "the calibration", source)
     settings = data.get("calibrate", {})
-    _keys(settings, ("name", "runner", "maxiter", "popsize", "seed", "polish_evaluations", "stop_time"),
+    check_keys(settings, ("name", "runner", "maxiter", "popsize", "seed", "polish_evaluations", "stop_time"),
           "[calibrate]", source)
     runner = settings.get("runner", "in-process")
     if runner not in ("fmi", "in-process"):
@@ -110,7 +89,7 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
         where = f'{source}: [parameters]."{name}"'
         if "." not in name:
             raise FuzzyslipError(f"{where}: a parameter is 'instance.variable'")
-        _keys(bounds, ("low", "high"), f'[parameters]."{name}"', source)
+        check_keys(bounds, ("low", "high"), f'[parameters]."{name}"', source)
         low, high = bounds.get("low"), bounds.get("high")
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high)) or not low < high:
             raise FuzzyslipError(f"{where}: needs bounds low < high, got low = {low!r}, high = {high!r}")
@@ -120,11 +99,11 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
     targets = []
     for i, raw in enumerate(data.get("targets") or []):
         where = f"{source}: targets[{i}]"
-        _keys(raw, ("scenario", "paper", "rmse", "max", "weights", "reference", "heading_weight"), f"targets[{i}]",
+        check_keys(raw, ("scenario", "paper", "rmse", "max", "weights", "reference", "heading_weight"), f"targets[{i}]",
               source)
         if "scenario" not in raw:
             raise FuzzyslipError(f"{where} is missing the key 'scenario'")
-        scenario = _path(source, raw["scenario"])
+        scenario = file_named_in(source, raw["scenario"])
         try:
             load_scenario(scenario)
         except FuzzyslipError as exc:
@@ -136,19 +115,21 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
             indices = {kind: dict(PAPER_TABLES[raw["paper"]][kind]) for kind in KINDS}
         for kind in KINDS:
             if kind in raw:
-                _keys(raw[kind], ERROR_NAMES, f"targets[{i}].{kind}", source)
+                check_keys(raw[kind], ERROR_NAMES, f"targets[{i}].{kind}", source)
                 indices.setdefault(kind, {}).update({k: float(v) for k, v in raw[kind].items()})
         weights = raw.get("weights", {})
-        _keys(weights, tuple(f"{kind}_{name}" for kind in KINDS for name in ERROR_NAMES), f"targets[{i}].weights",
+        check_keys(weights, tuple(f"{kind}_{name}" for kind in KINDS for name in ERROR_NAMES), f"targets[{i}].weights",
               source)
-        reference = _path(source, raw["reference"]) if "reference" in raw else None
+        reference = file_named_in(source, raw["reference"]) if "reference" in raw else None
+        trajectory = None
         if reference is not None:
             if not reference.is_file():
                 raise FuzzyslipError(f"{where}.reference: file not found: {reference}")
-            reference_trajectory(reference)  # a broken file is refused here, before any run
+            trajectory = reference_trajectory(reference)  # a broken file is refused here, before any run
         if (reference is None) == (not indices):
             raise FuzzyslipError(f"{where}: give either indices (paper, rmse, max) or a reference trajectory")
-        targets.append(Target(scenario, indices, dict(weights), reference, float(raw.get("heading_weight", 1.0))))
+        targets.append(Target(scenario, indices, dict(weights), reference, float(raw.get("heading_weight", 1.0)),
+                              trajectory))
     if not targets:
         raise FuzzyslipError(f"{source}: the calibration has no [[targets]]")
     stop = settings.get("stop_time")
@@ -209,8 +190,8 @@ def run_target(calibration: Calibration, target: Target, values: dict) -> tuple[
 
 def target_error(target: Target, indices: dict, pose: dict) -> float:
     """One target's share of the objective."""
-    if target.reference is not None:
-        reference = reference_trajectory(target.reference)
+    if target.trajectory is not None:
+        reference = target.trajectory
         at = {k: np.interp(reference["t"], pose["t"], pose[k]) for k in ("x", "y", "phi")}
         squared = ((at["x"] - reference["x"]) ** 2 + (at["y"] - reference["y"]) ** 2
                    + (target.heading_weight * (at["phi"] - reference["phi"])) ** 2)

@@ -40,6 +40,13 @@ def resolve_scenario_path(path: str | Path) -> Path:
     return shipped if shipped.exists() else source
 
 
+def file_named_in(source: Path, text: str) -> Path:
+    """A file a study file (a sweep design, a calibration) names: relative to ``source``'s
+    folder; a bare name that is no file there is a shipped scenario's (``paper_case1.toml``)."""
+    path = source.parent / text
+    return path if path.exists() or Path(text).parent != Path(".") else Path(text)
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file (or a shipped scenario by name, :func:`resolve_scenario_path`)
     with our models and roles; raises :class:`FuzzyslipError` with a one-line message."""

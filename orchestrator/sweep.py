@@ -20,16 +20,16 @@ import re
 import shutil
 import tempfile
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .cosim.errors import FuzzyslipError, close_match_hint
+from .cosim.scenario import check_keys, read_toml
 from .cosim.executors import executor as make_executor
 from .metrics import ERROR_NAMES
-from .scenario import load_scenario, with_plant
+from .scenario import file_named_in, load_scenario, with_plant
 
 MODES = ("grid", "zip", "random")
 RUNNERS = ("fmi", "in-process")
@@ -82,25 +82,7 @@ class Design:
 def load_design(path: Path | str) -> Design:
     """Read and check a design file; one-line :class:`FuzzyslipError` naming the file and key."""
     path = Path(path)
-    if path.is_dir():
-        raise FuzzyslipError(f"{path}: is a folder, not a design file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise FuzzyslipError(f"{path}: design file not found") from None
-    except UnicodeDecodeError:
-        raise FuzzyslipError(f"{path}: not a design file (binary content; designs are TOML text)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FuzzyslipError(f"{path}: invalid TOML: {exc}") from None
-    return design_from_dict(data, path)
-
-
-def _keys(table, allowed, where, source):
-    if not isinstance(table, dict):
-        raise FuzzyslipError(f"{source}: {where} must be a table")
-    for key in table:
-        if key not in allowed:
-            raise FuzzyslipError(f"{source}: unknown key '{key}' in {where}{close_match_hint(key, allowed)}")
+    return design_from_dict(read_toml(path, "design", "designs are TOML text"), path)
 
 
 def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> Design:
@@ -109,11 +91,11 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
     if "sweep" not in data and ("run" in data or "instances" in data):
         raise FuzzyslipError(f"{source}: is a scenario, not a design file (a design has a [sweep] table naming "
                              f"its scenario; docs/sweeps.md)")
-    _keys(data, ("sweep", "parameters"), "the design", source)
+    check_keys(data, ("sweep", "parameters"), "the design", source)
     sweep = data.get("sweep")
     if sweep is None:
         raise FuzzyslipError(f"{source}: the design has no [sweep] table")
-    _keys(sweep, ("scenario", "stop_time", "step", "mode", "samples", "seed", "runner", "name"), "[sweep]", source)
+    check_keys(sweep, ("scenario", "stop_time", "step", "mode", "samples", "seed", "runner", "name"), "[sweep]", source)
 
     def get(key, kinds, default=None):
         value = sweep.get(key, default)
@@ -137,7 +119,7 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
     raw = data.get("parameters")
     if not raw:
         raise FuzzyslipError(f"{source}: the design has no [parameters] (nothing to vary)")
-    _keys(raw, tuple(raw), "[parameters]", source)
+    check_keys(raw, tuple(raw), "[parameters]", source)
     parameters = {}
     for name, spec in raw.items():
         where = f'{source}: [parameters]."{name}"'
@@ -145,7 +127,7 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
             raise FuzzyslipError(f"{where}: a parameter is 'instance.variable', 'plant', 'scenario' or "
                                  f"'events[i].value' / 'events[i].time'")
         if isinstance(spec, dict):
-            _keys(spec, ("low", "high", "scale"), f'[parameters]."{name}"', source)
+            check_keys(spec, ("low", "high", "scale"), f'[parameters]."{name}"', source)
             if mode != "random":
                 raise FuzzyslipError(f"{where}: a range {{low, high}} applies to random mode; give a list of values")
             low, high, scale = spec.get("low"), spec.get("high"), spec.get("scale", "linear")
@@ -160,7 +142,7 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
             if name in ("plant", "scenario"):
                 if not all(isinstance(v, str) for v in spec):
                     raise FuzzyslipError(f"{where}: must list model names or file paths")
-                spec = [v if not v.endswith((".fmu", ".toml")) else str(_scenario_path(source, v)) for v in spec]
+                spec = [v if not v.endswith((".fmu", ".toml")) else str(file_named_in(source, v)) for v in spec]
             parameters[name] = list(spec)
         else:
             raise FuzzyslipError(f"{where}: must be a non-empty list of values" +
@@ -169,7 +151,7 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
         lengths = ", ".join(f"{name}: {len(v)}" for name, v in parameters.items())
         raise FuzzyslipError(f"{source}: zip mode needs lists of one length ({lengths})")
     stop_time, step = get("stop_time", (int, float)), get("step", (int, float))
-    design = Design(source, _scenario_path(source, scenario), parameters, mode, runner,
+    design = Design(source, file_named_in(source, scenario), parameters, mode, runner,
                     None if stop_time is None else float(stop_time), None if step is None else float(step),
                     samples, seed, get("name", str, source.stem))
     # every scenario must load: a mistake shows before the first run, not in every row
@@ -180,13 +162,6 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
         except FuzzyslipError as exc:
             raise FuzzyslipError(f"{source}: {where}: {exc}") from None
     return design
-
-
-def _scenario_path(source: Path, text: str) -> Path:
-    """A file named in a design: relative to the design's folder; a bare name that is no file
-    there is a shipped scenario's (``paper_case1.toml``)."""
-    path = source.parent / text
-    return path if path.exists() or Path(text).parent != Path(".") else Path(text)
 
 
 def point_scenario(design: Design, point: dict):

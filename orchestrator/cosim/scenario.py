@@ -244,16 +244,42 @@ class Scenario:
         return scenario
 
 
+def check_keys(table, allowed, where: str, source) -> None:
+    """``table`` is a TOML table with keys among ``allowed`` only; else a one-line error naming
+    ``source``, the table (``where``), the key and the closest allowed key."""
+    if not isinstance(table, dict):
+        raise FuzzyslipError(f"{source}: {where} must be a table")
+    for key in table:
+        if key not in allowed:
+            raise FuzzyslipError(f"{source}: unknown key '{key}' in {where}{close_match_hint(key, allowed)}")
+
+
+def read_toml(path: Path, kind: str, binary_hint: str = "") -> dict:
+    """The TOML file ``path`` (a ``kind`` file: scenario, design, calibration) as a dict, or a
+    one-line error: a folder, a missing or unreadable file, binary content, invalid TOML."""
+    if path.is_dir():
+        raise FuzzyslipError(f"{path}: is a folder, not a {kind} file")
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise FuzzyslipError(f"{path}: {kind} file not found") from None
+    except OSError as exc:
+        raise FuzzyslipError(f"{path}: cannot read the {kind} file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        hint = f"; {binary_hint}" if binary_hint else ""
+        raise FuzzyslipError(f"{path}: not a {kind} file (binary content{hint})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FuzzyslipError(f"{path}: invalid TOML: {exc}") from None
+
+
 class _Table:
     """One TOML table with its allowed keys; an unknown key is rejected at once."""
 
     def __init__(self, data, where: str, source: Path, keys: tuple):
-        if not isinstance(data, dict):
-            raise FuzzyslipError(f"{source}: {where} must be a table")
+        check_keys(data, keys, where, source)
         self.data, self.where, self.source = data, where, source
-        for key in data:
-            if key not in keys:
-                raise FuzzyslipError(f"{source}: unknown key '{key}' in {where}{close_match_hint(key, keys)}")
 
     def get(self, key, kind, default=None, required=False):
         if key not in self.data:
@@ -345,24 +371,10 @@ def load_scenario(path: str | Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Sc
     """Read and validate a scenario file whose model names and roles are ``catalogue``'s;
     raises :class:`FuzzyslipError` with a one-line message."""
     source = Path(path)
-    if source.is_dir():
-        raise FuzzyslipError(f"{source}: is a folder, not a scenario file")
-    if source.suffix.lower() == ".fmu":
+    if source.suffix.lower() == ".fmu" and not source.is_dir():
         raise FuzzyslipError(f"{source}: is an FMU, not a scenario: name it in a scenario's [instances] "
                              f"(docs/scenarios.md)")
-    try:
-        text = source.read_text()
-    except FileNotFoundError:
-        raise FuzzyslipError(f"{source}: scenario file not found") from None
-    except OSError as exc:
-        raise FuzzyslipError(f"{source}: cannot read the scenario file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise FuzzyslipError(f"{source}: not a scenario file (binary content; scenarios are TOML text, "
-                             f"SSP archives end in .ssp)") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise FuzzyslipError(f"{source}: invalid TOML: {exc}") from None
+    data = read_toml(source, "scenario", "scenarios are TOML text, SSP archives end in .ssp")
     return scenario_from_dict(data, source, catalogue)
 
 
