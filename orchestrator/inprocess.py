@@ -105,7 +105,7 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResul
     components = _make_components(scenario, COMPONENTS if registry is None else registry)
     wiring = _resolve_connections(scenario, components)
     _check_event_targets(scenario, components)
-    ratios = {name: int(round(scenario.instance_step(name) / scenario.step)) for name in scenario.order}
+    ratios = {name: scenario.step_ratio(name) for name in scenario.order}
     order = [(name, components[name], wiring[name], ratios[name]) for name in scenario.order]
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     decimation = scenario.logging.decimation

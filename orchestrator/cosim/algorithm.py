@@ -37,10 +37,9 @@ def unconverted(function):
     return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
 
 
-def check_finite(values, names, instance: str, time: float) -> None:
-    """Stop on a NaN or infinite output: it would spread through every connection."""
-    if math.isfinite(sum(values)):
-        return
+def raise_non_finite(values, names, instance: str, time: float) -> None:
+    """Stop on the NaN or infinite output among ``values`` (whose sum is not finite): it would
+    spread through every connection."""
     for name, value in zip(names, values):
         if not math.isfinite(value):
             raise FuzzyslipError(f"instance '{instance}': output '{name}' is {value} at t = {time:g}; the run "
@@ -79,14 +78,14 @@ class OutputReader:
             self.get_real = get_real
 
     # Runs for every instance at every step: the status is compared inline and the raw
-    # ctypes function (argtypes set by fmpy) is called directly.
+    # C function is called without ctypes' argument conversion (:func:`unconverted`).
     def read(self, time):
         if self.count:
             status = self.get_real(self.component, self.vrs, self.n, self.buf)
             if status > _WARNING:
                 raise_status(self.instance, status, self.function, time)
             if not math.isfinite(sum(self.values)):
-                check_finite(self.values, self.names, self.instance.name, time)
+                raise_non_finite(self.values, self.names, self.instance.name, time)
         return self.values
 
 
@@ -147,7 +146,7 @@ class Slot:
         self.reader.read(time)
 
     # write_inputs and step run for every instance at every step: they are closures over
-    # their buffers and raw ctypes functions (argtypes set by fmpy), statuses compared inline,
+    # their buffers and the FMU's C functions (called without conversion), statuses compared inline,
     # built once here (a closure's local lookups cost a fraction of attribute lookups).
     def compile(self) -> None:
         """Build :attr:`write_inputs` (None when the instance has no inputs) and :attr:`step`."""
@@ -202,8 +201,7 @@ def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
     (``slot.observed_values``), so that logging every step costs no extra fmi2GetReal.
     """
     scenario = system.scenario
-    slots = {name: Slot(inst, int(round(scenario.instance_step(name) / scenario.step)))
-             for name, inst in system.instances.items()}
+    slots = {name: Slot(inst, scenario.step_ratio(name)) for name, inst in system.instances.items()}
     for name, variables in (observed or {}).items():
         for variable in variables:
             slots[name].add_output(variable)

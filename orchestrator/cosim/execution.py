@@ -212,9 +212,9 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
     if log_path is not None or live is not None:
         observed = observed_outputs(system, logging_selection(scenario, always_logged))
     time_base = TimeBase(log_time, t0)
-    ratios = {name: int(round(scenario.instance_step(name) / h)) for name in observed}
     layout = LogLayout(logged_signals(observed), poses or {},
-                       {name: h * math.lcm(ratio, scenario.logging.decimation) for name, ratio in ratios.items()})
+                       {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation)
+                        for name in observed})
     observers = []
     if live is not None:  # first: a busy port then leaves no log file behind
         observers.append(LiveView(layout, time_base, live))

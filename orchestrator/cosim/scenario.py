@@ -185,6 +185,10 @@ class Scenario:
         own = self.instances[name].step
         return self.step if own is None else own
 
+    def step_ratio(self, name: str) -> int:
+        """Instance ``name``'s own step in run steps (1 unless it runs multi-rate)."""
+        return int(round(self.instance_step(name) / self.step))
+
     def with_role_model(self, role: str, model: str, where: str, variable_map=()) -> "Scenario":
         """Copy whose instance of role ``role`` runs ``model``: a catalogue name or an FMU file,
         whose variables may have other names and units (``variable_map``: :class:`MapEntry`).
