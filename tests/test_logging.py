@@ -16,6 +16,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.scenario import load_scenario
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.log_indices import indices_from_log
 from fuzzyslip.cosim.mcap_log import POSE_PERIOD_S
@@ -114,9 +115,41 @@ def test_log_time_base_wall_or_sim(tmp_path, fmu_dir):
     assert read_log(wall).signals.keys() == read_log(sim).signals.keys()
 
 
-def test_fixed_layout_and_canonical_protobuf_decode_alike():
+def test_single_precision_logs_round_the_diagnostics_and_keep_what_the_indices_use_exact(tmp_path, fmu_dir):
+    double = short_scenario(tmp_path, 1, stop=0.5, event_time=0.1)
+    text = double.source.read_text() + '\n[logging]\nprecision = "single"\nexact = ["kinematic.e_*"]\n'
+    single_path = tmp_path / "single.toml"
+    single_path.write_text(text)
+    single = load_scenario(single_path)
+    exact_run = run_fmi(double, tmp_path / "double.mcap", fmu_dir)
+    small_run = run_fmi(single, tmp_path / "single.mcap", fmu_dir)
+    exact, small = read_log(exact_run.log_path), read_log(small_run.log_path)
+    assert exact.signals.keys() == small.signals.keys()
+    kept = {"plant.x", "plant.y", "plant.phi", "trajectory.x_d", "trajectory.y_d", "trajectory.phi_d",
+            "kinematic.e_x", "kinematic.e_y", "kinematic.e_phi", "kinematic.e_F", "kinematic.e_L", "kinematic.e_O"}
+    rounded = 0
+    for name, values in exact.signals.items():
+        if name in kept:  # the roles' poses (the indices) and the [logging].exact patterns
+            np.testing.assert_array_equal(small.signals[name], values, err_msg=name)
+        else:
+            np.testing.assert_array_equal(small.signals[name], values.astype(np.float32), err_msg=name)
+            rounded += not np.array_equal(small.signals[name], values)
+    assert rounded > 40
+    assert small_run.indices == exact_run.indices
+    with open(small_run.log_path, "rb") as handle:
+        channels = make_reader(handle).get_summary().channels.values()
+        rows = {c.topic: json.loads(c.metadata["fuzzyslip.signals"]) for c in channels if c.metadata.get("fuzzyslip.signals")}
+    precision = {f"{topic[1:]}.{row['variable']}": row["precision"] for topic, table in rows.items() for row in table}
+    assert precision["plant.x"] == precision["kinematic.e_y"] == precision["plant.t"] == "double"
+    assert precision["plant.slip_long_1"] == precision["fuzzy.tau_left"] == "single"
+    assert small_run.log_path.stat().st_size < 0.8 * exact_run.log_path.stat().st_size
+
+
+@pytest.mark.parametrize("single", [(), (1, 4, 7, 20, 25)], ids=["double", "mixed"])
+def test_fixed_layout_and_canonical_protobuf_decode_alike(single):
     names = ["x", "der(x)", "t", "a.b[1]", "class", "x"] + [f"s{i}" for i in range(20)]  # tags of 1 and 2 bytes
-    codec = SignalCodec("my plant", [Signal(n, "m", "d") for n in names])
+    codec = SignalCodec("my plant", [Signal(n, "m", "d", "single" if i in single else "double")
+                                     for i, n in enumerate(names)])
     assert codec.fields[:7] == ["t", "x", "der_x_", "t_2", "a_b_1_", "v_class", "x_2"]
     assert codec.schema_name == "fuzzyslip.my_plant"
     rng = np.random.default_rng(3)
@@ -128,9 +161,13 @@ def test_fixed_layout_and_canonical_protobuf_decode_alike():
                  for k, row in enumerate(rows)]
     assert [Message.FromString(m) for m in ours] == [Message.FromString(m) for m in canonical]
     assert len(canonical[2]) < len(ours[2])
+    assert len(ours[0]) == len(codec.layout.template) == 9 * (1 + len(names)) + 12 - 4 * len(single)
     columns = decode_fixed(codec.schema_name, codec.schema_data,
                            np.frombuffer(b"".join(ours), np.uint8).reshape(len(ours), -1))
-    np.testing.assert_array_equal(np.column_stack([columns[f] for f in codec.fields[1:]]), rows)
+    expected = rows.copy()
+    expected[:, list(single)] = rows[:, list(single)].astype(np.float32)  # float fields hold the rounded value
+    np.testing.assert_array_equal(np.column_stack([columns[f] for f in codec.fields[1:]]), expected)
+    assert np.array_equal(expected, rows) == (not single)  # the mixed case really rounds
     np.testing.assert_array_equal(columns["t"], [0.1 * k for k in range(5)])
     # a payload of another layout is not misread
     assert decode_fixed(codec.schema_name, codec.schema_data,

@@ -168,7 +168,7 @@ def run_system(scenario: Scenario, paths: dict, log_path: Path | None = None, va
 
     ``variable_maps``: instance -> {scenario name: VariableMap} (:func:`build_system`);
     ``always_logged``: ``"instance.variable"`` names logged whatever ``[logging].variables``
-    selects; ``poses``: instance -> (x, y, heading) output names for Foxglove pose channels.
+    selects, and always in double precision (the caller computes from them); ``poses``: instance -> (x, y, heading) output names for Foxglove pose channels.
     ``progress(k, n)`` is called now and then. ``logging=False`` runs without any observer
     (for benchmarks): no log. ``log_time``: ``"wall"`` or ``"sim"``, the messages' log time base
     (docs/orchestrator.md). ``live``: a TCP port to serve the channels on over the Foxglove
@@ -198,9 +198,22 @@ def fmu_records(system) -> dict:
             for name, inst in system.instances.items()}
 
 
-def logged_signals(observed: dict) -> dict:
-    """Instance -> the :class:`Signal` (name, unit, description) of each observed ScalarVariable."""
-    return {name: [Signal(v.name, variable_unit(v) or "", v.description or "") for v in outs]
+def logged_signals(observed: dict, scenario: Scenario, exact=()) -> dict:
+    """Instance -> the :class:`Signal` (name, unit, description, precision) of each observed
+    ScalarVariable: float64 if ``[logging].precision`` is ``"double"``, if the output matches
+    ``[logging].exact`` or if it is one of the ``exact`` names (``"instance.variable"``);
+    float32 otherwise."""
+    spec = scenario.logging
+    exact = set(exact)
+
+    def precision(instance: str, variable: str) -> str:
+        key = f"{instance}.{variable}"
+        if spec.precision == "double" or key in exact or any(fnmatch.fnmatchcase(key, p) for p in spec.exact):
+            return "double"
+        return "single"
+
+    return {name: [Signal(v.name, variable_unit(v) or "", v.description or "", precision(name, v.name))
+                   for v in outs]
             for name, outs in observed.items()}
 
 
@@ -212,7 +225,7 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
     if log_path is not None or live is not None:
         observed = observed_outputs(system, logging_selection(scenario, always_logged))
     time_base = TimeBase(log_time, t0)
-    layout = LogLayout(logged_signals(observed), poses or {},
+    layout = LogLayout(logged_signals(observed, scenario, always_logged), poses or {},
                        {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation)
                         for name in observed})
     observers = []

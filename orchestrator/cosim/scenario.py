@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import FuzzyslipError, close_match_hint
+from .signal_codec import PRECISIONS as LOG_PRECISIONS
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
@@ -136,8 +137,14 @@ class Event:
 
 @dataclass(frozen=True)
 class LoggingSpec:
+    """``[logging]``: every ``decimation``-th step, the outputs matching ``variables`` (all if
+    empty), stored in ``precision`` (``"double"``: float64, ``"single"``: float32) except the
+    outputs matching ``exact``, always float64."""
+
     decimation: int = 1
     variables: tuple = ()
+    precision: str = "double"
+    exact: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -488,21 +495,29 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
                                  f"[{start_time}, {stop_time})")
         events.append(Event(time, inst, var, action, value, duration))
 
-    log_table = _Table(top.get("logging", dict, {}), "[logging]", source, ("decimation", "variables"))
+    log_table = _Table(top.get("logging", dict, {}), "[logging]", source,
+                       ("decimation", "variables", "precision", "exact"))
     decimation = log_table.get("decimation", int, 1)
-    variables = tuple(log_table.get("variables", list, []))
-    for pattern in variables:
-        if not isinstance(pattern, str) or "." not in pattern:
-            raise FuzzyslipError(f"{source}: [logging].variables entry {pattern!r} must read 'instance.variable' "
-                                 f"(wildcards * and ? allowed, e.g. 'plant.slip_*')")
+    patterns = {}
+    for key in ("variables", "exact"):
+        patterns[key] = tuple(log_table.get(key, list, []))
+        for pattern in patterns[key]:
+            if not isinstance(pattern, str) or "." not in pattern:
+                raise FuzzyslipError(f"{source}: [logging].{key} entry {pattern!r} must read 'instance.variable' "
+                                     f"(wildcards * and ? allowed, e.g. 'plant.slip_*')")
     if decimation < 1:
         raise FuzzyslipError(f"{source}: [logging].decimation must be >= 1, got {decimation}")
+    precision = log_table.get("precision", str, "double")
+    if precision not in LOG_PRECISIONS:
+        raise FuzzyslipError(f"{source}: [logging].precision must be one of {', '.join(LOG_PRECISIONS)}, "
+                             f"got '{precision}'")
+    logging = LoggingSpec(decimation, patterns["variables"], precision, patterns["exact"])
 
     report = dict(_Table(top.get("report", dict, {}), "[report]", source, catalogue.report_keys).data)
 
     scenario = Scenario(name, source, start_time, stop_time, step, algorithm, tuple(order), instances,
                         tuple(connections), tuple(sorted(events, key=lambda e: e.time)),
-                        LoggingSpec(decimation, variables), report, description, step_timeout,
+                        logging, report, description, step_timeout,
                         catalogue=catalogue)
     check_instance_steps(scenario, str(source))
     for role in catalogue.roles:

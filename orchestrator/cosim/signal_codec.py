@@ -1,17 +1,21 @@
 """Binary signal messages: a protobuf schema per instance, encoded and decoded with numpy.
 
 Every logged instance gets one protobuf message type, ``fuzzyslip.<instance>``, whose
-fields are ``double t = 1`` (simulated time [s]) and one ``double`` per logged output in
-buffer order. Foxglove and any protobuf library decode these messages from the schema
-(a serialized ``FileDescriptorSet``, as MCAP's protobuf profile prescribes).
+fields are ``double t = 1`` (simulated time [s]) and one field per logged output in
+buffer order: a ``double`` for a signal logged exactly, a ``float`` for one logged in
+single precision (:data:`PRECISIONS`; which is which is the caller's choice, see
+docs/orchestrator.md). Foxglove and any protobuf library decode these messages from the
+schema (a serialized ``FileDescriptorSet``, as MCAP's protobuf profile prescribes).
 
 Writing every field, zeros included, in field-number order gives each message the same
-bytes layout: a tag, then eight little-endian bytes, per field. The encoder is that
-layout as a byte template and the positions of the value bytes in it, so encoding a step
-is one fancy-indexed numpy copy from the FMU's output buffer and a ``bytes()`` (no
-per-value Python). The decoder reads a whole channel at once: the payloads gathered into
-an ``(n, size)`` byte matrix, the tags checked, the value columns viewed as float64. Messages of another layout (a tool that
-omits zero fields, say) are decoded by a protobuf parser instead (:func:`decode_messages`).
+bytes layout: a tag, then eight (double) or four (float) little-endian bytes, per field.
+The encoder is that layout as a byte template and the positions of the value bytes in
+it, so encoding a step is a fancy-indexed numpy copy from the FMU's output buffer (and,
+for single-precision fields, one conversion into a preallocated float32 array) and a
+``bytes()``: no per-value Python. The decoder reads a whole channel at once: the payloads
+gathered into an ``(n, size)`` byte matrix, the tags checked, the value columns viewed as
+float64 or float32. Messages of another layout (a tool that omits zero fields, say) are
+decoded by a protobuf parser instead (:func:`decode_messages`).
 """
 from __future__ import annotations
 
@@ -25,8 +29,13 @@ import numpy as np
 from google.protobuf import descriptor_pb2
 
 TIME_FIELD = "t"
+PRECISIONS = ("single", "double")
 _DOUBLE = struct.Struct("<d")
-_WIRE_I64 = 1
+_FIELD_TYPE = {"double": descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
+               "single": descriptor_pb2.FieldDescriptorProto.TYPE_FLOAT}
+_PRECISION_OF_TYPE = {kind: precision for precision, kind in _FIELD_TYPE.items()}
+# protobuf wire type and value bytes of each precision
+_WIRE = {"double": (1, 8), "single": (5, 4)}
 
 
 @dataclass(frozen=True)
@@ -36,6 +45,7 @@ class Signal:
     name: str
     unit: str = ""
     description: str = ""
+    precision: str = "double"
 
 
 def varint(value: int) -> bytes:
@@ -48,8 +58,8 @@ def varint(value: int) -> bytes:
     return bytes(out)
 
 
-def _tag(number: int) -> bytes:
-    return varint(number << 3 | _WIRE_I64)
+def _tag(number: int, precision: str) -> bytes:
+    return varint(number << 3 | _WIRE[precision][0])
 
 
 def identifier(name: str) -> str:
@@ -91,77 +101,115 @@ class SignalCodec:
     def __init__(self, instance: str, signals):
         self.instance = instance
         self.signals = list(signals)
+        for signal in self.signals:
+            if signal.precision not in PRECISIONS:
+                raise ValueError(f"signal {signal.name}: precision {signal.precision!r} is not one of {PRECISIONS}")
         self.fields = [TIME_FIELD] + field_names(s.name for s in self.signals)
+        self.precisions = ["double"] + [s.precision for s in self.signals]
         self.schema_name = f"{self.PACKAGE}.{identifier(instance)}"
         self.schema_data = self._file_descriptor_set()
-        self.layout = FixedLayout(range(1, len(self.fields) + 1))
+        self.layout = FixedLayout(zip(range(1, len(self.fields) + 1), self.precisions))
         self._message = bytearray(self.layout.template)
         self._message_bytes = np.frombuffer(self._message, dtype=np.uint8)
         self._time_offset = self.layout.value_offsets[0]
-        # where each byte of the output buffer goes in the message (after the time's 8 bytes)
-        self._value_bytes = self.layout.value_bytes[8:]
-        self._source, self._source_bytes = None, None
+        # the exact signals: where each byte of theirs in the output buffer goes in the message
+        exact = [i for i, s in enumerate(self.signals) if s.precision == "double"]
+        self._exact_source = (np.asarray(exact, dtype=np.intp)[:, None] * 8 + np.arange(8)).ravel()
+        self._exact_bytes = self.layout.field_bytes([1 + i for i in exact])
+        # the single-precision ones: their buffer indices, a float32 array they are converted
+        # into, and where its bytes go in the message
+        single = [i for i, s in enumerate(self.signals) if s.precision == "single"]
+        self._single_index = np.asarray(single, dtype=np.intp)
+        self._single = np.zeros(len(single), dtype="<f4")
+        self._single_as_bytes = self._single.view(np.uint8)
+        self._single_bytes = self.layout.field_bytes([1 + i for i in single])
+        self._all_exact = not single
+        self._source, self._source_bytes, self._source_values = None, None, None
 
     def _file_descriptor_set(self) -> bytes:
         fds = descriptor_pb2.FileDescriptorSet()
         proto = fds.file.add(name=f"{self.schema_name.replace('.', '/')}.proto", package=self.PACKAGE,
                              syntax="proto3")
         message = proto.message_type.add(name=self.schema_name.split(".", 1)[1])
-        for number, name in enumerate(self.fields, 1):
-            message.field.add(name=name, number=number, type=descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
+        for number, (name, precision) in enumerate(zip(self.fields, self.precisions), 1):
+            message.field.add(name=name, number=number, type=_FIELD_TYPE[precision],
                               label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL, json_name=name)
         return fds.SerializeToString()
 
     def channel_metadata(self) -> dict:
-        """Channel metadata: per field the FMI variable, its unit and description (JSON)."""
-        rows = [{"field": TIME_FIELD, "variable": TIME_FIELD, "unit": "s", "description": "simulated time"}]
-        rows += [{"field": f, "variable": s.name, "unit": s.unit, "description": s.description}
+        """Channel metadata: per field the FMI variable, its unit, description and precision (JSON)."""
+        rows = [{"field": TIME_FIELD, "variable": TIME_FIELD, "unit": "s", "description": "simulated time",
+                 "precision": "double"}]
+        rows += [{"field": f, "variable": s.name, "unit": s.unit, "description": s.description,
+                  "precision": s.precision}
                  for f, s in zip(self.fields[1:], self.signals)]
         return {"fuzzyslip.signals": json.dumps(rows)}
 
     def encode(self, t: float, values) -> bytes:
-        """The message for simulated time ``t`` and the outputs ``values`` (a float buffer or sequence).
+        """The message for simulated time ``t`` and the outputs ``values`` (a float64 buffer or sequence).
 
-        A buffer (the master's memoryview of an FMU's output array) is viewed once as bytes
-        and then copied into the template with one fancy-indexed assignment per step.
+        A buffer (the master's memoryview of an FMU's output array) is viewed once and then
+        copied into the template with one fancy-indexed assignment per step (plus the
+        conversion of the single-precision signals into their float32 array).
         """
         if values is not self._source:
             self._source = values
             try:
-                self._source_bytes = np.frombuffer(values, dtype=np.uint8)
+                self._source_values = np.frombuffer(values, dtype="<f8")
             except TypeError:  # a plain sequence: no buffer to keep a view of
                 self._source = None
-                self._source_bytes = np.asarray(values, dtype="<f8").view(np.uint8)
+                self._source_values = np.asarray(values, dtype="<f8")
+            self._source_bytes = self._source_values.view(np.uint8)
         _DOUBLE.pack_into(self._message, self._time_offset, t)
-        self._message_bytes[self._value_bytes] = self._source_bytes
+        message = self._message_bytes
+        if self._all_exact:
+            message[self._exact_bytes] = self._source_bytes
+        else:
+            message[self._exact_bytes] = self._source_bytes[self._exact_source]
+            self._single[:] = self._source_values[self._single_index]
+            message[self._single_bytes] = self._single_as_bytes
         return bytes(self._message)
 
 
 class FixedLayout:
-    """The bytes of a message that writes every one of the given double fields, in order."""
+    """The bytes of a message that writes every one of the given fields, in order.
 
-    def __init__(self, numbers):
-        tags = [_tag(n) for n in numbers]
-        self.template = b"".join(tag + bytes(8) for tag in tags)
+    ``fields``: ``(number, precision)`` pairs, precision ``"double"`` or ``"single"``.
+    """
+
+    def __init__(self, fields):
+        fields = list(fields)
+        self.precisions = [precision for _, precision in fields]
+        tags = [_tag(number, precision) for number, precision in fields]
+        widths = [_WIRE[precision][1] for precision in self.precisions]
+        self.template = b"".join(tag + bytes(width) for tag, width in zip(tags, widths))
         self.size = len(self.template)
         self.value_offsets, self.tag_spans = [], []
         offset = 0
-        for tag in tags:
+        for tag, width in zip(tags, widths):
             self.tag_spans.append((offset, tag))
             offset += len(tag)
             self.value_offsets.append(offset)
-            offset += 8
-        # the positions of every value's 8 bytes in a message, field by field
-        self.value_bytes = (np.asarray(self.value_offsets)[:, None] + np.arange(8)).ravel()
+            offset += width
+        self._widths = widths
 
-    def decode(self, payloads: np.ndarray) -> np.ndarray | None:
-        """``(n, size)`` uint8 payloads -> ``(n, fields)`` float64, or None if not this layout."""
+    def field_bytes(self, positions) -> np.ndarray:
+        """The positions in a message of the value bytes of the fields at ``positions``, field by field."""
+        spans = [np.arange(self.value_offsets[i], self.value_offsets[i] + self._widths[i]) for i in positions]
+        return np.concatenate(spans) if spans else np.zeros(0, dtype=np.intp)
+
+    def decode(self, payloads: np.ndarray) -> list[np.ndarray] | None:
+        """``(n, size)`` uint8 payloads -> one float64 column per field, or None if not this layout."""
         expected = np.frombuffer(self.template, dtype=np.uint8)
         tag_columns = np.concatenate([np.arange(o, o + len(t)) for o, t in self.tag_spans])
         if not np.array_equal(payloads[:, tag_columns], np.broadcast_to(expected[tag_columns],
                                                                         (len(payloads), tag_columns.size))):
             return None
-        return np.ascontiguousarray(payloads[:, self.value_bytes]).view("<f8")
+        columns = []
+        for i, precision in enumerate(self.precisions):
+            raw = np.ascontiguousarray(payloads[:, self.field_bytes([i])])
+            columns.append(raw.view("<f8")[:, 0] if precision == "double" else raw.view("<f4")[:, 0].astype(float))
+        return columns
 
 
 def schema_fields(schema_name: str, schema_data: bytes) -> list[tuple[str, int, int]] | None:
@@ -178,20 +226,20 @@ def schema_fields(schema_name: str, schema_data: bytes) -> list[tuple[str, int, 
 def decode_fixed(schema_name: str, schema_data: bytes, payloads: np.ndarray) -> dict | None:
     """Whole-channel decode of fixed-layout messages: field name -> float64 column, or None.
 
-    None when the schema has fields other than doubles or a payload has another layout;
-    the caller then uses :func:`decode_messages`.
+    None when the schema has fields other than doubles and floats or a payload has another
+    layout; the caller then uses :func:`decode_messages`.
     """
     fields = schema_fields(schema_name, schema_data)
-    if not fields or any(kind != descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE for _, _, kind in fields):
+    if not fields or any(kind not in _PRECISION_OF_TYPE for _, _, kind in fields):
         return None
     fields = sorted(fields, key=lambda f: f[1])
-    layout = FixedLayout(number for _, number, _ in fields)
+    layout = FixedLayout((number, _PRECISION_OF_TYPE[kind]) for _, number, kind in fields)
     if payloads.ndim != 2 or payloads.shape[1] != layout.size:
         return None
-    values = layout.decode(payloads)
-    if values is None:
+    columns = layout.decode(payloads)
+    if columns is None:
         return None
-    return {name: values[:, i] for i, (name, _, _) in enumerate(fields)}
+    return dict(zip((name for name, _, _ in fields), columns))
 
 
 def decode_messages(schema, messages) -> dict:
