@@ -185,7 +185,7 @@ def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
     args.log_in_progress = log
     result = run_fmi(scenario, log, args.fmu_dir, progress=ProgressBar(scenario.name), report=say, argv=sys.argv,
                      log_time=args.log_time, **options)
-    _print_summary(args, summary_of_run(scenario, mode, result.log_path, result.indices, result.fmus), say,
+    _print_summary(args, summary_of_run(scenario, None, result.log_path, result.indices, result.fmus), say,
                    result.notes, _log_line(result))
     return 0
 
@@ -324,7 +324,7 @@ def _reproduce_run(task):
     if native:
         scenario = scenario.with_models(TWIN_OF)
     result = run_fmi(scenario, Path(log), Path(fmu_dir))
-    return label, summary_of_run(scenario, "fmi", result.log_path, result.indices, result.fmus)
+    return label, summary_of_run(scenario, None, result.log_path, result.indices, result.fmus)
 
 
 def cmd_reproduce(args) -> int:

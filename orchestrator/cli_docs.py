@@ -66,7 +66,9 @@ def render() -> str:
         lines += [_option_row(a) for a in sub._actions if not isinstance(a, argparse._HelpAction)]
     lines += ["", "## JSON output", "", "`run --json` (scenario files and SSP archives) and `metrics --json` print one "
               "object with the same keys: " + ", ".join(f"`{k}`" for k in KEYS) + ". `rmse`, `max` and `samples` "
-              "are null for a system without plant and trajectory roles; `log` is null for `--in-process`.", ""]
+              "are null for a system without plant and trajectory roles; `log` is null for `--in-process`. `mode` is "
+              "`in-process`, `fmi-ssp` (an SSP archive), `fmi3` (every FMU of the run was FMI 3.0) or `fmi`; "
+              "`metrics` takes it from the FMUs the log records, so both say the same.", ""]
     lines += [OUTRO] + [f"| {code} | {meaning} |" for code, meaning in EXIT_CODES]
     return "\n".join(lines) + "\n"
 

@@ -27,12 +27,20 @@ def summary(scenario: str, mode: str, log, indices: dict | None, start_time: flo
             "paper_case": paper_case}
 
 
-def mode_of(source) -> str:
-    return "fmi-ssp" if Path(source).suffix == ".ssp" else "fmi"
+def mode_of(source, fmus: dict) -> str:
+    """``fmi-ssp`` for an SSP archive, ``fmi3`` when every FMU was FMI 3.0, else ``fmi``
+    (``fmus``: the run's FMU records, from the run or from its log)."""
+    if Path(source).suffix == ".ssp":
+        return "fmi-ssp"
+    versions = {record.get("fmiVersion", "2.0") for record in fmus.values()}
+    return "fmi3" if versions == {"3.0"} else "fmi"
 
 
-def summary_of_run(scenario, mode: str, log, indices, fmus: dict | None = None) -> dict:
-    """The summary of a run just made (``fmus``: the FMU records of an FMI run)."""
+def summary_of_run(scenario, mode: str | None, log, indices, fmus: dict | None = None) -> dict:
+    """The summary of a run just made (``fmus``: the FMU records of an FMI run, whose mode
+    ``None`` takes from them as :func:`summary_of_log` does)."""
+    if mode is None:
+        mode = mode_of(scenario.source, fmus or {})
     name = scenario.role("plant")
     plant = None
     if name is not None:
@@ -53,7 +61,7 @@ def summary_of_log(path, indices: dict | None, metadata: dict) -> dict:
         plant = {"instance": name, "model": fmus.get(name, {}).get("modelName"),
                  "swapped": plant_swapped_in_log(meta)}
     case = paper_case_of_log(meta)
-    return summary(meta["name"], mode_of(meta.get("file", "")), path, indices, float(meta["start_time"]),
+    return summary(meta["name"], mode_of(meta.get("file", ""), fmus), path, indices, float(meta["start_time"]),
                    float(meta["stop_time"]), json.loads(meta.get("overrides", "[]")), plant, case)
 
 

@@ -247,7 +247,13 @@ def test_check_plant_info_and_plant_accept_an_fmi3_plant(tmp_path, fmi3_dir, fmu
     proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--plant", plant, "--stop-time", "1", "--fmu-dir", fmu_dir,
                    "--log", tmp_path / "p.mcap", "--json")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["samples"] == 1000
+    ran = json.loads(proc.stdout)
+    assert ran["samples"] == 1000 and ran["mode"] == "fmi"  # a 3.0 plant among 2.0 controllers
+    proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--native", "--fmi-version", "3", "--stop-time", "0.1",
+                   "--fmu-dir", fmi3_dir.parent, "--log", tmp_path / "n.mcap", "--json")
+    assert proc.returncode == 0, proc.stderr
+    metrics = run_cli("metrics", tmp_path / "n.mcap", "--json")
+    assert json.loads(proc.stdout)["mode"] == json.loads(metrics.stdout)["mode"] == "fmi3"
 
 
 def test_fmi3_run_options_are_refused_where_they_do_not_apply(tmp_path):

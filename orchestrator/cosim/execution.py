@@ -191,9 +191,9 @@ def run_system(scenario: Scenario, paths: dict, log_path: Path | None = None, va
 
 
 def fmu_records(system) -> dict:
-    """Instance -> the FMU's path, GUID, model name and generation tool (log metadata, run results)."""
+    """Instance -> the FMU's path, GUID, model name, FMI version and generation tool (log metadata, run results)."""
     return {name: {"path": str(inst.path), "guid": inst.model_description.guid,
-                   "modelName": inst.model_description.modelName,
+                   "modelName": inst.model_description.modelName, "fmiVersion": inst.model_description.fmiVersion,
                    "generationTool": inst.model_description.generationTool or ""}
             for name, inst in system.instances.items()}
 
