@@ -145,20 +145,20 @@ def test_plant_fmu_reproduces_the_in_process_pose(fmu_dir, tmp_path):
 
 
 def test_each_fmu_runs_standalone_in_simulate_fmu(fmu_dir):
-    ref = simulate_fmu(str(fmu_dir / "ReferenceTrajectory.fmu"), stop_time=23.0, step_size=0.001,
+    ref = simulate_fmu(str(fmu_dir / "ReferenceTrajectory.fmu"), stop_time=23.0,
                        output_interval=0.5, output=["x_d", "y_d", "phi_d"])
     assert (ref["x_d"][-1], ref["y_d"][-1]) == pytest.approx((2.93276, -3.83276), abs=1e-4)
     torques = np.array([(0.0, 1.0, 1.0), (2.0, 1.0, 1.0)],
                        dtype=[("time", float), ("tau_left", float), ("tau_right", float)])
     for plant in ("RobotPlant", "ReducedPlant"):
-        out = simulate_fmu(str(fmu_dir / f"{plant}.fmu"), stop_time=2.0, step_size=0.001, input=torques,
+        out = simulate_fmu(str(fmu_dir / f"{plant}.fmu"), stop_time=2.0, output_interval=0.001, input=torques,
                            output=["x", "y", "phi", "v_meas"])
         assert out["x"][-1] > 0.2 and abs(out["y"][-1]) < 1e-9 and abs(out["phi"][-1]) < 1e-9
-    kin = simulate_fmu(str(fmu_dir / "KinematicController.fmu"), stop_time=0.1, step_size=0.001,
+    kin = simulate_fmu(str(fmu_dir / "KinematicController.fmu"), stop_time=0.1, output_interval=0.001,
                        start_values={"k_F": 10.0}, output=["v_cmd"],
                        input=np.array([(0.0, 0.3, 0.01)], dtype=[("time", float), ("v_d", float), ("x_d", float)]))
     assert kin["v_cmd"][-1] == pytest.approx(0.3 + 10 * 0.01)
-    fuzzy = simulate_fmu(str(fmu_dir / "AdaptiveFuzzyController.fmu"), stop_time=0.1, step_size=0.001,
+    fuzzy = simulate_fmu(str(fmu_dir / "AdaptiveFuzzyController.fmu"), stop_time=0.1, output_interval=0.001,
                          output=["tau_left", "gamma_norm"],
                          input=np.array([(0.0, 0.3, 0.2)], dtype=[("time", float), ("v_cmd", float), ("v_meas", float)]))
     assert fuzzy["gamma_norm"][-1] > 0 and fuzzy["tau_left"][-1] > 20 * 0.1

@@ -82,7 +82,9 @@ def test_native_plant_equals_python_plant_under_error_control(fmu_dir, tmp_path,
     from fuzzyslip_models.components import RobotPlant
 
     counter = TrialCounter(monkeypatch)
-    settings = {"peak_slip": 0.05}
+    # atol below the default keeps the error control busy from rest (rejections, replans),
+    # which is what the two implementations must agree on
+    settings = {"peak_slip": 0.05, "atol": 1e-5}
     python = RobotPlant()
     native = FmuInstance("plant", fmu_dir / "NativePlant.fmu", tmp_path / "x")
     native.instantiate()
@@ -152,3 +154,24 @@ def test_consistent_case2_is_within_1_2_of_the_paper_mapping():
     ratios = {name: consistent[name] / paper_mapping[name] for name in paper_mapping}
     print("consistent / paper, case 2 RMSE:", ratios)
     assert all(math.isfinite(r) and r <= 1.2 for r in ratios.values()), ratios
+
+
+@pytest.mark.parametrize("plant", ["RobotPlant", "NativePlant"])
+def test_a_torque_step_from_rest_runs_at_any_communication_step_in_fmpy(plant, fmu_dir):
+    """A host's coarse steps from standstill: fmpy's simulate_fmu steps co-simulation FMUs by
+    its output interval (0.008 s for a 5 s run by default), which the atol of version 0.3
+    (1e-5: substeps of ~3 us from rest) failed at the substep floor from 4 ms on."""
+    from fmpy import simulate_fmu
+
+    # held torques that step at t = 1 s, a communication point of every step size below, so
+    # the runs differ by their integration only (fmpy interpolates between rows otherwise)
+    torques = np.array([(0.0, 1.0, 1.0), (1.0, 1.0, 1.0), (1.0, 1.2, 0.6), (2.0, 1.2, 0.6)],
+                       dtype=[("time", float), ("tau_left", float), ("tau_right", float)])
+    runs = {h: simulate_fmu(str(fmu_dir / f"{plant}.fmu"), stop_time=2.0, output_interval=h, input=torques,
+                            output=["x", "y", "phi"]) for h in (0.001, 0.004, 0.01, 0.05)}
+    fine = runs[0.001]
+    assert fine["x"][-1] > 1.0 and fine["phi"][-1] < -0.01  # it drove off and turned right
+    for h, run in runs.items():
+        assert run["time"][-1] == pytest.approx(2.0)
+        assert math.hypot(run["x"][-1] - fine["x"][-1], run["y"][-1] - fine["y"][-1]) < 1e-4, h
+        assert abs(run["phi"][-1] - fine["phi"][-1]) < 1e-5, h

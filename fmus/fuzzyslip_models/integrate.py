@@ -30,9 +30,11 @@ MAX_SHRINK = 0.2
 # A plan of n equal substeps is only worth one more substep when the proposal is clearly
 # smaller than the remaining interval: keeps the default run at one substep per step.
 _PLAN_SLACK = 1e-9
-# Plant defaults (docs/model.md, "Integrator accuracy"): one substep per 1 ms on the paper run.
+# Plant defaults (docs/model.md, "Error control"): one substep per 1 ms on the paper run; an
+# atol of 1e-5 made a torque step from rest need ~3 us substeps (all states start at 0, so
+# atol alone scales the error there) and failed communication steps of 4 ms and more.
 DEFAULT_RTOL = 1e-3
-DEFAULT_ATOL = 1e-5
+DEFAULT_ATOL = 1e-4
 
 
 class ToleranceError(ArithmeticError):
@@ -208,6 +210,6 @@ class Ros2:
 
     def _failure(self, t: float, h: float, taken: int) -> ToleranceError:
         return ToleranceError(
-            f"the plant could not meet its tolerance at t = {t:.6g} s with {taken} substeps "
+            f"the plant could not meet its tolerance at t = {t:.6g} s after {taken} accepted substeps "
             f"(rtol = {self.rtol:g}, atol = {self.atol:g}, substep floor {h / self.max_substeps:.3g} s = "
             f"h / max_substeps); loosen rtol/atol, raise max_substeps or shorten the communication step")

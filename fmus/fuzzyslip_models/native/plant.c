@@ -315,7 +315,7 @@ static int advance(Instance *c, double tl, double tr, double t, double h) {
     return 1;
 failure:
     log_error(c,
-           "the plant could not meet its tolerance at t = %.6g s with %d substeps (rtol = %g, atol = %g, substep "
+           "the plant could not meet its tolerance at t = %.6g s after %d accepted substeps (rtol = %g, atol = %g, substep "
            "floor %.3g s = h / max_substeps); loosen rtol/atol, raise max_substeps or shorten the communication step",
            t, taken, R(rtol), R(atol), floor_h);
     return 0;
