@@ -28,7 +28,8 @@ def test_wheel_installs_builds_and_runs_outside_the_checkout(tmp_path):
     assert installed.returncode == 0, installed.stderr[-2000:]
     empty = tmp_path / "elsewhere"
     empty.mkdir()
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    # the default FMU cache under XDG_CACHE_HOME, whatever FMU folder the caller's shell names
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV", "FUZZYSLIP_FMU_DIR")}
     env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
     fuzzyslip = env_dir / "bin" / "fuzzyslip"
     where = subprocess.run([str(python), "-c", "import fuzzyslip, fuzzyslip_models; print(fuzzyslip.__file__); "
