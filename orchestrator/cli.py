@@ -23,7 +23,7 @@ from .log_indices import indices_and_log
 from .cosim.mcap_log import LIVE_PORT, TIME_BASES
 from .metrics import PAPER_TABLES, format_table
 from .run_summary import paper_row_reason, summary_of_log, summary_of_run
-from .cosim.scenario import MapEntry
+from .cosim.scenario import LOG_PRECISIONS, MapEntry
 from .scenario import CATALOGUE, load_scenario, plant_substituted, shipped_scenarios, with_plant
 
 FMU_DIR_HELP = "$FUZZYSLIP_FMU_DIR, else ~/.cache/fuzzyslip/fmus"
@@ -150,8 +150,9 @@ def cmd_run(args) -> int:
         if args.in_process:
             raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
         scenario = scenario.with_models(TWIN_OF)
-    if args.in_process and (args.live is not None or args.log is not None):
-        raise FuzzyslipError("--in-process writes no log and serves no live view (--log, --live need an FMI run)")
+    if args.in_process and (args.live is not None or args.log is not None or args.log_precision is not None):
+        raise FuzzyslipError("--in-process writes no log and serves no live view (--log, --log-precision, --live "
+                             "need an FMI run)")
     if args.in_process and args.fmi_version != 2:
         raise FuzzyslipError("--fmi-version and --in-process exclude each other (an in-process run loads no FMUs)")
     scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
@@ -180,6 +181,8 @@ def _print_summary(args, info: dict, say, notes=(), log_line: str = "") -> None:
 
 def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
     """``run`` of a scenario file or an SSP archive as FMI: header, log path, run, summary."""
+    if args.log_precision is not None:
+        scenario = scenario.with_logging(precision=args.log_precision)
     print_header(scenario, mode, say)
     log = choose_log_path(args.log, scenario.name, args.overwrite, say)
     args.log_in_progress = log
@@ -494,6 +497,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="log time of the messages: wall-clock start of the run plus simulated time (wall, the "
                           "default: Foxglove shows a real date) or simulated time (sim); the messages carry the "
                           "simulated time either way")
+    run.add_argument("--log-precision", choices=LOG_PRECISIONS,
+                     help="store the signals as float64 (double) or float32 (single: about 0.7 of the size; "
+                          "the poses the indices use stay float64); default: the scenario's [logging].precision, "
+                          "else double")
     run.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
                      help=f"also serve the channels live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
                           f"(default {LIVE_PORT}) while the run goes")

@@ -145,6 +145,23 @@ def test_single_precision_logs_round_the_diagnostics_and_keep_what_the_indices_u
     assert small_run.log_path.stat().st_size < 0.8 * exact_run.log_path.stat().st_size
 
 
+def test_run_log_precision_option(tmp_path, fmu_dir):
+    runs = {}
+    for precision in ("double", "single"):
+        proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--stop-time", "0.2", "--fmu-dir", fmu_dir,
+                       "--log-precision", precision, "--log", tmp_path / f"{precision}.mcap", "--json")
+        assert proc.returncode == 0, proc.stderr
+        runs[precision] = json.loads(proc.stdout)
+        with open(tmp_path / f"{precision}.mcap", "rb") as handle:
+            channel = next(c for c in make_reader(handle).get_summary().channels.values() if c.topic == "/plant")
+        rows = {row["variable"]: row["precision"] for row in json.loads(channel.metadata["fuzzyslip.signals"])}
+        assert rows["x"] == "double" and rows["slip_long_1"] == precision
+    assert runs["single"] == {**runs["double"], "log": runs["single"]["log"]}  # same indices, no override
+    assert runs["single"]["overrides"] == {"stop_time": 0.2}
+    refused = run_cli("run", SCENARIOS / "paper_case1.toml", "--in-process", "--log-precision", "single")
+    assert refused.returncode == 2 and "--log-precision" in refused.stderr and refused.stderr.count("\n") == 1
+
+
 @pytest.mark.parametrize("single", [(), (1, 4, 7, 20, 25)], ids=["double", "mixed"])
 def test_fixed_layout_and_canonical_protobuf_decode_alike(single):
     names = ["x", "der(x)", "t", "a.b[1]", "class", "x"] + [f"s{i}" for i in range(20)]  # tags of 1 and 2 bytes

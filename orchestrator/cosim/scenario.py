@@ -233,6 +233,11 @@ class Scenario:
                      if spec.model in replacements else spec for name, spec in self.instances.items()}
         return dataclasses.replace(self, instances=instances)
 
+    def with_logging(self, **changes) -> "Scenario":
+        """Copy with ``[logging]`` fields changed (how the run is logged, not what it computes:
+        not recorded as an override)."""
+        return dataclasses.replace(self, logging=dataclasses.replace(self.logging, **changes))
+
     def with_overrides(self, stop_time=None, step=None, start_values=()) -> "Scenario":
         """Copy with CLI overrides applied (``start_values``: ``(instance, variable, value)``)."""
         instances = dict(self.instances)
