@@ -186,9 +186,26 @@ def point_scenario(design: Design, point: dict):
     return scenario.with_overrides(stop_time=design.stop_time, step=design.step, start_values=starts)
 
 
+def prepared_point(design: Design, point: dict):
+    """``(scenario, None)`` for a valid point, ``(None, its one-line error)`` otherwise
+    (made in the client, so the workers need none of the design's scenario files)."""
+    try:
+        return point_scenario(design, point), None
+    except FuzzyslipError as exc:
+        return None, str(exc)
+
+
+def fmu_files(scenarios) -> list[Path]:
+    """The FMU files (not our models) the instances of ``scenarios`` run, each once."""
+    files = {Path(spec.fmu) for scenario in scenarios if scenario is not None
+             for spec in scenario.instances.values() if spec.fmu is not None}
+    return sorted(files)
+
+
 def run_point(task) -> dict:
     """One run (in a worker): the row of ``results.csv`` for it, never an exception."""
-    design, run, point, fmu_dir, log_dir = task
+    design, run, point, (scenario, error), staged, fmu_dir, log_dir = task
+    from .cosim.executors import local_copies
     from .fmi_run import run_fmi
     from .inprocess import run_in_process
 
@@ -196,7 +213,12 @@ def run_point(task) -> dict:
     row = {"run": run, **{name: point[name] for name in design.parameters}}
     log = None
     try:
-        scenario = point_scenario(design, point)
+        if error is not None:
+            raise FuzzyslipError(error)
+        copies = local_copies(staged)
+        scenario = dataclasses.replace(scenario, instances={
+            name: spec if spec.fmu is None else dataclasses.replace(spec, fmu=copies[str(spec.fmu)])
+            for name, spec in scenario.instances.items()})
         if design.runner == "in-process":
             indices = run_in_process(scenario).indices
         else:
@@ -273,7 +295,7 @@ def run_sweep(design: Design, out: Path, workers: int | None = None, dask: str |
     if log_dir:
         log_dir.mkdir(parents=True, exist_ok=True)
     todo = [run for run in range(len(points)) if run not in done]
-    tasks = [(design, run, points[run], str(fmu_dir), str(log_dir) if log_dir else None) for run in todo]
+    prepared = {run: prepared_point(design, points[run]) for run in todo}
     out.mkdir(parents=True, exist_ok=True)
     new_file = not results.exists()
     rows = []
@@ -282,13 +304,19 @@ def run_sweep(design: Design, out: Path, workers: int | None = None, dask: str |
         if new_file:
             writer.writerow(header)
             handle.flush()
-        for _, row in chosen.map_unordered(run_point, tasks):
-            writer.writerow([_cell(row.get(column)) for column in header])
-            handle.flush()
-            os.fsync(handle.fileno())
-            rows.append(row)
-            if progress:
-                progress(len(done) + len(rows), len(points))
+        if not todo:
+            return rows
+        with chosen:  # open for the whole study: the staged files live in its workers
+            staged = chosen.stage(fmu_files(scenario for scenario, _ in prepared.values()))
+            tasks = [(design, run, points[run], prepared[run], staged, str(fmu_dir),
+                      str(log_dir) if log_dir else None) for run in todo]
+            for _, row in chosen.map_unordered(run_point, tasks):
+                writer.writerow([_cell(row.get(column)) for column in header])
+                handle.flush()
+                os.fsync(handle.fileno())
+                rows.append(row)
+                if progress:
+                    progress(len(done) + len(rows), len(points))
     return rows
 
 

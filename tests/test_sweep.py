@@ -151,3 +151,32 @@ def test_bad_designs_are_one_line_errors(tmp_path, text, message):
 def test_workers_and_dask_exclude_each_other(tmp_path):
     proc = run_cli("sweep", write_design(tmp_path, GRID), "--workers", "2", "--dask", "local:2")
     assert proc.returncode == 2 and "--workers and --dask exclude each other" in proc.stderr
+
+
+def test_a_dask_sweep_sends_the_fmu_files_it_runs_to_the_workers(tmp_path, fmu_dir):
+    """An FMU file the design names reaches every Dask worker by content (no shared file
+    system needed), the local pool reads it in place; the results are the same."""
+    import hashlib
+    import shutil
+    import tempfile
+
+    from fuzzyslip.cosim.log_reader import read_log
+
+    foreign = tmp_path / "theirs" / "TheirPlant.fmu"
+    foreign.parent.mkdir()
+    shutil.copy(fmu_dir / "NativePlant.fmu", foreign)
+    design = design_from_dict({"sweep": {"scenario": "paper_case1.toml", "stop_time": 0.2},
+                               "parameters": {"plant": [str(foreign)], "plant.peak_adhesion": [0.5, 0.8]}},
+                              SCENARIOS / "study.toml")
+    digest = hashlib.sha256(foreign.read_bytes()).hexdigest()
+    staged = os.path.join(tempfile.gettempdir(), "fuzzyslip_staged", digest, "TheirPlant.fmu")
+    ran = {}
+    for label, options in (("pool", {"workers": 1}), ("dask", {"dask": "local:2"})):
+        rows = sorted(run_sweep(design, tmp_path / label, keep_logs=True, fmu_dir=fmu_dir, **options),
+                      key=lambda row: row["run"])
+        assert [row["status"] for row in rows] == ["ok", "ok"], rows
+        paths = {json.loads(read_log(row["log"]).metadata["fuzzyslip.fmus"]["plant"])["path"] for row in rows}
+        ran[label] = ([{k: v for k, v in row.items() if k not in ("wall_s", "log")} for row in rows], paths)
+    assert ran["pool"][1] == {str(foreign)}
+    assert ran["dask"][1] == {staged}
+    assert ran["pool"][0] == ran["dask"][0]

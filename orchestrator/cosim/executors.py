@@ -7,17 +7,52 @@ block: an optimiser mapping generation after generation pays their start-up once
 fresh interpreters (no FMU or interpreter state is inherited); a Dask cluster is an
 existing scheduler (``tcp://host:8786``) or ``local[:N]``, a ``LocalCluster`` of N worker
 processes started for the study and closed after it.
+
+Files the runs read (FMUs) are *staged*: ``pool.stage(paths)`` gives a token per file that
+the tasks carry, and :func:`local_copies` turns the tokens into paths in the worker. The
+local pool shares this machine's files, so its tokens are the paths; a Dask cluster gets
+each file's bytes once per worker (scattered by the client), stored in the worker's temp
+folder under the content's SHA-256, so a worker on another machine needs no shared file
+system for them.
 """
 from __future__ import annotations
 
+import hashlib
 import multiprocessing
 import os
 import re
+import tempfile
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
 
 from .errors import FuzzyslipError
 
 _LOCAL_CLUSTER = re.compile(r"^local(?::(\d+))?$")
+STAGED_FOLDER = "fuzzyslip_staged"
+
+
+def local_copies(tokens: dict) -> dict:
+    """Path as the client named it -> path of the file in this process, from :meth:`stage` tokens.
+
+    A token is the path itself (the local pool) or ``(sha256, name, data)`` (a Dask cluster:
+    ``data`` the file's bytes), written once per worker to
+    ``<temp>/fuzzyslip_staged/<sha256>/<name>`` (atomically: concurrent runs in one worker
+    folder never see half a file).
+    """
+    paths = {}
+    for original, token in tokens.items():
+        if isinstance(token, str):
+            paths[original] = Path(token)
+            continue
+        digest, name, data = token
+        target = Path(tempfile.gettempdir()) / STAGED_FOLDER / digest / name
+        if not target.exists():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            partial = target.with_name(f".{name}.{os.getpid()}.partial")
+            partial.write_bytes(data)
+            os.replace(partial, target)
+        paths[original] = target
+    return paths
 
 
 class LocalPool:
@@ -41,6 +76,11 @@ class LocalPool:
         self._pool.shutdown()
         self._pool = None
         return False
+
+    @staticmethod
+    def stage(paths) -> dict:
+        """The workers run on this machine and read the files where they are."""
+        return {str(path): str(path) for path in paths}
 
     def map_unordered(self, function, tasks):
         tasks = list(tasks)
@@ -102,6 +142,22 @@ class DaskCluster:
         self._close(self._connection)
         self._connection = None
         return False
+
+    def stage(self, paths) -> dict:
+        """Each file's bytes scattered to every worker once (inside ``with``: the tokens hold
+        futures of this connection)."""
+        if self._connection is None:
+            raise RuntimeError("DaskCluster.stage needs the cluster open: use it inside 'with'")
+        tokens = {}
+        for path in paths:
+            try:
+                data = Path(path).read_bytes()
+            except OSError as exc:
+                raise FuzzyslipError(f"{path}: cannot read the file to send to the workers ({exc.strerror})") from None
+            digest = hashlib.sha256(data).hexdigest()
+            future = self._connection[0].scatter(data, broadcast=True, hash=False)
+            tokens[str(path)] = (digest, Path(path).name, future)
+        return tokens
 
     def map_unordered(self, function, tasks):
         from distributed import as_completed as dask_completed
