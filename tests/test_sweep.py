@@ -180,3 +180,26 @@ def test_a_dask_sweep_sends_the_fmu_files_it_runs_to_the_workers(tmp_path, fmu_d
     assert ran["pool"][1] == {str(foreign)}
     assert ran["dask"][1] == {staged}
     assert ran["pool"][0] == ran["dask"][0]
+
+
+def test_a_sweep_after_our_fmus_ran_in_this_process_imports_the_installed_package(tmp_path, fmu_dir):
+    """pythonfmu puts an FMU's resources folder first on sys.path; our slaves take it out
+    again, so neither this process nor the workers it spawns import the FMU's partial copy of
+    fuzzyslip_models (found when a sweep's worker tried to rebuild an FMU from one)."""
+    import importlib.machinery
+
+    import fuzzyslip_models
+    from fuzzyslip.cosim.fmu import FmuInstance
+
+    instance = FmuInstance("plant", fmu_dir / "RobotPlant.fmu", tmp_path / "kept")  # its folder stays
+    instance.instantiate()
+    instance.close()
+    resources = str(tmp_path / "kept" / "plant" / "resources")
+    assert (tmp_path / "kept" / "plant" / "resources" / "fuzzyslip_models").is_dir()
+    assert resources not in sys.path
+    found = importlib.machinery.PathFinder.find_spec("fuzzyslip_models", sys.path)
+    assert found is None or found.origin == fuzzyslip_models.__file__
+    design = design_from_dict({"sweep": {"scenario": "paper_case1.toml", "stop_time": 0.1},
+                               "parameters": {"plant.peak_adhesion": [0.5]}}, SCENARIOS / "study.toml")
+    rows = run_sweep(design, tmp_path / "after", workers=1, fmu_dir=fmu_dir)
+    assert [row["status"] for row in rows] == ["ok"]

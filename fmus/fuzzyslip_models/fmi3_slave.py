@@ -12,6 +12,7 @@ from typing import ClassVar
 
 from pythonfmu3 import Boolean, DefaultExperiment, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32, String
 
+from .host_path import forget_resources_path
 from .component import INPUT, OUTPUT, PARAMETER
 from .components import COMPONENTS
 
@@ -38,6 +39,7 @@ class ComponentSlave3(Fmi3Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        forget_resources_path(self.resources)
         core_class = COMPONENTS[self.component]
         self.author, self.license = "fuzzyslip", "MIT"
         self.description = (core_class.__doc__ or self.component).strip().splitlines()[0]

@@ -13,6 +13,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.variables import Boolean, Integer, Real, String
 
+from .host_path import forget_resources_path
 from .component import INPUT, OUTPUT, PARAMETER
 from .components import COMPONENTS
 
@@ -61,6 +62,7 @@ class ComponentSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        forget_resources_path(self.resources)
         core_class = COMPONENTS[self.component]
         self.description = (core_class.__doc__ or self.component).strip().splitlines()[0]
         self.core = core = core_class()

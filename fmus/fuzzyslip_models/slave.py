@@ -29,6 +29,8 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.variables import Real
 
+from .host_path import forget_resources_path
+
 CAUSALITIES = ("input", "output", "parameter")
 
 
@@ -94,6 +96,7 @@ class PlantSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        forget_resources_path(self.resources)
         for signal in self.signals:
             setattr(self, signal.name, float(signal.start))
             causality = getattr(Fmi2Causality, signal.causality)
