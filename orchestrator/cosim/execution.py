@@ -141,19 +141,23 @@ class RunResult:
     notes: tuple = ()                          # what a model substitution left out
 
 
+def variable_matcher(patterns, names=()):
+    """``(instance, variable) -> bool``: whether ``"instance.variable"`` is one of ``names``
+    or matches one of the ``patterns`` (wildcards ``*`` and ``?``)."""
+    names = set(names)
+
+    def matches(instance: str, variable: str) -> bool:
+        key = f"{instance}.{variable}"
+        return key in names or any(fnmatch.fnmatchcase(key, p) for p in patterns)
+
+    return matches
+
+
 def logging_selection(scenario: Scenario, always=()):
     """The ``[logging].variables`` patterns as a predicate, or None for every output;
     the ``always`` names (``"instance.variable"``, the FMU's own names) are logged regardless."""
     patterns = scenario.logging.variables
-    if not patterns:
-        return None
-    always = set(always)
-
-    def selected(instance: str, variable: str) -> bool:
-        key = f"{instance}.{variable}"
-        return key in always or any(fnmatch.fnmatchcase(key, p) for p in patterns)
-
-    return selected
+    return variable_matcher(patterns, always) if patterns else None
 
 
 def default_log_path(scenario: Scenario) -> Path:
@@ -168,7 +172,8 @@ def run_system(scenario: Scenario, paths: dict, log_path: Path | None = None, va
 
     ``variable_maps``: instance -> {scenario name: VariableMap} (:func:`build_system`);
     ``always_logged``: ``"instance.variable"`` names logged whatever ``[logging].variables``
-    selects, and always in double precision (the caller computes from them); ``poses``: instance -> (x, y, heading) output names for Foxglove pose channels.
+    selects, and always in double precision (the caller computes from them); ``poses``:
+    instance -> (x, y, heading) output names for Foxglove pose channels.
     ``progress(k, n)`` is called now and then. ``logging=False`` runs without any observer
     (for benchmarks): no log. ``log_time``: ``"wall"`` or ``"sim"``, the messages' log time base
     (docs/orchestrator.md). ``live``: a TCP port to serve the channels on over the Foxglove
@@ -204,13 +209,10 @@ def logged_signals(observed: dict, scenario: Scenario, exact=()) -> dict:
     ``[logging].exact`` or if it is one of the ``exact`` names (``"instance.variable"``);
     float32 otherwise."""
     spec = scenario.logging
-    exact = set(exact)
+    kept_exact = variable_matcher(spec.exact, exact)
 
     def precision(instance: str, variable: str) -> str:
-        key = f"{instance}.{variable}"
-        if spec.precision == "double" or key in exact or any(fnmatch.fnmatchcase(key, p) for p in spec.exact):
-            return "double"
-        return "single"
+        return "double" if spec.precision == "double" or kept_exact(instance, variable) else "single"
 
     return {name: [Signal(v.name, variable_unit(v) or "", v.description or "", precision(name, v.name))
                    for v in outs]
