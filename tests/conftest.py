@@ -19,6 +19,15 @@ def run_cli(*args, cwd=None, timeout=600):
                           text=True, cwd=cwd or REPO, timeout=timeout, env=env)
 
 
+def assert_one_line_error(proc, *fragments):
+    """A user error of the CLI: exit 2, one stderr line starting ``error:``, naming ``fragments``."""
+    assert proc.returncode == 2, proc.stderr + proc.stdout
+    assert proc.stderr.startswith("error: "), proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    for fragment in fragments:
+        assert fragment in proc.stderr, proc.stderr
+
+
 @pytest.fixture
 def scenario_dir():
     return SCENARIOS

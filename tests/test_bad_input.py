@@ -6,7 +6,7 @@ import zipfile
 
 import pytest
 
-from conftest import REPO, SCENARIOS
+from conftest import REPO, SCENARIOS, assert_one_line_error
 
 BASE = (SCENARIOS / "paper_case1.toml").read_text()
 
@@ -49,15 +49,6 @@ SCENARIO_CASES = [
 def cli(*args, cwd=REPO, env=None):
     return subprocess.run([sys.executable, "-m", "fuzzyslip", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, env=env, timeout=120)
-
-
-def assert_one_line_error(proc, fragment, where=None):
-    assert proc.returncode == 2, proc.stderr + proc.stdout
-    assert proc.stderr.startswith("error: "), proc.stderr
-    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
-    assert fragment in proc.stderr, proc.stderr
-    if where:
-        assert where in proc.stderr, proc.stderr
 
 
 @pytest.mark.parametrize("case, old, new, fragment", SCENARIO_CASES, ids=[c[0] for c in SCENARIO_CASES])

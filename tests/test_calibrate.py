@@ -6,7 +6,7 @@ import pytest
 
 from fuzzyslip import load_scenario, run_in_process
 
-from conftest import REPO, SCENARIOS, run_cli
+from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 
 TRUTH = 0.05  # plant.rolling_resistance that made the targets
 
@@ -96,6 +96,5 @@ def test_the_shipped_paper_calibration_is_valid():
     ('reference = "nowhere.csv"', "targets[0].reference: file not found"),
 ])
 def test_bad_calibrations_are_one_line_errors(tmp_path, target, message):
-    proc = run_cli("calibrate", config(tmp_path, target), "--out", tmp_path / "out")
-    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
-    assert message in proc.stderr and "calibrate.toml" in proc.stderr, proc.stderr
+    assert_one_line_error(run_cli("calibrate", config(tmp_path, target), "--out", tmp_path / "out"),
+                          message, "calibrate.toml")

@@ -20,7 +20,7 @@ from fuzzyslip.fmi_run import run_fmi
 from fuzzyslip.native_build import TWIN_OF
 from fuzzyslip.trivial_fmus import COUNTER, INTEGRATOR, TYPED_SINK, build_trivial_fmu
 
-from conftest import REPO, SCENARIOS, run_cli
+from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 
 COSIM = REPO / "orchestrator" / "cosim"
 
@@ -147,8 +147,7 @@ def test_unsupported_fmi3_features_are_one_line_errors(tmp_path, other_fmus, wha
     fmu = edited_fmu(other_fmus["integrator3"], tmp_path / f"{what}.fmu", edit)
     fmus = {**other_fmus, "integrator3": fmu}
     proc = run_cli("run", write_mixed(tmp_path, fmus), "--log", tmp_path / "x.mcap")
-    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
-    assert str(fmu) in proc.stderr and message in proc.stderr, proc.stderr
+    assert_one_line_error(proc, str(fmu), message)
 
 
 def test_connections_across_versions_are_type_and_unit_checked(tmp_path, other_fmus):
@@ -260,7 +259,7 @@ def test_fmi3_run_options_are_refused_where_they_do_not_apply(tmp_path):
     proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--fmi-version", "3", "--in-process")
     assert proc.returncode == 2 and "--fmi-version and --in-process exclude each other" in proc.stderr
     proc = run_cli("build", "--fmi-version", "4", "--out", tmp_path)
-    assert proc.returncode == 2 and "--fmi-version" in proc.stderr and proc.stderr.count("\n") == 1
+    assert_one_line_error(proc, "--fmi-version")
 
 
 def test_a_foreign_error_names_the_fmi3_function(tmp_path, other_fmus):

@@ -22,7 +22,7 @@ from fuzzyslip.log_indices import indices_from_log
 from fuzzyslip.cosim.mcap_log import POSE_PERIOD_S
 from fuzzyslip.cosim.signal_codec import Signal, SignalCodec, decode_fixed
 
-from conftest import REPO, SCENARIOS, run_cli
+from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 from test_orchestrator import short_scenario
 
 DATA = REPO / "tests" / "data"
@@ -159,7 +159,7 @@ def test_run_log_precision_option(tmp_path, fmu_dir):
     assert runs["single"] == {**runs["double"], "log": runs["single"]["log"]}  # same indices, no override
     assert runs["single"]["overrides"] == {"stop_time": 0.2}
     refused = run_cli("run", SCENARIOS / "paper_case1.toml", "--in-process", "--log-precision", "single")
-    assert refused.returncode == 2 and "--log-precision" in refused.stderr and refused.stderr.count("\n") == 1
+    assert_one_line_error(refused, "--log-precision")
 
 
 @pytest.mark.parametrize("single", [(), (1, 4, 7, 20, 25)], ids=["double", "mixed"])

@@ -10,7 +10,7 @@ from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
 from fuzzyslip.fmi_run import run_fmi
 from fuzzyslip.cosim.log_reader import read_log
 
-from conftest import SCENARIOS, run_cli
+from conftest import assert_one_line_error, SCENARIOS, run_cli
 
 
 def short_scenario(tmp_path, case, stop=2.0, event_time=1.0, algorithm="gauss-seidel"):
@@ -138,9 +138,7 @@ def test_system_errors_are_one_line_with_close_matches(tmp_path, fmu_dir, old, n
     path = tmp_path / "bad.toml"
     path.write_text(text.replace(old, new, 1))
     proc = run_cli("run", path, "--fmu-dir", fmu_dir, "--log", tmp_path / "bad.mcap")
-    assert proc.returncode == 2
-    assert proc.stderr.startswith("error: ") and fragment in proc.stderr, proc.stderr
-    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert_one_line_error(proc, fragment)
 
 
 def test_failed_initialization_still_finishes_the_log(tmp_path, fmu_dir):

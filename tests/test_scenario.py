@@ -3,7 +3,7 @@ import pytest
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
 
-from conftest import SCENARIOS, run_cli
+from conftest import assert_one_line_error, SCENARIOS, run_cli
 
 BASE = (SCENARIOS / "paper_case1.toml").read_text()
 
@@ -64,9 +64,7 @@ def test_bad_systems(tmp_path, old, new, fragment):
 
 def test_cli_reports_one_line_and_exit_code(tmp_path):
     proc = run_cli("run", write(tmp_path, "this is = = not toml"), "--in-process")
-    assert proc.returncode == 2
-    assert proc.stderr.startswith("error: ") and "invalid TOML" in proc.stderr
-    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert_one_line_error(proc, "invalid TOML")
     proc = run_cli("run", tmp_path / "missing.toml", "--in-process")
     assert proc.returncode == 2 and "scenario file not found" in proc.stderr
 

@@ -12,7 +12,7 @@ import pytest
 
 from fuzzyslip.sweep import columns, design_from_dict, load_design, run_sweep
 
-from conftest import REPO, SCENARIOS, run_cli
+from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 
 GRID = """
 [sweep]
@@ -143,9 +143,8 @@ def test_the_shipped_robustness_design_is_valid():
     ("[sweep]\nscenario = '{scenario}'\n[parameters]", "has no [parameters]"),
 ])
 def test_bad_designs_are_one_line_errors(tmp_path, text, message):
-    proc = run_cli("sweep", write_design(tmp_path, text), "--out", tmp_path / "out")
-    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
-    assert message in proc.stderr and "design.toml" in proc.stderr, proc.stderr
+    assert_one_line_error(run_cli("sweep", write_design(tmp_path, text), "--out", tmp_path / "out"),
+                          message, "design.toml")
 
 
 def test_workers_and_dask_exclude_each_other(tmp_path):
