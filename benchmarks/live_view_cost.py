@@ -18,9 +18,9 @@ from pathlib import Path
 import websockets
 
 from fuzzyslip import load_scenario
-from fuzzyslip.build import DEFAULT_FMU_DIR, build_fmus
-from fuzzyslip.fmi_run import run_fmi
-from fuzzyslip.native_build import TWIN_OF
+from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
+from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.models.native import TWIN_OF
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -27,8 +27,8 @@ from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
 
 from fuzzyslip import load_scenario
-from fuzzyslip.build import DEFAULT_FMU_DIR, build_fmus
-from fuzzyslip.fmi_run import METRIC_SIGNALS, run_fmi
+from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
+from fuzzyslip.paper.run import METRIC_SIGNALS, run_fmi
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.mcap_log import LogLayout, McapLogger, TimeBase
 from fuzzyslip.cosim.signal_codec import Signal

@@ -8,9 +8,9 @@ from importlib import metadata
 
 from .cosim.errors import FuzzyslipError
 from .cosim.scenario import Scenario
-from .fmi_run import run_fmi
-from .inprocess import RunResult, run_in_process
-from .scenario import load_scenario
+from .paper.run import run_fmi
+from .paper.inprocess import RunResult, run_in_process
+from .paper.scenarios import load_scenario
 
 __version__ = metadata.version("fuzzyslip")
 __all__ = ["FuzzyslipError", "RunResult", "Scenario", "load_scenario", "run_fmi", "run_in_process", "__version__"]

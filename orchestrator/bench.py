@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .build import DEFAULT_FMU_DIR, build_fmus
-from .fmi_run import fmu_paths, run_fmi
-from .inprocess import run_in_process
-from .log_indices import indices_from_log
-from .native_build import TWIN_OF
-from .scenario import load_scenario, with_plant
-from .trivial_fmus import trivial_chain
+from .models.build import DEFAULT_FMU_DIR, build_fmus
+from .paper.run import fmu_paths, run_fmi
+from .paper.inprocess import run_in_process
+from .paper.log_indices import indices_from_log
+from .models.native import TWIN_OF
+from .paper.scenarios import load_scenario, with_plant
+from .models.trivial_fmus import trivial_chain
 
 def _median_time(fn, repeats: int) -> float:
     times = []
@@ -49,7 +49,7 @@ SWEEP_RUN_S = 4.0  # simulated time of each of the 16 runs (at most; less if the
 def sweep_times(folder: Path, scenario) -> tuple[float, float]:
     """Wall time of the same sweep on one and on two local workers (pool start included):
     16 in-process runs of the scenario's first 4 s, each with its own learning rate."""
-    from .sweep import design_from_dict, run_sweep
+    from .studies.sweep import design_from_dict, run_sweep
 
     stop = min(scenario.start_time + SWEEP_RUN_S, scenario.stop_time)
     design = design_from_dict({"sweep": {"scenario": str(scenario.source), "stop_time": stop, "runner": "in-process"},

@@ -36,7 +36,7 @@ def scenario_dir():
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     """The five FMUs, built once per test session by the real builder."""
-    from fuzzyslip.build import build_fmus
+    from fuzzyslip.models.build import build_fmus
     out = tmp_path_factory.mktemp("fmus")
     build_fmus(out)
     return out

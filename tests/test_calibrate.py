@@ -82,7 +82,7 @@ def test_a_reference_trajectory_gives_the_parameter_back(tmp_path, truth_run):
 
 
 def test_the_shipped_paper_calibration_is_valid():
-    from fuzzyslip.calibrate import load_calibration
+    from fuzzyslip.studies.calibrate import load_calibration
 
     calibration = load_calibration(REPO / "scenarios" / "calibrate_paper.toml")
     assert set(calibration.parameters) == {"plant.lateral_friction_ratio", "plant.peak_slip"}

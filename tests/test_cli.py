@@ -5,7 +5,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from fuzzyslip import cli_docs
+from fuzzyslip.cli import docs as cli_docs
 
 from conftest import REPO, SCENARIOS, run_cli
 
@@ -78,11 +78,12 @@ def test_every_command_answers_odd_arguments_with_one_error_line(odd_files, fmu_
 def test_internal_errors_are_one_line_with_exit_1_and_debug_shows_the_traceback(monkeypatch, capsys):
     """Fault injection: a bug inside a command (a mock raising where real code would not)."""
     from fuzzyslip import cli
+    from fuzzyslip.cli import fmus
 
     def broken(args):
         raise ZeroDivisionError("injected")
 
-    monkeypatch.setattr(cli, "cmd_info", broken)
+    monkeypatch.setattr(fmus, "cmd_info", broken)
     assert cli.main(["info", "x.fmu"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: internal error ZeroDivisionError: injected (at ")
@@ -115,7 +116,7 @@ def test_a_second_default_run_keeps_the_first_log(tmp_path, fmu_dir):
 
 
 def test_run_metrics_and_ssp_runs_print_the_same_json_keys(tmp_path, fmu_dir):
-    from fuzzyslip.run_summary import KEYS
+    from fuzzyslip.paper.summary import KEYS
 
     ran = run_cli("run", "paper_case2", "--stop-time", "0.2", "--set", "fuzzy.gamma_v=300", "--json",
                   "--log", tmp_path / "a.mcap", "--fmu-dir", fmu_dir)
@@ -139,7 +140,7 @@ def test_run_metrics_and_ssp_runs_print_the_same_json_keys(tmp_path, fmu_dir):
 
 def test_docs_cli_is_the_parser_s_own_reference():
     assert (REPO / "docs" / "cli.md").read_text() == cli_docs.render(), \
-        "rerun `python -m fuzzyslip.cli_docs > docs/cli.md`"
+        "rerun `python -m fuzzyslip.cli.docs > docs/cli.md`"
 
 
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")

@@ -12,13 +12,13 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fuzzyslip import load_scenario, run_in_process
-from fuzzyslip.build import MODEL_NAMES
+from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.cosim.errors import FuzzyslipError
 from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.cosim.log_reader import read_log
-from fuzzyslip.fmi_run import run_fmi
-from fuzzyslip.native_build import TWIN_OF
-from fuzzyslip.trivial_fmus import COUNTER, INTEGRATOR, TYPED_SINK, build_trivial_fmu
+from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.models.native import TWIN_OF
+from fuzzyslip.models.trivial_fmus import COUNTER, INTEGRATOR, TYPED_SINK, build_trivial_fmu
 
 from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 

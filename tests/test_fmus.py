@@ -6,9 +6,10 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
-from fuzzyslip.scenario import with_plant
-from fuzzyslip.native_build import NATIVE_TWINS, TWIN_OF
-from fuzzyslip.build import MODEL_NAMES, build_fmus, source_digest
+from fuzzyslip.paper.scenarios import with_plant
+from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
+from fuzzyslip.models.build import build_fmus, source_digest
+from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip_models.components import COMPONENTS
 
@@ -180,7 +181,7 @@ def test_native_plant_reports_fmi2error_not_fatal(fmu_dir, tmp_path):
 
 
 def test_native_plant_matches_the_python_plant_on_the_paper_run(fmu_dir, tmp_path):
-    from fuzzyslip.fmi_run import run_fmi
+    from fuzzyslip.paper.run import run_fmi
     from fuzzyslip.cosim.log_reader import read_log
 
     scenario = load_scenario(SCENARIOS / "paper_case1.toml")

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from fuzzyslip.build import COMPONENTS
+from fuzzyslip.models.build import COMPONENTS
 from fuzzyslip.cosim.fmu import safe_extract
-from fuzzyslip.native_host import build_host
+from fuzzyslip.models.native_host import build_host
 
 from conftest import REPO, run_cli
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from fuzzyslip import load_scenario, run_in_process
-from fuzzyslip.scenario import with_plant
-from fuzzyslip.metrics import PAPER_TABLES, quality_indices
+from fuzzyslip.paper.scenarios import with_plant
+from fuzzyslip.paper.indices import PAPER_TABLES, quality_indices
 
 from conftest import SCENARIOS, run_cli
 
@@ -46,8 +46,8 @@ def test_the_paper_row_is_printed_only_beside_a_comparable_run():
     assert proc.returncode == 0, proc.stderr
     assert "paper case 1" not in proc.stdout and "1000 samples" in proc.stdout
     assert "(the paper's row is not shown: it covers t = 0..1 s, the paper's run 0..23 s)" in proc.stdout
-    from fuzzyslip.metrics import format_table
-    from fuzzyslip.run_summary import paper_row_reason, summary_of_run
+    from fuzzyslip.paper.indices import format_table
+    from fuzzyslip.paper.summary import paper_row_reason, summary_of_run
 
     scenario = load_scenario(SCENARIOS / "paper_case1.toml")
     indices = {"rmse": PAPER_TABLES[1]["rmse"], "max": PAPER_TABLES[1]["max"], "samples": 23000}

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from fuzzyslip.inprocess import run_in_process
-from fuzzyslip.scenario import load_scenario
+from fuzzyslip.paper.inprocess import run_in_process
+from fuzzyslip.paper.scenarios import load_scenario
 from fuzzyslip_models.components import COMPONENTS, RobotPlant
 from fuzzyslip_models.integrate import Ros2
 from fuzzyslip_models.reference import RadauRobotPlant

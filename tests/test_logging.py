@@ -15,10 +15,10 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from fuzzyslip.fmi_run import run_fmi
-from fuzzyslip.scenario import load_scenario
+from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 from fuzzyslip.cosim.log_reader import read_log
-from fuzzyslip.log_indices import indices_from_log
+from fuzzyslip.paper.log_indices import indices_from_log
 from fuzzyslip.cosim.mcap_log import POSE_PERIOD_S
 from fuzzyslip.cosim.signal_codec import Signal, SignalCodec, decode_fixed
 

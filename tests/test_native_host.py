@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from fuzzyslip.build import MODEL_NAMES
+from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.cosim.fmu import FmuInstance, safe_extract
-from fuzzyslip.native_build import TWIN_OF
-from fuzzyslip.native_host import build_host, run_host
+from fuzzyslip.models.native import TWIN_OF
+from fuzzyslip.models.native_host import build_host, run_host
 
 INPUTS = {
     "RobotPlant": {"tau_left": 1.5, "tau_right": 0.9, "rolling_resistance": 0.05},

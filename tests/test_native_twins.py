@@ -10,11 +10,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.cosim.fmu import FmuInstance, safe_extract
-from fuzzyslip.inprocess import run_in_process
-from fuzzyslip.native_build import NATIVE_TWINS, TWIN_OF, WIN64_COMPILER
-from fuzzyslip.scenario import load_scenario
+from fuzzyslip.paper.inprocess import run_in_process
+from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF, WIN64_COMPILER
+from fuzzyslip.paper.scenarios import load_scenario
 
 from conftest import SCENARIOS, run_cli
 

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from fuzzyslip.inprocess import run_in_process
-from fuzzyslip.robustness import box_points, parameter_box
-from fuzzyslip.scenario import load_scenario
+from fuzzyslip.paper.inprocess import run_in_process
+from fuzzyslip.studies.robustness import box_points, parameter_box
+from fuzzyslip.paper.scenarios import load_scenario
 from fuzzyslip_models import integrate
 from fuzzyslip_models.components import FuzzySettings
 from fuzzyslip_models.fuzzy import consistent_gains

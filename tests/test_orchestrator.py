@@ -7,7 +7,7 @@ import pytest
 from mcap.reader import make_reader
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
-from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.cosim.log_reader import read_log
 
 from conftest import assert_one_line_error, SCENARIOS, run_cli

@@ -15,7 +15,7 @@ import sys
 import pytest
 
 from fuzzyslip.cosim.log_reader import read_log_metadata
-from fuzzyslip.log_indices import indices_from_log
+from fuzzyslip.paper.log_indices import indices_from_log
 
 from conftest import REPO, run_cli
 

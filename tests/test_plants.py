@@ -4,10 +4,10 @@ import json
 import pytest
 
 from fuzzyslip import FuzzyslipError, load_scenario
-from fuzzyslip.scenario import plant_substituted, with_plant
-from fuzzyslip.build import FmuBuilder, rewrite_model_description
-from fuzzyslip.contract import check_plant
-from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.paper.scenarios import plant_substituted, with_plant
+from fuzzyslip.models.build import FmuBuilder, rewrite_model_description
+from fuzzyslip.models.contract import check_plant
+from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.cosim.log_reader import read_log_metadata
 
 from conftest import SCENARIOS, run_cli

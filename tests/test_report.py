@@ -2,8 +2,8 @@
 import pytest
 
 from fuzzyslip import load_scenario
-from fuzzyslip.fmi_run import run_fmi
-from fuzzyslip.report import claim_checks, load_run
+from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.paper.report import claim_checks, load_run
 
 from conftest import SCENARIOS, run_cli
 
@@ -77,7 +77,7 @@ def test_report_rejects_a_missing_log(tmp_path):
 
 
 def test_a_fall_must_exceed_the_margin():
-    from fuzzyslip.report import _falls
+    from fuzzyslip.paper.report import _falls
 
     assert not _falls(0.0310, 0.0310) and not _falls(0.0310, 0.0305)
     assert _falls(0.0310, 0.0300)
@@ -86,7 +86,7 @@ def test_a_fall_must_exceed_the_margin():
 def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
     """Rerun the reproduction and require docs/reproduction.md's generated part to match."""
     from conftest import REPO
-    from fuzzyslip.report import GENERATED_BEGIN, GENERATED_END, claim_checks, load_run
+    from fuzzyslip.paper.report import GENERATED_BEGIN, GENERATED_END, claim_checks, load_run
 
     document = REPO / "docs" / "reproduction.md"
     copy = tmp_path / "docs" / "reproduction.md"
@@ -119,7 +119,7 @@ def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
 def test_runs_on_other_reference_trajectories_are_not_compared(short_logs):
     import dataclasses
 
-    from fuzzyslip.report import case_comparison
+    from fuzzyslip.paper.report import case_comparison
 
     one, two = (load_run(p) for p in short_logs)
     assert case_comparison([one, two])[0].startswith("- `case1` is better than `case2` on")

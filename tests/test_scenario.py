@@ -78,3 +78,13 @@ def test_ramp_and_set_events(tmp_path):
     assert f_r[500] == pytest.approx(0.03)
     assert f_r[1001] == pytest.approx(0.06, abs=1e-4)
     assert f_r[1600] == pytest.approx(0.09)
+
+
+def test_a_scenario_naming_the_native_twins_gets_their_originals_roles(tmp_path):
+    """The twins play their Python models' roles, so the quality indices need no role keys."""
+    text = "\n".join(line for line in BASE.splitlines() if not line.startswith("role ="))
+    for model in ("ReferenceTrajectory", "KinematicController", "AdaptiveFuzzyController", "RobotPlant"):
+        text = text.replace(f'model = "{model}"', f'model = "Native{model.replace("Robot", "")}"')
+    assert "role =" not in text and 'model = "NativeReferenceTrajectory"' in text and 'model = "NativePlant"' in text
+    scenario = load_scenario(write(tmp_path, text))
+    assert (scenario.role("plant"), scenario.role("trajectory")) == ("plant", "trajectory")

@@ -7,11 +7,11 @@ from fmpy.ssp.ssd import read_ssd, read_ssv, validate_tree
 from lxml import etree
 
 from fuzzyslip import load_scenario
-from fuzzyslip.fmi_run import run_fmi
+from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.ssp import SSV_PATH, export_ssp, scenario_from_ssp
-from fuzzyslip.fmi_run import fmu_paths
-from fuzzyslip.scenario import CATALOGUE
+from fuzzyslip.paper.run import fmu_paths
+from fuzzyslip.models.catalogue import CATALOGUE
 
 from conftest import SCENARIOS, run_cli
 

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from fuzzyslip.sweep import columns, design_from_dict, load_design, run_sweep
+from fuzzyslip.studies.sweep import columns, design_from_dict, load_design, run_sweep
 
 from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 

@@ -4,4 +4,9 @@ Importable without pythonfmu or fmpy. :mod:`fuzzyslip_models.components` adapts 
 math to the FMI co-simulation lifecycle; the FMU slaves and the in-process runner both
 drive those components.
 """
-__version__ = "0.1.0"
+from importlib import metadata
+
+try:
+    __version__ = metadata.version("fuzzyslip")  # the one version: the package metadata
+except metadata.PackageNotFoundError:  # the copy inside an FMU, in a Python without fuzzyslip installed
+    __version__ = "unknown"

@@ -11,11 +11,11 @@ import numpy as np
 
 from fuzzyslip_models.components import PlantSettings
 
-from .cosim.errors import FuzzyslipError
-from .inprocess import run_in_process
-from .metrics import ERROR_NAMES
-from .cosim.parallel import map_in_processes
-from .scenario import load_scenario
+from ..cosim.errors import FuzzyslipError
+from ..paper.inprocess import run_in_process
+from ..paper.indices import ERROR_NAMES
+from ..cosim.parallel import map_in_processes
+from ..paper.scenarios import load_scenario
 
 # The plant-parameter box (issue: a user sweeping tyre and load parameters): name, low, high.
 # "mass_scale" scales every mass and the yaw inertia together (the spin inertia follows the

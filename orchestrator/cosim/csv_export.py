@@ -4,8 +4,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from .cosim.errors import FuzzyslipError
-from .cosim.log_reader import LogData, read_log
+from .errors import FuzzyslipError
+from .log_reader import LogData, read_log
 
 
 def export_csv(log: Path | str, out: Path | str | None = None, data: LogData | None = None) -> Path:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from fuzzyslip_models.component import inp, out, param
 
-from .native_build import build_native_fmu
+from .native import build_native_fmu
 
 # every trivial model's state (plain data, copied with the FMU state)
 STATE_HEADER = "typedef struct ModelState {\n    double x;\n    int n;\n} ModelState;\n"
@@ -38,7 +38,7 @@ class TrivialModel:
 
     @property
     def origin(self) -> str:
-        return f"fuzzyslip.trivial_fmus ({self.name})"
+        return f"fuzzyslip.models.trivial_fmus ({self.name})"
 
     def c_source(self) -> str:
         return (f"/* {self.name}: {self.description} */\n#include <stdio.h>\n#include <string.h>\n"

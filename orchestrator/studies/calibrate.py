@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .cosim.errors import FuzzyslipError
-from .cosim.scenario import check_keys, read_toml
-from .cosim.executors import executor as make_executor
-from .metrics import ERROR_NAMES, PAPER_TABLES
-from .scenario import file_named_in, load_scenario
+from ..cosim.errors import FuzzyslipError
+from ..cosim.scenario import check_keys, read_toml
+from ..cosim.executors import executor as make_executor
+from ..paper.indices import ERROR_NAMES, PAPER_TABLES
+from ..paper.scenarios import file_named_in, load_scenario
 
 KINDS = ("rmse", "max")
 # Sensitivity: the elasticity d ln(index) / d ln(parameter), by central differences of this size
@@ -146,7 +146,7 @@ def target_scenario(calibration: Calibration, target: Target, values: dict):
 def reference_trajectory(path: Path) -> dict:
     """``t, x, y, phi`` arrays of a reference: a CSV with those columns, or a log's plant."""
     if path.suffix.lower() == ".mcap":
-        from .cosim.log_reader import read_log
+        from ..cosim.log_reader import read_log
 
         data = read_log(path)
         plant = json.loads(data.metadata["fuzzyslip.scenario"]["roles"]).get("plant")
@@ -167,7 +167,7 @@ def reference_trajectory(path: Path) -> dict:
 
 def run_target(calibration: Calibration, target: Target, values: dict) -> tuple[dict, dict]:
     """The run of one target at ``values``: (indices, the plant's t, x, y, phi)."""
-    from .inprocess import run_in_process
+    from ..paper.inprocess import run_in_process
 
     scenario = target_scenario(calibration, target, values)
     if calibration.runner == "in-process":
@@ -177,8 +177,8 @@ def run_target(calibration: Calibration, target: Target, values: dict) -> tuple[
         return result.indices, pose
     import tempfile
 
-    from .cosim.log_reader import read_log
-    from .fmi_run import run_fmi
+    from ..cosim.log_reader import read_log
+    from ..paper.run import run_fmi
 
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_calibrate_") as tmp:
         result = run_fmi(scenario, Path(tmp) / "run.mcap")

@@ -4,10 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .cosim.errors import FuzzyslipError, close_match_hint
-from .cosim.fmu_info import FMI_VERSIONS, is_float64, load_model_description, variable_unit
-from .cosim.system import VariableMap
-from .cosim.units import UNITS, SiUnit, UnitError, resolve_unit
+from ..cosim.errors import FuzzyslipError, close_match_hint
+from ..cosim.fmu_info import FMI_VERSIONS, is_float64, load_model_description, variable_unit
+from ..cosim.system import VariableMap
+from ..cosim.units import UNITS, SiUnit, UnitError, resolve_unit
 
 
 @dataclass(frozen=True)

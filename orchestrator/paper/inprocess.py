@@ -17,10 +17,10 @@ from fuzzyslip_models.component import INPUT, OUTPUT, ParameterError
 from fuzzyslip_models.integrate import ToleranceError
 from fuzzyslip_models.components import COMPONENTS
 
-from .cosim.errors import FuzzyslipError, close_match_hint
-from .cosim.manipulators import EventManipulator
-from .metrics import indices_from_signals
-from .cosim.scenario import Scenario, check_event_target, check_start_value
+from ..cosim.errors import FuzzyslipError, close_match_hint
+from ..cosim.manipulators import EventManipulator
+from .indices import indices_from_signals
+from ..cosim.scenario import Scenario, check_event_target, check_start_value
 
 
 @dataclass

@@ -25,11 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .cosim.errors import FuzzyslipError, close_match_hint
-from .cosim.scenario import check_keys, read_toml
-from .cosim.executors import executor as make_executor
-from .metrics import ERROR_NAMES
-from .scenario import file_named_in, load_scenario, with_plant
+from ..cosim.errors import FuzzyslipError, close_match_hint
+from ..cosim.scenario import check_keys, read_toml
+from ..cosim.executors import executor as make_executor
+from ..paper.indices import ERROR_NAMES
+from ..paper.scenarios import file_named_in, load_scenario, with_plant
 
 MODES = ("grid", "zip", "random")
 RUNNERS = ("fmi", "in-process")
@@ -205,9 +205,9 @@ def fmu_files(scenarios) -> list[Path]:
 def run_point(task) -> dict:
     """One run (in a worker): the row of ``results.csv`` for it, never an exception."""
     design, run, point, (scenario, error), staged, fmu_dir, log_dir = task
-    from .cosim.executors import local_copies
-    from .fmi_run import run_fmi
-    from .inprocess import run_in_process
+    from ..cosim.executors import local_copies
+    from ..paper.run import run_fmi
+    from ..paper.inprocess import run_in_process
 
     start = time.perf_counter()
     row = {"run": run, **{name: point[name] for name in design.parameters}}
@@ -274,7 +274,7 @@ def run_sweep(design: Design, out: Path, workers: int | None = None, dask: str |
     ``workers`` / ``dask``: the executor (:func:`fuzzyslip.cosim.executors.executor`).
     ``progress(done, total)`` after every row.
     """
-    from .build import DEFAULT_FMU_DIR, build_fmus
+    from ..models.build import DEFAULT_FMU_DIR, build_fmus
 
     out = Path(out)
     results = out / "results.csv"

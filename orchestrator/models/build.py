@@ -19,7 +19,6 @@ import tempfile
 import zipfile
 from importlib import metadata
 from pathlib import Path
-from xml.etree import ElementTree as ET
 
 # Imported here, before any FMU is loaded: pythonfmu's C loader puts each FMU's resources
 # folder (with a partial copy of pythonfmu, without its binaries) first on sys.path, and a
@@ -31,8 +30,10 @@ import fmpy
 import fuzzyslip_models
 from fuzzyslip_models.components import COMPONENTS
 
-from .cosim.errors import FuzzyslipError
-from .native_build import NATIVE_SOURCES, NATIVE_TWINS, build_native
+from ..cosim.errors import FuzzyslipError
+from .catalogue import MODEL_NAMES
+from .model_description import complete_model_description
+from .native import NATIVE_SOURCES, NATIVE_TWINS, build_native
 
 
 
@@ -47,86 +48,18 @@ def default_fmu_dir() -> Path:
 
 
 DEFAULT_FMU_DIR = default_fmu_dir()
-MODEL_NAMES = tuple(COMPONENTS) + tuple(NATIVE_TWINS)
-# the models that are plants (the role their instances get by default)
-PLANT_MODELS = ("RobotPlant", "ReducedPlant", "IdealPlant", "NativePlant")
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
 SLAVE_DIR = CORE_DIR / "slaves"
-
-# name -> exponents of the SI base units (FMI 2.0 BaseUnit attributes)
-
 
 def source_digest() -> str:
     """Hash of everything an FMU is made of: the math core, this builder, pythonfmu's version."""
     digest = hashlib.sha256()
-    native = [*NATIVE_SOURCES, SHIM_SOURCE, Path(__file__).with_name("native_build.py")]
+    native = [*NATIVE_SOURCES, SHIM_SOURCE, *(Path(__file__).with_name(name) for name in ("native.py", "model_description.py"))]
     for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)] + [p for p in native if p.exists()]:
         digest.update(path.relative_to(path.parents[1]).as_posix().encode())
         digest.update(path.read_bytes())
     digest.update(metadata.version("pythonfmu").encode())
     return digest.hexdigest()
-
-
-def unit_definitions(units) -> ET.Element:
-    """``<UnitDefinitions>`` for the named units: SI base-unit exponents, factor and offset."""
-    from .cosim.units import resolve_unit
-
-    definitions = ET.Element("UnitDefinitions")
-    for unit in sorted(units):
-        si = resolve_unit(unit)
-        attributes = {k: str(e) for k, e in si.exponents}
-        if si.factor != 1.0:
-            attributes["factor"] = repr(si.factor)
-        if si.offset != 0.0:
-            attributes["offset"] = repr(si.offset)
-        ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit", attributes)
-    return definitions
-
-
-def complete_model_description(xml: bytes, units: dict) -> bytes:
-    """Add units (``units``: variable name -> unit), unit definitions and initial unknowns
-    to an FMI 2.0 or 3.0 modelDescription.xml."""
-    from .cosim.units import UnitError, resolve_unit
-
-    root = ET.fromstring(xml)
-    fmi3 = root.get("fmiVersion") == "3.0"
-    used_units = ["s"] if fmi3 else []  # FMI 3.0: the independent variable time
-    if fmi3:
-        reals = [(v.get("name"), v) for v in root.find("ModelVariables") if v.tag == "Float64"]
-    else:
-        reals = [(sv.get("name"), sv.find("Real")) for sv in root.find("ModelVariables").findall("ScalarVariable")
-                 if sv.find("Real") is not None]
-    for name, real in reals:
-        unit = "s" if fmi3 and real.get("causality") == "independent" else units.get(name, "")
-        if unit:
-            try:
-                resolve_unit(unit)
-            except UnitError as exc:
-                raise FuzzyslipError(f"variable '{name}': {exc}; give an SI symbol such as m, "
-                                     f"N.m, rad/s or one pint knows (mm, deg, km/h)") from None
-            real.set("unit", unit)
-            if unit not in used_units:
-                used_units.append(unit)
-    definitions = unit_definitions(used_units)
-    children = list(root)
-    position = next(i for i, child in enumerate(children)
-                    if child.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables"))
-    root.insert(position, definitions)
-
-    structure = root.find("ModelStructure")
-    if fmi3:
-        if structure.find("InitialUnknown") is None:
-            for output in structure.findall("Output"):
-                ET.SubElement(structure, "InitialUnknown", valueReference=output.get("valueReference"))
-        ET.indent(root)
-        return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    outputs = structure.find("Outputs")
-    if outputs is not None and structure.find("InitialUnknowns") is None:
-        initial = ET.SubElement(structure, "InitialUnknowns")
-        for unknown in outputs.findall("Unknown"):
-            ET.SubElement(initial, "Unknown", index=unknown.get("index"))
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
 def component_units(model: str) -> dict:
@@ -259,7 +192,7 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
                              f"Fmi2Slave)")
     class_name = match.group(1)
     units = slave_units(script, class_name)
-    from .cosim.units import UnitError, resolve_unit
+    from ..cosim.units import UnitError, resolve_unit
 
     for name, unit in units.items():
         try:

@@ -1,6 +1,6 @@
 """docs/cli.md, written from the CLI's own parser: every command, every option, the exit codes.
 
-    python -m fuzzyslip.cli_docs > docs/cli.md
+    python -m fuzzyslip.cli.docs > docs/cli.md
 
 A test requires docs/cli.md to be exactly this output, so the page cannot drift from the
 commands.
@@ -10,12 +10,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .cli import EXIT_CODES, FMU_DIR_HELP, build_parser
-from .run_summary import KEYS
+from .common import EXIT_CODES, FMU_DIR_HELP
+from .parser import build_parser
+from ..paper.summary import KEYS
 
 INTRO = """# Command line reference
 
-Generated from the parser by `python -m fuzzyslip.cli_docs > docs/cli.md` (a test keeps it
+Generated from the parser by `python -m fuzzyslip.cli.docs > docs/cli.md` (a test keeps it
 current). `fuzzyslip --help` and `fuzzyslip COMMAND --help` print the same.
 
 Global options (before the command): `--version` prints the version; `--debug` prints the

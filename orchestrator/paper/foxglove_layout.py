@@ -12,8 +12,8 @@ from pathlib import Path
 
 import foxglove.layouts as fl
 
-from .cosim.errors import FuzzyslipError
-from .native_build import TWIN_OF
+from ..cosim.errors import FuzzyslipError
+from ..models.native import TWIN_OF
 
 SIDES = ("left", "right")
 TORQUE_PARTS = (("tau", "total"), ("tau_p", "PD part"), ("tau_fuzzy", "fuzzy part"), ("tau_robust", "robust part"))

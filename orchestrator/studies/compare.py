@@ -10,12 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from .build import MODEL_NAMES, build_fmus
-from .cosim.errors import FuzzyslipError
-from .metrics import ERROR_NAMES
-from .cosim.parallel import map_in_processes
-from .cosim.scenario import MapEntry
-from .scenario import load_scenario, with_plant
+from ..models.build import build_fmus
+from ..models.catalogue import MODEL_NAMES
+from ..cosim.errors import FuzzyslipError
+from ..paper.indices import ERROR_NAMES
+from ..cosim.parallel import map_in_processes
+from ..cosim.scenario import MapEntry
+from ..paper.scenarios import load_scenario, with_plant
 
 
 @dataclass(frozen=True)
@@ -51,8 +52,8 @@ def _unique_labels(choices: list) -> list:
 
 def _run_one(task) -> dict:
     scenario_path, overrides, choice, label, log_path, fmu_dir = task
-    from .fmi_run import run_fmi
-    from .cosim.log_reader import read_log_metadata
+    from ..paper.run import run_fmi
+    from ..cosim.log_reader import read_log_metadata
 
     scenario = with_plant(load_scenario(scenario_path), choice.plant, plant_map=choice.plant_map)
     scenario = scenario.with_overrides(**overrides)
@@ -126,7 +127,7 @@ def overlay_figure(results: list, out: Path) -> Path | None:
     """Paths over the reference, and e_x, e_y, e_phi over time, one line per plant."""
     if not results:
         return None
-    from .report import errors, load_run, plt
+    from ..paper.report import errors, load_run, plt
 
     fig, ax = plt.subplots(2, 2, figsize=(12, 8))
     for k, result in enumerate(results):

@@ -1,5 +1,5 @@
 """The paper's quality indices of a logged run: the plant and trajectory channels of a log
-read back (:func:`fuzzyslip.cosim.log_reader.read_log`), fed to :mod:`fuzzyslip.metrics`."""
+read back (:func:`fuzzyslip.cosim.log_reader.read_log`), fed to :mod:`fuzzyslip.paper.indices`."""
 from __future__ import annotations
 
 import json
@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .cosim.errors import FuzzyslipError
-from .cosim.log_reader import LogData, read_log
-from .metrics import indices_from_signals
+from ..cosim.errors import FuzzyslipError
+from ..cosim.log_reader import LogData, read_log
+from .indices import indices_from_signals
 
 
 def indices_from_log(path: Path | str) -> dict:

@@ -10,8 +10,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .metrics import PAPER_TABLES
-from .scenario import paper_case, paper_case_of_log, plant_substituted, plant_swapped_in_log
+from .indices import PAPER_TABLES
+from .scenarios import paper_case, paper_case_of_log, plant_substituted, plant_swapped_in_log
 
 PAPER_SPAN = (0.0, 23.0)
 KEYS = ("scenario", "mode", "log", "samples", "start_time", "stop_time", "overrides", "plant", "rmse", "max",

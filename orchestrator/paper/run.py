@@ -1,9 +1,9 @@
 """Our FMI runs: a scenario with our models and roles on the engine
 (:func:`fuzzyslip.cosim.execution.run_system`), with the paper's quality indices read back.
 
-What this layer adds to the engine: our models built into FMUs (:mod:`fuzzyslip.build`),
+What this layer adds to the engine: our models built into FMUs (:mod:`fuzzyslip.models.build`),
 the plant contract checked and its variable map applied to the plant-role instance
-(:mod:`fuzzyslip.contract`), the pose and reference signals the indices need always logged,
+(:mod:`fuzzyslip.models.contract`), the pose and reference signals the indices need always logged,
 the Foxglove pose channels of the plant and the trajectory, and the indices themselves.
 """
 from __future__ import annotations
@@ -12,11 +12,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from .build import DEFAULT_FMU_DIR, build_fmus, versioned_fmu_dir
-from .contract import require_plant
-from .cosim.execution import RunResult, run_system
-from .cosim.scenario import Scenario
-from .cosim.system import resolve_fmu_paths
+from ..models.build import DEFAULT_FMU_DIR, build_fmus, versioned_fmu_dir
+from ..models.contract import require_plant
+from ..cosim.execution import RunResult, run_system
+from ..cosim.scenario import Scenario
+from ..cosim.system import resolve_fmu_paths
 from .log_indices import indices_from_log
 
 # The outputs the quality indices read, by role; they are also the pose channels' sources.

@@ -1,10 +1,6 @@
-"""Our scenarios: the engine's scenario format (:mod:`fuzzyslip.cosim.scenario`) with our
-models, the roles ``plant`` and ``trajectory``, the ``[report]`` table and the shipped files.
-
-The engine reads any scenario of FMU files; this catalogue adds the names of our components
-(built into FMUs by :mod:`fuzzyslip.build`), the roles the quality indices and the plant
-contract look for, and ``[report].paper_case`` (which of the paper's tables a run is
-compared with).
+"""The paper's scenarios: the engine's scenario format (:mod:`fuzzyslip.cosim.scenario`) read
+with our catalogue (:mod:`fuzzyslip.models.catalogue`), the shipped files, plant swaps and
+``[report].paper_case``, which of the paper's tables a run is compared with.
 """
 from __future__ import annotations
 
@@ -12,15 +8,10 @@ import importlib.util
 import json
 from pathlib import Path
 
-from .build import MODEL_NAMES, PLANT_MODELS
-from .cosim.errors import FuzzyslipError
-from .cosim.scenario import Catalogue, Scenario
-from .cosim.scenario import load_scenario as load_any_scenario
-
-ROLES = ("plant", "trajectory")
-CATALOGUE = Catalogue(models=MODEL_NAMES, roles=ROLES,
-                      default_roles={**dict.fromkeys(PLANT_MODELS, "plant"), "ReferenceTrajectory": "trajectory"},
-                      report_keys=("paper_case",))
+from ..cosim.errors import FuzzyslipError
+from ..cosim.scenario import Scenario
+from ..cosim.scenario import load_scenario as load_any_scenario
+from ..models.catalogue import CATALOGUE
 
 
 def shipped_scenarios() -> Path:

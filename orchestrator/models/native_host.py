@@ -20,7 +20,7 @@ from pathlib import Path
 import fmpy
 import fuzzyslip_models
 
-from .cosim.errors import FuzzyslipError
+from ..cosim.errors import FuzzyslipError
 
 SOURCE = Path(fuzzyslip_models.__file__).parent / "c_host" / "fmu_host.c"
 
@@ -96,8 +96,8 @@ def format_environment(env: dict, shell: str = "sh") -> str:
 
 def check_host_environment(fmu: Path, env: dict) -> None:
     """Load ``fmu`` in the C host with exactly ``env``, run one step, exit; raise on failure."""
-    from .cosim.fmu import safe_extract
-    from .cosim.fmu_info import load_model_description
+    from ..cosim.fmu import safe_extract
+    from ..cosim.fmu_info import load_model_description
 
     load_model_description(Path(fmu))  # a clear error for a missing file or one that is not an FMU
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_host_env_") as folder:

@@ -1,0 +1,161 @@
+"""What the commands share: progress and result lines, log paths, ``--set`` values, options."""
+from __future__ import annotations
+
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from ..models.build import DEFAULT_FMU_DIR
+from ..cosim.errors import FuzzyslipError
+from ..paper.indices import PAPER_TABLES, format_table
+from ..paper.summary import paper_row_reason
+from ..paper.scenarios import plant_substituted
+
+
+FMU_DIR_HELP = "$FUZZYSLIP_FMU_DIR, else ~/.cache/fuzzyslip/fmus"
+
+
+def parse_assignment(text: str):
+    """``instance.variable=value`` with value parsed as TOML-like literal (number, bool, string)."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise FuzzyslipError(f"--set {text!r} must read instance.variable=value")
+    target, raw = text.split("=", 1)
+    inst, var = target.split(".", 1)
+    lowered = raw.strip().lower()
+    if lowered in ("true", "false"):
+        return inst, var, lowered == "true"
+    for kind in (int, float):
+        try:
+            return inst, var, kind(raw)
+        except ValueError:
+            pass
+    return inst, var, raw
+
+
+class ProgressBar:
+    """Progress on stderr: a bar redrawn in place on a terminal, otherwise a line every
+    ``LINE_INTERVAL_S`` seconds (logs of CI jobs, ``2> file``)."""
+
+    LINE_INTERVAL_S = 5.0
+
+    def __init__(self, label: str, unit: str = "steps", eta: bool = False):
+        self.terminal = sys.stderr.isatty()
+        self.label, self.unit, self.eta = label, unit, eta
+        self._start = time.monotonic()
+        self._next_line = self._start + self.LINE_INTERVAL_S
+
+    def _remaining(self, k: int, n: int) -> str:
+        if not self.eta or k == 0 or k >= n:
+            return ""
+        return f", ETA {(time.monotonic() - self._start) / k * (n - k):.0f} s"
+
+    def __call__(self, k: int, n: int) -> None:
+        share = k / max(n, 1)
+        if self.terminal:
+            filled = int(30 * share)
+            sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * share:5.1f} %"
+                             f"{self._remaining(k, n)}   ")
+            if k >= n:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+        elif k < n and time.monotonic() >= self._next_line:
+            self._next_line = time.monotonic() + self.LINE_INTERVAL_S
+            print(f"{self.label}: {100 * share:.0f} % ({k} of {n} {self.unit}{self._remaining(k, n)})",
+                  file=sys.stderr, flush=True)
+
+
+def progress_line(line: str) -> None:
+    """Progress of a multi-part command, on stderr (stdout keeps the results)."""
+    print(line, file=sys.stderr, flush=True)
+
+
+def log_summary_line(result) -> str:
+    return f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)"
+
+
+def choose_log_path(requested: Path | None, scenario_name: str, overwrite: bool, say) -> Path:
+    """The log file: ``--log`` as given, else ``out/<name>.mcap``, numbered ``-2``, ``-3`` ...
+    when an earlier run's log is there (``--overwrite`` replaces it instead)."""
+    if requested is not None:
+        if requested.is_dir():
+            raise FuzzyslipError(f"--log {requested}: is a folder; give the log file's path "
+                                 f"(e.g. {requested / (scenario_name + '.mcap')})")
+        if requested.exists():
+            say(f"note: replacing {requested} (named with --log)")
+        return requested
+    default = Path("out") / f"{scenario_name}.mcap"
+    if overwrite or not default.exists():
+        return default
+    n = 2
+    while (candidate := default.with_name(f"{default.stem}-{n}.mcap")).exists():
+        n += 1
+    say(f"note: {default} holds an earlier run; this run logs to {candidate} (--overwrite replaces {default})")
+    return candidate
+
+
+def overrides_text(overrides) -> str:
+    return ", ".join(f"{key} = {value}" for key, value in overrides)
+
+
+def print_header(scenario, mode: str, say) -> None:
+    """What is about to run: the scenario and its file, the mode, the time grid, the plant, the overrides."""
+    say(f"scenario {scenario.name} ({scenario.source}): {mode}, {scenario.algorithm}, h = {scenario.step:g} s, "
+        f"t = {scenario.start_time:g}..{scenario.stop_time:g} s")
+    plant = scenario.role("plant")
+    if plant is not None and plant_substituted(scenario):
+        spec = scenario.instances[plant]
+        say(f"plant: instance '{plant}' swapped for {spec.fmu if spec.fmu is not None else spec.model}")
+    if scenario.overrides:
+        say(f"overrides: {overrides_text(scenario.overrides)}")
+
+
+def print_results(info: dict, say, notes=(), log_line: str = "") -> None:
+    for note in notes:
+        say(f"dropped with the plant swap: {note}")
+    if info["rmse"] is None:
+        say("no quality indices: no instances with role 'plant' and 'trajectory' (docs/scenarios.md)")
+    else:
+        reason = paper_row_reason(info)
+        say(format_table({k: info[k] for k in ("rmse", "max", "samples")},
+                         info["paper_case"] if reason is None else None))
+        if reason is not None and info["paper_case"] in PAPER_TABLES:
+            say(f"(the paper's row is not shown: {reason})")
+    if log_line:
+        say(log_line)
+
+
+def output_for(args):
+    """Where a command's lines go: stdout, or stderr with --json (stdout holds the JSON object only)."""
+    return progress_line if args.json else print
+
+
+def print_summary(args, info: dict, say, notes=(), log_line: str = "") -> None:
+    if args.json:
+        print(json.dumps(info))
+    print_results(info, say, notes, log_line)
+
+
+def add_study_options(parser) -> None:
+    """The executor and results options of a study (sweep, robustness)."""
+    parser.add_argument("--workers", type=int, help="local worker processes (default: the number of cores)")
+    parser.add_argument("--dask", metavar="ADDRESS|local[:N]",
+                        help="run on a Dask distributed scheduler (tcp://host:8786) or a LocalCluster of N "
+                             "workers started for the study")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue a killed study: run only the points results.csv lacks")
+    parser.add_argument("--keep-logs", action="store_true", help="keep every FMI run's MCAP log in OUT/logs")
+    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                        help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
+
+
+EXIT_CODES = (  # docs/cli.md
+    (0, "success"),
+    (1, "an internal error (a bug of fuzzyslip: please report it; --debug prints the traceback); "
+        "check-plant: the FMU violates the plant contract"),
+    (2, "wrong input: an option, a file, a key or a variable (one line on stderr naming it)"),
+    (3, "a run or a log that did not complete: a step timeout, an incomplete log read with --strict"),
+    (130, "interrupted (Ctrl-C or SIGTERM); a run's log is finished with everything up to then"),
+)
+

@@ -1,0 +1,146 @@
+"""``run`` (a scenario file or an SSP archive) and ``export-ssp``."""
+from __future__ import annotations
+
+
+import sys
+from pathlib import Path
+
+from ..models.build import DEFAULT_FMU_DIR, FMI_VERSIONS
+from ..models.native import TWIN_OF
+from ..cosim.errors import FuzzyslipError
+from ..paper.run import fmu_paths, run_fmi
+from ..paper.inprocess import run_in_process
+from ..cosim.mcap_log import LIVE_PORT, TIME_BASES
+from ..paper.summary import summary_of_run
+from ..cosim.scenario import LOG_PRECISIONS, MapEntry
+from ..paper.scenarios import CATALOGUE, load_scenario, with_plant
+
+from .common import FMU_DIR_HELP, ProgressBar, log_summary_line, print_summary, output_for, choose_log_path, parse_assignment, print_header, progress_line
+
+
+def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
+    """``run`` of a scenario file or an SSP archive as FMI: header, log path, run, summary."""
+    if args.log_precision is not None:
+        scenario = scenario.with_logging(precision=args.log_precision)
+    print_header(scenario, mode, say)
+    log = choose_log_path(args.log, scenario.name, args.overwrite, say)
+    args.log_in_progress = log
+    result = run_fmi(scenario, log, args.fmu_dir, progress=ProgressBar(scenario.name), report=say, argv=sys.argv,
+                     log_time=args.log_time, **options)
+    print_summary(args, summary_of_run(scenario, None, result.log_path, result.indices, result.fmus), say,
+                   result.notes, log_summary_line(result))
+    return 0
+
+
+def cmd_run(args) -> int:
+    if Path(args.scenario).suffix == ".ssp":
+        return _run_ssp(args)
+    scenario = load_scenario(args.scenario)
+    if args.plant_map and not args.plant:
+        raise FuzzyslipError("--plant-map needs --plant FMU (the plant whose variables it maps)")
+    if args.plant:
+        scenario = with_plant(scenario, args.plant, plant_map=[MapEntry.from_option(m, "--plant-map") for m in args.plant_map])
+    if args.native:
+        if args.in_process:
+            raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
+        scenario = scenario.with_models(TWIN_OF)
+    if args.in_process and (args.live is not None or args.log is not None or args.log_precision is not None):
+        raise FuzzyslipError("--in-process writes no log and serves no live view (--log, --log-precision, --live "
+                             "need an FMI run)")
+    if args.in_process and args.fmi_version != 2:
+        raise FuzzyslipError("--fmi-version and --in-process exclude each other (an in-process run loads no FMUs)")
+    scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
+                                       start_values=[parse_assignment(a) for a in args.set])
+    say = output_for(args)
+    if args.in_process:
+        print_header(scenario, "in-process", say)
+        print_summary(args, summary_of_run(scenario, "in-process", None, run_in_process(scenario).indices), say)
+        return 0
+    mode = "fmi" if args.fmi_version == 2 else f"fmi{args.fmi_version}"
+    return _run_fmi_and_print(args, scenario, mode, say, live=args.live, fmi_version=args.fmi_version,
+                              on_live=lambda url: progress_line(f"live view: {url} (Foxglove: Open connection, "
+                                                                f"Foxglove WebSocket)"))
+
+
+def _run_ssp(args) -> int:
+    import shutil
+    import tempfile
+
+    from ..cosim.ssp import scenario_from_ssp
+
+    if args.in_process or args.plant or args.plant_map or args.native or args.live is not None \
+            or args.fmi_version != 2:
+        raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map, --native, --live and "
+                             f"--fmi-version apply to scenario files, not SSP archives (which carry their FMUs)")
+    folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
+    try:
+        scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time,
+                                     catalogue=CATALOGUE)
+        scenario = scenario.with_overrides(start_values=[parse_assignment(a) for a in args.set])
+        return _run_fmi_and_print(args, scenario, "fmi-ssp", output_for(args))
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def cmd_export_ssp(args) -> int:
+    from ..cosim.ssp import export_ssp
+
+    scenario = load_scenario(args.scenario)
+    if args.out.is_dir():
+        raise FuzzyslipError(f"{args.out}: is a folder; give the archive's path (e.g. {args.out / (scenario.name + '.ssp')})")
+    if not args.out.parent.exists():
+        print(f"note: creating the folder {args.out.parent}")
+    elif args.out.exists():
+        print(f"note: replacing {args.out}")
+    out = export_ssp(scenario, args.out, fmu_paths(scenario, args.fmu_dir, report=print))
+    dropped = " (its events are kept in a fuzzyslip annotation; SSP 1.0 has no events)" if scenario.events else ""
+    print(f"wrote {out}{dropped}")
+    return 0
+
+
+def add_commands(sub) -> None:
+    """The parsers of this family's commands."""
+    run = sub.add_parser("run", help="run a scenario and print the quality indices")
+    run.add_argument("scenario", help="scenario TOML file, or an SSP archive (.ssp)")
+    run.add_argument("--in-process", action="store_true",
+                     help="run the math core directly (the oracle), no FMUs, no log")
+    run.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    run.add_argument("--stop-time", type=float, help="override [run].stop_time [s]")
+    run.add_argument("--step", type=float, help="override [run].step [s]")
+    run.add_argument("--set", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
+                     help="override a start value (repeatable)")
+    run.set_defaults(handler=cmd_run)
+
+    run.add_argument("--plant", metavar="MODEL_OR_FMU",
+                     help="replace the plant-role instance by one of our plant models or an FMU file (docs/plants.md)")
+    run.add_argument("--plant-map", action="append", default=[], metavar="OURS=THEIRS[:UNIT]",
+                     help="with --plant FMU: the contract variable OURS is the FMU's THEIRS, in its declared unit "
+                          "or UNIT (repeatable; docs/plants.md)")
+    run.add_argument("--native", action="store_true",
+                     help="run the native C twin of every instance that has one (no Python inside; docs/fmus.md)")
+    run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap, numbered -2, -3 ... "
+                                              "if an earlier run's log is there)")
+    run.add_argument("--overwrite", action="store_true", help="replace out/<scenario name>.mcap instead of numbering")
+    run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                     help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
+    run.add_argument("--fmi-version", type=int, choices=FMI_VERSIONS, default=2,
+                     help="run our models as FMI 2.0 (the default) or 3.0 FMUs (3.0 ones are built into the "
+                          "fmi3 folder of --fmu-dir); FMU files run as they are")
+    run.add_argument("--log-time", choices=TIME_BASES, default="wall",
+                     help="log time of the messages: wall-clock start of the run plus simulated time (wall, the "
+                          "default: Foxglove shows a real date) or simulated time (sim); the messages carry the "
+                          "simulated time either way")
+    run.add_argument("--log-precision", choices=LOG_PRECISIONS,
+                     help="store the signals as float64 (double) or float32 (single: about 0.7 of the size; "
+                          "the poses the indices use stay float64); default: the scenario's [logging].precision, "
+                          "else double")
+    run.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
+                     help=f"also serve the channels live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
+                          f"(default {LIVE_PORT}) while the run goes")
+
+    export_ssp = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (docs/ssp.md)")
+    export_ssp.add_argument("scenario", type=Path, help="scenario file or shipped scenario name")
+    export_ssp.add_argument("out", type=Path, help="the SSP archive to write (OUT.ssp)")
+    export_ssp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
+                            help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
+    export_ssp.set_defaults(handler=cmd_export_ssp)

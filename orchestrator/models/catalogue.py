@@ -1,0 +1,24 @@
+"""Our models by name and the roles the paper layer looks for.
+
+The engine reads any scenario of FMU files (:mod:`fuzzyslip.cosim.scenario`); this catalogue
+adds the names of our components (the Python ones of :mod:`fuzzyslip_models.components`
+and their native C twins), the roles the quality indices and the plant contract look for,
+the role each of our models gets by default, and ``[report].paper_case`` (which of the
+paper's tables a run is compared with).
+"""
+from __future__ import annotations
+
+from fuzzyslip_models.components import COMPONENTS
+
+from ..cosim.scenario import Catalogue
+from .native import NATIVE_TWINS, TWIN_OF
+
+MODEL_NAMES = tuple(COMPONENTS) + tuple(NATIVE_TWINS)
+ROLES = ("plant", "trajectory")
+# the models that are plants (the role their instances get by default)
+PLANT_MODELS = ("RobotPlant", "ReducedPlant", "IdealPlant", "NativePlant")
+_PYTHON_ROLES = {**dict.fromkeys(PLANT_MODELS, "plant"), "ReferenceTrajectory": "trajectory"}
+# a native twin plays its Python original's role
+DEFAULT_ROLES = {**_PYTHON_ROLES, **{twin: _PYTHON_ROLES[model] for model, twin in TWIN_OF.items()
+                                     if model in _PYTHON_ROLES}}
+CATALOGUE = Catalogue(models=MODEL_NAMES, roles=ROLES, default_roles=DEFAULT_ROLES, report_keys=("paper_case",))

@@ -1,0 +1,66 @@
+"""What our builders add to a modelDescription.xml: units with their SI definitions and the
+initial unknowns (pythonfmu's and our native builder's descriptions alike)."""
+from __future__ import annotations
+
+from xml.etree import ElementTree as ET
+
+from ..cosim.errors import FuzzyslipError
+from ..cosim.units import UnitError, resolve_unit
+
+
+def unit_definitions(units) -> ET.Element:
+    """``<UnitDefinitions>`` for the named units: SI base-unit exponents, factor and offset."""
+    definitions = ET.Element("UnitDefinitions")
+    for unit in sorted(units):
+        si = resolve_unit(unit)
+        attributes = {k: str(e) for k, e in si.exponents}
+        if si.factor != 1.0:
+            attributes["factor"] = repr(si.factor)
+        if si.offset != 0.0:
+            attributes["offset"] = repr(si.offset)
+        ET.SubElement(ET.SubElement(definitions, "Unit", name=unit), "BaseUnit", attributes)
+    return definitions
+
+
+def complete_model_description(xml: bytes, units: dict) -> bytes:
+    """Add units (``units``: variable name -> unit), unit definitions and initial unknowns
+    to an FMI 2.0 or 3.0 modelDescription.xml."""
+    root = ET.fromstring(xml)
+    fmi3 = root.get("fmiVersion") == "3.0"
+    used_units = ["s"] if fmi3 else []  # FMI 3.0: the independent variable time
+    if fmi3:
+        reals = [(v.get("name"), v) for v in root.find("ModelVariables") if v.tag == "Float64"]
+    else:
+        reals = [(sv.get("name"), sv.find("Real")) for sv in root.find("ModelVariables").findall("ScalarVariable")
+                 if sv.find("Real") is not None]
+    for name, real in reals:
+        unit = "s" if fmi3 and real.get("causality") == "independent" else units.get(name, "")
+        if unit:
+            try:
+                resolve_unit(unit)
+            except UnitError as exc:
+                raise FuzzyslipError(f"variable '{name}': {exc}; give an SI symbol such as m, "
+                                     f"N.m, rad/s or one pint knows (mm, deg, km/h)") from None
+            real.set("unit", unit)
+            if unit not in used_units:
+                used_units.append(unit)
+    definitions = unit_definitions(used_units)
+    children = list(root)
+    position = next(i for i, child in enumerate(children)
+                    if child.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables"))
+    root.insert(position, definitions)
+
+    structure = root.find("ModelStructure")
+    if fmi3:
+        if structure.find("InitialUnknown") is None:
+            for output in structure.findall("Output"):
+                ET.SubElement(structure, "InitialUnknown", valueReference=output.get("valueReference"))
+        ET.indent(root)
+        return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    outputs = structure.find("Outputs")
+    if outputs is not None and structure.find("InitialUnknowns") is None:
+        initial = ET.SubElement(structure, "InitialUnknowns")
+        for unknown in outputs.findall("Unknown"):
+            ET.SubElement(initial, "Unknown", index=unknown.get("index"))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
