@@ -12,9 +12,9 @@ REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
 
 
-def run_cli(*args, cwd=None, timeout=600):
-    """Run ``python -m fuzzyslip ARGS`` as a real subprocess."""
-    env = dict(os.environ)
+def run_cli(*args, cwd=None, timeout=600, env=None):
+    """Run ``python -m fuzzyslip ARGS`` as a real subprocess (``env``: variables added to ours)."""
+    env = {**os.environ, **(env or {})}
     return subprocess.run([sys.executable, "-m", "fuzzyslip", *map(str, args)], capture_output=True,
                           text=True, cwd=cwd or REPO, timeout=timeout, env=env)
 

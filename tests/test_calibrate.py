@@ -5,6 +5,7 @@ import csv
 import pytest
 
 from fuzzyslip import load_scenario, run_in_process
+from fuzzyslip.studies.calibrate import FAILED_OBJECTIVE
 
 from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 
@@ -98,3 +99,38 @@ def test_the_shipped_paper_calibration_is_valid():
 def test_bad_calibrations_are_one_line_errors(tmp_path, target, message):
     assert_one_line_error(run_cli("calibrate", config(tmp_path, target), "--out", tmp_path / "out"),
                           message, "calibrate.toml")
+
+
+def test_a_calibration_goes_on_when_an_evaluation_crashes_its_worker(tmp_path, fmu_dir):
+    """Evaluations above level 1 segfault inside an FMU: each counts as failed (the worst
+    objective, its cause in history.csv), the worker is replaced and the fit finishes."""
+    from crasher import crashing_scenario
+
+    scenario = crashing_scenario(tmp_path)
+    path = tmp_path / "calibrate.toml"
+    path.write_text(f"""
+[calibrate]
+name = "crashing"
+runner = "fmi"
+stop_time = 0.2
+maxiter = 1
+popsize = 4
+polish_evaluations = 2
+
+[parameters]
+"crasher.level" = {{ low = 0.0, high = 2.0 }}
+
+[[targets]]
+scenario = "{scenario.as_posix()}"
+rmse = {{ e_x = 0.001 }}
+""")
+    out = tmp_path / "out"
+    proc = run_cli("calibrate", path, "--out", out, "--workers", "2", env={"FUZZYSLIP_FMU_DIR": str(fmu_dir)})
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    with open(out / "history.csv", newline="") as handle:
+        history = list(csv.DictReader(handle))
+    crashed = [row for row in history if float(row["crasher.level"]) > 1.0]
+    assert crashed and all(row["status"] == "worker died: signal 11 (SIGSEGV)" for row in crashed)
+    assert {float(row["objective"]) for row in crashed} == {FAILED_OBJECTIVE}
+    assert all(row["status"] == "ok" for row in history if float(row["crasher.level"]) <= 1.0)
+    assert "best objective" in proc.stdout

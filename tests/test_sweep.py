@@ -202,3 +202,34 @@ def test_a_sweep_after_our_fmus_ran_in_this_process_imports_the_installed_packag
                                "parameters": {"plant.peak_adhesion": [0.5]}}, SCENARIOS / "study.toml")
     rows = run_sweep(design, tmp_path / "after", workers=1, fmu_dir=fmu_dir)
     assert [row["status"] for row in rows] == ["ok"]
+
+
+CRASHING = """
+[sweep]
+scenario = "{scenario}"
+stop_time = 0.2
+[parameters]
+"crasher.level" = [0.0, 1.5, 0.0, 2.5, 0.0]
+"""
+
+
+@pytest.mark.parametrize("executor", [("--workers", "2"), ("--dask", "local:2")], ids=["pool", "dask"])
+def test_a_point_that_crashes_its_worker_fails_alone(tmp_path, fmu_dir, executor):
+    """One point segfaults inside an FMU, one is killed (SIGKILL): both are recorded as failed
+    with the cause, the pool replaces the worker, every other point runs; exit 1."""
+    from crasher import crashing_scenario
+
+    design = write_design(tmp_path, CRASHING, scenario=crashing_scenario(tmp_path))
+    # Dask retries a task whose worker died on other workers (allowed-failures, default 3)
+    # before it gives up with KilledWorker: no retry here, the test is about what comes after.
+    env = {"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
+    proc = run_cli("sweep", design, "--out", tmp_path / "out", "--fmu-dir", fmu_dir, *executor, env=env)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    rows = rows_of(tmp_path / "out" / "results.csv")
+    statuses = [row["status"] for row in rows]
+    assert [status == "ok" for status in statuses] == [True, False, True, False, True], statuses
+    assert all(row["rmse_e_x"] for row in rows if row["status"] == "ok")
+    assert statuses[1].startswith("worker died") and statuses[3].startswith("worker died")
+    if executor[0] == "--workers":  # the local pool knows how the process ended
+        assert (statuses[1], statuses[3]) == ("worker died: signal 11 (SIGSEGV)", "worker died: signal 9 (SIGKILL)")
+    assert "5 runs now, 5 of 5" in proc.stdout and "2 failed" in proc.stdout

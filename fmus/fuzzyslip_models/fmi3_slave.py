@@ -12,9 +12,10 @@ from typing import ClassVar
 
 from pythonfmu3 import Boolean, DefaultExperiment, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32, String
 
-from .host_path import forget_resources_path
 from .component import INPUT, OUTPUT, PARAMETER
 from .components import COMPONENTS
+from .fmi_usage import checked_setter, component_lifecycle
+from .host_path import forget_resources_path
 
 _TYPES = {"Real": Float64, "Integer": Int32, "Boolean": Boolean, "String": String}
 _CASTS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
@@ -27,12 +28,23 @@ def _variability(variable) -> Fmi3Variability:
     return Fmi3Variability.continuous if variable.type_name == "Real" else Fmi3Variability.discrete
 
 
+def _fmi_variable(core, lifecycle, variable):
+    fmi_type = _TYPES[variable.type_name]
+    start = {} if variable.causality == OUTPUT else {"start": variable.start}
+    return fmi_type(
+        variable.name, causality=_CAUSALITY[variable.causality], variability=_variability(variable),
+        description=variable.description, getter=lambda name=variable.name: getattr(core, name),
+        setter=None if variable.causality == OUTPUT else checked_setter(
+            core, lifecycle, fmi_type.__name__, variable.name, _CASTS[variable.type_name]), **start)
+
+
 class ComponentSlave3(Fmi3Slave):
     """Generic FMI 3.0 co-simulation slave around one :mod:`fuzzyslip_models` component.
 
     Subclasses set ``component`` to a key of :data:`fuzzyslip_models.components.COMPONENTS`.
-    An invalid parameter makes ``enter_initialization_mode`` raise; pythonfmu3 logs the
-    message (naming the parameter) and returns an error status.
+    An invalid parameter makes ``enter_initialization_mode`` raise, and so does a call the
+    standard does not allow (:mod:`fuzzyslip_models.fmi_usage`); pythonfmu3 logs the
+    message (naming the parameter or the function) and returns fmi3Fatal (docs/fmus.md).
     """
 
     component: ClassVar[str]
@@ -46,23 +58,11 @@ class ComponentSlave3(Fmi3Slave):
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=23.0, step_size=0.001)
         self.core = core = core_class()
         self.time = 0.0
+        self.lifecycle = lifecycle = component_lifecycle("fmi3", core.variables)
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous, description="simulation time"))
         for variable in core.variables:
-            self.register_variable(self._fmi_variable(core, variable))
-
-    @staticmethod
-    def _fmi_variable(core, variable):
-        name, cast = variable.name, _CASTS[variable.type_name]
-
-        def setter(value, name=name, cast=cast):
-            core.set(name, cast(value))
-
-        start = {} if variable.causality == OUTPUT else {"start": variable.start}
-        return _TYPES[variable.type_name](
-            name, causality=_CAUSALITY[variable.causality], variability=_variability(variable),
-            description=variable.description, getter=lambda name=name: getattr(core, name),
-            setter=None if variable.causality == OUTPUT else setter, **start)
+            self.register_variable(_fmi_variable(core, lifecycle, variable))
 
     def setup_experiment(self, start_time: float):
         self.time = start_time
@@ -72,9 +72,15 @@ class ComponentSlave3(Fmi3Slave):
 
     def exit_initialization_mode(self):
         self.core.exit_initialization()
+        self.lifecycle.initialized(self.time)
+
+    def terminate(self):
+        self.lifecycle.terminate()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        self.lifecycle.check_step(current_time, step_size)
         self.core.do_step(current_time, step_size)
+        self.lifecycle.stepped(current_time, step_size)
         self.time = current_time + step_size
         return True
 
@@ -82,5 +88,5 @@ class ComponentSlave3(Fmi3Slave):
         return {"time": self.time, "core": self.core.get_state()}
 
     def _set_fmu_state(self, state):
-        self.time = state["time"]
+        self.time = self.lifecycle.time = state["time"]
         self.core.set_state(state["core"])

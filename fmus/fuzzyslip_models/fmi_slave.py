@@ -7,15 +7,17 @@ Only this module imports pythonfmu; the rest of the math core does not need it.
 from __future__ import annotations
 
 import ctypes
+import math
 from typing import ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .host_path import forget_resources_path
 from .component import INPUT, OUTPUT, PARAMETER
 from .components import COMPONENTS
+from .fmi_usage import checked_setter, component_lifecycle
+from .host_path import forget_resources_path
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CASTS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
@@ -46,13 +48,22 @@ def _variability(variable) -> Fmi2Variability:
     return Fmi2Variability.discrete
 
 
+def _fmi_variable(core, lifecycle, variable):
+    return _TYPES[variable.type_name](
+        variable.name, causality=_CAUSALITY[variable.causality], variability=_variability(variable),
+        description=variable.description, getter=lambda name=variable.name: getattr(core, name),
+        setter=None if variable.causality == OUTPUT else checked_setter(
+            core, lifecycle, variable.type_name, variable.name, _CASTS[variable.type_name]))
+
+
 class ComponentSlave(Fmi2Slave):
     """Generic FMI 2.0 co-simulation slave around one :mod:`fuzzyslip_models` component.
 
     Subclasses set ``component`` to a key of :data:`fuzzyslip_models.components.COMPONENTS`.
-    Invalid parameters make ``enter_initialization_mode`` raise; pythonfmu 0.7 logs the
-    message (naming the parameter) and returns fmi2Fatal for every Python exception
-    (docs/fmus.md).
+    Invalid parameters make ``enter_initialization_mode`` raise, and so does a call the
+    standard does not allow (:mod:`fuzzyslip_models.fmi_usage`); pythonfmu 0.7 logs the
+    message (naming the parameter or the function) and returns fmi2Fatal for every Python
+    exception, which the status shim turns into fmi2Error (docs/fmus.md).
     """
 
     component: ClassVar[str]
@@ -67,24 +78,13 @@ class ComponentSlave(Fmi2Slave):
         self.description = (core_class.__doc__ or self.component).strip().splitlines()[0]
         self.core = core = core_class()
         self.start_time = 0.0
+        self.lifecycle = lifecycle = component_lifecycle("fmi2", core.variables)
         for variable in core.variables:
-            self.register_variable(self._fmi_variable(core, variable), nested=False)
+            self.register_variable(_fmi_variable(core, lifecycle, variable), nested=False)
         # value reference -> attribute name of the Real variables, for the fast accessors
         self._real_names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, Real)}
         self._real_inputs = {vr: v.name for vr, v in self.vars.items()
                              if isinstance(v, Real) and v.causality == Fmi2Causality.input}
-
-    @staticmethod
-    def _fmi_variable(core, variable):
-        name, cast = variable.name, _CASTS[variable.type_name]
-
-        def setter(value, name=name, cast=cast):
-            core.set(name, cast(value))
-
-        return _TYPES[variable.type_name](
-            name, causality=_CAUSALITY[variable.causality], variability=_variability(variable),
-            description=variable.description, getter=lambda name=name: getattr(core, name),
-            setter=None if variable.causality == OUTPUT else setter)
 
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self.start_time = start_time
@@ -96,9 +96,15 @@ class ComponentSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self.core.exit_initialization()
+        self.lifecycle.initialized(self.start_time)
+
+    def terminate(self):
+        self.lifecycle.terminate()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        self.lifecycle.check_step(current_time, step_size)
         self.core.do_step(current_time, step_size)
+        self.lifecycle.stepped(current_time, step_size)
         return True
 
     # pythonfmu calls one getter closure per value; these do the same lookups in one pass
@@ -113,14 +119,17 @@ class ComponentSlave(Fmi2Slave):
     def set_real(self, vrs, values):
         inputs = self._real_inputs
         if all(vr in inputs for vr in vrs):
-            core = self.core
+            core, check = self.core, self.lifecycle.check_set
             for vr, value in zip(vrs, values):
+                if not math.isfinite(value):
+                    check("Real", inputs[vr], value)
                 setattr(core, inputs[vr], value)
         else:
             super().set_real(vrs, values)  # parameters go through core.set (change tracking)
 
     def _get_fmu_state(self):
-        return self.core.get_state()
+        return {"time": self.lifecycle.time, "core": self.core.get_state()}
 
     def _set_fmu_state(self, state):
-        self.core.set_state(state)
+        self.lifecycle.time = state["time"]
+        self.core.set_state(state["core"])

@@ -20,6 +20,7 @@ pythonfmu's C loader finds the slave class by the text ``class <Name>(Fmi2Slave)
 from __future__ import annotations
 
 import copy
+import functools
 import ctypes
 import sys
 from dataclasses import dataclass
@@ -29,6 +30,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.variables import Real
 
+from .fmi_usage import Lifecycle
 from .host_path import forget_resources_path
 
 CAUSALITIES = ("input", "output", "parameter")
@@ -93,10 +95,14 @@ class PlantSlave(Fmi2Slave):
         module = sys.modules.get(cls.__module__)
         if module is not None:
             ctypes.pythonapi.Py_IncRef(ctypes.py_object(vars(module)))
+        if "do_step" in vars(cls):
+            cls.do_step = _checked_step(vars(cls)["do_step"])
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         forget_resources_path(self.resources)
+        self.lifecycle = Lifecycle("fmi2", [s.name for s in self.signals if s.causality == "input"],
+                                   [s.name for s in self.signals if s.causality == "parameter" and not s.tunable])
         for signal in self.signals:
             setattr(self, signal.name, float(signal.start))
             causality = getattr(Fmi2Causality, signal.causality)
@@ -108,10 +114,34 @@ class PlantSlave(Fmi2Slave):
         """Variable name -> unit, for ``build-fmu``."""
         return {signal.name: signal.unit for signal in cls.signals}
 
+    def set_real(self, vrs, values):
+        for vr, value in zip(vrs, values):
+            self.lifecycle.check_set("Real", self.vars[vr].name, value)
+        super().set_real(vrs, values)
+
     def _get_fmu_state(self):
         names = [s.name for s in self.signals] + list(self.state_attributes)
-        return {name: copy.deepcopy(getattr(self, name)) for name in names}
+        return {"lifecycle.time": self.lifecycle.time, **{name: copy.deepcopy(getattr(self, name)) for name in names}}
 
     def _set_fmu_state(self, state):
+        state = dict(state)
+        self.lifecycle.time = state.pop("lifecycle.time")
         for name, value in state.items():
             setattr(self, name, copy.deepcopy(value))
+
+
+def _checked_step(do_step):
+    """A plant's ``do_step`` behind the usage checks (:mod:`fuzzyslip_models.fmi_usage`): a step
+    of size > 0 from where the last one ended. The first step sets the time: a plant's own
+    initialization methods may not call ours."""
+
+    @functools.wraps(do_step)
+    def checked(self, current_time, step_size):
+        if self.lifecycle.time is None:
+            self.lifecycle.initialized(current_time)
+        self.lifecycle.check_step(current_time, step_size)
+        result = do_step(self, current_time, step_size)
+        self.lifecycle.stepped(current_time, step_size)
+        return result
+
+    return checked

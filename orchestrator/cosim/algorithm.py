@@ -49,8 +49,6 @@ def raise_non_finite(values, names, instance: str, time: float) -> None:
 def raise_status(instance, status: int, function: str, time) -> None:
     """The error for a status worse than warning (and no further calls after fmi2Fatal)."""
     label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
-    if label == "fatal":
-        instance.fatal = True
     raise instance.failure(function, label, time)
 
 

@@ -1,7 +1,10 @@
 """Where independent runs go: a local process pool (the default) or a Dask cluster.
 
 Both take a picklable ``function`` and its tasks and yield ``(index, result)`` as the runs
-finish, so that a study writes every result as soon as it exists. Used as a context
+finish, so that a study writes every result as soon as it exists. A task whose worker
+process died under it (a signal, a segfault inside an FMU, the out-of-memory killer) gives
+a :class:`WorkerLost` naming the cause instead of a result; the pool replaces the worker
+and the other tasks go on, so one crashing point cannot stop a study of hundreds. Used as a context
 manager (``with executor(...) as pool:``), the processes or the cluster live for the whole
 block: an optimiser mapping generation after generation pays their start-up once. The local pool spawns
 fresh interpreters (no FMU or interpreter state is inherited); a Dask cluster is an
@@ -19,10 +22,12 @@ from __future__ import annotations
 
 import hashlib
 import multiprocessing
+import multiprocessing.connection
 import os
 import re
+import signal
 import tempfile
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import FuzzyslipError
@@ -55,26 +60,79 @@ def local_copies(tokens: dict) -> dict:
     return paths
 
 
+@dataclass(frozen=True)
+class WorkerLost:
+    """The result of a task whose worker died while running it; ``cause`` says how
+    (``worker died: signal 11 (SIGSEGV)``)."""
+
+    cause: str
+
+
+def _serve(connection) -> None:
+    """A local worker process: run ``(function, task)`` jobs until told to stop (None)."""
+    while (job := connection.recv()) is not None:
+        function, task = job
+        try:
+            outcome = (True, function(task))
+        except Exception as exc:  # a bug of the task function: re-raised by the caller
+            outcome = (False, exc)
+        connection.send(outcome)
+
+
+def death_cause(exitcode: int | None) -> str:
+    """``worker died: signal 9 (SIGKILL)`` or ``worker died: exit code 1``, from a process's exit code."""
+    if exitcode is not None and exitcode < 0:
+        try:
+            name = f" ({signal.Signals(-exitcode).name})"
+        except ValueError:
+            name = ""
+        return f"worker died: signal {-exitcode}{name}"
+    return f"worker died: exit code {exitcode}"
+
+
+class _Worker:
+    """One spawned worker process and the pipe to it; ``index``: the task it runs, or None."""
+
+    def __init__(self, context):
+        self.connection, child = context.Pipe()
+        self.process = context.Process(target=_serve, args=(child,), name="fuzzyslip-worker")
+        self.process.start()
+        child.close()
+        self.index: int | None = None
+
+    def stop(self) -> None:
+        if self.process.is_alive():
+            try:
+                self.connection.send(None)
+            except OSError:  # it died since: nothing to tell
+                pass
+            self.process.join(timeout=10)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+        self.connection.close()
+
+
 class LocalPool:
-    """Up to ``workers`` spawned processes (default: one per core)."""
+    """Up to ``workers`` spawned processes (default: one per core), each running one task at a
+    time, so that the task a dying worker took with it is known and reported."""
 
     def __init__(self, workers: int | None = None):
         if workers is not None and workers < 1:
             raise FuzzyslipError(f"--workers: must be >= 1, got {workers}")
         self.workers = workers or os.cpu_count() or 1
         self.name = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
-        self._pool = None
-
-    def _start(self, workers: int) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        self._context = multiprocessing.get_context("spawn")  # fresh interpreters: no FMU state inherited
+        self._processes: list[_Worker] | None = None
 
     def __enter__(self):
-        self._pool = self._start(self.workers)
+        self._processes = [_Worker(self._context) for _ in range(self.workers)]
         return self
 
     def __exit__(self, *exc):
-        self._pool.shutdown()
-        self._pool = None
+        for worker in self._processes:
+            worker.stop()
+        self._processes = None
         return False
 
     @staticmethod
@@ -86,14 +144,46 @@ class LocalPool:
         tasks = list(tasks)
         if not tasks:
             return
-        pool = self._pool or self._start(min(self.workers, len(tasks)))
+        own = self._processes is None
+        workers = [_Worker(self._context) for _ in range(min(self.workers, len(tasks)))] if own else self._processes
+        queue = list(range(len(tasks) - 1, -1, -1))  # popped from the end: the tasks in order
         try:
-            futures = {pool.submit(function, task): index for index, task in enumerate(tasks)}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
+            while queue or any(w.index is not None for w in workers):
+                for position, worker in enumerate(workers):
+                    if worker.index is None and queue:
+                        if not worker.process.is_alive():  # died between tasks: no task lost
+                            worker.stop()
+                            workers[position] = worker = _Worker(self._context)
+                        worker.index = queue.pop()
+                        worker.connection.send((function, tasks[worker.index]))
+                busy = [w for w in workers if w.index is not None]
+                multiprocessing.connection.wait([w.connection for w in busy] + [w.process.sentinel for w in busy])
+                for position, worker in enumerate(workers):
+                    if worker.index is None:
+                        continue
+                    index, outcome = worker.index, None
+                    if worker.connection.poll():
+                        try:
+                            outcome = worker.connection.recv()
+                        except (EOFError, OSError):  # the pipe closed: the process is gone
+                            pass
+                    elif worker.process.is_alive():
+                        continue  # still running
+                    worker.index = None
+                    if outcome is None:
+                        worker.process.join()
+                        lost = WorkerLost(death_cause(worker.process.exitcode))
+                        worker.stop()
+                        workers[position] = _Worker(self._context)
+                        yield index, lost
+                    elif outcome[0]:
+                        yield index, outcome[1]
+                    else:
+                        raise outcome[1]
         finally:
-            if pool is not self._pool:
-                pool.shutdown()
+            if own:
+                for worker in workers:
+                    worker.stop()
 
 
 class DaskCluster:
@@ -161,6 +251,7 @@ class DaskCluster:
 
     def map_unordered(self, function, tasks):
         from distributed import as_completed as dask_completed
+        from distributed.scheduler import KilledWorker
 
         tasks = list(tasks)
         if not tasks:
@@ -170,7 +261,11 @@ class DaskCluster:
             # pure=False: a task with the same arguments is still a run of its own
             futures = {connection[0].submit(function, task, pure=False): index for index, task in enumerate(tasks)}
             for future in dask_completed(futures):
-                yield futures[future], future.result()
+                try:
+                    result = future.result()
+                except KilledWorker as exc:  # its workers died under it, as often as Dask retries
+                    result = WorkerLost(f"worker died: {exc}".replace("\n", " "))
+                yield futures[future], result
         finally:
             if connection is not self._connection:
                 self._close(connection)

@@ -132,6 +132,7 @@ class FmuInstance:
                            instanceName=name)
         self.instantiated = False
         self.initialized = False
+        self.failed = False  # a call returned error or fatal
         self.fatal = False
         self._experiment = (0.0, None)
 
@@ -149,10 +150,6 @@ class FmuInstance:
             return getattr(self.slave, function)(*args)
         except FMICallException as exc:
             label = STATUS_LABELS[exc.status] if 0 <= exc.status < len(STATUS_LABELS) else str(exc.status)
-            if label == "fatal":
-                # FMI 2.0 (2.1.3): after fmi2Fatal no function of the FMU may be called,
-                # fmi2FreeInstance included (pythonfmu would free its objects twice).
-                self.fatal = True
             raise self.failure(self.function_name(function), label, time) from None
 
     def function_name(self, method: str) -> str:
@@ -164,6 +161,11 @@ class FmuInstance:
         return self.slave._functions[fmi3 if self.fmi3 else fmi2]
 
     def failure(self, function: str, label: str, time: float | None) -> FuzzyslipError:
+        """The error for ``function`` returning status ``label``; the instance remembers it: after
+        an error only fmi2FreeInstance may follow (FMI 2.0 section 2.1.3; no fmi2Terminate), and
+        after fatal not even that (pythonfmu would free its objects twice)."""
+        self.failed = True
+        self.fatal = self.fatal or label == "fatal"
         when = f" at t = {time:g}" if time is not None else ""
         detail = self.last_message()
         return FuzzyslipError(f"instance '{self.name}' ({self.path.name}): {function} returned {label}{when}"
@@ -266,12 +268,12 @@ class FmuInstance:
 
     # -- teardown -----------------------------------------------------------------------
     def close(self) -> None:
-        """Terminate (if initialized) and free the instance; never raises.
+        """Terminate (if initialized and no call failed) and free the instance; never raises.
 
         An instance that returned fmi2Fatal is left alone, as the standard requires.
         """
         if self.instantiated and not self.fatal:
-            if self.initialized:
+            if self.initialized and not self.failed:
                 try:
                     self.slave.terminate()
                 except Exception:  # a failed FMU may refuse to terminate; freeing must still happen

@@ -22,7 +22,7 @@ import fmpy
 import fuzzyslip_models
 import numpy as np
 
-from fuzzyslip_models.component import OUTPUT, PARAMETER
+from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
 from .model_description import unit_definitions
@@ -123,6 +123,8 @@ def generate_header(twin: NativeTwin, guid: str) -> str:
         lines.append(flags(f"IS_{type_name.upper()}", lambda v, t=type_name: v.type_name == t))
     lines.append(flags("IS_OUTPUT", lambda v: v.causality == OUTPUT))
     lines.append(flags("IS_PARAMETER", lambda v: v.causality == PARAMETER))
+    lines.append(flags("IS_TUNABLE", lambda v: v.causality == PARAMETER and v.tunable))
+    lines.append(flags("IS_INPUT", lambda v: v.causality == INPUT))
     lines.append(array("char *", "NAMES", [f'"{v.name}"' for v in variables]))
     if getattr(twin, "component", None) == "ReferenceTrajectory":
         nodes, weights = np.polynomial.legendre.leggauss(GL_POINTS)

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.scenario import check_keys, read_toml
+from ..cosim.executors import WorkerLost
 from ..cosim.executors import executor as make_executor
 from ..paper.indices import ERROR_NAMES, PAPER_TABLES
 from ..paper.scenarios import file_named_in, load_scenario
@@ -257,6 +258,9 @@ def run_calibration(calibration: Calibration, out: Path, workers: int | None = N
     def evaluate_all(stage, population):
         rows = [None] * len(population)
         for index, row in pool.map_unordered(evaluate, [(calibration, list(x)) for x in population]):
+            if isinstance(row, WorkerLost):  # the evaluation crashed its worker: the worst value, the fit goes on
+                row = {"values": dict(zip(names, map(float, population[index]))), "indices": [],
+                       "status": row.cause, "objective": FAILED_OBJECTIVE}
             rows[index] = row
         for row in rows:
             history.add(stage, row)

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..cosim.errors import FuzzyslipError, close_match_hint
 from ..cosim.scenario import check_keys, read_toml
+from ..cosim.executors import WorkerLost
 from ..cosim.executors import executor as make_executor
 from ..paper.indices import ERROR_NAMES
 from ..paper.scenarios import file_named_in, load_scenario, with_plant
@@ -310,7 +311,10 @@ def run_sweep(design: Design, out: Path, workers: int | None = None, dask: str |
             staged = chosen.stage(fmu_files(scenario for scenario, _ in prepared.values()))
             tasks = [(design, run, points[run], prepared[run], staged, str(fmu_dir),
                       str(log_dir) if log_dir else None) for run in todo]
-            for _, row in chosen.map_unordered(run_point, tasks):
+            for index, row in chosen.map_unordered(run_point, tasks):
+                if isinstance(row, WorkerLost):  # the point crashed its worker: a failed row, the study goes on
+                    _, run, point, *_ = tasks[index]
+                    row = {"run": run, **{name: point[name] for name in design.parameters}, "status": row.cause}
                 writer.writerow([_cell(row.get(column)) for column in header])
                 handle.flush()
                 os.fsync(handle.fileno())

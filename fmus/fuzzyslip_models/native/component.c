@@ -35,6 +35,65 @@ void start_values(Instance *c) {
     }
 }
 
+void reset_instance(Instance *c) {
+    memset(&c->v, 0, sizeof c->v);
+    start_values(c);
+    c->v.mode = MODE_INSTANTIATED;
+}
+
+static const char *mode_name(int mode) {
+    switch (mode) {
+    case MODE_INSTANTIATED: return "instantiated";
+    case MODE_INITIALIZATION: return "initialization mode";
+    case MODE_STEP: return FMI_MAJOR[0] == '3' ? "step mode" : "step complete";
+    case MODE_TERMINATED: return "terminated";
+    default: return "error";
+    }
+}
+
+int in_mode(Instance *c, const char *function, int allowed) {
+    if (c->v.mode & allowed) return 1;
+    char names[128] = "";
+    for (int mode = MODE_INSTANTIATED; mode <= MODE_ERROR; mode <<= 1)
+        if (allowed & mode)
+            snprintf(names + strlen(names), sizeof names - strlen(names), "%s%s", names[0] ? ", " : "",
+                     mode_name(mode));
+    log_error(c, "%s is not allowed in state '%s' (only in: %s)", function, mode_name(c->v.mode),
+              names[0] ? names : "no state of this FMU");
+    return 0;
+}
+
+int valid_step(Instance *c, const char *function, double t, double h) {
+    if (!(h > 0.0) || !isfinite(h)) {
+        log_error(c, "%s: communicationStepSize = %g must be a finite number > 0", function, h);
+        return 0;
+    }
+    if (!(fabs(t - c->v.time) <= 1e-12 * fmax(fabs(t), fabs(c->v.time)))) {
+        log_error(c, "%s: currentCommunicationPoint = %.17g is not the instance's time %.17g (a step must start "
+                  "where the last one ended, or where a restored FMU state was taken)", function, t, c->v.time);
+        return 0;
+    }
+    return 1;
+}
+
+int settable(Instance *c, const char *function, unsigned vr) {
+    if (IS_PARAMETER[vr] && !IS_TUNABLE[vr] && !(c->v.mode & (MODE_INSTANTIATED | MODE_INITIALIZATION))) {
+        log_error(c, "%s: parameter '%s' is fixed: it can be set only before fmi%sExitInitializationMode", function,
+                  NAMES[vr], FMI_MAJOR);
+        return 0;
+    }
+    return 1;
+}
+
+int finite_input(Instance *c, const char *function, unsigned vr, double value) {
+    if (IS_INPUT[vr] && !isfinite(value)) {
+        log_error(c, "%s: input '%s' = %g at t = %.17g: inputs must be finite numbers (the input keeps %.17g)",
+                  function, NAMES[vr], value, c->v.time, c->v.real[vr]);
+        return 0;
+    }
+    return 1;
+}
+
 int configure_parameters(Instance *c) {
     for (int i = 0; i < NVARS; i++)
         if (IS_PARAMETER[i] && IS_REAL[i] && !isfinite(c->v.real[i])) return invalid_real(c, i, "must be a finite number");

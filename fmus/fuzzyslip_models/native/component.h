@@ -11,17 +11,27 @@
  * at the next fmi2DoStep; model_start sets the outputs valid at the start time,
  * model_after_exchange recomputes them from the inputs exchanged during initialization,
  * model_step advances by one communication step.
+ *
+ * The FMI state machine (FMI 2.0 section 4.2.4, FMI 3.0 section 4.2.4) is kept here for both
+ * versions: every function first checks that the instance's mode allows it (in_mode), and
+ * every error status leaves the instance in MODE_ERROR, where only the getters, the FMU
+ * state functions, reset and free are allowed (the standard's "the simulation cannot be
+ * continued with this instance"). A state restored with fmi2SetFMUstate brings back the
+ * mode and the time it was taken at. The twins never answer fatal or discard: nothing they
+ * do can corrupt another instance, and a step either completes or fails with an error.
  */
 #ifndef FUZZYSLIP_NATIVE_COMPONENT_H
 #define FUZZYSLIP_NATIVE_COMPONENT_H
 
 #if defined(FUZZYSLIP_FMI3)
+#define FMI_MAJOR "3"
 #include "fmi3Functions.h"
 typedef struct {
     fmi3LogMessageCallback log;
     fmi3InstanceEnvironment environment;
 } Host;
 #else
+#define FMI_MAJOR "2"
 #include "fmi2Functions.h"
 typedef fmi2CallbackFunctions Host;
 #endif
@@ -29,6 +39,18 @@ typedef fmi2CallbackFunctions Host;
 #include "model.h"     /* the model's own state: struct ModelState (plain data, copied as bytes) */
 
 #define STRING_SIZE 256
+
+/* The modes of the FMI state machine our co-simulation twins go through (bit flags, so that a
+ * function's allowed modes are one mask). MODE_STEP is FMI 2.0's "step complete", FMI 3.0's
+ * "step mode". */
+enum {
+    MODE_INSTANTIATED = 1,
+    MODE_INITIALIZATION = 2,
+    MODE_STEP = 4,
+    MODE_TERMINATED = 8,
+    MODE_ERROR = 16,
+};
+#define MODE_ANY (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED | MODE_ERROR)
 
 typedef struct {
     double real[NVARS];
@@ -38,7 +60,8 @@ typedef struct {
     ModelState state;
     int configured; /* 0 after a parameter changed: model_configure runs at the next step */
     double start_time;
-    double time; /* the instance's current time: FMI 3.0's independent variable */
+    double time; /* the instance's current time (FMI 3.0's independent variable): the next step's start */
+    int mode;    /* MODE_*: where the instance is in the FMI state machine */
 } Values;
 
 typedef struct {
@@ -60,6 +83,17 @@ int invalid_string(Instance *c, int vr, const char *rule);
 
 /* The version-independent skeleton (component.c). */
 void start_values(Instance *c);                    /* every variable at its start value */
+void reset_instance(Instance *c);                  /* back to right after instantiation */
+/* The checks of the FMI functions: 1 if all is well, else 0 after logging what is wrong (the
+ * API then answers an error status and enters MODE_ERROR). */
+/* `function` is allowed in the instance's mode (`allowed`: MODE_* flags) */
+int in_mode(Instance *c, const char *function, int allowed);
+/* A step from `t` by `h`: h > 0 and t the instance's own time (to a relative 1e-12). */
+int valid_step(Instance *c, const char *function, double t, double h);
+/* Whether variable `vr` may be set now: inputs always (with a finite value), parameters before
+ * initialization ends, and after it only tunable ones. */
+int settable(Instance *c, const char *function, unsigned vr);
+int finite_input(Instance *c, const char *function, unsigned vr, double value);
 int configure_parameters(Instance *c);             /* check and apply the parameters */
 int valid_reference(Instance *c, unsigned vr, const int *is_type, const char *type, int writing);
 void changed(Instance *c, unsigned vr);             /* a parameter changed: configure at the next step */

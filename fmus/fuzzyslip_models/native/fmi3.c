@@ -4,7 +4,9 @@
  * Float64, Int32, Boolean and String here; every other accessor reports that no variable of
  * its type exists. Model exchange, scheduled execution, clocks, event mode and derivatives
  * are not offered: those functions return fmi3Error with a message saying so (the library
- * exports every FMI 3.0 function, as the standard requires).
+ * exports every FMI 3.0 function, as the standard requires). As in fmi2.c, a call in a state
+ * that does not allow it, a bad argument or a non-finite input is fmi3Error with a message
+ * and leaves the instance in the error state.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -26,16 +28,33 @@ void log_error(Instance *c, const char *fmt, ...) {
     if (c->cb.log) c->cb.log(c->cb.environment, fmi3Error, "logStatusError", buf);
 }
 
-static fmi3Status not_offered(fmi3Instance comp, const char *function) {
-    log_error(comp, "%s is not offered by %s (a co-simulation FMU without clocks or event mode)", function,
-              MODEL_IDENTIFIER);
+/* An error status: logged by the check that failed; the instance is in the error state. */
+static fmi3Status error(Instance *c) {
+    c->v.mode = MODE_ERROR;
     return fmi3Error;
+}
+
+/* Each function's allowed modes (FMI 3.0 section 4.2.4, without event mode) */
+#define M_ANY MODE_ANY
+#define M_GET MODE_ANY /* FMI 3.0 also allows getting in the instantiated state */
+#define M_SET (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP)
+#define ENTER(function, allowed)                                   \
+    Instance *c = comp;                                            \
+    if (c == NULL) return fmi3Error;                               \
+    if (!in_mode(c, function, allowed)) return error(c)
+
+static fmi3Status not_offered(fmi3Instance comp, const char *function) {
+    ENTER(function, M_ANY);
+    log_error(c, "%s is not offered by %s (a co-simulation FMU without clocks or event mode)", function,
+              MODEL_IDENTIFIER);
+    return error(c);
 }
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
-fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean on, size_t n, const fmi3String categories[]) {
-    (void)c; (void)on; (void)n; (void)categories;
+fmi3Status fmi3SetDebugLogging(fmi3Instance comp, fmi3Boolean on, size_t n, const fmi3String categories[]) {
+    (void)on; (void)n; (void)categories;
+    ENTER("fmi3SetDebugLogging", M_ANY);
     return fmi3OK;
 }
 
@@ -57,7 +76,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     c->cb.log = log;
     c->cb.environment = environment;
     snprintf(c->name, sizeof c->name, "%s", name ? name : MODEL_IDENTIFIER);
-    start_values(c);
+    reset_instance(c);
     return c;
 }
 
@@ -85,81 +104,99 @@ void fmi3FreeInstance(fmi3Instance c) { free(c); }
 fmi3Status fmi3EnterInitializationMode(fmi3Instance comp, fmi3Boolean tolerance_defined, fmi3Float64 tolerance,
                                        fmi3Float64 start, fmi3Boolean stop_defined, fmi3Float64 stop) {
     (void)tolerance_defined; (void)tolerance; (void)stop_defined; (void)stop;
-    Instance *c = comp;
+    ENTER("fmi3EnterInitializationMode", MODE_INSTANTIATED);
     c->v.start_time = c->v.time = start;
     memset(&c->v.state, 0, sizeof c->v.state);
-    if (!configure_parameters(c)) return fmi3Error;
+    if (!configure_parameters(c)) return error(c);
     model_start(c, start);
+    c->v.mode = MODE_INITIALIZATION;
     return fmi3OK;
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance comp) {
-    Instance *c = comp;
-    if (!c->v.configured && !configure_parameters(c)) return fmi3Error;
+    ENTER("fmi3ExitInitializationMode", MODE_INITIALIZATION);
+    if (!c->v.configured && !configure_parameters(c)) return error(c);
     model_after_exchange(c);
+    c->v.mode = MODE_STEP; /* no event mode: straight into step mode */
     return fmi3OK;
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance c) { return not_offered(c, "fmi3EnterEventMode"); }
-fmi3Status fmi3Terminate(fmi3Instance c) { (void)c; return fmi3OK; }
-fmi3Status fmi3Reset(fmi3Instance c) { return not_offered(c, "fmi3Reset"); }
+
+fmi3Status fmi3Terminate(fmi3Instance comp) {
+    ENTER("fmi3Terminate", MODE_STEP);
+    c->v.mode = MODE_TERMINATED;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Reset(fmi3Instance comp) {
+    ENTER("fmi3Reset", M_ANY);
+    reset_instance(c);
+    return fmi3OK;
+}
 
 fmi3Status fmi3DoStep(fmi3Instance comp, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_prior,
                       fmi3Boolean *event_handling_needed, fmi3Boolean *terminate, fmi3Boolean *early_return,
                       fmi3Float64 *last_successful_time) {
     (void)no_set_prior;
-    Instance *c = comp;
+    ENTER("fmi3DoStep", MODE_STEP);
     *event_handling_needed = fmi3False;
     *terminate = fmi3False;
     *early_return = fmi3False;
-    *last_successful_time = t;
-    if (!c->v.configured && !configure_parameters(c)) return fmi3Error; /* a tunable parameter changed */
-    if (!model_step(c, t, h)) return fmi3Error;
+    *last_successful_time = c->v.time;
+    if (!valid_step(c, "fmi3DoStep", t, h)) return error(c);
+    if (!c->v.configured && !configure_parameters(c)) return error(c); /* a tunable parameter changed */
+    if (!model_step(c, t, h)) return error(c);
     *last_successful_time = c->v.time = t + h;
     return fmi3OK;
 }
 
-fmi3Status fmi3EnterStepMode(fmi3Instance c) { (void)c; return fmi3OK; }
+/* Step mode is entered from event mode, which these FMUs do not have. */
+fmi3Status fmi3EnterStepMode(fmi3Instance c) { return not_offered(c, "fmi3EnterStepMode"); }
 
-/* Float64 and Int32 hold our Real and Integer variables: the same checks on two arrays. */
-#define SCALAR_ACCESS(Type, ctype, array, is_type, special_get)                                              \
+/* Float64 and Int32 hold our Real and Integer variables: the same checks on two arrays (a
+ * Float64 input must also be finite). */
+#define SCALAR_ACCESS(Type, ctype, array, is_type, special_get, check_value)                                 \
     fmi3Status fmi3Get##Type(fmi3Instance comp, const fmi3ValueReference vr[], size_t n, ctype v[],           \
                              size_t n_values) {                                                              \
-        Instance *c = comp;                                                                                  \
+        ENTER("fmi3Get" #Type, M_GET);                                                                      \
         if (n_values != n) {                                                                                 \
             log_error(c, "fmi3Get" #Type ": %zu values for %zu scalar variables", n_values, n);             \
-            return fmi3Error;                                                                                \
+            return error(c);                                                                                 \
         }                                                                                                    \
         for (size_t i = 0; i < n; i++) {                                                                     \
             special_get                                                                                      \
-            if (!valid_reference(c, vr[i], is_type, #Type, 0)) return fmi3Error;                             \
+            if (!valid_reference(c, vr[i], is_type, #Type, 0)) return error(c);                              \
             v[i] = (ctype)c->v.array[vr[i]];                                                                 \
         }                                                                                                    \
         return fmi3OK;                                                                                       \
     }                                                                                                        \
     fmi3Status fmi3Set##Type(fmi3Instance comp, const fmi3ValueReference vr[], size_t n, const ctype v[],     \
                              size_t n_values) {                                                              \
-        Instance *c = comp;                                                                                  \
+        ENTER("fmi3Set" #Type, M_SET);                                                                      \
         if (n_values != n) {                                                                                 \
             log_error(c, "fmi3Set" #Type ": %zu values for %zu scalar variables", n_values, n);             \
-            return fmi3Error;                                                                                \
+            return error(c);                                                                                 \
         }                                                                                                    \
         for (size_t i = 0; i < n; i++) {                                                                     \
-            if (!valid_reference(c, vr[i], is_type, #Type, 1)) return fmi3Error;                             \
+            if (!valid_reference(c, vr[i], is_type, #Type, 1) || !settable(c, "fmi3Set" #Type, vr[i]) ||      \
+                !(check_value))                                                                              \
+                return error(c);                                                                             \
             c->v.array[vr[i]] = v[i];                                                                        \
             changed(c, vr[i]);                                                                               \
         }                                                                                                    \
         return fmi3OK;                                                                                       \
     }
 
-SCALAR_ACCESS(Float64, fmi3Float64, real, IS_REAL, if (vr[i] == VR_TIME) { v[i] = c->v.time; continue; })
-SCALAR_ACCESS(Int32, fmi3Int32, integer, IS_INTEGER, )
+SCALAR_ACCESS(Float64, fmi3Float64, real, IS_REAL, if (vr[i] == VR_TIME) { v[i] = c->v.time; continue; },
+              finite_input(c, "fmi3SetFloat64", vr[i], v[i]))
+SCALAR_ACCESS(Int32, fmi3Int32, integer, IS_INTEGER, , 1)
 
 fmi3Status fmi3GetBoolean(fmi3Instance comp, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[],
                           size_t n_values) {
-    Instance *c = comp;
+    ENTER("fmi3GetBoolean", M_GET);
     for (size_t i = 0; i < n && i < n_values; i++) {
-        if (!valid_reference(c, vr[i], IS_BOOLEAN, "Boolean", 0)) return fmi3Error;
+        if (!valid_reference(c, vr[i], IS_BOOLEAN, "Boolean", 0)) return error(c);
         v[i] = c->v.boolean[vr[i]] ? fmi3True : fmi3False;
     }
     return fmi3OK;
@@ -167,9 +204,10 @@ fmi3Status fmi3GetBoolean(fmi3Instance comp, const fmi3ValueReference vr[], size
 
 fmi3Status fmi3SetBoolean(fmi3Instance comp, const fmi3ValueReference vr[], size_t n, const fmi3Boolean v[],
                           size_t n_values) {
-    Instance *c = comp;
+    ENTER("fmi3SetBoolean", M_SET);
     for (size_t i = 0; i < n && i < n_values; i++) {
-        if (!valid_reference(c, vr[i], IS_BOOLEAN, "Boolean", 1)) return fmi3Error;
+        if (!valid_reference(c, vr[i], IS_BOOLEAN, "Boolean", 1) || !settable(c, "fmi3SetBoolean", vr[i]))
+            return error(c);
         c->v.boolean[vr[i]] = v[i] != fmi3False;
         changed(c, vr[i]);
     }
@@ -178,9 +216,9 @@ fmi3Status fmi3SetBoolean(fmi3Instance comp, const fmi3ValueReference vr[], size
 
 fmi3Status fmi3GetString(fmi3Instance comp, const fmi3ValueReference vr[], size_t n, fmi3String v[],
                          size_t n_values) {
-    Instance *c = comp;
+    ENTER("fmi3GetString", M_GET);
     for (size_t i = 0; i < n && i < n_values; i++) {
-        if (!valid_reference(c, vr[i], IS_STRING, "String", 0)) return fmi3Error;
+        if (!valid_reference(c, vr[i], IS_STRING, "String", 0)) return error(c);
         v[i] = c->v.string[vr[i]];
     }
     return fmi3OK;
@@ -188,26 +226,30 @@ fmi3Status fmi3GetString(fmi3Instance comp, const fmi3ValueReference vr[], size_
 
 fmi3Status fmi3SetString(fmi3Instance comp, const fmi3ValueReference vr[], size_t n, const fmi3String v[],
                          size_t n_values) {
-    Instance *c = comp;
+    ENTER("fmi3SetString", M_SET);
     for (size_t i = 0; i < n && i < n_values; i++)
-        if (!valid_reference(c, vr[i], IS_STRING, "String", 1) || !set_string(c, vr[i], v[i])) return fmi3Error;
+        if (!valid_reference(c, vr[i], IS_STRING, "String", 1) || !settable(c, "fmi3SetString", vr[i]) ||
+            !set_string(c, vr[i], v[i]))
+            return error(c);
     return fmi3OK;
 }
 
 /* The types our components have no variables of. */
 #define NO_VARIABLES_OF(Type, ctype)                                                                          \
-    fmi3Status fmi3Get##Type(fmi3Instance c, const fmi3ValueReference vr[], size_t n, ctype v[], size_t nv) { \
+    fmi3Status fmi3Get##Type(fmi3Instance comp, const fmi3ValueReference vr[], size_t n, ctype v[], size_t nv) { \
         (void)v; (void)nv;                                                                                   \
+        ENTER("fmi3Get" #Type, M_GET);                                                                      \
         if (n == 0) return fmi3OK;                                                                           \
         log_error(c, "no " #Type " variable with value reference %u", vr[0]);                                \
-        return fmi3Error;                                                                                    \
+        return error(c);                                                                                     \
     }                                                                                                        \
-    fmi3Status fmi3Set##Type(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const ctype v[],        \
+    fmi3Status fmi3Set##Type(fmi3Instance comp, const fmi3ValueReference vr[], size_t n, const ctype v[],     \
                              size_t nv) {                                                                    \
         (void)v; (void)nv;                                                                                   \
+        ENTER("fmi3Set" #Type, M_SET);                                                                      \
         if (n == 0) return fmi3OK;                                                                           \
         log_error(c, "no " #Type " variable with value reference %u", vr[0]);                                \
-        return fmi3Error;                                                                                    \
+        return error(c);                                                                                     \
     }
 
 NO_VARIABLES_OF(Float32, fmi3Float32)
@@ -250,36 +292,41 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
 }
 
 fmi3Status fmi3GetFMUState(fmi3Instance comp, fmi3FMUState *state) {
-    Values *copy = copy_state(comp, *state);
-    if (!copy) return fmi3Error;
+    ENTER("fmi3GetFMUState", M_ANY);
+    Values *copy = copy_state(c, *state);
+    if (!copy) return error(c);
     *state = copy;
     return fmi3OK;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance comp, fmi3FMUState state) {
-    return restore_state(comp, state) ? fmi3OK : fmi3Error;
+    ENTER("fmi3SetFMUState", M_ANY);
+    return restore_state(c, state) ? fmi3OK : error(c);
 }
 
-fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state) {
-    (void)c;
+fmi3Status fmi3FreeFMUState(fmi3Instance comp, fmi3FMUState *state) {
+    ENTER("fmi3FreeFMUState", M_ANY);
     free(*state);
     *state = NULL;
     return fmi3OK;
 }
 
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size) {
-    (void)c; (void)s;
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance comp, fmi3FMUState s, size_t *size) {
+    (void)s;
+    ENTER("fmi3SerializedFMUStateSize", M_ANY);
     *size = serialized_size();
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance comp, fmi3FMUState s, fmi3Byte b[], size_t n) {
-    return serialize(comp, s, b, n) ? fmi3OK : fmi3Error;
+    ENTER("fmi3SerializeFMUState", M_ANY);
+    return serialize(c, s, b, n) ? fmi3OK : error(c);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance comp, const fmi3Byte b[], size_t n, fmi3FMUState *s) {
-    Values *copy = deserialize(comp, b, n);
-    if (!copy) return fmi3Error;
+    ENTER("fmi3DeserializeFMUState", M_ANY);
+    Values *copy = deserialize(c, b, n);
+    if (!copy) return error(c);
     *s = copy;
     return fmi3OK;
 }

@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <stdio.h>
+
 #include "component.h"
 
 /* Whitespace or comma separated numbers, as component.parse_numbers; count or -1 (logged). */

@@ -8,6 +8,8 @@
 #include <math.h>
 #include <string.h>
 
+#include <stdio.h>
+
 #include "component.h"
 
 #define KNOT_SPACING 0.05

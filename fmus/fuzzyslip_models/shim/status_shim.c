@@ -1,13 +1,20 @@
 /*
  * status_shim: the FMI 2.0 library of our pythonfmu FMUs. It forwards every call to
- * pythonfmu's export library (shipped beside it as pythonfmu_export.so) and fixes one
- * thing: pythonfmu 0.7 reports every Python exception as fmi2Fatal, also an invalid
- * parameter or a plant step that cannot meet its tolerance. When the FMU's own message
- * names one of those (ParameterError, ToleranceError), the shim returns fmi2Error, as
- * FMI 2.0 asks for an error the model itself diagnosed (the instance is not corrupted), and from then on answers every call of
- * that instance with fmi2Error without forwarding (pythonfmu has already released the
- * instance's Python objects, so forwarding could crash). fmi2FreeInstance frees the shim's
- * part only, for the same reason.
+ * pythonfmu's export library (shipped beside it as pythonfmu_export.so) and fixes two
+ * things. First, pythonfmu 0.7 reports every Python exception as fmi2Fatal, also an invalid
+ * parameter, a plant step that cannot meet its tolerance or a call the standard does not
+ * allow. When the FMU's own message names one of those (ParameterError, ToleranceError,
+ * UsageError: fuzzyslip_models/fmi_usage.py), the shim returns fmi2Error, as FMI 2.0 asks
+ * for an error the model itself diagnosed (the instance is not corrupted), and from then on
+ * answers every call of that instance but fmi2Reset with fmi2Error without forwarding
+ * (pythonfmu has already released the instance's Python objects, so forwarding could crash).
+ * fmi2FreeInstance frees the shim's part only, for the same reason.
+ *
+ * Second, pythonfmu 0.7's fmi2Reset answers fmi2OK and resets nothing (it calls no method of
+ * the slave). The shim implements it as the standard means it: the instance returns to its
+ * state right after fmi2Instantiate, by freeing pythonfmu's instance (unless an error had
+ * released it already) and instantiating a new one with the same arguments, behind the same
+ * fmi2Component.
  *
  * It also fixes pythonfmu 0.7's teardown at process exit. pythonfmu keeps its interpreter
  * state in a namespace-scope std::shared_ptr, whose destructor exit() runs among the atexit
@@ -39,6 +46,10 @@ typedef struct {
     fmi2CallbackFunctions forwarded;
     char last_message[2048];
     int poisoned;
+    /* the fmi2Instantiate arguments, for fmi2Reset */
+    char *name, *guid, *resources;
+    fmi2Type type;
+    fmi2Boolean visible, logging;
 } Shim;
 
 static void *library = NULL;
@@ -86,10 +97,12 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2S
     if (s->host.logger) s->host.logger(s->host.componentEnvironment, instance, status, category, "%s", s->last_message);
 }
 
-/* fmi2Fatal caused by a ParameterError or a ToleranceError becomes fmi2Error and poisons the instance. */
+/* fmi2Fatal caused by a ParameterError, a ToleranceError or a UsageError becomes fmi2Error and
+ * poisons the instance. */
 static fmi2Status map(Shim *s, fmi2Status status) {
     if (status == fmi2Fatal && (strstr(s->last_message, "ParameterError") != NULL ||
-                                strstr(s->last_message, "ToleranceError") != NULL)) {
+                                strstr(s->last_message, "ToleranceError") != NULL ||
+                                strstr(s->last_message, "UsageError") != NULL)) {
         s->poisoned = 1;
         return fmi2Error;
     }
@@ -115,15 +128,36 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     s->forwarded = *callbacks;
     s->forwarded.logger = shim_logger;
     s->forwarded.componentEnvironment = s;
-    s->inner = instantiate(name, type, guid, resources, &s->forwarded, visible, logging);
-    if (s->inner == NULL) { free(s); return NULL; }
+    s->name = strdup(name ? name : "");
+    s->guid = strdup(guid ? guid : "");
+    s->resources = strdup(resources ? resources : "");
+    s->type = type;
+    s->visible = visible;
+    s->logging = logging;
+    if (s->name != NULL && s->guid != NULL && s->resources != NULL)
+        s->inner = instantiate(name, type, guid, resources, &s->forwarded, visible, logging);
+    if (s->inner == NULL) {
+        free(s->name); free(s->guid); free(s->resources); free(s);
+        return NULL;
+    }
     return s;
 }
 
 void fmi2FreeInstance(fmi2Component c) {
     Shim *s = c;
+    if (s == NULL) return;
     if (!s->poisoned) INNER(fmi2FreeInstance)(s->inner);
+    free(s->name); free(s->guid); free(s->resources);
     free(s);
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    Shim *s = c;
+    if (!s->poisoned) INNER(fmi2FreeInstance)(s->inner);
+    s->inner = INNER(fmi2Instantiate)(s->name, s->type, s->guid, s->resources, &s->forwarded, s->visible,
+                                     s->logging);
+    s->poisoned = s->inner == NULL; /* a failed instantiation was logged; only fmi2FreeInstance is left */
+    return s->inner == NULL ? fmi2Error : fmi2OK;
 }
 
 #define FORWARD(name, params, args)                          \
@@ -140,7 +174,6 @@ FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi
 FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (s->inner))
 FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (s->inner))
 FORWARD(fmi2Terminate, (fmi2Component c), (s->inner))
-FORWARD(fmi2Reset, (fmi2Component c), (s->inner))
 FORWARD(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (s->inner, vr, n, v))
 FORWARD(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),
         (s->inner, vr, n, v))
