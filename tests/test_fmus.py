@@ -21,6 +21,21 @@ def test_fmpy_validate_reports_no_problems(fmu_dir, model):
     assert validate_fmu(str(fmu_dir / f"{model}.fmu")) == []
 
 
+@pytest.mark.parametrize("fmi_version", (2, 3))
+def test_a_build_that_breaks_a_rule_of_the_standard_is_a_build_error(tmp_path, fmi_version):
+    """Every FMU we build passes fmpy's validate_fmu before it is published: here a model with
+    two variables of one name (what a changed source could do) is refused, naming the rule."""
+    from fuzzyslip.models.trivial_fmus import TrivialModel, build_trivial_fmu
+    from fuzzyslip_models.component import out
+
+    twice = TrivialModel("Twice", "two variables named y", (out("y", "first", "1"), out("y", "second", "1")),
+                         "R(y) = 0.0;", "R(y) = t;")
+    with pytest.raises(FuzzyslipError, match=r"Twice.fmu: the built FMU breaks a rule of the FMI standard "
+                                             r"\(fmpy's validate_fmu\): The variable name \"y\" .* is not unique"):
+        build_trivial_fmu(twice, tmp_path, fmi_version)
+    assert list(tmp_path.iterdir()) == []  # nothing published
+
+
 @pytest.mark.parametrize("model", MODEL_NAMES)
 def test_every_variable_has_description_and_real_ones_a_unit(fmu_dir, model):
     md = read_model_description(str(fmu_dir / f"{model}.fmu"))

@@ -111,3 +111,20 @@ def test_not_an_ssp(tmp_path):
     junk.write_text("nope")
     proc = run_cli("run", junk)
     assert proc.returncode == 2 and "not an SSP archive" in proc.stderr
+
+
+def test_export_ssp_native_puts_the_twins_in_the_archive_and_runs_like_run_native(tmp_path, fmu_dir):
+    archive = tmp_path / "native.ssp"
+    proc = run_cli("export-ssp", "paper_case1", archive, "--native", "--fmu-dir", fmu_dir)
+    assert proc.returncode == 0, proc.stderr
+    with zipfile.ZipFile(archive) as z:
+        fmus = sorted(name for name in z.namelist() if name.endswith(".fmu"))
+    assert fmus == ["resources/NativeAdaptiveFuzzyController.fmu", "resources/NativeKinematicController.fmu",
+                    "resources/NativePlant.fmu", "resources/NativeReferenceTrajectory.fmu"]
+    from_ssp = run_cli("run", archive, "--stop-time", "1", "--log", tmp_path / "ssp.mcap", "--json")
+    direct = run_cli("run", "paper_case1", "--native", "--stop-time", "1", "--log", tmp_path / "native.mcap",
+                     "--fmu-dir", fmu_dir, "--json")
+    assert from_ssp.returncode == 0 and direct.returncode == 0, from_ssp.stderr + direct.stderr
+    ssp_log, native_log = read_log(tmp_path / "ssp.mcap"), read_log(tmp_path / "native.mcap")
+    for key in native_log.signals:
+        np.testing.assert_array_equal(ssp_log.signals[key], native_log.signals[key])

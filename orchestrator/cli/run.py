@@ -86,6 +86,8 @@ def cmd_export_ssp(args) -> int:
     from ..cosim.ssp import export_ssp
 
     scenario = load_scenario(args.scenario)
+    if args.native:
+        scenario = scenario.with_models(TWIN_OF)
     if args.out.is_dir():
         raise FuzzyslipError(f"{args.out}: is a folder; give the archive's path (e.g. {args.out / (scenario.name + '.ssp')})")
     if not args.out.parent.exists():
@@ -141,6 +143,9 @@ def add_commands(sub) -> None:
     export_ssp = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (docs/ssp.md)")
     export_ssp.add_argument("scenario", type=Path, help="scenario file or shipped scenario name")
     export_ssp.add_argument("out", type=Path, help="the SSP archive to write (OUT.ssp)")
+    export_ssp.add_argument("--native", action="store_true",
+                            help="put the native C twin of every instance that has one into the archive (no Python "
+                                 "inside: for tools without our Python environment; docs/fmus.md)")
     export_ssp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
                             help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
     export_ssp.set_defaults(handler=cmd_export_ssp)

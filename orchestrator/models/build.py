@@ -32,7 +32,7 @@ from fuzzyslip_models.components import COMPONENTS
 
 from ..cosim.errors import FuzzyslipError
 from .catalogue import MODEL_NAMES
-from .model_description import complete_model_description
+from .model_description import complete_model_description, publish_fmu
 from .native import NATIVE_SOURCES, NATIVE_TWINS, build_native
 
 
@@ -144,10 +144,7 @@ def build_fmu(model: str, out_dir: Path, digest: str, fmi_version: int = 2) -> P
                 built = FmuBuilder.build_FMU(SLAVE_DIR / f"{model}.py", dest=tmp / "out", project_files=[core],
                                              canGetAndSetFMUstate=True, needsExecutionTool=True)
             rewrite_model_description(Path(built), component_units(model), build_status_shim(tmp))
-        out_dir.mkdir(parents=True, exist_ok=True)
-        partial = target.with_suffix(".fmu.partial")
-        shutil.copyfile(built, partial)
-        partial.replace(target)
+        publish_fmu(Path(built), target)
     target.with_suffix(".fmu.stamp").write_text(digest)
     return target
 
@@ -213,11 +210,8 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
         except Exception as exc:  # pythonfmu's builder runs the user's class
             raise FuzzyslipError(f"{script}: pythonfmu could not build it: {type(exc).__name__}: {exc}") from None
         rewrite_model_description(Path(built), units, build_status_shim(tmp))
-        out_dir.mkdir(parents=True, exist_ok=True)
         existed = target.exists()
-        partial = target.with_suffix(".fmu.partial")
-        shutil.copyfile(built, partial)
-        partial.replace(target)
+        publish_fmu(Path(built), target)
     if report:
         report(f"{'replaced' if existed else 'wrote'} {target} ({len(units)} variables with units)")
     return target

@@ -1,8 +1,13 @@
-"""What our builders add to a modelDescription.xml: units with their SI definitions and the
-initial unknowns (pythonfmu's and our native builder's descriptions alike)."""
+"""What our builders add to a modelDescription.xml (units with their SI definitions, the
+initial unknowns: pythonfmu's and our native builder's descriptions alike), and the check
+every FMU we build passes before it is published (fmpy's ``validate_fmu``)."""
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
 from xml.etree import ElementTree as ET
+
+from fmpy.validation import validate_fmu
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.units import UnitError, resolve_unit
@@ -64,3 +69,19 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
             ET.SubElement(initial, "Unknown", index=unknown.get("index"))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def publish_fmu(built: Path, target: Path) -> Path:
+    """Move the FMU ``built`` (in a temporary folder) to ``target``, atomically, once fmpy's
+    ``validate_fmu`` (schema and model structure, FMI 2.0 and 3.0) finds nothing wrong with
+    it; otherwise a build error naming the first rule broken (an earlier ``target`` stays)."""
+    problems = validate_fmu(str(built))
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise FuzzyslipError(f"{target.name}: the built FMU breaks a rule of the FMI standard (fmpy's "
+                             f"validate_fmu): {problems[0]}{more}")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    partial = target.with_suffix(".fmu.partial")
+    shutil.copyfile(built, partial)
+    partial.replace(target)
+    return target

@@ -25,7 +25,7 @@ import numpy as np
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
-from .model_description import unit_definitions
+from .model_description import publish_fmu, unit_definitions
 
 FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
 SKELETON = FMUS_DIR / "native" / "component.c"
@@ -261,9 +261,8 @@ def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: i
                             "-static-libgcc", *includes), libraries=("-lm",), compiler=win64_compiler())
         elif report:
             report(f"{name}: no {WIN64_COMPILER} on PATH, so linux64 only (apt-get install gcc-mingw-w64-x86-64)")
-        out_dir.mkdir(parents=True, exist_ok=True)
-        partial = target.with_suffix(".fmu.partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
+        built = tmp / f"{name}.fmu"
+        with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED) as fmu:
             fmu.writestr("modelDescription.xml", model_description(twin, guid, fmi_version))
             fmu.write(library, f"binaries/{platforms['linux']}/{name}.so")
             if dll is not None:
@@ -274,5 +273,5 @@ def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: i
                 fmu.write(SKELETON.with_suffix(".h"), "sources/component.h")
                 fmu.write(twin.model_header, "sources/model.h")
             fmu.write(tmp / "variables.h", "sources/variables.h")
-        partial.replace(target)
+        publish_fmu(built, target)
     return target
