@@ -26,6 +26,7 @@ from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
 from .model_description import publish_fmu, unit_definitions
+from .native_host import WIN64_COMPILER, compile_c, win64_compiler
 
 FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
 SKELETON = FMUS_DIR / "native" / "component.c"
@@ -35,7 +36,6 @@ FMI_FLAGS = {2: (), 3: ("-DFUZZYSLIP_FMI3",)}
 # binaries/<platform> folder names: FMI 2.0's and FMI 3.0's platform tuples
 PLATFORMS = {2: {"linux": fmpy.platform, "windows": "win64"}, 3: {"linux": fmpy.platform_tuple,
                                                                    "windows": "x86_64-windows"}}
-WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
 
 
 @dataclass(frozen=True)
@@ -228,10 +228,6 @@ def model_description_3(twin: NativeTwin, token: str) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def win64_compiler() -> str | None:
-    return shutil.which(WIN64_COMPILER)
-
-
 def build_native(name: str, out_dir: Path, digest: str, report=None, fmi_version: int = 2) -> Path:
     """Compile the twin ``name`` for FMI ``fmi_version`` and package it as ``out_dir/<name>.fmu``
     (linux, and win64 where possible)."""
@@ -241,8 +237,6 @@ def build_native(name: str, out_dir: Path, digest: str, report=None, fmi_version
 def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: int = 2) -> Path:
     """Compile a native model (a :class:`NativeTwin` or alike) on the FMI ``fmi_version``
     skeleton and package it as ``out_dir/<name>.fmu``."""
-    from .native_host import compile_c
-
     name = twin.name
     sources = (SKELETON, FMI_API[fmi_version], *twin.sources)
     platforms = PLATFORMS[fmi_version]

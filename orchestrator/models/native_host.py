@@ -23,6 +23,7 @@ import fuzzyslip_models
 from ..cosim.errors import FuzzyslipError
 
 SOURCE = Path(fuzzyslip_models.__file__).parent / "c_host" / "fmu_host.c"
+WIN64_COMPILER = "x86_64-w64-mingw32-gcc"  # Debian's gcc-mingw-w64-x86-64
 
 
 def fmi_headers() -> Path:
@@ -32,6 +33,11 @@ def fmi_headers() -> Path:
 
 def c_compiler() -> str | None:
     return shutil.which("gcc") or shutil.which("cc")
+
+
+def win64_compiler() -> str | None:
+    """The mingw-w64 cross compiler that builds the win64 DLLs and the Windows C host, if installed."""
+    return shutil.which(WIN64_COMPILER)
 
 
 def compile_c(source, output: Path, what: str, flags=(), libraries=(), compiler: str | None = None) -> Path:
@@ -50,10 +56,17 @@ def compile_c(source, output: Path, what: str, flags=(), libraries=(), compiler:
     return output
 
 
-def build_host(out_dir: Path, source: Path = SOURCE) -> Path:
-    """Compile the C host with gcc; returns the executable."""
+def build_host(out_dir: Path, source: Path = SOURCE, windows: bool = False) -> Path:
+    """Compile the C host with gcc (``windows``: for win64 with the mingw-w64 cross compiler, to
+    run under Wine); returns the executable."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    return compile_c(source, out_dir / "fmu_host", "the C host", libraries=("-ldl",))
+    if not windows:
+        return compile_c(source, out_dir / "fmu_host", "the C host", libraries=("-ldl",))
+    if win64_compiler() is None:
+        raise FuzzyslipError(f"building the Windows C host needs {WIN64_COMPILER} on PATH "
+                             f"(apt-get install gcc-mingw-w64-x86-64)")
+    return compile_c(source, out_dir / "fmu_host.exe", "the Windows C host", flags=("-static-libgcc",),
+                     compiler=win64_compiler())
 
 
 def libpython() -> Path:
