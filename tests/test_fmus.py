@@ -9,6 +9,7 @@ from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
 from fuzzyslip.paper.scenarios import with_plant
 from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
 from fuzzyslip.models.build import build_fmus, source_digest
+from fuzzyslip.models.controller import CONTROLLER
 from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip_models.components import COMPONENTS
@@ -49,7 +50,8 @@ def test_every_variable_has_description_and_real_ones_a_unit(fmu_dir, model):
             assert v.unit in declared, v.name
     names = [v.name for v in md.modelVariables]
     original = NATIVE_TWINS[model].component if model in NATIVE_TWINS else model
-    assert names == [v.name for v in COMPONENTS[original].variables]
+    table = CONTROLLER.variables if model == CONTROLLER.name else COMPONENTS[original].variables
+    assert names == [v.name for v in table]
 
 
 def test_build_is_incremental(fmu_dir):
@@ -79,6 +81,7 @@ DRIVES = {  # inputs that make each component do something non-trivial
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": -0.2, "v_meas": 0.25, "omega_meas": -0.1},
 }
 DRIVES.update({twin: DRIVES[component] for component, twin in TWIN_OF.items()})
+DRIVES["FuzzySlipController"] = {"x": -0.05, "y": 0.02, "phi": 0.05, "v_meas": 0.25, "omega_meas": -0.1}
 
 
 @pytest.mark.parametrize("model", MODEL_NAMES)

@@ -17,6 +17,7 @@ from fuzzyslip import load_scenario
 from fuzzyslip.cosim.fmu import safe_extract
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.models.build import build_fmus
+from fuzzyslip.models.controller import CONTROLLER
 from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
 from fuzzyslip.models.native_host import compile_c, python_environment
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
@@ -25,12 +26,13 @@ from fuzzyslip_models.components import COMPONENTS
 from conftest import REPO
 
 ORIGINAL = {twin: model for model, twin in TWIN_OF.items()}
-MODELS = (*COMPONENTS, *NATIVE_TWINS)
+NATIVE = (*NATIVE_TWINS, CONTROLLER.name)  # every FMU of ours built from C
+MODELS = (*COMPONENTS, *NATIVE)
 OK, ERROR, FATAL = 0, 3, 4
 
 
 def variables(model):
-    return COMPONENTS[ORIGINAL.get(model, model)].variables
+    return CONTROLLER.variables if model == CONTROLLER.name else COMPONENTS[ORIGINAL.get(model, model)].variables
 
 
 def first(model, test):
@@ -59,7 +61,7 @@ CASES = {
 
 
 def native(model):
-    return model in NATIVE_TWINS
+    return model in NATIVE
 
 
 def expected_status(model, version):

@@ -17,6 +17,7 @@ INPUTS = {
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": 0.1, "v_meas": 0.2, "robust": False},
 }
 INPUTS.update({twin: INPUTS[component] for component, twin in TWIN_OF.items() if twin not in INPUTS})
+INPUTS["FuzzySlipController"] = {"x": -0.02, "v_meas": 0.2, "trajectory_shape": "figure_eight", "fuzzy_robust": False}
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,6 @@
 """The win64 binaries of our native FMUs, run: the C host cross-compiled with mingw-w64 runs the
-paper case's closed loop of the four native twins under Wine on their Windows DLLs (FMI 2.0
+paper case's closed loop (the four native twins, and FuzzySlipController with the native plant)
+under Wine on their Windows DLLs (FMI 2.0
 binaries/win64, FMI 3.0 binaries/x86_64-windows), and every output equals the Linux run of
 the same host to 1e-9 of its range (the plant's accelerations: 1e-8, docs/fmus.md)."""
 import shutil
@@ -8,6 +9,7 @@ import pytest
 
 from fuzzyslip import load_scenario
 from fuzzyslip.models.build import build_fmus
+from fuzzyslip.models.controller import CONTROLLER
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.native_host import WIN64_COMPILER
 from fuzzyslip.models.wine import compare_windows_to_linux, wine_command
@@ -19,15 +21,19 @@ ORIGINAL = {twin: model for model, twin in TWIN_OF.items()}
 
 
 @pytest.mark.parametrize("fmi_version", (2, 3))
-def test_the_paper_case_on_the_win64_dlls_under_wine_equals_linux(tmp_path, fmi_version):
+@pytest.mark.parametrize("case", ("paper_case1", "paper_case1_controller"))
+def test_the_paper_case_on_the_win64_dlls_under_wine_equals_linux(tmp_path, fmi_version, case):
+    """The four native twins, and the controller FMU with the native plant."""
     assert shutil.which(WIN64_COMPILER) and wine_command(), "mingw-w64 and Wine are needed (.ci/run installs them)"
-    scenario = load_scenario("paper_case1").with_models(TWIN_OF)
+    scenario = load_scenario(case).with_models(TWIN_OF)
     fmus = build_fmus(tmp_path / "fmus", sorted({spec.model for spec in scenario.instances.values()}),
                       fmi_version=fmi_version)
     results = compare_windows_to_linux(scenario, {name: fmus[spec.model] for name, spec in scenario.instances.items()},
                                        tmp_path / "run", stop_time=23.0)
-    outputs = {(name, v.name) for name, spec in scenario.instances.items()
-               for v in COMPONENTS[ORIGINAL[spec.model]].variables if v.causality == "output" and v.type_name == "Real"}
+    variables = {name: CONTROLLER.variables if spec.model == CONTROLLER.name else COMPONENTS[ORIGINAL[spec.model]].variables
+                 for name, spec in scenario.instances.items()}
+    outputs = {(name, v.name) for name, table in variables.items() for v in table
+               if v.causality == "output" and v.type_name == "Real"}
     assert {(r.instance, r.output) for r in results} == outputs  # every Real output compared
     worse = [r for r in results if r.relative > LOOSER.get((r.instance, r.output), 1e-9)]
     assert not worse, worse

@@ -33,7 +33,8 @@ from fuzzyslip_models.components import COMPONENTS
 from ..cosim.errors import FuzzyslipError
 from .catalogue import MODEL_NAMES
 from .model_description import complete_model_description, publish_fmu
-from .native import NATIVE_SOURCES, NATIVE_TWINS, build_native
+from .controller import CONTROLLER, composed_sources
+from .native import NATIVE_SOURCES, NATIVE_TWINS, build_native_fmu, native_guid
 
 
 
@@ -48,13 +49,16 @@ def default_fmu_dir() -> Path:
 
 
 DEFAULT_FMU_DIR = default_fmu_dir()
+# the models built from C: the twins and the composed controller
+NATIVE_MODELS = {**NATIVE_TWINS, CONTROLLER.name: CONTROLLER}
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
 SLAVE_DIR = CORE_DIR / "slaves"
 
 def source_digest() -> str:
     """Hash of everything an FMU is made of: the math core, this builder, pythonfmu's version."""
     digest = hashlib.sha256()
-    native = [*NATIVE_SOURCES, SHIM_SOURCE, *(Path(__file__).with_name(name) for name in ("native.py", "model_description.py"))]
+    native = [*NATIVE_SOURCES, *composed_sources(), SHIM_SOURCE,
+              *(Path(__file__).with_name(name) for name in ("native.py", "model_description.py"))]
     for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)] + [p for p in native if p.exists()]:
         digest.update(path.relative_to(path.parents[1]).as_posix().encode())
         digest.update(path.read_bytes())
@@ -245,8 +249,8 @@ def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force:
         stamp = target.with_suffix(".fmu.stamp")
         fresh = target.exists() and stamp.exists() and stamp.read_text() == digest
         if force or not fresh:
-            if model in NATIVE_TWINS:
-                build_native(model, out_dir, digest, report, fmi_version)
+            if model in NATIVE_MODELS:
+                build_native_fmu(NATIVE_MODELS[model], out_dir, native_guid(model, digest), report, fmi_version)
                 target.with_suffix(".fmu.stamp").write_text(digest)
             else:
                 build_fmu(model, out_dir, digest, fmi_version)

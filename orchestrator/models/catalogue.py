@@ -11,14 +11,15 @@ from __future__ import annotations
 from fuzzyslip_models.components import COMPONENTS
 
 from ..cosim.scenario import Catalogue
+from .controller import CONTROLLER
 from .native import NATIVE_TWINS, TWIN_OF
 
-MODEL_NAMES = tuple(COMPONENTS) + tuple(NATIVE_TWINS)
+MODEL_NAMES = (*COMPONENTS, *NATIVE_TWINS, CONTROLLER.name)
 ROLES = ("plant", "trajectory")
 # the models that are plants (the role their instances get by default)
 PLANT_MODELS = ("RobotPlant", "ReducedPlant", "IdealPlant", "NativePlant")
 _PYTHON_ROLES = {**dict.fromkeys(PLANT_MODELS, "plant"), "ReferenceTrajectory": "trajectory"}
-# a native twin plays its Python original's role
+# a native twin plays its Python original's role; the composed controller holds the reference
 DEFAULT_ROLES = {**_PYTHON_ROLES, **{twin: _PYTHON_ROLES[model] for model, twin in TWIN_OF.items()
-                                     if model in _PYTHON_ROLES}}
+                                     if model in _PYTHON_ROLES}, CONTROLLER.name: "trajectory"}
 CATALOGUE = Catalogue(models=MODEL_NAMES, roles=ROLES, default_roles=DEFAULT_ROLES, report_keys=("paper_case",))

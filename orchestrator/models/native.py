@@ -228,12 +228,6 @@ def model_description_3(twin: NativeTwin, token: str) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def build_native(name: str, out_dir: Path, digest: str, report=None, fmi_version: int = 2) -> Path:
-    """Compile the twin ``name`` for FMI ``fmi_version`` and package it as ``out_dir/<name>.fmu``
-    (linux, and win64 where possible)."""
-    return build_native_fmu(NATIVE_TWINS[name], out_dir, native_guid(name, digest), report, fmi_version)
-
-
 def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: int = 2) -> Path:
     """Compile a native model (a :class:`NativeTwin` or alike) on the FMI ``fmi_version``
     skeleton and package it as ``out_dir/<name>.fmu``."""
@@ -247,12 +241,19 @@ def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: i
         if twin.model_header is not None:
             shutil.copyfile(twin.model_header, tmp / "model.h")
         includes = ("-I", str(tmp), "-I", str(SKELETON.parent), *FMI_FLAGS[fmi_version])
+        # a composed model (models.controller) writes its headers and compiles its parts itself
+        composed = hasattr(twin, "objects")
+        if composed:
+            twin.prepare(tmp, fmi_version)
         library = tmp / f"{name}.so"
-        compile_c(sources, library, name, flags=("-Wextra", "-shared", "-fPIC", *includes), libraries=("-lm",))
+        parts = twin.objects(tmp, None, fmi_version, "") if composed else []
+        compile_c((*sources, *parts), library, name, flags=("-Wextra", "-shared", "-fPIC", *includes),
+                  libraries=("-lm",))
         dll = None
         if win64_compiler() is not None:
-            dll = compile_c(sources, tmp / f"{name}.dll", f"{name} (win64)", flags=("-Wextra", "-shared",
-                            "-static-libgcc", *includes), libraries=("-lm",), compiler=win64_compiler())
+            parts = twin.objects(tmp, win64_compiler(), fmi_version, "_win64") if composed else []
+            dll = compile_c((*sources, *parts), tmp / f"{name}.dll", f"{name} (win64)", flags=(
+                "-Wextra", "-shared", "-static-libgcc", *includes), libraries=("-lm",), compiler=win64_compiler())
         elif report:
             report(f"{name}: no {WIN64_COMPILER} on PATH, so linux64 only (apt-get install gcc-mingw-w64-x86-64)")
         built = tmp / f"{name}.fmu"

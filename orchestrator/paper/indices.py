@@ -3,7 +3,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..models.controller import CONTROLLER, REFERENCE_OUTPUTS
+
 ERROR_NAMES = ("e_x", "e_y", "e_phi")
+POSE_SIGNALS = ("x", "y", "phi")  # of the plant role
+REFERENCE_SIGNALS = ("x_d", "y_d", "phi_d")  # of the trajectory role, by our components' names
+
+
+def reference_signals(model_name: str | None) -> tuple[str, ...]:
+    """The trajectory role's outputs the indices compare with the pose: x_d, y_d, phi_d, or
+    for the composed controller (whose x_d ... are its external reference inputs) the
+    reference it tracks, x_ref, y_ref, phi_ref."""
+    if model_name == CONTROLLER.name:
+        return tuple(REFERENCE_OUTPUTS[name] for name in REFERENCE_SIGNALS)
+    return REFERENCE_SIGNALS
 
 PAPER_TABLES = {
     1: {"rmse": {"e_x": 0.0101, "e_y": 0.005403, "e_phi": 0.01001},

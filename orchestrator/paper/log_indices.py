@@ -9,7 +9,7 @@ import numpy as np
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.log_reader import LogData, read_log
-from .indices import indices_from_signals
+from .indices import POSE_SIGNALS, REFERENCE_SIGNALS, indices_from_signals, reference_signals
 
 
 def indices_from_log(path: Path | str) -> dict:
@@ -45,6 +45,8 @@ def indices_of(data: LogData, path) -> dict:
         raise FuzzyslipError(f"{path}: the log holds no messages of '{plant}' or '{trajectory}'")
     times, at_plant, at_trajectory = np.intersect1d(data.times[plant], data.times[trajectory],
                                                     assume_unique=True, return_indices=True)
-    reference = {k: data.signals[f"{trajectory}.{k}"][at_trajectory] for k in ("x_d", "y_d", "phi_d")}
-    pose = {k: data.signals[f"{plant}.{k}"][at_plant] for k in ("x", "y", "phi")}
+    model = json.loads(data.metadata.get("fuzzyslip.fmus", {}).get(trajectory, "{}")).get("modelName")
+    reference = {ours: data.signals[f"{trajectory}.{theirs}"][at_trajectory]
+                 for ours, theirs in zip(REFERENCE_SIGNALS, reference_signals(model))}
+    pose = {k: data.signals[f"{plant}.{k}"][at_plant] for k in POSE_SIGNALS}
     return indices_from_signals(times, reference, pose, float(scenario["start_time"]))

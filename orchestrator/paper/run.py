@@ -17,10 +17,14 @@ from ..models.contract import require_plant
 from ..cosim.execution import RunResult, run_system
 from ..cosim.scenario import Scenario
 from ..cosim.system import resolve_fmu_paths
+from ..cosim.errors import FuzzyslipError
+from ..cosim.fmu_info import load_model_description
+from ..models.controller import CONTROLLER, REFERENCE
+from .indices import POSE_SIGNALS, REFERENCE_SIGNALS, reference_signals
 from .log_indices import indices_from_log
 
 # The outputs the quality indices read, by role; they are also the pose channels' sources.
-METRIC_SIGNALS = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}
+METRIC_SIGNALS = {"plant": POSE_SIGNALS, "trajectory": REFERENCE_SIGNALS}
 
 
 @dataclass
@@ -47,15 +51,30 @@ def plant_variable_maps(scenario: Scenario, paths: dict) -> dict:
     return {plant: report.mapped}
 
 
-def metric_outputs(scenario: Scenario, variable_maps: dict) -> dict:
+def metric_outputs(scenario: Scenario, variable_maps: dict, paths: dict) -> dict:
     """Role instance -> the FMU's own names of the outputs the indices need (and the poses show)."""
     own = {}
     for role, names in METRIC_SIGNALS.items():
         instance = scenario.role(role)
         if instance is not None:
             maps = variable_maps.get(instance, {})
+            if role == "trajectory":
+                names = reference_signals(load_model_description(paths[instance]).modelName)
             own[instance] = tuple(maps[n].theirs if n in maps else n for n in names)
     return own
+
+
+def check_external_reference(scenario: Scenario) -> None:
+    """A FuzzySlipController instance with reference = "external" has all its reference
+    inputs connected (unconnected, they would hold their start values: a reference at rest)."""
+    for name, spec in scenario.instances.items():
+        if spec.model == CONTROLLER.name and spec.start.get("reference") == "external":
+            driven = {c.target_variable for c in scenario.connections if c.target == name}
+            missing = [variable for variable in REFERENCE if variable not in driven]
+            if missing:
+                raise FuzzyslipError(f"instance '{name}' ({CONTROLLER.name}): reference = external takes the "
+                                     f"reference from its inputs, but {', '.join(missing)} "
+                                     f"{'is' if len(missing) == 1 else 'are'} not connected")
 
 
 def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
@@ -67,9 +86,10 @@ def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DE
     read the indices back from it; ``fmi_version``: our models as FMI 2.0 or 3.0 FMUs (FMU
     files run as they are). The other arguments are :func:`run_system`'s.
     """
+    check_external_reference(scenario)
     paths = fmu_paths(scenario, fmu_dir, report, fmi_version)
     maps = plant_variable_maps(scenario, paths)
-    poses = metric_outputs(scenario, maps)
+    poses = metric_outputs(scenario, maps, paths)
     always = [f"{instance}.{name}" for instance, names in poses.items() for name in names]
     result = run_system(scenario, paths, log_path, maps, always, poses, progress, argv, logging, log_time,
                         live, on_live)

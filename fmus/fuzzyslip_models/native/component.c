@@ -4,11 +4,30 @@
  * serialized state. fmi2.c and fmi3.c are the two APIs over it.
  */
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "component.h"
+
+/* how a parameter is named in messages: as in the FMU, where a composed FMU prefixes a part's */
+#ifndef PARAMETER_PREFIX
+#define PARAMETER_PREFIX ""
+#endif
+
+void log_error(Instance *c, const char *fmt, ...) {
+    char buf[1024];
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(buf, sizeof buf, fmt, args);
+    va_end(args);
+#if defined(FUZZYSLIP_FMI3)
+    if (c->cb.log) c->cb.log(c->cb.environment, fmi3Error, "logStatusError", buf);
+#else
+    if (c->cb.logger) c->cb.logger(c->cb.componentEnvironment, c->name, fmi2Error, "logStatusError", "%s", buf);
+#endif
+}
 
 int invalid_real(Instance *c, int vr, const char *rule) {
     /* the shortest digits that read back as the same double, as Python's repr */
@@ -17,12 +36,12 @@ int invalid_real(Instance *c, int vr, const char *rule) {
         snprintf(value, sizeof value, "%.*g", digits, c->v.real[vr]);
         if (strtod(value, NULL) == c->v.real[vr] || !isfinite(c->v.real[vr])) break;
     }
-    log_error(c, "parameter '%s' = %s is invalid: %s", NAMES[vr], value, rule);
+    log_error(c, "parameter '" PARAMETER_PREFIX "%s' = %s is invalid: %s", NAMES[vr], value, rule);
     return 0;
 }
 
 int invalid_string(Instance *c, int vr, const char *rule) {
-    log_error(c, "parameter '%s' = '%s' is invalid: %s", NAMES[vr], c->v.string[vr], rule);
+    log_error(c, "parameter '" PARAMETER_PREFIX "%s' = '%s' is invalid: %s", NAMES[vr], c->v.string[vr], rule);
     return 0;
 }
 

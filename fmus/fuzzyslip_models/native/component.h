@@ -74,8 +74,7 @@ typedef struct {
 #define B(name) (c->v.boolean[VR_##name])
 #define S(name) (c->v.string[VR_##name])
 
-/* Log with error status through the host's logger (the message names what is wrong);
- * implemented by each FMI version's skeleton. */
+/* Log with error status through the host's logger (the message names what is wrong). */
 void log_error(Instance *c, const char *fmt, ...);
 /* "parameter 'NAME' = VALUE is invalid: RULE", as ParameterError in Python; returns 0. */
 int invalid_real(Instance *c, int vr, const char *rule);

@@ -6,21 +6,11 @@
  * error state (getters, FMU states, fmi2Reset and fmi2FreeInstance still work).
  */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "component.h"
-
-void log_error(Instance *c, const char *fmt, ...) {
-    char buf[1024];
-    va_list args;
-    va_start(args, fmt);
-    vsnprintf(buf, sizeof buf, fmt, args);
-    va_end(args);
-    if (c->cb.logger) c->cb.logger(c->cb.componentEnvironment, c->name, fmi2Error, "logStatusError", "%s", buf);
-}
 
 /* An error status: logged by the check that failed; the instance is in the error state. */
 static fmi2Status error(Instance *c) {

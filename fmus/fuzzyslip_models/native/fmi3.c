@@ -9,7 +9,6 @@
  * and leaves the instance in the error state.
  */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,15 +17,6 @@
 
 /* FMI 3.0 wants exactly one independent variable: "time", after the component's variables */
 #define VR_TIME NVARS
-
-void log_error(Instance *c, const char *fmt, ...) {
-    char buf[1024];
-    va_list args;
-    va_start(args, fmt);
-    vsnprintf(buf, sizeof buf, fmt, args);
-    va_end(args);
-    if (c->cb.log) c->cb.log(c->cb.environment, fmi3Error, "logStatusError", buf);
-}
 
 /* An error status: logged by the check that failed; the instance is in the error state. */
 static fmi3Status error(Instance *c) {
