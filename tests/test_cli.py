@@ -87,8 +87,8 @@ def test_internal_errors_are_one_line_with_exit_1_and_debug_shows_the_traceback(
     assert cli.main(["info", "x.fmu"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: internal error ZeroDivisionError: injected (at ")
-    assert "rerun with --debug for the traceback" in err
-    with pytest.raises(ZeroDivisionError):
+    assert "rerun as fuzzyslip --debug info ... for the traceback" in err
+    with pytest.raises(ZeroDivisionError):  # the hint's form works
         cli.main(["--debug", "info", "x.fmu"])
 
 

@@ -45,7 +45,6 @@ def no_leftovers(tmp_path):
 
 @pytest.mark.parametrize("mode, fragment", [
     ("raise", "fmi2DoStep returned fatal at t = 0.5: RuntimeError: injected failure at t = 0.5"),
-    ("discard", "fmi2DoStep returned discard at t = 0.5"),
     ("nan", "output 'y' is nan at t = 0.501"),
 ])
 def test_faults_stop_the_run_with_a_clear_message_and_keep_the_log(faulty_dir, tmp_path, mode, fragment):
@@ -57,6 +56,62 @@ def test_faults_stop_the_run_with_a_clear_message_and_keep_the_log(faulty_dir, t
     assert data.metadata["fuzzyslip.result"]["status"] == "failed"
     assert fragment.split(":")[0] in data.metadata["fuzzyslip.result"]["message"]
     assert no_leftovers(tmp_path)
+
+
+def test_a_discarded_step_ends_the_run_cleanly_at_the_last_completed_point(faulty_dir, tmp_path):
+    """fmi2Discard (the FMU cannot complete the step): not an input error; exit 4, one line
+    naming the instance and the time, the log finished and marked stopped."""
+    proc, log = run_faulty(faulty_dir, tmp_path, "discard")
+    assert proc.returncode == 4, proc.stderr
+    assert proc.stderr.startswith("stopped: instance 'faulty' (Faulty.fmu): fmi2DoStep returned discard at t = 0.5: "
+                                  "the FMU cannot complete the step; the run ends at t = 0.5"), proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    data = assert_log_holds_steps_until(log, 0.5)
+    assert data.metadata["fuzzyslip.result"]["status"] == "stopped"
+    assert data.incomplete.startswith("the run stopped at t = 0.5 s of 2 s")
+    assert no_leftovers(tmp_path)
+
+
+TERMINATING = '''
+from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3StepResult, Fmi3Variability, Float64
+
+
+class Terminating(Fmi3Slave):
+    description = "asks to end the simulation from t = 0.5 on"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.author = "fuzzyslip tests"
+        self.time = 0.0
+        self.y = 0.0
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
+                                       variability=Fmi3Variability.continuous, description="time"))
+        self.register_variable(Float64("y", causality=Fmi3Causality.output, description="time after the step"))
+
+    def do_step(self, current_time, step_size):
+        self.y = current_time + step_size
+        return Fmi3StepResult(terminateSimulation=self.y >= 0.5 - 1e-12)
+'''
+
+
+def test_an_fmi3_request_to_terminate_ends_the_run_cleanly(tmp_path):
+    from pythonfmu3 import FmuBuilder
+
+    script = tmp_path / "Terminating.py"
+    script.write_text(TERMINATING)
+    FmuBuilder.build_FMU(script, dest=tmp_path)
+    scenario = tmp_path / "terminating.toml"
+    scenario.write_text('name = "terminating"\n[run]\nstop_time = 2.0\nstep = 0.001\n'
+                        '[instances.faulty]\nfmu = "Terminating.fmu"\n')
+    log = tmp_path / "terminating.mcap"
+    proc = subprocess.run([sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
+                          capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert proc.returncode == 4, proc.stderr
+    assert proc.stderr.startswith("stopped: instance 'faulty' (Terminating.fmu): fmi3DoStep asked to end the "
+                                  "simulation in the step from t = 0.499; the run ends at t = 0.499"), proc.stderr
+    data = read_log(log)
+    assert data.metadata["fuzzyslip.result"]["status"] == "stopped"
+    assert data.times["faulty"][-1] == pytest.approx(0.499, abs=1e-9)
 
 
 def test_hanging_fmu_is_stopped_by_the_step_timeout(faulty_dir, tmp_path):

@@ -8,7 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
-from ..cosim.errors import FuzzyslipError
+from ..cosim.errors import FuzzyslipError, RunStopped
 from .common import EXIT_CODES
 from .parser import build_parser
 
@@ -25,6 +25,9 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     try:
         return args.handler(args)
+    except RunStopped as exc:  # an FMU ended the run early: not an error of the input
+        print(f"stopped: {exc} (the log holds every point before)", file=sys.stderr)
+        return exc.exit_code
     except FuzzyslipError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return exc.exit_code
@@ -43,7 +46,7 @@ def main(argv=None) -> int:
             where = where.tb_next
         location = f"{Path(where.tb_frame.f_code.co_filename).name}:{where.tb_lineno}"
         print(f"error: internal error {type(exc).__name__}: {exc} (at {location}); this is a bug of fuzzyslip: "
-              f"rerun with --debug for the traceback and please report it", file=sys.stderr)
+              f"rerun as fuzzyslip --debug {args.command} ... for the traceback and please report it", file=sys.stderr)
         return 1
 
 

@@ -156,6 +156,9 @@ EXIT_CODES = (  # docs/cli.md
         "check-plant: the FMU violates the plant contract"),
     (2, "wrong input: an option, a file, a key or a variable (one line on stderr naming it)"),
     (3, "a run or a log that did not complete: a step timeout, an incomplete log read with --strict"),
+    (4, "an FMU ended the run early: a step it could not complete (discard) or its request to end the "
+        "simulation; one line on stderr naming the instance and the time, the log finished with every point "
+        "before (status stopped)"),
     (130, "interrupted (Ctrl-C or SIGTERM); a run's log is finished with everything up to then"),
 )
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
-from .errors import FuzzyslipError
+from .errors import FuzzyslipError, RunStopped
 from .fmu_info import variable_unit
 from .manipulators import EventManipulator
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
@@ -325,6 +325,9 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
                 progress(n, n)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {t0 + k * h:g}"
+            raise
+        except RunStopped as exc:  # an FMU ended the run: every point before is complete
+            status, message = "stopped", str(exc)
             raise
         except FuzzyslipError as exc:
             message = str(exc)

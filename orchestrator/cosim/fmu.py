@@ -23,7 +23,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi3 import FMU3Slave
 
-from .errors import FuzzyslipError, close_match_hint
+from .errors import FuzzyslipError, RunStopped, close_match_hint
 from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature
 
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -163,7 +163,10 @@ class FmuInstance:
     def failure(self, function: str, label: str, time: float | None) -> FuzzyslipError:
         """The error for ``function`` returning status ``label``; the instance remembers it: after
         an error only fmi2FreeInstance may follow (FMI 2.0 section 2.1.3; no fmi2Terminate), and
-        after fatal not even that (pythonfmu would free its objects twice)."""
+        after fatal not even that (pythonfmu would free its objects twice). A step answered with
+        discard ends the run at its start (:class:`RunStopped`), the instance still terminated."""
+        if label == "discard" and function.endswith("DoStep") and time is not None:
+            return self.stopped(function, time)
         self.failed = True
         self.fatal = self.fatal or label == "fatal"
         when = f" at t = {time:g}" if time is not None else ""
@@ -211,8 +214,25 @@ class FmuInstance:
         _, terminate, early, last = self.call("doStep", t, h, time=t)
         if terminate:
             detail = self.last_message()
-            raise FuzzyslipError(f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to terminate the "
-                                 f"simulation at t = {last:g}" + (f": {detail}" if detail else ""))
+            # the others have not all stepped to t + h: t is the last point the whole system completed
+            raise RunStopped(f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to end the simulation in the "
+                             f"step from t = {t:g}; the run ends at t = {t:g}, the last completed point"
+                             + (f" ({detail})" if detail else ""), t)
+
+    def stopped(self, function: str, t: float) -> RunStopped:
+        """The end of the run at ``t`` after a step from ``t`` answered discard: the FMU could not
+        complete it, or (FMI 2.0's ``fmi2Terminated`` status) it asks to end the simulation."""
+        detail = self.last_message()
+        why = "cannot complete the step"
+        if not self.fmi3:
+            try:
+                if self.slave.getBooleanStatus(2):  # fmi2Terminated
+                    why = "asks to end the simulation"
+            except Exception:  # an FMU that gives no status: a plain discard
+                pass
+        return RunStopped(f"instance '{self.name}' ({self.path.name}): {function} returned discard at t = {t:g}: "
+                          f"the FMU {why}; the run ends at t = {t:g}, the last completed point"
+                          + (f" ({detail})" if detail else ""), t)
 
     # -- state --------------------------------------------------------------------------
     def get_state(self):
