@@ -270,3 +270,50 @@ def test_a_foreign_error_names_the_fmi3_function(tmp_path, other_fmus):
             instance.set_value("x", 1.0)
     finally:
         instance.close()
+
+
+def with_aliases(fmu, folder, edit):
+    """A copy of ``fmu`` whose modelDescription.xml is ``edit(text)``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / fmu.name
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(target, "w") as copy:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = edit(data.decode()).encode()
+            copy.writestr(item, data)
+    return target
+
+
+@pytest.mark.parametrize("version", (2, 3))
+def test_aliases_are_logged_once_under_the_variables_name(tmp_path, other_fmus, version):
+    """FMI 3.0 <Alias> children and FMI 2.0 variables that share a value reference: the
+    variable is read and logged once, under its own name, its aliases in the channel metadata."""
+    import re
+
+    fmu = other_fmus[f"integrator{version}"]
+    if version == 3:
+        edit = lambda text: re.sub(r'(<Float64 name="x"[^>]*?)/>', r'\1><Alias name="x_ft" description="x again"/>'
+                                   r'<Alias name="height"/></Float64>', text)
+    else:
+        def edit(text):
+            block = re.search(r'\s*<ScalarVariable name="x".*?</ScalarVariable>', text, re.S).group(0)
+            return text.replace(block, block + block.replace('name="x"', 'name="x_ft"'), 1)
+    aliased = with_aliases(fmu, tmp_path / "aliased", edit)
+    scenario = tmp_path / "alias.toml"
+    scenario.write_text(f'name = "alias"\n[run]\nstop_time = 0.1\nstep = 0.01\n[instances.ball]\nfmu = "{aliased.as_posix()}"\n')
+    log = tmp_path / "alias.mcap"
+    proc = run_cli("run", scenario, "--log", log)
+    assert proc.returncode == 0, proc.stderr
+    data = read_log(log)
+    assert sorted(k for k in data.signals if k.startswith("ball.")) == ["ball.x"]
+    alone = simulate_fmu(fmu, stop_time=0.1, step_size=0.01, output_interval=0.01, output=["x"])
+    np.testing.assert_allclose(data.signals["ball.x"], alone["x"], rtol=0, atol=1e-12)
+    from mcap.reader import make_reader
+
+    with open(log, "rb") as handle:
+        channels = make_reader(handle).get_summary().channels.values()
+        rows = next(json.loads(c.metadata["fuzzyslip.signals"]) for c in channels if c.topic == "/ball")
+    x = next(row for row in rows if row["variable"] == "x")
+    assert x["aliases"] == (["x_ft", "height"] if version == 3 else ["x_ft"])
+    assert run_cli("export-csv", log, "--out", tmp_path / "alias.csv").returncode == 0

@@ -21,7 +21,7 @@ from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 
 from .errors import FuzzyslipError
 from .fmu import STATUS_LABELS
-from .fmu_info import is_float64
+from .fmu_info import distinct_variables, is_float64
 from .system import System
 
 _WARNING = 1
@@ -304,15 +304,16 @@ ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
 
 
 def observed_outputs(system: System, selected=None) -> dict:
-    """Per instance: the Real output variables to observe (fmpy ScalarVariables).
+    """Per instance: the Real output variables to observe (fmpy ScalarVariables), each once
+    whatever its aliases (:func:`distinct_variables`).
 
     ``selected(instance, variable) -> bool`` filters them (default: all); instances left
     with none are not observed.
     """
     plan = {}
     for name, instance in system.instances.items():
-        outs = [v for v in instance.model_description.modelVariables if v.causality == "output" and is_float64(v)
-                and (selected is None or selected(name, v.name))]
+        outs = [v for v in distinct_variables(instance.model_description) if v.causality == "output"
+                and is_float64(v) and (selected is None or selected(name, v.name))]
         if outs:
             plan[name] = outs
     return plan

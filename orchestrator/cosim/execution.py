@@ -22,7 +22,7 @@ from pathlib import Path
 
 from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
 from .errors import FuzzyslipError, RunStopped
-from .fmu_info import variable_unit
+from .fmu_info import alias_names, variable_unit
 from .manipulators import EventManipulator
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
 from .scenario import Scenario
@@ -203,8 +203,8 @@ def fmu_records(system) -> dict:
             for name, inst in system.instances.items()}
 
 
-def logged_signals(observed: dict, scenario: Scenario, exact=()) -> dict:
-    """Instance -> the :class:`Signal` (name, unit, description, precision) of each observed
+def logged_signals(system, observed: dict, scenario: Scenario, exact=()) -> dict:
+    """Instance -> the :class:`Signal` (name, unit, description, precision, aliases) of each observed
     ScalarVariable: float64 if ``[logging].precision`` is ``"double"``, if the output matches
     ``[logging].exact`` or if it is one of the ``exact`` names (``"instance.variable"``);
     float32 otherwise."""
@@ -214,7 +214,8 @@ def logged_signals(observed: dict, scenario: Scenario, exact=()) -> dict:
     def precision(instance: str, variable: str) -> str:
         return "double" if spec.precision == "double" or kept_exact(instance, variable) else "single"
 
-    return {name: [Signal(v.name, variable_unit(v) or "", v.description or "", precision(name, v.name))
+    return {name: [Signal(v.name, variable_unit(v) or "", v.description or "", precision(name, v.name),
+                          alias_names(system.instances[name].model_description, v))
                    for v in outs]
             for name, outs in observed.items()}
 
@@ -227,7 +228,7 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
     if log_path is not None or live is not None:
         observed = observed_outputs(system, logging_selection(scenario, always_logged))
     time_base = TimeBase(log_time, t0)
-    layout = LogLayout(logged_signals(observed, scenario, always_logged), poses or {},
+    layout = LogLayout(logged_signals(system, observed, scenario, always_logged), poses or {},
                        {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation)
                         for name in observed})
     observers = []

@@ -108,3 +108,25 @@ def describe_fmu(path: Path | str) -> str:
     for r in rows:
         lines.append("  ".join(c.ljust(w) for c, w in zip(r[:6], widths)) + "  " + r[6])
     return "\n".join(lines)
+
+
+def distinct_variables(md) -> list:
+    """The model's variables, each once: without FMI 3.0 ``<Alias>`` entries (fmpy lists them as
+    variables of their own) and, in FMI 2.0, one variable of each type and value reference
+    (FMI 2.0's aliases): the first output among them, else the first."""
+    chosen = {}
+    for v in md.modelVariables:
+        if getattr(v, "alias", None) is not None:
+            continue
+        key = (v.type, v.valueReference)
+        if key not in chosen or (v.causality == "output" and chosen[key].causality != "output"):
+            chosen[key] = v
+    kept = {id(v) for v in chosen.values()}
+    return [v for v in md.modelVariables if id(v) in kept]
+
+
+def alias_names(md, variable) -> tuple:
+    """The other names of ``variable``: its FMI 3.0 ``<Alias>`` names, or the FMI 2.0 variables
+    of the same type and value reference."""
+    return tuple(v.name for v in md.modelVariables if v is not variable and v.type == variable.type
+                 and v.valueReference == variable.valueReference)

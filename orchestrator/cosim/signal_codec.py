@@ -46,6 +46,7 @@ class Signal:
     unit: str = ""
     description: str = ""
     precision: str = "double"
+    aliases: tuple = ()  # other names of the same variable (FMI 3.0 <Alias>, FMI 2.0 a shared value reference)
 
 
 def varint(value: int) -> bytes:
@@ -137,11 +138,12 @@ class SignalCodec:
         return fds.SerializeToString()
 
     def channel_metadata(self) -> dict:
-        """Channel metadata: per field the FMI variable, its unit, description and precision (JSON)."""
+        """Channel metadata: per field the FMI variable, its unit, description, precision and
+        alias names (JSON)."""
         rows = [{"field": TIME_FIELD, "variable": TIME_FIELD, "unit": "s", "description": "simulated time",
                  "precision": "double"}]
         rows += [{"field": f, "variable": s.name, "unit": s.unit, "description": s.description,
-                  "precision": s.precision}
+                  "precision": s.precision, "aliases": list(s.aliases)}
                  for f, s in zip(self.fields[1:], self.signals)]
         return {"fuzzyslip.signals": json.dumps(rows)}
 
