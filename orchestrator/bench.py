@@ -17,6 +17,7 @@ import numpy as np
 
 from .models.build import DEFAULT_FMU_DIR, build_fmus
 from .paper.run import fmu_paths, run_fmi
+from .cosim.errors import FuzzyslipError
 from .paper.inprocess import run_in_process
 from .paper.log_indices import indices_from_log
 from .models.native import TWIN_OF
@@ -93,6 +94,50 @@ def pose_error_against_radau(scenario) -> float:
                           ours["plant.y"][-1] - reference["plant.y"][-1]))
 
 
+def libcosim_runner(ssp_folder: Path, stop_time: float, step: float):
+    """A run of an extracted SSP archive on OSP's libcosim (C++, ``libcosimpy``), its fixed-step
+    algorithm, no observer: a callable for the timers, or None without libcosimpy."""
+    try:
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    except ImportError:
+        return None
+    log_output_level(CosimLogLevel.WARNING)
+
+    def run():
+        execution = CosimExecution.from_ssp_file(ssp_path=str(ssp_folder), step_size=round(step * 1e9))
+        if not execution.simulate_until(target_time=round(stop_time * 1e9)):
+            raise FuzzyslipError(f"bench: libcosim did not run {ssp_folder}")
+
+    return run
+
+
+def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
+    """libcosim against our master on the native paper case exported as SSP (its event dropped:
+    SSP 1.0 has none, and both run the same system), timed alternately: ours with full MCAP
+    logging, ours without a log."""
+    import dataclasses
+
+    from .cosim.fmu import safe_extract
+    from .cosim.ssp import export_ssp, scenario_from_ssp
+    from .models.catalogue import CATALOGUE
+
+    native = scenario.with_models(TWIN_OF)
+    archive = export_ssp(native, folder / "native.ssp", fmu_paths(native, fmu_dir))
+    peer = libcosim_runner(safe_extract(archive, folder / "native_ssp"), native.stop_time, native.step)
+    if peer is None:
+        return {}
+    ours = dataclasses.replace(scenario_from_ssp(archive, folder / "ours", catalogue=CATALOGUE), events=())
+    libcosim, logged = _interleaved_times(peer, lambda: run_fmi(ours, folder / "peer.mcap", fmu_dir,
+                                                                read_back=False), repeats)
+    _, unlogged = _interleaved_times(peer, lambda: run_fmi(ours, folder / "peer_off.mcap", fmu_dir, logging=False),
+                                     repeats)
+    return {"libcosim_native_s": libcosim, "fmi_native_ssp_full_logging_s": logged,
+            "fmi_native_ssp_logging_off_s": unlogged,
+            "ratio_libcosim_vs_master_native": libcosim / logged,
+            "ratio_libcosim_vs_master_native_no_log": libcosim / unlogged}
+
+
 def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
                   reference: bool = True, fmu_dir: Path = DEFAULT_FMU_DIR, report=print) -> dict:
     scenario = load_scenario(scenario_path)
@@ -127,6 +172,8 @@ def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
         ssp_time = _median_time(lambda: simulate_ssp(str(chain_ssp), stop_time=chain.stop_time, step_size=chain.step),
                                 repeats)
         ssp_per_fmu_step = ssp_time / (chain.steps * len(chain.instances))
+        report("timing OSP's libcosim and our master on the native case exported as SSP, alternately ...")
+        peers = peer_times(tmp, scenario, fmu_dir, repeats)
         report("timing a sweep of 16 short runs on 1 and on 2 workers ...")
         sweep_one, sweep_two = sweep_times(tmp, scenario)
         report("timing the plant integrator ...")
@@ -166,6 +213,7 @@ def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
         "plant_ros2_step_us": cost["ros2_step_us"],
         "plant_radau_step_us": cost["radau_step_us"],
         "plant_pose_error_m": pose_error,
+        **peers,
     }
 
 
@@ -187,6 +235,11 @@ def format_benchmark(result: dict) -> str:
         ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (a chain of 4 trivial C FMUs)"),
         ("fmpy simulate_ssp per FMU-step", f"{result['simulate_ssp_us_per_fmu_step']:.1f} us on the same chain: "
                                            f"{result['ratio_simulate_ssp_vs_master']:.2f}x our master's cost"),
+        ("libcosim / ours, native SSP case", "not measured (no libcosimpy: pip install 'fuzzyslip[test]')"
+         if "libcosim_native_s" not in result else
+         f"{result['libcosim_native_s']:.2f} s / {result['fmi_native_ssp_full_logging_s']:.2f} s with full logging = "
+         f"{result['ratio_libcosim_vs_master_native']:.2f} (> 1: we are faster); without a log "
+         f"{result['fmi_native_ssp_logging_off_s']:.2f} s = {result['ratio_libcosim_vs_master_native_no_log']:.2f}"),
         ("sweep of 16 short runs, 2 workers vs 1", f"{result['sweep_speedup_2_workers']:.2f}x faster "
                                                    f"({result['sweep_16_runs_1_worker_s']:.1f} s -> "
                                                    f"{result['sweep_16_runs_2_workers_s']:.1f} s)"),
