@@ -112,3 +112,9 @@ def test_the_shipped_controller_scenarios_load_with_their_roles():
     for case in (1, 2):
         scenario = load_scenario(f"paper_case{case}_controller")
         assert (scenario.role("plant"), scenario.role("trajectory")) == ("plant", "controller")
+
+
+def test_the_in_process_oracle_says_the_controller_fmu_is_native():
+    proc = run_cli("run", "paper_case1_controller", "--in-process", "--stop-time", "0.1")
+    assert_one_line_error(proc, "[instances.controller].model = 'FuzzySlipController' is a native C model",
+                          "drop --in-process")

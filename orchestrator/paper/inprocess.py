@@ -18,6 +18,7 @@ from fuzzyslip_models.integrate import ToleranceError
 from fuzzyslip_models.components import COMPONENTS
 
 from ..cosim.errors import FuzzyslipError, close_match_hint
+from ..models.catalogue import MODEL_NAMES
 from ..cosim.manipulators import EventManipulator
 from .indices import indices_from_signals
 from ..cosim.scenario import Scenario, check_event_target, check_start_value
@@ -40,6 +41,9 @@ def _make_components(scenario: Scenario, registry: dict) -> dict:
         if spec.model is None:
             raise FuzzyslipError(f"{scenario.source}: [instances.{name}] uses an FMU file; the in-process "
                                  f"run needs 'model' = one of {', '.join(COMPONENTS)} (or drop --in-process)")
+        if spec.model in MODEL_NAMES and spec.model not in registry:
+            raise FuzzyslipError(f"{scenario.source}: [instances.{name}].model = {spec.model!r} is a native C model, "
+                                 f"with no in-process implementation: run the scenario as FMI (drop --in-process)")
         if spec.model not in registry:
             raise FuzzyslipError(f"{scenario.source}: [instances.{name}].model = {spec.model!r} is not one of "
                                  f"{', '.join(registry)}{close_match_hint(spec.model, registry)}")
