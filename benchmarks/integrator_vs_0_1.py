@@ -55,7 +55,7 @@ def main() -> int:
         best = {"0.1": [], "now": []}
         for _ in range(5):
             for label, p in (("0.1", plant(old, torques, settle)), ("now", plant(None, torques, settle))):
-                best[label].append(min(timeit.repeat(lambda: p.do_step(0.0, 1e-3), number=2000, repeat=3)) / 2000)
+                best[label].append(min(timeit.repeat(lambda p=p: p.do_step(0.0, 1e-3), number=2000, repeat=3)) / 2000)
         old_us, new_us = min(best["0.1"]) * 1e6, min(best["now"]) * 1e6
         print(f"{name}: 0.1 fixed ROS2 {old_us:.1f} us, error-controlled ROS2 {new_us:.1f} us, "
               f"ratio {new_us / old_us:.3f}")

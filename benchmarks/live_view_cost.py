@@ -19,8 +19,8 @@ import websockets
 
 from fuzzyslip import load_scenario
 from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
-from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.models.native import TWIN_OF
+from fuzzyslip.paper.run import run_fmi
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -27,11 +27,11 @@ from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
 
 from fuzzyslip import load_scenario
-from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
-from fuzzyslip.paper.run import METRIC_SIGNALS, run_fmi
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.mcap_log import LogLayout, McapLogger, TimeBase
 from fuzzyslip.cosim.signal_codec import Signal
+from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
+from fuzzyslip.paper.run import METRIC_SIGNALS, run_fmi
 
 REPO = Path(__file__).resolve().parents[1]
 BASELINE = "6cb857f"
@@ -124,7 +124,8 @@ def main() -> int:
     print(f"precision single, chunks at zstd 18: {(single_size - chunks + strong) / 1e6:6.2f} MB "
           f"({(single_size - chunks + strong) / old_size:.2f} of 0.1's), compressing took {strong_seconds:.2f} s "
           f"more than the {seconds['single']:.2f} s of writing")
-    print(f"float64 columns alone, zstd -19 each: {column_bound / 1e6:6.2f} MB ({column_bound / old_size:.2f} of 0.1's)")
+    print(f"float64 columns alone, zstd -19 each: {column_bound / 1e6:6.2f} MB "
+          f"({column_bound / old_size:.2f} of 0.1's)")
     print(f"size now / 0.1: {new_size / old_size:.2f}; writing time now / 0.1: {seconds['double'] / old_seconds:.2f}")
     return 0
 

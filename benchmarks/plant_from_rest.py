@@ -26,7 +26,8 @@ ATOLS = (1e-5, 1e-4)
 def radau(model):
     y = np.zeros(10)
     for start, stop, (left, right) in PHASES:
-        y = solve_ivp(lambda t, X: model.derivatives(X, left, right), (start, stop), y, method="Radau",
+        y = solve_ivp(lambda t, X, left=left, right=right: model.derivatives(X, left, right), (start, stop), y,
+                      method="Radau",
                       rtol=1e-10, atol=1e-12).y[:, -1]
     return y
 
@@ -48,7 +49,8 @@ def ros2(model, h, atol):
         for start, stop, (left, right) in PHASES:
             first = int(round(start / h))
             for k in range(first, int(round(stop / h))):
-                y = integrator.advance(lambda X: model.derivatives(X, left, right), y, h, k * h, 1)
+                y = integrator.advance(lambda X, left=left, right=right: model.derivatives(X, left, right),
+                                       y, h, k * h, 1)
     except ToleranceError as exc:
         return None, trials[0], str(exc)
     return y, trials[0], ""
@@ -66,7 +68,8 @@ def main() -> int:
                 print(f"| {atol:g} | {h * 1e3:g} ms | {trials} | stopped: {message.split(';')[0]} | | |")
                 continue
             position = math.hypot(y[0] - reference[0], y[1] - reference[1])
-            print(f"| {atol:g} | {h * 1e3:g} ms | {trials} | ran | {position:.1e} m | {abs(y[2] - reference[2]):.1e} rad |")
+            heading = abs(y[2] - reference[2])
+            print(f"| {atol:g} | {h * 1e3:g} ms | {trials} | ran | {position:.1e} m | {heading:.1e} rad |")
     return 0
 
 

@@ -8,8 +8,8 @@ from importlib import metadata
 
 from .cosim.errors import FuzzyslipError
 from .cosim.scenario import Scenario
-from .paper.run import run_fmi
 from .paper.inprocess import RunResult, run_in_process
+from .paper.run import run_fmi
 from .paper.scenarios import load_scenario
 
 __version__ = metadata.version("fuzzyslip")

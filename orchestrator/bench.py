@@ -15,14 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .models.build import DEFAULT_FMU_DIR, build_fmus
-from .paper.run import fmu_paths, run_fmi
 from .cosim.errors import FuzzyslipError
+from .models.build import DEFAULT_FMU_DIR, build_fmus
+from .models.native import TWIN_OF
+from .models.trivial_fmus import trivial_chain
 from .paper.inprocess import run_in_process
 from .paper.log_indices import indices_from_log
-from .models.native import TWIN_OF
+from .paper.run import fmu_paths, run_fmi
 from .paper.scenarios import load_scenario, with_plant
-from .models.trivial_fmus import trivial_chain
+
 
 def _median_time(fn, repeats: int) -> float:
     times = []
@@ -228,7 +229,8 @@ def format_benchmark(result: dict) -> str:
                                               f"factor {result['rtf_native_plant_full_logging']:.1f})"),
         ("FMI, all four native twins, full logging", f"{result['fmi_native_full_logging_s']:.2f} s (real-time "
                                                      f"factor {result['rtf_native_full_logging']:.1f})"),
-        ("indices read back from the log", f"{result['read_back_s']:.2f} s ({100 * result['ratio_read_back_vs_run']:.1f} % "
+        ("indices read back from the log",
+         f"{result['read_back_s']:.2f} s ({100 * result['ratio_read_back_vs_run']:.1f} % "
                                            f"of the logged run)"),
         ("FMI / in-process", f"{result['ratio_fmi_vs_inprocess']:.2f}"),
         ("logging on / off", f"{result['ratio_logging_on_vs_off']:.2f}"),
@@ -243,7 +245,8 @@ def format_benchmark(result: dict) -> str:
         ("sweep of 16 short runs, 2 workers vs 1", f"{result['sweep_speedup_2_workers']:.2f}x faster "
                                                    f"({result['sweep_16_runs_1_worker_s']:.1f} s -> "
                                                    f"{result['sweep_16_runs_2_workers_s']:.1f} s)"),
-        ("plant step (ROS2) / Radau step", f"{result['plant_ros2_step_us']:.0f} us / {result['plant_radau_step_us']:.0f} us"),
+        ("plant step (ROS2) / Radau step",
+         f"{result['plant_ros2_step_us']:.0f} us / {result['plant_radau_step_us']:.0f} us"),
         ("plant pose error at the end vs Radau",
          "not measured (--no-reference)" if result["plant_pose_error_m"] is None
          else f"{result['plant_pose_error_m']:.2e} m"),

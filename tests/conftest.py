@@ -45,8 +45,8 @@ def fmu_dir(tmp_path_factory):
 # The files holding the longest tests (the Radau reference run, the parameter box, the
 # reproduction rerun) are handed to the pytest-xdist workers first, so that they overlap
 # the rest of the suite instead of running alone at its end.
-LONG_FILES_FIRST = ("test_integrator.py", "test_numerics.py", "test_report.py", "test_misuse_valgrind.py",
-                    "test_misuse.py", "test_plant_routes.py")
+LONG_FILES_FIRST = ("test_integrator.py", "test_numerics.py", "test_report.py", "test_misuse.py",
+                    "test_plant_routes.py")
 
 
 def pytest_collection_modifyitems(items):

@@ -3,10 +3,10 @@
 SIGKILL (as the out-of-memory killer would) when ``level`` > ``kill_above``."""
 from pathlib import Path
 
+from conftest import SCENARIOS
+
 from fuzzyslip.models.trivial_fmus import TrivialModel, build_trivial_fmu
 from fuzzyslip_models.component import out, param
-
-from conftest import SCENARIOS
 
 CRASHER = TrivialModel(
     "Crasher", "crashes its process on purpose: SIGSEGV above segfault_above, SIGKILL above kill_above",

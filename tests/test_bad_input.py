@@ -5,7 +5,6 @@ import sys
 import zipfile
 
 import pytest
-
 from conftest import REPO, SCENARIOS, assert_one_line_error
 
 BASE = (SCENARIOS / "paper_case1.toml").read_text()
@@ -13,23 +12,28 @@ BASE = (SCENARIOS / "paper_case1.toml").read_text()
 # (id, old text, new text, fragment of the one-line error)
 SCENARIO_CASES = [
     ("malformed-toml", "\n[run]\n", "\n[run\n", "invalid TOML"),
-    ("unknown-top-key", 'name = "paper_case1"', 'name = "paper_case1"\nnmae = "x"', "unknown key 'nmae' in the scenario (did you mean 'name'?)"),
+    ("unknown-top-key", 'name = "paper_case1"', 'name = "paper_case1"\nnmae = "x"',
+     "unknown key 'nmae' in the scenario (did you mean 'name'?)"),
     ("unknown-run-key", "step = 0.001", "step = 0.001\nstpe = 1", "unknown key 'stpe' in [run] (did you mean 'step'?)"),
-    ("unknown-instance-key", 'model = "RobotPlant"', 'model = "RobotPlant"\nrol = "plant"', "unknown key 'rol' in [instances.plant] (did you mean 'role'?)"),
-    ("unknown-event-key", "action = \"bias\"", "action = \"bias\"\nvalu = 1.0", "unknown key 'valu' in events[0] (did you mean 'value'?)"),
+    ("unknown-instance-key", 'model = "RobotPlant"', 'model = "RobotPlant"\nrol = "plant"',
+     "unknown key 'rol' in [instances.plant] (did you mean 'role'?)"),
+    ("unknown-event-key", "action = \"bias\"", "action = \"bias\"\nvalu = 1.0",
+     "unknown key 'valu' in events[0] (did you mean 'value'?)"),
     ("wrong-type-step", "step = 0.001", 'step = "fast"', "[run].step must be of type float"),
     ("wrong-type-start", 'start = { shape = "paper" }', "start = { shape = 1 }", "shape is String, got 1"),
     ("missing-fmu-path", 'model = "RobotPlant"', 'fmu = "nowhere/Plant.fmu"', "[instances.plant].fmu: file not found"),
     ("unknown-variable", '"plant.x -> kinematic.x"', '"plant.xpos -> kinematic.x"', "has no variable 'xpos'"),
     ("output-to-output", '"plant.x -> kinematic.x"', '"plant.x -> kinematic.e_x"', "'kinematic.e_x' is an output"),
     ("input-to-input", '"plant.x -> kinematic.x"', '"fuzzy.v_meas -> kinematic.x"', "'fuzzy.v_meas' is an input"),
-    ("driven-twice", '"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"', "input 'kinematic.x' is driven twice"),
+    ("driven-twice", '"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"',
+     "input 'kinematic.x' is driven twice"),
     ("unit-mismatch", '"plant.x -> kinematic.x"', '"plant.v_x -> kinematic.x"', "units differ ('m/s' -> 'm')"),
     ("negative-step", "step = 0.001", "step = -0.001", "step must be > 0"),
     ("zero-step", "step = 0.001", "step = 0.0", "step must be > 0"),
     ("stop-before-start", "start_time = 0.0", "start_time = 30.0", "must be after start_time"),
     ("event-outside-run", "time = 12.0", "time = 99.0", "events[0].time = 99.0 lies outside the run"),
-    ("event-on-output", 'variable = "plant.rolling_resistance"', 'variable = "plant.x"', "not a Real input or tunable parameter"),
+    ("event-on-output", 'variable = "plant.rolling_resistance"', 'variable = "plant.x"',
+     "not a Real input or tunable parameter"),
     ("nan-parameter", "start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }", "start = { k_F = nan }", "k_F must be finite"),
     ("inf-parameter", "start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }", "start = { k_L = inf }", "k_L must be finite"),
     ("zero-decimation", "[report]", "[logging]\ndecimation = 0\n\n[report]", "decimation must be >= 1"),
@@ -38,10 +42,12 @@ SCENARIO_CASES = [
      "[logging].precision must be one of single, double, got 'half'"),
     ("log-exact-pattern", "[report]", '[logging]\nexact = ["e_x"]\n\n[report]',
      "[logging].exact entry 'e_x' must read 'instance.variable'"),
-    ("bad-connection-syntax", '"plant.x -> kinematic.x"', '"plant.x kinematic.x"', "must read 'instance.variable -> instance.variable'"),
+    ("bad-connection-syntax", '"plant.x -> kinematic.x"', '"plant.x kinematic.x"',
+     "must read 'instance.variable -> instance.variable'"),
     ("unknown-model", 'model = "RobotPlant"', 'model = "RobotPlan"', "did you mean 'RobotPlant'"),
     ("bad-algorithm", 'algorithm = "gauss-seidel"', 'algorithm = "euler"', "must be one of gauss-seidel, jacobi"),
-    ("invalid-parameter-value", "start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }", "start = { k_o = -5.0 }", "parameter 'k_o' = -5.0 is invalid"),
+    ("invalid-parameter-value", "start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }", "start = { k_o = -5.0 }",
+     "parameter 'k_o' = -5.0 is invalid"),
     ("bad-timeout", "step = 0.001", "step = 0.001\nstep_timeout = 0.0", "step_timeout must be > 0"),
 ]
 
@@ -100,7 +106,8 @@ FMU_CASES = {
                        "no binary for this platform (linux64); the FMU has win64"),
     "zip-slip": (lambda tmp, fmus: plant_fmu_variant(tmp, fmus, "slip.fmu", extra={"../evil.txt": "x"}),
                  "refused to extract '../evil.txt'"),
-    "absolute-path-member": (lambda tmp, fmus: plant_fmu_variant(tmp, fmus, "abs.fmu", extra={"/tmp/evil_abs.txt": "x"}),
+    "absolute-path-member": (lambda tmp, fmus: plant_fmu_variant(tmp, fmus, "abs.fmu",
+                             extra={"/tmp/evil_abs.txt": "x"}),
                              "refused to extract '/tmp/evil_abs.txt'"),
 }
 

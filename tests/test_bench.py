@@ -13,7 +13,8 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
     for key in ("rtf_full_logging", "ratio_fmi_vs_inprocess", "ratio_logging_on_vs_off",
-                "ratio_simulate_ssp_vs_master", "plant_pose_error_m", "master_us_per_fmu_step", "rtf_native_full_logging",
+                "ratio_simulate_ssp_vs_master", "plant_pose_error_m", "master_us_per_fmu_step",
+                "rtf_native_full_logging",
                 "plant_ros2_step_us", "ratio_read_back_vs_run", "log_bytes_per_step", "sweep_speedup_2_workers",
                 "ratio_libcosim_vs_master_native", "ratio_libcosim_vs_master_native_no_log"):
         assert key in result

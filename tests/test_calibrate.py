@@ -3,11 +3,10 @@ that a known value produced; the outputs; bad configurations."""
 import csv
 
 import pytest
+from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 
 from fuzzyslip import load_scenario, run_in_process
 from fuzzyslip.studies.calibrate import FAILED_OBJECTIVE
-
-from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 
 TRUTH = 0.05  # plant.rolling_resistance that made the targets
 

@@ -4,10 +4,9 @@ import re
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
+from conftest import REPO, SCENARIOS, run_cli
 
 from fuzzyslip.cli import docs as cli_docs
-
-from conftest import REPO, SCENARIOS, run_cli
 
 
 @pytest.fixture(scope="module")

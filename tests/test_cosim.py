@@ -8,19 +8,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fuzzyslip import load_scenario, run_in_process
-from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.cosim.errors import FuzzyslipError
 from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.cosim.log_reader import read_log
-from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.trivial_fmus import COUNTER, INTEGRATOR, TYPED_SINK, build_trivial_fmu
-
-from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
+from fuzzyslip.paper.run import run_fmi
 
 COSIM = REPO / "orchestrator" / "cosim"
 
@@ -293,15 +292,17 @@ def test_aliases_are_logged_once_under_the_variables_name(tmp_path, other_fmus, 
 
     fmu = other_fmus[f"integrator{version}"]
     if version == 3:
-        edit = lambda text: re.sub(r'(<Float64 name="x"[^>]*?)/>', r'\1><Alias name="x_ft" description="x again"/>'
-                                   r'<Alias name="height"/></Float64>', text)
+        def edit(text):
+            return re.sub(r'(<Float64 name="x"[^>]*?)/>', r'\1><Alias name="x_ft" description="x again"/>'
+                          r'<Alias name="height"/></Float64>', text)
     else:
         def edit(text):
             block = re.search(r'\s*<ScalarVariable name="x".*?</ScalarVariable>', text, re.S).group(0)
             return text.replace(block, block + block.replace('name="x"', 'name="x_ft"'), 1)
     aliased = with_aliases(fmu, tmp_path / "aliased", edit)
     scenario = tmp_path / "alias.toml"
-    scenario.write_text(f'name = "alias"\n[run]\nstop_time = 0.1\nstep = 0.01\n[instances.ball]\nfmu = "{aliased.as_posix()}"\n')
+    scenario.write_text(f'name = "alias"\n[run]\nstop_time = 0.1\nstep = 0.01\n'
+                        f'[instances.ball]\nfmu = "{aliased.as_posix()}"\n')
     log = tmp_path / "alias.mcap"
     proc = run_cli("run", scenario, "--log", log)
     assert proc.returncode == 0, proc.stderr

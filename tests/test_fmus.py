@@ -2,19 +2,18 @@
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS, run_cli
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
-from fuzzyslip.paper.scenarios import with_plant
-from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
-from fuzzyslip.models.build import build_fmus, source_digest
-from fuzzyslip.models.controller import CONTROLLER
-from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.cosim.fmu import FmuInstance
+from fuzzyslip.models.build import build_fmus, source_digest
+from fuzzyslip.models.catalogue import MODEL_NAMES
+from fuzzyslip.models.controller import CONTROLLER
+from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
+from fuzzyslip.paper.scenarios import with_plant
 from fuzzyslip_models.components import COMPONENTS
-
-from conftest import SCENARIOS, run_cli
 
 
 @pytest.mark.parametrize("model", MODEL_NAMES)
@@ -179,7 +178,8 @@ def test_each_fmu_runs_standalone_in_simulate_fmu(fmu_dir):
     assert kin["v_cmd"][-1] == pytest.approx(0.3 + 10 * 0.01)
     fuzzy = simulate_fmu(str(fmu_dir / "AdaptiveFuzzyController.fmu"), stop_time=0.1, output_interval=0.001,
                          output=["tau_left", "gamma_norm"],
-                         input=np.array([(0.0, 0.3, 0.2)], dtype=[("time", float), ("v_cmd", float), ("v_meas", float)]))
+                         input=np.array([(0.0, 0.3, 0.2)], dtype=[("time", float), ("v_cmd", float), ("v_meas",
+                                        float)]))
     assert fuzzy["gamma_norm"][-1] > 0 and fuzzy["tau_left"][-1] > 20 * 0.1
 
 
@@ -199,8 +199,8 @@ def test_native_plant_reports_fmi2error_not_fatal(fmu_dir, tmp_path):
 
 
 def test_native_plant_matches_the_python_plant_on_the_paper_run(fmu_dir, tmp_path):
-    from fuzzyslip.paper.run import run_fmi
     from fuzzyslip.cosim.log_reader import read_log
+    from fuzzyslip.paper.run import run_fmi
 
     scenario = load_scenario(SCENARIOS / "paper_case1.toml")
     python = run_in_process(scenario)

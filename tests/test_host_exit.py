@@ -12,12 +12,11 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-
-from fuzzyslip.models.build import COMPONENTS
-from fuzzyslip.cosim.fmu import safe_extract
-from fuzzyslip.models.native_host import build_host
-
 from conftest import REPO, run_cli
+
+from fuzzyslip.cosim.fmu import safe_extract
+from fuzzyslip.models.build import COMPONENTS
+from fuzzyslip.models.native_host import build_host
 
 PYTHONFMU_MODELS = tuple(COMPONENTS)  # every FMU of ours that embeds CPython
 RUNS = 20

@@ -3,12 +3,11 @@ import json
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS, run_cli
 
 from fuzzyslip import load_scenario, run_in_process
-from fuzzyslip.paper.scenarios import with_plant
 from fuzzyslip.paper.indices import PAPER_TABLES, quality_indices
-
-from conftest import SCENARIOS, run_cli
+from fuzzyslip.paper.scenarios import with_plant
 
 
 @pytest.fixture(scope="module")

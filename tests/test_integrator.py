@@ -1,14 +1,13 @@
 """ROS2 at the 1 ms communication step against a scipy Radau reference (rtol 1e-9)."""
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 from fuzzyslip.paper.inprocess import run_in_process
 from fuzzyslip.paper.scenarios import load_scenario
 from fuzzyslip_models.components import COMPONENTS, RobotPlant
 from fuzzyslip_models.integrate import Ros2
 from fuzzyslip_models.reference import RadauRobotPlant
-
-from conftest import SCENARIOS
 
 POSE_TOLERANCE_M = 1e-4  # measured: about 1e-6 m over the paper run (docs/model.md)
 

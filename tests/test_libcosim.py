@@ -60,7 +60,10 @@ def test_libcosim_runs_our_ssp_export_like_our_jacobi_master(tmp_path, fmu_dir, 
     np.testing.assert_allclose(log.times["plant"][at], times, rtol=0, atol=1e-12)  # the same sample times
     mine = {name: log.signals[f"{instance}.{name}"][at] for instance, names in SIGNALS.items() for name in names}
     assert len(times) > 10000 and times[-1] > 10.9
-    split = lambda signals: ({k: signals[k] for k in SIGNALS["trajectory"]}, {k: signals[k] for k in SIGNALS["plant"]})
+
+    def split(signals):
+        return {k: signals[k] for k in SIGNALS["trajectory"]}, {k: signals[k] for k in SIGNALS["plant"]}
+
     expected = indices_from_signals(times, *split(mine), 0.0)
     got = indices_from_signals(times, *split(theirs), 0.0)
     for kind in ("rmse", "max"):

@@ -11,19 +11,18 @@ import time
 import numpy as np
 import pytest
 import websockets
+from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
+from test_orchestrator import short_scenario
 
-from fuzzyslip.paper.run import run_fmi
-from fuzzyslip.paper.scenarios import load_scenario
 from fuzzyslip.cosim.log_reader import read_log
-from fuzzyslip.paper.log_indices import indices_from_log
 from fuzzyslip.cosim.mcap_log import POSE_PERIOD_S
 from fuzzyslip.cosim.signal_codec import Signal, SignalCodec, decode_fixed
-
-from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
-from test_orchestrator import short_scenario
+from fuzzyslip.paper.log_indices import indices_from_log
+from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 
 DATA = REPO / "tests" / "data"
 
@@ -138,7 +137,8 @@ def test_single_precision_logs_round_the_diagnostics_and_keep_what_the_indices_u
     assert small_run.indices == exact_run.indices
     with open(small_run.log_path, "rb") as handle:
         channels = make_reader(handle).get_summary().channels.values()
-        rows = {c.topic: json.loads(c.metadata["fuzzyslip.signals"]) for c in channels if c.metadata.get("fuzzyslip.signals")}
+        rows = {c.topic: json.loads(c.metadata["fuzzyslip.signals"]) for c in channels
+                if c.metadata.get("fuzzyslip.signals")}
     precision = {f"{topic[1:]}.{row['variable']}": row["precision"] for topic, table in rows.items() for row in table}
     assert precision["plant.x"] == precision["kinematic.e_y"] == precision["plant.t"] == "double"
     assert precision["plant.slip_long_1"] == precision["fuzzy.tau_left"] == "single"

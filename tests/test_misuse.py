@@ -2,18 +2,19 @@
 makes (wrong state, bad step, time going backwards, non-finite input, fixed parameter after
 initialization, a call after an error, a reset) as the standard says: an error status and a
 log message naming what is wrong, never OK, never a crash. Each case runs in a fresh process
-of tests/misuse_host.c; the native cases also run under valgrind (test_misuse_valgrind.py)."""
+of tests/misuse_host.c; the native cases also run under valgrind."""
 import math
+import shutil
 import subprocess
 from pathlib import Path
 
 import fmpy
 import pytest
+from conftest import REPO
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from fuzzyslip import load_scenario
-
 from fuzzyslip.cosim.fmu import safe_extract
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.models.build import build_fmus
@@ -23,8 +24,7 @@ from fuzzyslip.models.native_host import compile_c, python_environment
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
-from conftest import REPO
-
+SUPPRESSIONS = REPO / "tests" / "valgrind.supp"
 ORIGINAL = {twin: model for model, twin in TWIN_OF.items()}
 NATIVE = (*NATIVE_TWINS, CONTROLLER.name)  # every FMU of ours built from C
 MODELS = (*COMPONENTS, *NATIVE)
@@ -227,3 +227,19 @@ def test_the_paper_case_run_reset_and_run_again_repeats_to_the_bit(extracted, ve
         slave.fmu.freeInstance()
     assert len(first) == scenario.steps and first == second
     assert math.hypot(first[-1][0], first[-1][1]) > 2.0  # the robot went somewhere: the run is the real one
+
+
+def test_the_native_cases_run_clean_under_valgrind(host, extracted):
+    """Every misuse case on every native FMU, FMI 2.0 and 3.0: no invalid read or write."""
+    assert shutil.which("valgrind"), "valgrind is needed (apt-get install valgrind; .ci/run installs it)"
+    wrapper = ("valgrind", "--error-exitcode=99", f"--suppressions={SUPPRESSIONS}", "-q")
+    for model in NATIVE:
+        for version in (2, 3):
+            for case in (*CASES, "call_after_error", "reset"):
+                needs = CASES[case][1] if case in CASES else None
+                if needs is not None and needs(model) is None:
+                    continue
+                names = [needs(model)] if needs else []
+                proc, _, _ = run_case(host, extracted, model, version, case, names, wrapper,
+                                      [real_input(model)] if case == "reset" and real_input(model) else [])
+                assert proc.returncode == 0, (model, version, case, proc.stderr[-3000:])

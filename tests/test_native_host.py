@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.cosim.fmu import FmuInstance, safe_extract
+from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.native_host import build_host, run_host
 

@@ -3,15 +3,14 @@ import math
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS, run_cli
 
 from fuzzyslip.paper.inprocess import run_in_process
-from fuzzyslip.studies.robustness import box_points, parameter_box
 from fuzzyslip.paper.scenarios import load_scenario
+from fuzzyslip.studies.robustness import box_points, parameter_box
 from fuzzyslip_models import integrate
 from fuzzyslip_models.components import FuzzySettings
 from fuzzyslip_models.fuzzy import consistent_gains
-
-from conftest import SCENARIOS, run_cli
 
 # Box runs cover the start-up transient, the acceleration and the entry into the arc, where
 # the fixed-step integrator of 0.1 blew up (6.38 s at peak_slip = 0.05); the full-length box

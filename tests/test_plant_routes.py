@@ -13,11 +13,10 @@ import subprocess
 import sys
 
 import pytest
+from conftest import REPO, run_cli
 
 from fuzzyslip.cosim.log_reader import read_log_metadata
 from fuzzyslip.paper.log_indices import indices_from_log
-
-from conftest import REPO, run_cli
 
 DOC = REPO / "docs" / "plants.md"
 

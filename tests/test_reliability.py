@@ -7,11 +7,15 @@ import time
 
 import numpy as np
 import pytest
-
-from fuzzyslip.cosim.log_reader import read_log
-
 from conftest import REPO, SCENARIOS
 from faulty import build_faulty, faulty_scenario
+
+# Imported at collection, before any FMU is loaded in this process: pythonfmu3's loader puts an
+# FMU's resources folder (a partial copy of pythonfmu3, without binaries) first on sys.path, and
+# a first import after that would build FMUs without binaries (models/build.py does the same).
+from pythonfmu3 import FmuBuilder
+
+from fuzzyslip.cosim.log_reader import read_log
 
 
 @pytest.fixture(scope="module")
@@ -95,8 +99,6 @@ class Terminating(Fmi3Slave):
 
 
 def test_an_fmi3_request_to_terminate_ends_the_run_cleanly(tmp_path):
-    from pythonfmu3 import FmuBuilder
-
     script = tmp_path / "Terminating.py"
     script.write_text(TERMINATING)
     FmuBuilder.build_FMU(script, dest=tmp_path)

@@ -1,11 +1,10 @@
 """The reproduction report from real MCAP logs of short FMI runs."""
 import pytest
+from conftest import SCENARIOS, run_cli
 
 from fuzzyslip import load_scenario
-from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.report import claim_checks, load_run
-
-from conftest import SCENARIOS, run_cli
+from fuzzyslip.paper.run import run_fmi
 
 
 @pytest.fixture(scope="module")
@@ -86,6 +85,7 @@ def test_a_fall_must_exceed_the_margin():
 def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
     """Rerun the reproduction and require docs/reproduction.md's generated part to match."""
     from conftest import REPO
+
     from fuzzyslip.paper.report import GENERATED_BEGIN, GENERATED_END, claim_checks, load_run
 
     document = REPO / "docs" / "reproduction.md"

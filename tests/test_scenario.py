@@ -1,9 +1,8 @@
 """Scenario validation: every mistake is one line naming the file, the place and the fix."""
 import pytest
+from conftest import SCENARIOS, assert_one_line_error, run_cli
 
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
-
-from conftest import assert_one_line_error, SCENARIOS, run_cli
 
 BASE = (SCENARIOS / "paper_case1.toml").read_text()
 
@@ -20,7 +19,8 @@ def write(tmp_path, text, name="s.toml"):
     ("stop_time = 23.0", "stop_time = 0.0", "must be after start_time"),
     ("step = 0.001", "step = 0.0007", "whole number of steps"),
     ('algorithm = "gauss-seidel"', 'algorithm = "gauss-siedel"', "did you mean 'gauss-seidel'"),
-    ('"trajectory.x_d -> kinematic.x_d"', '"trajectory.x_d => kinematic.x_d"', "must read 'instance.variable -> instance.variable'"),
+    ('"trajectory.x_d -> kinematic.x_d"', '"trajectory.x_d => kinematic.x_d"',
+     "must read 'instance.variable -> instance.variable'"),
     ('"trajectory.x_d -> kinematic.x_d"', '"trajectori.x_d -> kinematic.x_d"', "did you mean 'trajectory'"),
     ("time = 12.0", "time = 30.0", "outside the run"),
     ('action = "bias"', 'action = "offset"', "must be one of set, bias, ramp"),
@@ -51,7 +51,8 @@ def test_bad_scenarios(tmp_path, old, new, fragment):
     ('start = { shape = "paper" }', 'start = { shape = 3 }', "shape is String, got 3"),
     ('start = { shape = "paper" }', 'start = { x_d = 3.0 }', "only parameters and inputs take start values"),
     ('variable = "plant.rolling_resistance"', 'variable = "plant.x"', "not a Real input or tunable parameter"),
-    ('variable = "plant.rolling_resistance"', 'variable = "plant.mass_platform"', "not a Real input or tunable parameter"),
+    ('variable = "plant.rolling_resistance"', 'variable = "plant.mass_platform"',
+     "not a Real input or tunable parameter"),
     ('start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }', 'start = { k_F = -10.0 }', "parameter 'k_F' = -10.0 is invalid"),
 ])
 def test_bad_systems(tmp_path, old, new, fragment):

@@ -2,19 +2,16 @@
 import zipfile
 
 import numpy as np
+from conftest import SCENARIOS, run_cli
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssd, read_ssv, validate_tree
 from lxml import etree
 
 from fuzzyslip import load_scenario
-from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.ssp import SSV_PATH, export_ssp, scenario_from_ssp
-from fuzzyslip.paper.run import fmu_paths
 from fuzzyslip.models.catalogue import CATALOGUE
-
-from conftest import SCENARIOS, run_cli
-
+from fuzzyslip.paper.run import fmu_paths, run_fmi
 
 
 def export(scenario, tmp_path, fmu_dir):

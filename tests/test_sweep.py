@@ -9,10 +9,9 @@ import sys
 import time
 
 import pytest
+from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 
 from fuzzyslip.studies.sweep import columns, design_from_dict, load_design, run_sweep
-
-from conftest import assert_one_line_error, REPO, SCENARIOS, run_cli
 
 GRID = """
 [sweep]

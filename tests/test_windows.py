@@ -30,8 +30,8 @@ def test_the_paper_case_on_the_win64_dlls_under_wine_equals_linux(tmp_path, fmi_
                       fmi_version=fmi_version)
     results = compare_windows_to_linux(scenario, {name: fmus[spec.model] for name, spec in scenario.instances.items()},
                                        tmp_path / "run", stop_time=23.0)
-    variables = {name: CONTROLLER.variables if spec.model == CONTROLLER.name else COMPONENTS[ORIGINAL[spec.model]].variables
-                 for name, spec in scenario.instances.items()}
+    variables = {name: CONTROLLER.variables if spec.model == CONTROLLER.name
+                 else COMPONENTS[ORIGINAL[spec.model]].variables for name, spec in scenario.instances.items()}
     outputs = {(name, v.name) for name, table in variables.items() for v in table
                if v.causality == "output" and v.type_name == "Real"}
     assert {(r.instance, r.output) for r in results} == outputs  # every Real output compared

@@ -11,14 +11,13 @@ from dataclasses import MISSING, dataclass, fields
 import numpy as np
 
 from . import kinematic as kin
-from .component import (Component, Variable, inp, out, param, parse_numbers, require,
-                        require_finite)
+from .component import Component, Variable, inp, out, param, parse_numbers, require, require_finite
 from .fuzzy import AdaptiveFuzzyLaw, FuzzyLawParams, MembershipGrid, consistent_gains, fuzzy_params_check
-from .integrate import DEFAULT_ATOL, DEFAULT_RTOL, Ros2
-from .plant import PlantParams, SlipModel, odometry
-from .plant import VELOCITY_STATES as FULL_VELOCITY_STATES
 from .ideal import VELOCITY_STATES as IDEAL_VELOCITY_STATES
 from .ideal import NoSlipModel
+from .integrate import DEFAULT_ATOL, DEFAULT_RTOL, Ros2
+from .plant import VELOCITY_STATES as FULL_VELOCITY_STATES
+from .plant import PlantParams, SlipModel, odometry
 from .reduced import VELOCITY_STATES as REDUCED_VELOCITY_STATES
 from .reduced import ReducedModel
 from .trajectory import TrajectoryParams, desired_wheel_speeds, make_path

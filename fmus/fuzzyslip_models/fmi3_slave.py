@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from pythonfmu3 import Boolean, DefaultExperiment, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32, String
+from pythonfmu3 import Boolean, DefaultExperiment, Float64, Fmi3Causality, Fmi3Slave, Fmi3Variability, Int32, String
 
 from .component import INPUT, OUTPUT, PARAMETER
 from .components import COMPONENTS

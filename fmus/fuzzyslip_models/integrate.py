@@ -17,7 +17,7 @@ non-finite) is rejected, the Jacobian re-formed and the substep shrunk. Below th
 from __future__ import annotations
 
 import math
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 

@@ -20,8 +20,8 @@ pythonfmu's C loader finds the slave class by the text ``class <Name>(Fmi2Slave)
 from __future__ import annotations
 
 import copy
-import functools
 import ctypes
+import functools
 import sys
 from dataclasses import dataclass
 from typing import ClassVar

@@ -173,7 +173,7 @@ class SampledPath:
         self._phi = CubicSpline(t, heading)
 
     @classmethod
-    def from_csv(cls, path: str | Path, name: str = "csv_path") -> "SampledPath":
+    def from_csv(cls, path: str | Path, name: str = "csv_path") -> SampledPath:
         """Read columns ``t, x, y[, phi]`` (header row required) from a CSV file."""
         try:
             with open(path, newline="") as handle:

@@ -2,7 +2,6 @@
 (:mod:`.run`, :mod:`.logs`, :mod:`.studies`, :mod:`.paper`, :mod:`.fmus`; the parser in :mod:`.parser`)."""
 from __future__ import annotations
 
-
 import os
 import signal
 import sys

@@ -1,18 +1,16 @@
 """What the commands share: progress and result lines, log paths, ``--set`` values, options."""
 from __future__ import annotations
 
-
 import json
 import sys
 import time
 from pathlib import Path
 
-from ..models.build import DEFAULT_FMU_DIR
 from ..cosim.errors import FuzzyslipError
+from ..models.build import DEFAULT_FMU_DIR
 from ..paper.indices import PAPER_TABLES, format_table
-from ..paper.summary import paper_row_reason
 from ..paper.scenarios import plant_substituted
-
+from ..paper.summary import paper_row_reason
 
 FMU_DIR_HELP = "$FUZZYSLIP_FMU_DIR, else ~/.cache/fuzzyslip/fmus"
 

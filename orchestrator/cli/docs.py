@@ -10,9 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..paper.summary import KEYS
 from .common import EXIT_CODES, FMU_DIR_HELP
 from .parser import build_parser
-from ..paper.summary import KEYS
 
 INTRO = """# Command line reference
 

@@ -1,14 +1,13 @@
-"""FMUs: ``build`` ours, ``build-fmu`` a slave script of yours, ``info``, ``check-plant`` against the plant contract, ``host-env`` for non-Python hosts."""
+"""FMUs: ``build`` ours, ``build-fmu`` a slave script of yours, ``info``, ``check-plant`` against
+the plant contract, ``host-env`` for non-Python hosts."""
 from __future__ import annotations
-
 
 import sys
 from pathlib import Path
 
+from ..cosim.scenario import MapEntry
 from ..models.build import DEFAULT_FMU_DIR, FMI_VERSIONS, versioned_fmu_dir
 from ..models.catalogue import MODEL_NAMES
-from ..cosim.scenario import MapEntry
-
 from .common import FMU_DIR_HELP
 
 

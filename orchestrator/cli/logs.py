@@ -1,16 +1,14 @@
 """What is read from logs: ``metrics``, ``export-csv``, ``report``, and ``foxglove-layout`` for viewing them."""
 from __future__ import annotations
 
-
 import json
 from pathlib import Path
 
 from ..cosim.csv_export import export_csv
 from ..cosim.log_reader import incomplete_warning, read_log
 from ..paper.log_indices import indices_and_log
-from ..paper.summary import summary_of_log
 from ..paper.scenarios import load_scenario
-
+from ..paper.summary import summary_of_log
 from .common import overrides_text, print_results, progress_line
 
 

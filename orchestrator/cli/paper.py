@@ -1,22 +1,20 @@
 """The paper's experiment and the product's timings: ``reproduce``, ``bench``."""
 from __future__ import annotations
 
-
 import json
 import os
 import time
 from pathlib import Path
 
 from ..models.build import DEFAULT_FMU_DIR
-from ..paper.scenarios import shipped_scenarios
-
 from ..paper.reproduce import REPRODUCTION, reproduce_run
+from ..paper.scenarios import shipped_scenarios
 from .common import FMU_DIR_HELP, overrides_text, print_results, progress_line
 
 
 def cmd_reproduce(args) -> int:
-    from ..models.build import build_fmus
     from ..cosim.parallel import map_in_processes
+    from ..models.build import build_fmus
     from ..paper.report import update_document, write_report
 
     build_fmus(args.fmu_dir, report=print)  # once here, not in every worker

@@ -3,7 +3,6 @@ co-simulation. `fuzzyslip COMMAND --help` for one command; every command, option
 docs/cli.md of the source tree (the README lists them too)."""
 from __future__ import annotations
 
-
 import argparse
 from importlib import metadata as pkg_metadata
 

@@ -1,21 +1,29 @@
 """``run`` (a scenario file or an SSP archive) and ``export-ssp``."""
 from __future__ import annotations
 
-
 import sys
 from pathlib import Path
 
+from ..cosim.errors import FuzzyslipError
+from ..cosim.mcap_log import LIVE_PORT, TIME_BASES
+from ..cosim.scenario import LOG_PRECISIONS, MapEntry
 from ..models.build import DEFAULT_FMU_DIR, FMI_VERSIONS
 from ..models.native import TWIN_OF
-from ..cosim.errors import FuzzyslipError
-from ..paper.run import fmu_paths, run_fmi
 from ..paper.inprocess import run_in_process
-from ..cosim.mcap_log import LIVE_PORT, TIME_BASES
-from ..paper.summary import summary_of_run
-from ..cosim.scenario import LOG_PRECISIONS, MapEntry
+from ..paper.run import fmu_paths, run_fmi
 from ..paper.scenarios import CATALOGUE, load_scenario, with_plant
-
-from .common import FMU_DIR_HELP, ProgressBar, log_summary_line, print_summary, output_for, choose_log_path, parse_assignment, print_header, progress_line
+from ..paper.summary import summary_of_run
+from .common import (
+    FMU_DIR_HELP,
+    ProgressBar,
+    choose_log_path,
+    log_summary_line,
+    output_for,
+    parse_assignment,
+    print_header,
+    print_summary,
+    progress_line,
+)
 
 
 def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
@@ -39,7 +47,8 @@ def cmd_run(args) -> int:
     if args.plant_map and not args.plant:
         raise FuzzyslipError("--plant-map needs --plant FMU (the plant whose variables it maps)")
     if args.plant:
-        scenario = with_plant(scenario, args.plant, plant_map=[MapEntry.from_option(m, "--plant-map") for m in args.plant_map])
+        plant_map = [MapEntry.from_option(m, "--plant-map") for m in args.plant_map]
+        scenario = with_plant(scenario, args.plant, plant_map=plant_map)
     if args.native:
         if args.in_process:
             raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
@@ -89,7 +98,8 @@ def cmd_export_ssp(args) -> int:
     if args.native:
         scenario = scenario.with_models(TWIN_OF)
     if args.out.is_dir():
-        raise FuzzyslipError(f"{args.out}: is a folder; give the archive's path (e.g. {args.out / (scenario.name + '.ssp')})")
+        raise FuzzyslipError(f"{args.out}: is a folder; give the archive's path "
+                             f"(e.g. {args.out / (scenario.name + '.ssp')})")
     if not args.out.parent.exists():
         print(f"note: creating the folder {args.out.parent}")
     elif args.out.exists():

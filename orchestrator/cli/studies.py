@@ -1,13 +1,11 @@
 """Studies of many runs: ``sweep``, ``calibrate``, ``robustness``, ``compare-plants``."""
 from __future__ import annotations
 
-
 from pathlib import Path
 
-from ..models.build import DEFAULT_FMU_DIR
 from ..cosim.errors import FuzzyslipError
+from ..models.build import DEFAULT_FMU_DIR
 from ..paper.scenarios import shipped_scenarios
-
 from .common import FMU_DIR_HELP, ProgressBar, add_study_options, progress_line
 
 

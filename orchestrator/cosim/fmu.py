@@ -19,8 +19,13 @@ from pathlib import Path, PurePosixPath
 
 import fmpy
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.fmi3 import FMU3Slave
 
 from .errors import FuzzyslipError, RunStopped, close_match_hint
@@ -215,8 +220,8 @@ class FmuInstance:
         if terminate:
             detail = self.last_message()
             # the others have not all stepped to t + h: t is the last point the whole system completed
-            raise RunStopped(f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to end the simulation in the "
-                             f"step from t = {t:g}; the run ends at t = {t:g}, the last completed point"
+            raise RunStopped(f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to end the simulation "
+                             f"in the step from t = {t:g}; the run ends at t = {t:g}, the last completed point"
                              + (f" ({detail})" if detail else ""), t)
 
     def stopped(self, function: str, t: float) -> RunStopped:

@@ -4,9 +4,9 @@ One channel per instance (``/<instance>``, protobuf messages ``fuzzyslip.<instan
 from :mod:`fuzzyslip.signal_codec`: the simulated time ``t`` and every logged Real
 output, units and descriptions in the channel metadata), plus ``/<instance>/pose`` as
 ``foxglove.PoseInFrame`` for the instances whose planar pose the caller names (the robot and
-its reference, for our scenarios) so Foxglove's 3D panel shows them. The Foxglove SDK writes the file (zstd chunks) and serves the
-live view; ``flush()`` closes the chunk in progress so the file on disk holds every
-message up to that point. Metadata records the scenario, the FMUs, package versions, the
+its reference, for our scenarios) so Foxglove's 3D panel shows them. The Foxglove SDK writes
+the file (zstd chunks) and serves the live view; ``flush()`` closes the chunk in progress so
+the file on disk holds every message up to that point. Metadata records the scenario, the FMUs, package versions, the
 command line, the time base and, at the end, how the run finished.
 
 Message log times are the wall-clock start of the run plus the simulated time since the

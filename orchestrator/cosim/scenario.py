@@ -84,14 +84,14 @@ class MapEntry:
     where: str  # how the user wrote it, for messages
 
     @classmethod
-    def parse(cls, ours: str, text, where: str) -> "MapEntry":
+    def parse(cls, ours: str, text, where: str) -> MapEntry:
         if not isinstance(text, str) or not text.split(":", 1)[0].strip():
             raise FuzzyslipError(f"{where}: must read OURS=THEIRS[:UNIT], got {text!r}")
         theirs, _, unit = text.partition(":")
         return cls(ours.strip(), theirs.strip(), unit.strip() or None, where)
 
     @classmethod
-    def from_option(cls, text: str, option: str) -> "MapEntry":
+    def from_option(cls, text: str, option: str) -> MapEntry:
         where = f"{option} {text}"
         if "=" not in text:
             raise FuzzyslipError(f"{where}: must read OURS=THEIRS[:UNIT]")
@@ -196,7 +196,7 @@ class Scenario:
         """Instance ``name``'s own step in run steps (1 unless it runs multi-rate)."""
         return int(round(self.instance_step(name) / self.step))
 
-    def with_role_model(self, role: str, model: str, where: str, variable_map=()) -> "Scenario":
+    def with_role_model(self, role: str, model: str, where: str, variable_map=()) -> Scenario:
         """Copy whose instance of role ``role`` runs ``model``: a catalogue name or an FMU file,
         whose variables may have other names and units (``variable_map``: :class:`MapEntry`).
 
@@ -226,19 +226,19 @@ class Scenario:
         return dataclasses.replace(self, instances={**self.instances, name: spec},
                                    substituted=tuple(sorted({*self.substituted, name})))
 
-    def with_models(self, replacements: dict) -> "Scenario":
+    def with_models(self, replacements: dict) -> Scenario:
         """Copy in which every instance of a model in ``replacements`` runs the replacement
         instead (same name, role, start values and connections); e.g. the native twins."""
         instances = {name: dataclasses.replace(spec, model=replacements[spec.model])
                      if spec.model in replacements else spec for name, spec in self.instances.items()}
         return dataclasses.replace(self, instances=instances)
 
-    def with_logging(self, **changes) -> "Scenario":
+    def with_logging(self, **changes) -> Scenario:
         """Copy with ``[logging]`` fields changed (how the run is logged, not what it computes:
         not recorded as an override)."""
         return dataclasses.replace(self, logging=dataclasses.replace(self.logging, **changes))
 
-    def with_overrides(self, stop_time=None, step=None, start_values=()) -> "Scenario":
+    def with_overrides(self, stop_time=None, step=None, start_values=()) -> Scenario:
         """Copy with CLI overrides applied (``start_values``: ``(instance, variable, value)``)."""
         instances = dict(self.instances)
         overrides = list(self.overrides)

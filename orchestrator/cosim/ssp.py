@@ -15,15 +15,25 @@ import json
 import zipfile
 from pathlib import Path
 
-from lxml import etree
-
 from fmpy.ssp.ssd import read_ssd, validate_tree
+from lxml import etree
 
 from .errors import FuzzyslipError, close_match_hint
 from .fmu import safe_extract
 from .fmu_info import load_model_description, open_archive
-from .scenario import (FLOAT_TYPES, FMU_FILES_ONLY, INTEGER_RANGES, Catalogue, Connection, Event, InstanceSpec,
-                       LoggingSpec, Scenario, check_instance_steps, check_single_driver)
+from .scenario import (
+    FLOAT_TYPES,
+    FMU_FILES_ONLY,
+    INTEGER_RANGES,
+    Catalogue,
+    Connection,
+    Event,
+    InstanceSpec,
+    LoggingSpec,
+    Scenario,
+    check_instance_steps,
+    check_single_driver,
+)
 from .units import UNITS
 
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -205,7 +215,7 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
                                                starts[element.name], step=steps.get(element.name))
     connections = []
     for c in system.connections:
-        for element, connector in ((c.startElement, c.startConnector), (c.endElement, c.endConnector)):
+        for element in (c.startElement, c.endElement):
             if element not in instances:
                 raise FuzzyslipError(f"{path}: connection {c.startElement}.{c.startConnector} -> "
                                      f"{c.endElement}.{c.endConnector} names no component '{element}'"

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 # SI base-unit exponents of the unit symbols our FMUs use, read without pint
 UNITS = {
@@ -56,7 +56,7 @@ class SiUnit:
     factor: float = 1.0
     offset: float = 0.0
 
-    def same_dimension(self, other: "SiUnit") -> bool:
+    def same_dimension(self, other: SiUnit) -> bool:
         return self.exponents == other.exponents
 
 
@@ -64,7 +64,7 @@ def _exponents(mapping: dict) -> tuple:
     return tuple((base, int(mapping[base])) for base in BASE_UNITS if mapping.get(base))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _registry():
     import pint
 
@@ -88,7 +88,7 @@ def _pint_factor(symbol: str) -> tuple[dict, float, float]:
     return exponents, float(one.magnitude - zero.magnitude), float(zero.magnitude)
 
 
-@lru_cache(maxsize=None)
+@cache
 def resolve_unit(symbol: str) -> SiUnit:
     """The SI form of a unit symbol; raises :class:`UnitError` naming it if unknown."""
     symbol = symbol.strip()

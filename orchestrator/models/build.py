@@ -11,31 +11,31 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import importlib.util
-import re
 import io
 import os
+import re
 import shutil
 import tempfile
 import zipfile
 from importlib import metadata
 from pathlib import Path
 
-# Imported here, before any FMU is loaded: pythonfmu's C loader puts each FMU's resources
-# folder (with a partial copy of pythonfmu, without its binaries) first on sys.path, and a
-# later first import of pythonfmu would pick that copy and build FMUs without binaries.
-from pythonfmu.builder import FmuBuilder
-
 import fmpy
+
+# Imported here, before any FMU is loaded: pythonfmu's (and pythonfmu3's) C loader puts each
+# FMU's resources folder (with a partial copy of the package, without its binaries) first on
+# sys.path, and a later first import would pick that copy and build FMUs without binaries.
+from pythonfmu.builder import FmuBuilder
+from pythonfmu3 import FmuBuilder as Fmu3Builder
 
 import fuzzyslip_models
 from fuzzyslip_models.components import COMPONENTS
 
 from ..cosim.errors import FuzzyslipError
 from .catalogue import MODEL_NAMES
-from .model_description import complete_model_description, publish_fmu
 from .controller import CONTROLLER, composed_sources
+from .model_description import complete_model_description, publish_fmu
 from .native import NATIVE_SOURCES, NATIVE_TWINS, build_native_fmu, native_guid
-
 
 
 def default_fmu_dir() -> Path:
@@ -130,8 +130,6 @@ def build_fmu(model: str, out_dir: Path, digest: str, fmi_version: int = 2) -> P
         core = tmp / "fuzzyslip_models"
         shutil.copytree(CORE_DIR, core, ignore=NOT_IN_PYTHON_FMUS)
         if fmi_version == 3:
-            from pythonfmu3 import FmuBuilder as Fmu3Builder
-
             # the FMU's Python module is named after the script: not <model>, which the FMI 2.0
             # FMU of the model uses, so that both load in one interpreter (sys.modules is shared)
             script = tmp / f"{model}_fmi3.py"

@@ -19,9 +19,9 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import fmpy
-import fuzzyslip_models
 import numpy as np
 
+import fuzzyslip_models
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 

@@ -18,6 +18,7 @@ import tempfile
 from pathlib import Path
 
 import fmpy
+
 import fuzzyslip_models
 
 from ..cosim.errors import FuzzyslipError

@@ -14,14 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from fuzzyslip_models.component import INPUT, OUTPUT, ParameterError
-from fuzzyslip_models.integrate import ToleranceError
 from fuzzyslip_models.components import COMPONENTS
+from fuzzyslip_models.integrate import ToleranceError
 
 from ..cosim.errors import FuzzyslipError, close_match_hint
-from ..models.catalogue import MODEL_NAMES
 from ..cosim.manipulators import EventManipulator
-from .indices import indices_from_signals
 from ..cosim.scenario import Scenario, check_event_target, check_start_value
+from ..models.catalogue import MODEL_NAMES
+from .indices import indices_from_signals
 
 
 @dataclass
@@ -140,7 +140,7 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResul
             for inst, var, value in events.writes_at(t):
                 components[inst].set(var, value)
             stepping = [entry for entry in order if k % entry[3] == 0]
-            exchange_and_call(stepping, scenario.algorithm, lambda c, ratio: c.do_step(t, ratio * h))
+            exchange_and_call(stepping, scenario.algorithm, lambda c, ratio, t=t: c.do_step(t, ratio * h))
             if (k + 1) % decimation == 0:
                 record((k + 1) // decimation, t0 + (k + 1) * h)
     except (ParameterError, ToleranceError) as exc:

@@ -22,9 +22,9 @@ from fuzzyslip_models.fuzzy import MembershipGrid  # noqa: E402
 
 from ..cosim.errors import FuzzyslipError  # noqa: E402
 from ..cosim.log_reader import incomplete_warning, read_log  # noqa: E402
+from .indices import ERROR_NAMES, PAPER_TABLES  # noqa: E402
 from .log_indices import indices_of  # noqa: E402
 from .scenarios import paper_case_of_log  # noqa: E402
-from .indices import ERROR_NAMES, PAPER_TABLES  # noqa: E402
 
 # The paper path's phases [s] (controllers.md section 1).
 ARC = (6.0, 14.0)

@@ -12,13 +12,13 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..models.build import DEFAULT_FMU_DIR, build_fmus, versioned_fmu_dir
-from ..models.contract import require_plant
+from ..cosim.errors import FuzzyslipError
 from ..cosim.execution import RunResult, run_system
+from ..cosim.fmu_info import load_model_description
 from ..cosim.scenario import Scenario
 from ..cosim.system import resolve_fmu_paths
-from ..cosim.errors import FuzzyslipError
-from ..cosim.fmu_info import load_model_description
+from ..models.build import DEFAULT_FMU_DIR, build_fmus, versioned_fmu_dir
+from ..models.contract import require_plant
 from ..models.controller import CONTROLLER, REFERENCE
 from .indices import POSE_SIGNALS, REFERENCE_SIGNALS, reference_signals
 from .log_indices import indices_from_log

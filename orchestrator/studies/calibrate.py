@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.scenario import check_keys, read_toml
 from ..cosim.executors import WorkerLost
 from ..cosim.executors import executor as make_executor
+from ..cosim.scenario import check_keys, read_toml
 from ..paper.indices import ERROR_NAMES, PAPER_TABLES
 from ..paper.scenarios import file_named_in, load_scenario
 
@@ -313,8 +313,9 @@ def _sensitivity(calibration: Calibration, best: dict, evaluate_all) -> dict:
             if up["status"] != "ok" or down["status"] != "ok":
                 per_target.append({})
                 continue
-            per_target.append({f"{kind}_{e}": (math.log(up["indices"][t][kind][e]) - math.log(down["indices"][t][kind][e]))
-                               / (math.log(1 + SENSITIVITY_STEP) - math.log(1 - SENSITIVITY_STEP))
+            change = math.log(1 + SENSITIVITY_STEP) - math.log(1 - SENSITIVITY_STEP)
+            per_target.append({f"{kind}_{e}": (math.log(up["indices"][t][kind][e])
+                                               - math.log(down["indices"][t][kind][e])) / change
                                for kind in KINDS for e in ERROR_NAMES})
         result[name] = per_target
     return result

@@ -10,12 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..models.build import build_fmus
-from ..models.catalogue import MODEL_NAMES
 from ..cosim.errors import FuzzyslipError
-from ..paper.indices import ERROR_NAMES
 from ..cosim.parallel import map_in_processes
 from ..cosim.scenario import MapEntry
+from ..models.build import build_fmus
+from ..models.catalogue import MODEL_NAMES
+from ..paper.indices import ERROR_NAMES
 from ..paper.scenarios import load_scenario, with_plant
 
 
@@ -29,7 +29,7 @@ class PlantChoice:
     label: str
 
     @classmethod
-    def parse(cls, text: str) -> "PlantChoice":
+    def parse(cls, text: str) -> PlantChoice:
         plant, *entries = [part.strip() for part in text.split(",")]
         if not plant.endswith(".fmu") and plant not in MODEL_NAMES:
             raise FuzzyslipError(f"plant {text!r}: neither an FMU file (.fmu) nor one of our models "
@@ -52,8 +52,8 @@ def _unique_labels(choices: list) -> list:
 
 def _run_one(task) -> dict:
     scenario_path, overrides, choice, label, log_path, fmu_dir = task
-    from ..paper.run import run_fmi
     from ..cosim.log_reader import read_log_metadata
+    from ..paper.run import run_fmi
 
     scenario = with_plant(load_scenario(scenario_path), choice.plant, plant_map=choice.plant_map)
     scenario = scenario.with_overrides(**overrides)

@@ -12,9 +12,9 @@ import numpy as np
 from fuzzyslip_models.components import PlantSettings
 
 from ..cosim.errors import FuzzyslipError
-from ..paper.inprocess import run_in_process
-from ..paper.indices import ERROR_NAMES
 from ..cosim.parallel import map_in_processes
+from ..paper.indices import ERROR_NAMES
+from ..paper.inprocess import run_in_process
 from ..paper.scenarios import load_scenario
 
 # The plant-parameter box (issue: a user sweeping tyre and load parameters): name, low, high.

@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.errors import FuzzyslipError, close_match_hint
-from ..cosim.scenario import check_keys, read_toml
 from ..cosim.executors import WorkerLost
 from ..cosim.executors import executor as make_executor
+from ..cosim.scenario import check_keys, read_toml
 from ..paper.indices import ERROR_NAMES
 from ..paper.scenarios import file_named_in, load_scenario, with_plant
 
@@ -207,8 +207,8 @@ def run_point(task) -> dict:
     """One run (in a worker): the row of ``results.csv`` for it, never an exception."""
     design, run, point, (scenario, error), staged, fmu_dir, log_dir = task
     from ..cosim.executors import local_copies
-    from ..paper.run import run_fmi
     from ..paper.inprocess import run_in_process
+    from ..paper.run import run_fmi
 
     start = time.perf_counter()
     row = {"run": run, **{name: point[name] for name in design.parameters}}
