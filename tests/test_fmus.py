@@ -9,11 +9,9 @@ from fmpy.validation import validate_fmu
 from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
 from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.models.build import build_fmus, source_digest
-from fuzzyslip.models.catalogue import MODEL_NAMES
-from fuzzyslip.models.controller import CONTROLLER
-from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
+from fuzzyslip.models.catalogue import MODEL_NAMES, model_variables
+from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.paper.scenarios import with_plant
-from fuzzyslip_models.components import COMPONENTS
 
 
 @pytest.mark.parametrize("model", MODEL_NAMES)
@@ -48,9 +46,7 @@ def test_every_variable_has_description_and_real_ones_a_unit(fmu_dir, model):
         if v.type == "Real":
             assert v.unit in declared, v.name
     names = [v.name for v in md.modelVariables]
-    original = NATIVE_TWINS[model].component if model in NATIVE_TWINS else model
-    table = CONTROLLER.variables if model == CONTROLLER.name else COMPONENTS[original].variables
-    assert names == [v.name for v in table]
+    assert names == [v.name for v in model_variables(model)]
 
 
 def test_build_is_incremental(fmu_dir):

@@ -18,6 +18,7 @@ from fuzzyslip import load_scenario
 from fuzzyslip.cosim.fmu import safe_extract
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.models.build import build_fmus
+from fuzzyslip.models.catalogue import model_variables
 from fuzzyslip.models.controller import CONTROLLER
 from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
 from fuzzyslip.models.native_host import compile_c, python_environment
@@ -25,18 +26,13 @@ from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
 SUPPRESSIONS = REPO / "tests" / "valgrind.supp"
-ORIGINAL = {twin: model for model, twin in TWIN_OF.items()}
 NATIVE = (*NATIVE_TWINS, CONTROLLER.name)  # every FMU of ours built from C
 MODELS = (*COMPONENTS, *NATIVE)
 OK, ERROR, FATAL = 0, 3, 4
 
 
-def variables(model):
-    return CONTROLLER.variables if model == CONTROLLER.name else COMPONENTS[ORIGINAL.get(model, model)].variables
-
-
 def first(model, test):
-    return next((v.name for v in variables(model) if test(v)), None)
+    return next((v.name for v in model_variables(model) if test(v)), None)
 
 
 def real_input(model):
@@ -142,8 +138,8 @@ def test_reset_returns_the_instance_to_its_start(host, extracted, model, version
     """Inputs set, 100 steps, inputs changed, 100 steps; reset; the same again: the outputs
     repeat to the bit (FMI 2.0 Python FMUs: the status shim re-instantiates; pythonfmu3's
     fmi3Reset resets nothing, docs/fmus.md)."""
-    outputs = [v.name for v in variables(model) if v.causality == OUTPUT and v.type_name == "Real"]
-    inputs = [v.name for v in variables(model) if v.causality == INPUT and v.type_name == "Real"]
+    outputs = [v.name for v in model_variables(model) if v.causality == OUTPUT and v.type_name == "Real"]
+    inputs = [v.name for v in model_variables(model) if v.causality == INPUT and v.type_name == "Real"]
     proc, statuses, messages = run_case(host, extracted, model, version, "reset", outputs, inputs=inputs)
     assert proc.returncode == 0 and all(s == OK for _, s in statuses), (statuses, messages, proc.stderr[-2000:])
     values = [line.split()[1:] for line in proc.stdout.splitlines() if line.startswith("value ")]

@@ -9,15 +9,13 @@ import pytest
 
 from fuzzyslip import load_scenario
 from fuzzyslip.models.build import build_fmus
-from fuzzyslip.models.controller import CONTROLLER
+from fuzzyslip.models.catalogue import model_variables
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.native_host import WIN64_COMPILER
 from fuzzyslip.models.wine import compare_windows_to_linux, wine_command
-from fuzzyslip_models.components import COMPONENTS
 
 # a_x, a_y: sums of eight contact forces that nearly cancel (docs/fmus.md, "Windows")
 LOOSER = {("plant", "a_x"): 1e-8, ("plant", "a_y"): 1e-8}
-ORIGINAL = {twin: model for model, twin in TWIN_OF.items()}
 
 
 @pytest.mark.parametrize("fmi_version", (2, 3))
@@ -30,9 +28,7 @@ def test_the_paper_case_on_the_win64_dlls_under_wine_equals_linux(tmp_path, fmi_
                       fmi_version=fmi_version)
     results = compare_windows_to_linux(scenario, {name: fmus[spec.model] for name, spec in scenario.instances.items()},
                                        tmp_path / "run", stop_time=23.0)
-    variables = {name: CONTROLLER.variables if spec.model == CONTROLLER.name
-                 else COMPONENTS[ORIGINAL[spec.model]].variables for name, spec in scenario.instances.items()}
-    outputs = {(name, v.name) for name, table in variables.items() for v in table
+    outputs = {(name, v.name) for name, spec in scenario.instances.items() for v in model_variables(spec.model)
                if v.causality == "output" and v.type_name == "Real"}
     assert {(r.instance, r.output) for r in results} == outputs  # every Real output compared
     worse = [r for r in results if r.relative > LOOSER.get((r.instance, r.output), 1e-9)]

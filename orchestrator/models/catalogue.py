@@ -22,4 +22,14 @@ _PYTHON_ROLES = {**dict.fromkeys(PLANT_MODELS, "plant"), "ReferenceTrajectory": 
 # a native twin plays its Python original's role; the composed controller holds the reference
 DEFAULT_ROLES = {**_PYTHON_ROLES, **{twin: _PYTHON_ROLES[model] for model, twin in TWIN_OF.items()
                                      if model in _PYTHON_ROLES}, CONTROLLER.name: "trajectory"}
+
+
+def model_variables(model: str) -> tuple:
+    """The variable table of one of our models (a twin has its original's; the composed
+    controller its own)."""
+    if model == CONTROLLER.name:
+        return CONTROLLER.variables
+    return tuple(COMPONENTS[NATIVE_TWINS[model].component if model in NATIVE_TWINS else model].variables)
+
+
 CATALOGUE = Catalogue(models=MODEL_NAMES, roles=ROLES, default_roles=DEFAULT_ROLES, report_keys=("paper_case",))

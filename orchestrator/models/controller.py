@@ -197,17 +197,16 @@ class ComposedController:
                  "    char *(*string)(void *, int);", "    int (*configure)(void *);",
                  "    void (*start)(void *, double);", "    void (*after_exchange)(void *);",
                  "    int (*step)(void *, double, double);", "    void (*changed)(void *, int);", "} Part;"]
-        functions = ("init", "reals", "integers", "booleans", "string", "configure", "start", "after_exchange", "step",
-                     "changed")
+        # the adapter's functions, in the order of the Part struct's members
         signatures = {"init": "void {}(void *, const Host *, const char *)", "reals": "double *{}(void *)",
                       "integers": "int *{}(void *)", "booleans": "int *{}(void *)", "string": "char *{}(void *, int)",
                       "configure": "int {}(void *)", "start": "void {}(void *, double)",
                       "after_exchange": "void {}(void *)", "step": "int {}(void *, double, double)",
                       "changed": "void {}(void *, int)"}
         for prefix, _ in PARTS:
-            lines += [signatures[f].format(f"{prefix}_{f}") + ";" for f in functions]
+            lines += [signature.format(f"{prefix}_{f}") + ";" for f, signature in signatures.items()]
         lines.append("static const Part PARTS[NPARTS] = {" + ", ".join(
-            "{" + ", ".join(f"{prefix}_{f}" for f in functions) + "}" for prefix, _ in PARTS) + "};")
+            "{" + ", ".join(f"{prefix}_{f}" for f in signatures) + "}" for prefix, _ in PARTS) + "};")
         lines.append("static void *part(Instance *c, int i) {")
         lines += [f"    if (i == {number[prefix]}) return c->v.state.{prefix};" for prefix, _ in PARTS[:-1]]
         lines += [f"    return c->v.state.{PARTS[-1][0]};", "}"]

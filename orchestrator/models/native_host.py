@@ -125,9 +125,14 @@ def check_host_environment(fmu: Path, env: dict) -> None:
         raise FuzzyslipError(f"{fmu}: the C host did not run it with this environment: {detail}")
 
 
+def host_assignment(name: str, value) -> str:
+    """``NAME=VALUE`` as the C host reads it (booleans as ``true`` / ``false``)."""
+    return f"{name}={str(value).lower() if isinstance(value, bool) else value}"
+
+
 def run_host(executable: Path, unzip_dir: Path, stop_time: float, step: float, csv: Path,
              assignments: dict | None = None) -> subprocess.CompletedProcess:
     """Run the C host on an extracted FMU; values in ``assignments`` are set before initialization."""
     args = [str(executable), str(unzip_dir), repr(stop_time), repr(step), str(csv)]
-    args += [f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in (assignments or {}).items()]
+    args += [host_assignment(k, v) for k, v in (assignments or {}).items()]
     return subprocess.run(args, capture_output=True, text=True, env=python_environment(), timeout=600)

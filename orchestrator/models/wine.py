@@ -15,7 +15,7 @@ import numpy as np
 from ..cosim.errors import FuzzyslipError
 from ..cosim.fmu import safe_extract
 from ..cosim.scenario import Scenario
-from .native_host import build_host
+from .native_host import build_host, host_assignment
 
 
 def wine_command() -> list[str]:
@@ -30,8 +30,8 @@ def host_arguments(scenario: Scenario, folders: dict, stop_time: float, csv_path
     """The C host's arguments for ``scenario`` (instance -> extracted FMU folder in ``folders``):
     the folders in the stepping order, the time grid, the CSV, the start values, the connections."""
     order = list(scenario.order)
-    values = [f"{name}={str(value).lower() if isinstance(value, bool) else value}"
-              for instance in order for name, value in scenario.instances[instance].start.items()]
+    values = [host_assignment(name, value) for instance in order
+              for name, value in scenario.instances[instance].start.items()]
     links = [f"{order.index(c.source)}.{c.source_variable}->{order.index(c.target)}.{c.target_variable}"
              for c in scenario.connections]
     return [",".join(str(folders[instance]) for instance in order), repr(stop_time), repr(scenario.step),
