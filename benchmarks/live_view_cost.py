@@ -17,10 +17,10 @@ from pathlib import Path
 
 import websockets
 
-from fuzzyslip import load_scenario
 from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 

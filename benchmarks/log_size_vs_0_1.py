@@ -26,12 +26,12 @@ import zstandard
 from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
 
-from fuzzyslip import load_scenario
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.mcap_log import LogLayout, McapLogger, TimeBase
 from fuzzyslip.cosim.signal_codec import Signal
 from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
 from fuzzyslip.paper.run import METRIC_SIGNALS, run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 BASELINE = "6cb857f"

@@ -8,10 +8,10 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from fuzzyslip import load_scenario
 from fuzzyslip.models.build import build_fmus
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.wine import compare_windows_to_linux
+from fuzzyslip.paper.scenarios import load_scenario
 
 
 def main() -> None:

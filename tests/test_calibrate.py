@@ -5,7 +5,8 @@ import csv
 import pytest
 from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 
-from fuzzyslip import load_scenario, run_in_process
+from fuzzyslip.paper.inprocess import run_in_process
+from fuzzyslip.paper.scenarios import load_scenario
 from fuzzyslip.studies.calibrate import FAILED_OBJECTIVE
 
 TRUTH = 0.05  # plant.rolling_resistance that made the targets

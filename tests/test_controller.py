@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from conftest import SCENARIOS, assert_one_line_error, run_cli
 
-from fuzzyslip import load_scenario
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.models.controller import REFERENCE, REFERENCE_OUTPUTS
+from fuzzyslip.paper.scenarios import load_scenario
 
 PLANT_SIGNALS = ("plant.x", "plant.y", "plant.phi", "plant.v_meas", "plant.omega_meas", "plant.slip_long_1")
 

@@ -12,14 +12,15 @@ from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from fuzzyslip import load_scenario, run_in_process
 from fuzzyslip.cosim.errors import FuzzyslipError
 from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.trivial_fmus import COUNTER, INTEGRATOR, TYPED_SINK, build_trivial_fmu
+from fuzzyslip.paper.inprocess import run_in_process
 from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 
 COSIM = REPO / "orchestrator" / "cosim"
 

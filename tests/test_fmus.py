@@ -6,12 +6,13 @@ from conftest import SCENARIOS, run_cli
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
+from fuzzyslip import FuzzyslipError
 from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.models.build import build_fmus, source_digest
 from fuzzyslip.models.catalogue import MODEL_NAMES, model_variables
 from fuzzyslip.models.native import TWIN_OF
-from fuzzyslip.paper.scenarios import with_plant
+from fuzzyslip.paper.inprocess import run_in_process
+from fuzzyslip.paper.scenarios import load_scenario, with_plant
 
 
 @pytest.mark.parametrize("model", MODEL_NAMES)

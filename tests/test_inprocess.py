@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from conftest import SCENARIOS, run_cli
 
-from fuzzyslip import load_scenario, run_in_process
 from fuzzyslip.paper.indices import PAPER_TABLES, quality_indices
-from fuzzyslip.paper.scenarios import with_plant
+from fuzzyslip.paper.inprocess import run_in_process
+from fuzzyslip.paper.scenarios import load_scenario, with_plant
 
 
 @pytest.fixture(scope="module")

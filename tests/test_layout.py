@@ -70,10 +70,11 @@ def test_a_circle_is_found():  # the check itself: a graph with a circle is caug
 def test_the_paper_layer_is_grouped_and_the_layers_import_downwards():
     graph = import_graph()
     top = {name for name in graph if name.count(".") == 1}
-    assert top == {"fuzzyslip.cosim", "fuzzyslip.models", "fuzzyslip.paper", "fuzzyslip.studies", "fuzzyslip.cli",
-                   "fuzzyslip.bench", "fuzzyslip.__main__"}, top
-    # each layer imports only itself and the layers below it, never the public API at the top
-    order = ["cosim", "models", "paper", "studies", "bench", "cli"]
+    assert top == {"fuzzyslip.cosim", "fuzzyslip.models", "fuzzyslip.paper", "fuzzyslip.studies", "fuzzyslip.api",
+                   "fuzzyslip.cli", "fuzzyslip.bench", "fuzzyslip.__main__"}, top
+    # each layer imports only itself and the layers below it, never the package's top (which
+    # re-exports the public API of fuzzyslip.api)
+    order = ["cosim", "models", "paper", "studies", "api", "bench", "cli"]
     for name, targets in graph.items():
         if name == "fuzzyslip" or name == "fuzzyslip.__main__":
             continue

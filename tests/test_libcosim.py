@@ -11,7 +11,6 @@ from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 
-from fuzzyslip import load_scenario
 from fuzzyslip.cosim.fmu import safe_extract
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.ssp import export_ssp, scenario_from_ssp
@@ -19,6 +18,7 @@ from fuzzyslip.models.catalogue import CATALOGUE
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.paper.indices import indices_from_signals
 from fuzzyslip.paper.run import fmu_paths, run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 
 STOP, STEP_NS = 11.0, 1_000_000  # libcosim counts time in nanoseconds
 SIGNALS = {"plant": ("x", "y", "phi"), "trajectory": ("x_d", "y_d", "phi_d")}

@@ -7,9 +7,11 @@ import pytest
 from conftest import SCENARIOS, assert_one_line_error, run_cli
 from mcap.reader import make_reader
 
-from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
+from fuzzyslip import FuzzyslipError
 from fuzzyslip.cosim.log_reader import read_log
+from fuzzyslip.paper.inprocess import run_in_process
 from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 
 
 def short_scenario(tmp_path, case, stop=2.0, event_time=1.0, algorithm="gauss-seidel"):

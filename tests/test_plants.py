@@ -4,12 +4,12 @@ import json
 import pytest
 from conftest import SCENARIOS, run_cli
 
-from fuzzyslip import FuzzyslipError, load_scenario
+from fuzzyslip import FuzzyslipError
 from fuzzyslip.cosim.log_reader import read_log_metadata
 from fuzzyslip.models.build import FmuBuilder, rewrite_model_description
 from fuzzyslip.models.contract import check_plant
 from fuzzyslip.paper.run import run_fmi
-from fuzzyslip.paper.scenarios import plant_substituted, with_plant
+from fuzzyslip.paper.scenarios import load_scenario, plant_substituted, with_plant
 
 # A foreign plant: a kinematic unicycle with the contract's names, none of the optional ones.
 FOREIGN = '''

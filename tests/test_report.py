@@ -2,9 +2,9 @@
 import pytest
 from conftest import SCENARIOS, run_cli
 
-from fuzzyslip import load_scenario
 from fuzzyslip.paper.report import claim_checks, load_run
 from fuzzyslip.paper.run import run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 
 
 @pytest.fixture(scope="module")

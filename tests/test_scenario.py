@@ -2,7 +2,9 @@
 import pytest
 from conftest import SCENARIOS, assert_one_line_error, run_cli
 
-from fuzzyslip import FuzzyslipError, load_scenario, run_in_process
+from fuzzyslip import FuzzyslipError
+from fuzzyslip.paper.inprocess import run_in_process
+from fuzzyslip.paper.scenarios import load_scenario
 
 BASE = (SCENARIOS / "paper_case1.toml").read_text()
 

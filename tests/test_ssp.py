@@ -7,11 +7,11 @@ from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssd, read_ssv, validate_tree
 from lxml import etree
 
-from fuzzyslip import load_scenario
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.ssp import SSV_PATH, export_ssp, scenario_from_ssp
 from fuzzyslip.models.catalogue import CATALOGUE
 from fuzzyslip.paper.run import fmu_paths, run_fmi
+from fuzzyslip.paper.scenarios import load_scenario
 
 
 def export(scenario, tmp_path, fmu_dir):

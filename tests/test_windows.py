@@ -7,12 +7,12 @@ import shutil
 
 import pytest
 
-from fuzzyslip import load_scenario
 from fuzzyslip.models.build import build_fmus
 from fuzzyslip.models.catalogue import model_variables
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.native_host import WIN64_COMPILER
 from fuzzyslip.models.wine import compare_windows_to_linux, wine_command
+from fuzzyslip.paper.scenarios import load_scenario
 
 # a_x, a_y: sums of eight contact forces that nearly cancel (docs/fmus.md, "Windows")
 LOOSER = {("plant", "a_x"): 1e-8, ("plant", "a_y"): 1e-8}

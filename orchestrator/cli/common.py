@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
+from ..cosim.execution import numbered_log_path
 from ..models.build import DEFAULT_FMU_DIR
 from ..paper.indices import PAPER_TABLES, format_table
 from ..paper.scenarios import plant_substituted
@@ -86,9 +87,7 @@ def choose_log_path(requested: Path | None, scenario_name: str, overwrite: bool,
     default = Path("out") / f"{scenario_name}.mcap"
     if overwrite or not default.exists():
         return default
-    n = 2
-    while (candidate := default.with_name(f"{default.stem}-{n}.mcap")).exists():
-        n += 1
+    candidate = numbered_log_path(default)
     say(f"note: {default} holds an earlier run; this run logs to {candidate} (--overwrite replaces {default})")
     return candidate
 

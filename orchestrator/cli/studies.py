@@ -71,7 +71,7 @@ def cmd_compare_plants(args) -> int:
     from ..studies.compare import compare_plants
 
     out = args.out or Path("out") / f"compare_{Path(args.scenario).stem}"
-    summary = compare_plants(args.scenario, args.plants, out, args.fmu_dir, args.stop_time, args.workers)
+    summary, _ = compare_plants(args.scenario, args.plants, out, args.fmu_dir, args.stop_time, args.workers)
     print(f"wrote {summary}, {out / 'compare_plants.png'} and one log per plant in {out}")
     return 0
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+from abc import ABC, abstractmethod
 
 from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 
@@ -43,7 +44,7 @@ def raise_non_finite(values, names, instance: str, time: float) -> None:
     for name, value in zip(names, values):
         if not math.isfinite(value):
             raise FuzzyslipError(f"instance '{instance}': output '{name}' is {value} at t = {time:g}; the run "
-                                 f"stops here (the log holds every step before)")
+                                 f"stops here (the log holds every step before)", category="fmu")
 
 
 def raise_status(instance, status: int, function: str, time) -> None:
@@ -222,7 +223,21 @@ def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
     return [slots[name] for name in scenario.order]
 
 
-class _Algorithm:
+class Algorithm(ABC):
+    """How a system steps (after libcosim's ``algorithm.hpp``): the master's calls, in order.
+
+    1. ``Algorithm(slots)``: the instances' slots (:func:`make_slots`) in the scenario's order,
+       after every instance is instantiated, its start values set and initialization entered.
+    2. :meth:`exchange_and_exit_initialization` once, at the start time ``t0``: the initial
+       output exchange and every instance's exit from initialization.
+    3. :meth:`step` for ``k = 0 .. n - 1`` at ``t = t0 + k h``, after the manipulators' writes at
+       ``t`` and before the observers read the point ``k + 1``. Without multi-rate instances the
+       master calls :meth:`step_all` instead (the same step, without the choice of who steps).
+
+    A step raises :class:`~fuzzyslip.cosim.errors.FuzzyslipError` on a failed FMU call (then
+    only freeing follows) and :class:`~fuzzyslip.cosim.errors.RunStopped` when an FMU ends the run.
+    """
+
     def __init__(self, slots):
         self.slots = slots
         self.multi_rate = any(slot.ratio > 1 for slot in slots)
@@ -235,15 +250,28 @@ class _Algorithm:
         for slot in self.slots:
             slot.read_outputs(t)
 
+    @abstractmethod
+    def exchange_and_exit_initialization(self, t0: float) -> None:
+        """The initial output exchange at ``t0`` and every instance's exit from initialization."""
+
+    @abstractmethod
+    def step_all(self, t: float, h: float, watchdog=None) -> None:
+        """Every instance steps from ``t`` over ``h``, inputs written and outputs read around it."""
+
+    @abstractmethod
+    def step_multi_rate(self, stepping, t: float, h: float, watchdog=None) -> None:
+        """The ``stepping`` slots step from ``t``, each over its own ``ratio * h``."""
+
     def step(self, k: int, t: float, h: float, watchdog=None) -> None:
-        """The step from communication point ``k`` (at ``t``) to ``k + 1``."""
+        """The step from communication point ``k`` (at ``t``) to ``k + 1``: the instances whose
+        own step starts at ``k`` (all of them without multi-rate)."""
         if self.multi_rate:
             self.step_multi_rate([slot for slot in self.slots if k % slot.ratio == 0], t, h, watchdog)
         else:
             self.step_all(t, h, watchdog)
 
 
-class GaussSeidel(_Algorithm):
+class GaussSeidel(Algorithm):
     """Each instance reads its sources right before its own step (the order of docs/orchestrator.md)."""
 
     def exchange_and_exit_initialization(self, t0):
@@ -269,7 +297,7 @@ class GaussSeidel(_Algorithm):
             slot.read_outputs(t + slot.ratio * h)
 
 
-class Jacobi(_Algorithm):
+class Jacobi(Algorithm):
     """All instances read the outputs of the previous communication point, then all step."""
 
     def exchange_and_exit_initialization(self, t0):

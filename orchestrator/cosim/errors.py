@@ -3,27 +3,52 @@ from __future__ import annotations
 
 import difflib
 
+# What went wrong, for scripts (``FuzzyslipError.category``), and the CLI's exit status for it.
+EXIT_CODES = {
+    "input": 2,       # a wrong file, option, key, name, value: nothing (more) ran
+    "fmu": 2,         # an FMU answered error or fatal, failed to load or produced a non-finite output
+    "incomplete": 3,  # a run or log that did not complete (an incomplete log read strictly)
+    "timeout": 3,     # a communication step took longer than [run].step_timeout
+    "stopped": 4,     # an FMU ended the run early (discard, terminateSimulation): RunStopped
+}
+
 
 class FuzzyslipError(Exception):
     """Raised for every user-facing failure; the CLI prints it as ``error: <message>``.
 
-    ``exit_code`` is the CLI's exit status: 2 for wrong input (the default), 3 for a run or
-    log that did not complete (a step timeout, an incomplete log read with ``--strict``), 4
-    for a run an FMU ended early (:class:`RunStopped`).
+    Parameters
+    ----------
+    message : str
+        One line naming the place (file, key, option, instance, time) and, where there is one, the fix.
+    category : str
+        What kind of failure it is, one of :data:`EXIT_CODES`: ``"input"`` (the default),
+        ``"fmu"``, ``"incomplete"``, ``"timeout"``, ``"stopped"``.
+
+    Attributes
+    ----------
+    category : str
+        As given; scripts branch on it instead of on the message.
+    exit_code : int
+        The CLI's exit status for the category: 2 (input, FMU failure), 3 (incomplete, timeout),
+        4 (stopped).
     """
 
-    def __init__(self, message: str, exit_code: int = 2):
+    def __init__(self, message: str, category: str = "input"):
+        if category not in EXIT_CODES:
+            raise ValueError(f"unknown error category {category!r}; one of {', '.join(EXIT_CODES)}")
         super().__init__(message)
-        self.exit_code = exit_code
+        self.category = category
+        self.exit_code = EXIT_CODES[category]
 
 
 class RunStopped(FuzzyslipError):
     """An FMU ended the run before its stop time: a step it could not complete (discard) or
     its request to end the simulation (FMI 3.0 ``terminateSimulation``, FMI 2.0
-    ``fmi2Terminated``). Every point before ``time`` is complete and logged; exit code 4."""
+    ``fmi2Terminated``). Every point before ``time`` is complete and logged; category
+    ``"stopped"``, exit code 4."""
 
     def __init__(self, message: str, time: float):
-        super().__init__(message, exit_code=4)
+        super().__init__(message, category="stopped")
         self.time = time
 
 

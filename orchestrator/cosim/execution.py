@@ -17,6 +17,7 @@ import sys
 import tempfile
 import threading
 import time as wallclock
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -130,7 +131,7 @@ class InterruptGuard:
 
 
 @dataclass
-class RunResult:
+class RunOutcome:
     """How a run went: the log written (if any), the steps done, the FMUs that ran."""
 
     scenario: Scenario
@@ -139,6 +140,49 @@ class RunResult:
     wall_time: float
     fmus: dict = field(default_factory=dict)  # instance -> {"path", "guid", "modelName", "generationTool"}
     notes: tuple = ()                          # what a model substitution left out
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How :func:`run_system` runs and logs a scenario (what it computes is the scenario's).
+
+    Parameters
+    ----------
+    log_path : Path or None
+        The MCAP log; None: ``out/<scenario name>.mcap``.
+    logging : bool
+        False runs without any observer (for benchmarks): no log.
+    variable_maps : dict or None
+        Instance -> {scenario name: VariableMap}, an instance's variables under other names and
+        units (:func:`~fuzzyslip.cosim.system.build_system`).
+    always_logged : tuple of str
+        ``"instance.variable"`` names logged whatever ``[logging].variables`` selects, always in
+        double precision (the caller computes from them).
+    poses : dict or None
+        Instance -> (x, y, heading) output names for Foxglove pose channels.
+    progress : callable or None
+        ``progress(k, n)``, called now and then.
+    argv : list of str or None
+        The command line, recorded in the log's metadata.
+    log_time : str
+        ``"wall"`` or ``"sim"``: the messages' log time base (docs/orchestrator.md).
+    live : int or None
+        A TCP port to serve the channels on over the Foxglove WebSocket protocol while the run
+        goes (0 picks a free port).
+    on_live : callable or None
+        ``on_live(url)`` is told where the live view is, before the first step.
+    """
+
+    log_path: Path | None = None
+    logging: bool = True
+    variable_maps: dict | None = None
+    always_logged: tuple = ()
+    poses: dict | None = None
+    progress: Callable[[int, int], None] | None = None
+    argv: list | None = None
+    log_time: str = "wall"
+    live: int | None = None
+    on_live: Callable[[str], None] | None = None
 
 
 def variable_matcher(patterns, names=()):
@@ -164,35 +208,35 @@ def default_log_path(scenario: Scenario) -> Path:
     return Path("out") / f"{scenario.name}.mcap"
 
 
-def run_system(scenario: Scenario, paths: dict, log_path: Path | None = None, variable_maps=None, always_logged=(),
-               poses=None, progress=None, argv=None, logging: bool = True, log_time: str = "wall",
-               live: int | None = None, on_live=None) -> RunResult:
-    """Run ``scenario`` with the FMU files ``paths`` (instance -> file, see
-    :func:`~fuzzyslip.cosim.system.resolve_fmu_paths`) as an FMI co-simulation logged to MCAP.
+def numbered_log_path(default: Path) -> Path:
+    """``default`` if no file is there, else the first free ``<stem>-2.mcap``, ``-3`` ...: a
+    new run never replaces an earlier run's log unasked."""
+    n = 2
+    candidate = default
+    while candidate.exists():
+        candidate = default.with_name(f"{default.stem}-{n}.mcap")
+        n += 1
+    return candidate
 
-    ``variable_maps``: instance -> {scenario name: VariableMap} (:func:`build_system`);
-    ``always_logged``: ``"instance.variable"`` names logged whatever ``[logging].variables``
-    selects, and always in double precision (the caller computes from them); ``poses``:
-    instance -> (x, y, heading) output names for Foxglove pose channels.
-    ``progress(k, n)`` is called now and then. ``logging=False`` runs without any observer
-    (for benchmarks): no log. ``log_time``: ``"wall"`` or ``"sim"``, the messages' log time base
-    (docs/orchestrator.md). ``live``: a TCP port to serve the channels on over the Foxglove
-    WebSocket protocol while the run goes (0 picks a free port); ``on_live(url)`` is told
-    where, before the first step.
-    """
-    log_path = Path(log_path) if log_path is not None else default_log_path(scenario)
+
+def run_system(scenario: Scenario, paths: dict, options: RunOptions | None = None) -> RunOutcome:
+    """Run ``scenario`` with the FMU files ``paths`` (instance -> file, see
+    :func:`~fuzzyslip.cosim.system.resolve_fmu_paths`) as an FMI co-simulation logged to MCAP,
+    as ``options`` say (:class:`RunOptions`; default: logged to ``out/<scenario name>.mcap``)."""
+    options = options or RunOptions()
+    logged = options.logging
+    log_path = Path(options.log_path) if options.log_path is not None else default_log_path(scenario)
     extract_root = Path(tempfile.mkdtemp(prefix="fuzzyslip_run_"))
     try:
-        system = build_system(scenario, extract_root, paths, variable_maps)
+        system = build_system(scenario, extract_root, paths, options.variable_maps)
         fmus, notes = fmu_records(system), tuple(system.notes)
         try:
-            steps, wall = _execute(system, fmus, log_path if logging else None, progress, argv, extract_root,
-                                   log_time, live, on_live, always_logged, poses or {})
+            steps, wall = _execute(system, fmus, log_path if logged else None, options, extract_root)
         finally:
             system.close()
     finally:
         shutil.rmtree(extract_root, ignore_errors=True)
-    return RunResult(scenario, log_path if logging else None, steps, wall, fmus, notes)
+    return RunOutcome(scenario, log_path if logged else None, steps, wall, fmus, notes)
 
 
 def fmu_records(system) -> dict:
@@ -220,15 +264,16 @@ def logged_signals(system, observed: dict, scenario: Scenario, exact=()) -> dict
             for name, outs in observed.items()}
 
 
-def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: Path, log_time: str = "wall",
-             live: int | None = None, on_live=None, always_logged=(), poses=None) -> tuple[int, float]:
+def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions,
+             extract_root: Path) -> tuple[int, float]:
     scenario = system.scenario
+    progress, live, on_live, always_logged = options.progress, options.live, options.on_live, options.always_logged
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     observed = {}
     if log_path is not None or live is not None:
         observed = observed_outputs(system, logging_selection(scenario, always_logged))
-    time_base = TimeBase(log_time, t0)
-    layout = LogLayout(logged_signals(system, observed, scenario, always_logged), poses or {},
+    time_base = TimeBase(options.log_time, t0)
+    layout = LogLayout(logged_signals(system, observed, scenario, always_logged), options.poses or {},
                        {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation)
                         for name in observed})
     observers = []
@@ -236,7 +281,7 @@ def _execute(system, fmus: dict, log_path: Path, progress, argv, extract_root: P
         observers.append(LiveView(layout, time_base, live))
     if log_path is not None:
         try:
-            observers.append(McapLogger(log_path, layout, scenario, fmus, time_base, argv, system.notes,
+            observers.append(McapLogger(log_path, layout, scenario, fmus, time_base, options.argv, system.notes,
                                         system.variable_maps))
         except FuzzyslipError:
             for observer in observers:

@@ -177,7 +177,7 @@ class FmuInstance:
         when = f" at t = {time:g}" if time is not None else ""
         detail = self.last_message()
         return FuzzyslipError(f"instance '{self.name}' ({self.path.name}): {function} returned {label}{when}"
-                              + (f": {detail}" if detail else ""))
+                              + (f": {detail}" if detail else ""), category="fmu")
 
     def instantiate(self) -> None:
         try:
@@ -189,7 +189,8 @@ class FmuInstance:
         except Exception as exc:  # fmpy raises a bare Exception when instantiation returns NULL
             detail = self.last_message() or str(exc)
             function = "fmi3InstantiateCoSimulation" if self.fmi3 else "fmi2Instantiate"
-            raise FuzzyslipError(f"instance '{self.name}' ({self.path.name}): {function} failed: {detail}") from None
+            raise FuzzyslipError(f"instance '{self.name}' ({self.path.name}): {function} failed: {detail}",
+                                 category="fmu") from None
         self.instantiated = True
 
     def _log_message(self, environment, status, category, message) -> None:

@@ -267,7 +267,7 @@ def incomplete_warning(path, data: LogData, covered: str, strict: bool) -> None:
     if reason is None:
         return
     if strict:
-        raise FuzzyslipError(f"{path} is incomplete ({reason}) and --strict is given", exit_code=3)
+        raise FuzzyslipError(f"{path} is incomplete ({reason}) and --strict is given", category="incomplete")
     print(f"warning: {path} is incomplete ({reason}); {covered}", file=sys.stderr)
 
 

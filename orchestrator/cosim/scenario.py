@@ -149,10 +149,14 @@ class LoggingSpec:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario. ``source`` is the file it came from (for messages and paths)."""
+    """A validated scenario. ``source`` is the file it came from (for messages and paths).
+
+    Two scenarios are equal when they describe the same run: where they were read from
+    (``source``) and how the command line arrived at their values (``overrides``) do not count.
+    """
 
     name: str
-    source: Path
+    source: Path = field(compare=False)
     start_time: float
     stop_time: float
     step: float
@@ -168,7 +172,7 @@ class Scenario:
     # instances whose model was replaced (with_role_model): what the new FMU lacks is left out
     substituted: tuple = ()
     # what the command line changed: ("inst.var" | "stop_time" | "step", value), in order
-    overrides: tuple = ()
+    overrides: tuple = field(default=(), compare=False)
     catalogue: Catalogue = field(default=FMU_FILES_ONLY, compare=False, repr=False)
 
     @property

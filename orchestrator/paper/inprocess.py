@@ -25,8 +25,8 @@ from .indices import indices_from_signals
 
 
 @dataclass
-class RunResult:
-    """Logged communication points and signals (``"instance.variable"`` -> array)."""
+class OracleRun:
+    """An in-process run: its communication points and signals (``"instance.variable"`` -> array)."""
 
     scenario: Scenario
     times: np.ndarray
@@ -100,7 +100,7 @@ def exchange_and_call(order, algorithm: str, call) -> None:
             call(component, ratio)
 
 
-def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResult:
+def run_in_process(scenario: Scenario, registry: dict | None = None) -> OracleRun:
     """Run ``scenario`` on the math core and return every output at every logged point.
 
     ``registry`` maps model names to component classes (default: our components);
@@ -145,7 +145,7 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> RunResul
                 record((k + 1) // decimation, t0 + (k + 1) * h)
     except (ParameterError, ToleranceError) as exc:
         raise FuzzyslipError(f"{current}: {exc}") from None
-    return RunResult(scenario, times, table, scenario_indices(scenario, times, table, ratios))
+    return OracleRun(scenario, times, table, scenario_indices(scenario, times, table, ratios))
 
 
 def _check_event_targets(scenario: Scenario, components: dict) -> None:

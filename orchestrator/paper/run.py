@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.execution import RunResult, run_system
+from ..cosim.execution import RunOptions, RunOutcome, run_system
 from ..cosim.fmu_info import load_model_description
 from ..cosim.scenario import Scenario
 from ..cosim.system import resolve_fmu_paths
@@ -28,8 +28,10 @@ METRIC_SIGNALS = {"plant": POSE_SIGNALS, "trajectory": REFERENCE_SIGNALS}
 
 
 @dataclass
-class FmiRunResult(RunResult):
-    indices: dict | None = None  # the paper's quality indices, where the roles exist
+class FmiRunOutcome(RunOutcome):
+    """How an FMI run of ours went, and the paper's quality indices read back from its log."""
+
+    indices: dict | None = None  # where the roles exist
 
 
 def fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, report=None, fmi_version: int = 2) -> dict:
@@ -79,20 +81,20 @@ def check_external_reference(scenario: Scenario) -> None:
 
 def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
             progress=None, report=None, argv=None, logging: bool = True, read_back: bool = True,
-            log_time: str = "wall", live: int | None = None, on_live=None, fmi_version: int = 2) -> FmiRunResult:
+            log_time: str = "wall", live: int | None = None, on_live=None, fmi_version: int = 2) -> FmiRunOutcome:
     """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
 
     ``report(line)`` receives build messages; ``read_back=False`` writes the log but does not
     read the indices back from it; ``fmi_version``: our models as FMI 2.0 or 3.0 FMUs (FMU
-    files run as they are). The other arguments are :func:`run_system`'s.
+    files run as they are). The other arguments are :class:`~fuzzyslip.cosim.execution.RunOptions`'.
     """
     check_external_reference(scenario)
     paths = fmu_paths(scenario, fmu_dir, report, fmi_version)
     maps = plant_variable_maps(scenario, paths)
     poses = metric_outputs(scenario, maps, paths)
     always = [f"{instance}.{name}" for instance, names in poses.items() for name in names]
-    result = run_system(scenario, paths, log_path, maps, always, poses, progress, argv, logging, log_time,
-                        live, on_live)
+    options = RunOptions(log_path, logging, maps, tuple(always), poses, progress, argv, log_time, live, on_live)
+    result = run_system(scenario, paths, options)
     has_roles = scenario.role("plant") and scenario.role("trajectory")
     indices = indices_from_log(result.log_path) if logging and read_back and has_roles else None
-    return FmiRunResult(**vars(result), indices=indices)
+    return FmiRunOutcome(**vars(result), indices=indices)

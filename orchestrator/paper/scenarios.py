@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.scenario import Scenario
+from ..cosim.scenario import Scenario, scenario_from_dict
 from ..cosim.scenario import load_scenario as load_any_scenario
 from ..models.catalogue import CATALOGUE
 
@@ -45,10 +45,22 @@ def load_scenario(path: str | Path) -> Scenario:
     if source.suffix.lower() == ".fmu" and not source.is_dir():
         raise FuzzyslipError(f"{source}: is an FMU, not a scenario: name it in a scenario's [instances] "
                              f"(docs/scenarios.md) or swap it in as the plant with --plant")
-    scenario = load_any_scenario(source, CATALOGUE)
+    return _checked(load_any_scenario(source, CATALOGUE))
+
+
+def scenario_from_data(data: dict, source: Path) -> Scenario:
+    """A scenario from the tables a scenario file holds (``data``, as :mod:`tomllib` reads it),
+    with the same checks as :func:`load_scenario`; ``source`` names it in messages and is the
+    folder relative FMU paths start from."""
+    return _checked(scenario_from_dict(data, source, CATALOGUE))
+
+
+def _checked(scenario: Scenario) -> Scenario:
+    """The paper layer's checks on top of the engine's: maps only on the plant, ``[report].paper_case``."""
     for spec in scenario.instances.values():
         if spec.variable_map and spec.role != "plant":
-            raise FuzzyslipError(f"{source}: [instances.{spec.name}].map applies to an FMU file with role plant")
+            raise FuzzyslipError(f"{scenario.source}: [instances.{spec.name}].map applies to an FMU file with "
+                                 f"role plant")
     paper_case(scenario)
     return scenario
 

@@ -67,8 +67,9 @@ def _run_one(task) -> dict:
 
 
 def compare_plants(scenario_path: Path, plants: list[str], out: Path, fmu_dir: Path, stop_time=None,
-                   workers: int | None = None, report=print) -> Path:
-    """Run ``scenario_path`` with every plant, write the table, figure and ``summary.md``; returns the summary."""
+                   workers: int | None = None, report=print) -> tuple[Path, list]:
+    """Run ``scenario_path`` with every plant, write the table, figure and ``summary.md``; returns
+    the summary's path and one dict per plant (``label``, ``plant``, ``log``, ``indices``, ``notes``)."""
     base = load_scenario(scenario_path)  # checks the file before anything runs
     choices = [PlantChoice.parse(p) for p in plants]
     for choice in choices:
@@ -107,7 +108,7 @@ def compare_plants(scenario_path: Path, plants: list[str], out: Path, fmu_dir: P
     if any("error" in r for r in results):
         raise FuzzyslipError(f"{summary}: {sum('error' in r for r in results)} of {len(results)} plants did not run "
                              f"(see the summary)")
-    return summary
+    return summary, results
 
 
 def comparison_table(results: list) -> str:
