@@ -25,7 +25,7 @@ class Scenario(EngineScenario):
     --------
     >>> from fuzzyslip import Scenario
     >>> case1 = Scenario.load("paper_case1")
-    >>> short = case1.with_stop_time(2.0).with_start("fuzzy.gamma", 0.2)
+    >>> short = case1.with_stop_time(2.0).with_start("fuzzy.gamma_v", 900.0)
     >>> short.stop_time, case1.stop_time
     (2.0, 23.0)
     """

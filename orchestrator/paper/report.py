@@ -1,7 +1,8 @@
 """``fuzzyslip report``: the paper's figures, tables and claim checks from MCAP logs.
 
 Everything is computed from the logs (and the scenario text they carry), never from a
-live run. Figures are drawn headless with matplotlib's Agg backend.
+live run. Figures are drawn headless: matplotlib Figure objects saved to PNG, without pyplot,
+so that drawing a report never changes the backend of the program it runs in (a notebook's).
 """
 from __future__ import annotations
 
@@ -11,13 +12,10 @@ import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-
-from fuzzyslip_models.components import FuzzySettings  # noqa: E402
+from fuzzyslip_models.components import FuzzySettings
 from fuzzyslip_models.fuzzy import MembershipGrid  # noqa: E402
 
 from ..cosim.errors import FuzzyslipError  # noqa: E402
@@ -214,14 +212,19 @@ def _save(fig, out: Path, name: str) -> Path:
     path = out / name
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
+
+
+def new_figure(rows: int = 1, columns: int = 1, figsize=None, **subplots):
+    """A figure and its axes (as ``pyplot.subplots`` gives them), outside pyplot: nothing global changes."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(rows, columns, **subplots)
 
 
 def figure_desired(run: Run, out: Path) -> Path:
     """Fig. 7: desired kinematics, wheel speeds and path."""
     t = run.times
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    fig, ax = new_figure(2, 2, figsize=(11, 7))
     _plot(ax[0, 0], t, run.s(run.trajectory, "x_d"), label="x_d [m]")
     _plot(ax[0, 0], t, run.s(run.trajectory, "y_d"), label="y_d [m]")
     _plot(ax[0, 0], t, run.s(run.trajectory, "phi_d"), label="phi_d [rad]")
@@ -247,7 +250,7 @@ def figure_torques(run: Run, out: Path) -> Path | None:
     if run.fuzzy is None:
         return None
     t = run.times
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    fig, ax = new_figure(2, 2, figsize=(11, 7), sharex=True)
     parts = [("tau", "a) total torque"), ("tau_fuzzy", "b) fuzzy compensation"), ("tau_p", "c) P term"),
              ("tau_robust", "d) robust term")]
     for a, (prefix, title) in zip(ax.flat, parts):
@@ -266,7 +269,7 @@ PAPER_ERROR_FIGURE = {1: 9, 2: 10}  # the paper's figure of each case's tracking
 def figure_errors(runs: list[Run], out: Path, name: str, title: str) -> Path:
     """Fig. 9 / Fig. 10: tracking errors and desired vs actual path, of one run or several
     runs overlaid on shared axes (case 1 against case 2)."""
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    fig, ax = new_figure(2, 2, figsize=(11, 7))
     for run in runs:
         label = run.title if len(runs) > 1 else None
         for a, values in zip(ax.flat[:3], errors(run)):
@@ -306,7 +309,7 @@ def figure_memberships(run: Run, out: Path) -> Path | None:
     if run.fuzzy is None:
         return None
     grid: MembershipGrid = membership_settings(run).law().grid
-    fig, ax = plt.subplots(1, 2, figsize=(11, 3.8))
+    fig, ax = new_figure(1, 2, figsize=(11, 3.8))
     for a, centres, widths, signal, label in zip(
             ax, grid.centres, grid.widths, ("v_meas", "omega_meas"), ("v_R [m/s]", "omega [rad/s]")):
         visited = run.s(run.plant, signal)
@@ -331,7 +334,7 @@ def figure_adaptation(run: Run, out: Path) -> Path | None:
     if not adapts(run) or run.s(run.fuzzy, "gamma_norm") is None:
         return None
     t = run.times
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, ax = new_figure(figsize=(8, 3.6))
     for name in ("gamma_norm", "gamma_norm_v", "gamma_norm_omega"):
         _plot(ax, t, run.s(run.fuzzy, name), label=name)
     _phases(ax, t)
@@ -349,7 +352,7 @@ def figure_contact(run: Run, out: Path) -> Path | None:
     if any(run.s(run.plant, f"{kind}_{i}") is None for kind in kinds for i in WHEELS):
         return None
     t = run.times
-    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig, ax = new_figure(3, 1, figsize=(9, 8), sharex=True)
     for a, kind in zip(ax, kinds):
         for i, (label, color, style) in WHEELS.items():
             a.plot(t, run.s(run.plant, f"{kind}_{i}"), ls=style, color=color, lw=1, label=label)

@@ -347,13 +347,10 @@ def calibrated_scenario_text(target: Target, values: dict, calibration: Calibrat
 
 
 def _write_outputs(calibration: Calibration, out: Path, result: dict, rows: list) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..paper.report import new_figure
 
     objective = [row["objective"] for _, row in rows]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = new_figure(figsize=(7, 4))
     ax.semilogy(objective, ".", color="0.6", label="evaluation")
     ax.semilogy(np.minimum.accumulate(objective), "-", color="C0", label="best so far")
     ax.set_xlabel("evaluation")
@@ -361,7 +358,6 @@ def _write_outputs(calibration: Calibration, out: Path, result: dict, rows: list
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "objective.png", dpi=110)
-    plt.close(fig)
     lines = [f"# Calibration {calibration.name}", "",
              f"`fuzzyslip calibrate {calibration.source}`: {result['evaluations']} evaluations "
              f"(differential evolution, then a Nelder-Mead polish, then the sensitivities); best objective "

@@ -128,9 +128,9 @@ def overlay_figure(results: list, out: Path) -> Path | None:
     """Paths over the reference, and e_x, e_y, e_phi over time, one line per plant."""
     if not results:
         return None
-    from ..paper.report import errors, load_run, plt
+    from ..paper.report import errors, load_run, new_figure
 
-    fig, ax = plt.subplots(2, 2, figsize=(12, 8))
+    fig, ax = new_figure(2, 2, figsize=(12, 8))
     for k, result in enumerate(results):
         run = load_run(Path(result["log"]))
         if k == 0:
@@ -148,5 +148,4 @@ def overlay_figure(results: list, out: Path) -> Path | None:
     fig.tight_layout()
     path = out / "compare_plants.png"
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path

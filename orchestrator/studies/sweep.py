@@ -339,10 +339,7 @@ def _number(text: str):
 def write_summary(design: Design, out: Path) -> Path:
     """``summary.md`` and figures from ``out/results.csv``: a line plot per varied parameter
     (1-D studies) or a heat map of each index (2-D grids)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..paper.report import new_figure
 
     out = Path(out)
     rows = sorted(read_results(out / "results.csv"), key=lambda r: int(r["run"]))
@@ -358,7 +355,7 @@ def write_summary(design: Design, out: Path) -> Path:
         numeric = all(_number(v) is not None for v in values)
         x = [_number(v) for v in values] if numeric else list(range(len(values)))
         order = np.argsort(x)
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        fig, axes = new_figure(1, 2, figsize=(10, 4))
         for ax, kind in zip(axes, ("rmse", "max")):
             for error in ERROR_NAMES:
                 ax.plot(np.asarray(x)[order], [float(ok[i][f"{kind}_{error}"]) for i in order], "o-", label=error)
@@ -370,11 +367,10 @@ def write_summary(design: Design, out: Path) -> Path:
         fig.tight_layout()
         figures.append(f"sweep_{_safe(name)}.png")
         fig.savefig(out / figures[-1], dpi=110)
-        plt.close(fig)
     elif len(varied) == 2 and design.mode == "grid" and ok:
         a, b = varied
         xs, ys = list(dict.fromkeys(r[a] for r in rows)), list(dict.fromkeys(r[b] for r in rows))
-        fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+        fig, axes = new_figure(2, 3, figsize=(13, 7))
         for ax, column in zip(axes.flat, INDEX_COLUMNS):
             grid = np.full((len(ys), len(xs)), np.nan)
             for r in ok:
@@ -389,7 +385,6 @@ def write_summary(design: Design, out: Path) -> Path:
         fig.tight_layout()
         figures.append("sweep_heatmaps.png")
         fig.savefig(out / figures[-1], dpi=110)
-        plt.close(fig)
     lines += ["| run | " + " | ".join(design.parameters) + " | " + " | ".join(INDEX_COLUMNS) + " | status |",
               "|" + "---|" * (len(design.parameters) + len(INDEX_COLUMNS) + 2)]
     for r in rows:
