@@ -156,23 +156,9 @@ def test_build_and_export(tmp_path, fmu_dir):
 
 
 def test_calibrate_gives_its_result(tmp_path):
-    path = tmp_path / "calibrate.toml"
-    path.write_text(f"""
-[calibrate]
-name = "tiny"
-runner = "in-process"
-stop_time = 0.1
-maxiter = 1
-popsize = 2
-polish_evaluations = 0
+    from test_calibrate import config
 
-[parameters]
-"plant.rolling_resistance" = {{ low = 0.01, high = 0.15 }}
-
-[[targets]]
-scenario = "{(SCENARIOS / 'paper_case1.toml').as_posix()}"
-rmse = {{ e_x = 0.0001 }}
-""")
+    path = config(tmp_path, "rmse = { e_x = 0.0001 }", stop_time=0.1, maxiter=1, popsize=2, polish_evaluations=0)
     found = fuzzyslip.calibrate(path, out=tmp_path / "fit", workers=1)
     assert set(found.values) == {"plant.rolling_resistance"}
     assert 0.01 <= found.values["plant.rolling_resistance"] <= 0.15

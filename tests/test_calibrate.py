@@ -19,16 +19,16 @@ def truth_run():
     return run_in_process(scenario)
 
 
-def config(tmp_path, target: str) -> str:
+def config(tmp_path, target: str, stop_time=1.0, maxiter=3, popsize=4, polish_evaluations=8) -> str:
     path = tmp_path / "calibrate.toml"
     path.write_text(f"""
 [calibrate]
 name = "synthetic"
 runner = "in-process"
-stop_time = 1.0
-maxiter = 3
-popsize = 4
-polish_evaluations = 8
+stop_time = {stop_time}
+maxiter = {maxiter}
+popsize = {popsize}
+polish_evaluations = {polish_evaluations}
 
 [parameters]
 "plant.rolling_resistance" = {{ low = 0.01, high = 0.15 }}

@@ -71,10 +71,9 @@ def run(scenario: Scenario | str | Path, *, log: str | Path | None = None, nativ
     log_path = Path(log) if log is not None else numbered_log_path(default_log_path(scenario))
     if log_path.is_dir():
         raise FuzzyslipError(f"log = {str(log_path)!r}: is a folder; give the log file's path")
-    outcome = run_fmi(scenario, log_path, Path(fmu_dir) if fmu_dir else DEFAULT_FMU_DIR, read_back=False,
-                      live=live, fmi_version=fmi_version,
-                      on_live=lambda url: print(f"live view: {url}", file=sys.stderr))
-    return _result_of(outcome.log_path, scenario)
+    run_fmi(scenario, log_path, Path(fmu_dir) if fmu_dir else DEFAULT_FMU_DIR, read_back=False, live=live,
+            fmi_version=fmi_version, on_live=lambda url: print(f"live view: {url}", file=sys.stderr))
+    return _result_of(log_path, scenario)
 
 
 def read_log(path: str | Path) -> Result:

@@ -35,7 +35,10 @@ def unconverted(function):
     GetReal); the fast paths instead pass objects already of the C types: the instance as a
     ``c_void_p``, arrays, ``c_size_t`` counts, ``c_double`` times, an int Boolean.
     """
-    return ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
+    address = ctypes.cast(function, ctypes.c_void_p).value
+    if address is None:
+        raise FuzzyslipError(f"{function}: a NULL FMI function pointer", category="fmu")
+    return ctypes.CFUNCTYPE(ctypes.c_int)(address)
 
 
 def raise_non_finite(values, names, instance: str, time: float) -> None:
@@ -110,15 +113,15 @@ class Slot:
         self.out_vrs: list[int] = []
         self.out_names: list[str] = []
         self.out_index: dict[int, int] = {}
-        self.reader = None
+        self.reader: OutputReader  # these three are made by finish()
         # Real inputs: one SetReal per exchange
         self.in_vrs: list[int] = []
-        self.in_buf = None
+        self.in_buf: ctypes.Array
         self.copy_plan: list[tuple] = []          # (source slot, source index, target index)
         self.transformed_plan: list[tuple] = []   # (source slot, source index, target index, factor, offset)
         self.other_links: list = []               # non-Real links: (Link)
         self.n_observed = 0                       # the reader's first outputs are the observed ones
-        self.observed_values = None
+        self.observed_values: memoryview[float]
 
     def add_output(self, variable) -> int:
         """The index of a Real output in the reader's buffer (added if new)."""
@@ -328,7 +331,7 @@ class Jacobi(Algorithm):
             slot.read_outputs(t + slot.ratio * h)
 
 
-ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
+ALGORITHMS: dict[str, type[GaussSeidel] | type[Jacobi]] = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
 
 
 def observed_outputs(system: System, selected=None) -> dict:

@@ -24,6 +24,7 @@ from pathlib import Path
 from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
 from .errors import FuzzyslipError, RunStopped
 from .fmu_info import alias_names, variable_unit
+from .interfaces import Observer
 from .manipulators import EventManipulator
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
 from .scenario import Scenario
@@ -53,7 +54,7 @@ class StepWatchdog(threading.Thread):
         self.timeout, self.on_expiry = timeout, on_expiry
         self.current = ""
         self.time = 0.0
-        self.step = None  # the step in progress; None before the first
+        self.step: int | None = None  # the step in progress; None before the first
         self._stop_event = threading.Event()
 
     def stop(self) -> None:
@@ -276,9 +277,11 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions,
     layout = LogLayout(logged_signals(system, observed, scenario, always_logged), options.poses or {},
                        {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation)
                         for name in observed})
-    observers = []
+    observers: list[Observer] = []
+    live_view = None
     if live is not None:  # first: a busy port then leaves no log file behind
-        observers.append(LiveView(layout, time_base, live))
+        live_view = LiveView(layout, time_base, live)
+        observers.append(live_view)
     if log_path is not None:
         try:
             observers.append(McapLogger(log_path, layout, scenario, fmus, time_base, options.argv, system.notes,
@@ -287,8 +290,8 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions,
             for observer in observers:
                 observer.close("failed", "the log could not be written", 0)
             raise
-    if live is not None and on_live is not None:
-        on_live(observers[0].url)
+    if live_view is not None and on_live is not None:
+        on_live(live_view.url)
     logger = observers[0] if len(observers) == 1 else Observers(observers)
     instances = system.instances
     k = 0

@@ -123,7 +123,7 @@ class LocalPool:
         self.workers = workers or os.cpu_count() or 1
         self.name = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
         self._context = multiprocessing.get_context("spawn")  # fresh interpreters: no FMU state inherited
-        self._processes: list[_Worker] | None = None
+        self._processes: list[_Worker] = []  # the open pool's workers; none outside a with block
 
     def __enter__(self):
         self._processes = [_Worker(self._context) for _ in range(self.workers)]
@@ -132,7 +132,7 @@ class LocalPool:
     def __exit__(self, *exc):
         for worker in self._processes:
             worker.stop()
-        self._processes = None
+        self._processes = []
         return False
 
     @staticmethod
@@ -144,7 +144,7 @@ class LocalPool:
         tasks = list(tasks)
         if not tasks:
             return
-        own = self._processes is None
+        own = not self._processes
         workers = [_Worker(self._context) for _ in range(min(self.workers, len(tasks)))] if own else self._processes
         queue = list(range(len(tasks) - 1, -1, -1))  # popped from the end: the tasks in order
         try:

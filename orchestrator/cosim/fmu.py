@@ -130,7 +130,7 @@ class FmuInstance:
                                      f"{', '.join(platforms) or 'no binaries'}")
         self.unzip_dir = safe_extract(self.path, Path(extract_root) / name)
         self.variables = {v.name: v for v in md.modelVariables}
-        self.messages = collections.deque(maxlen=16)
+        self.messages: collections.deque[tuple[int, str]] = collections.deque(maxlen=16)
         slave = FMU3Slave if self.fmi3 else FMU2Slave
         token = md.instantiationToken if self.fmi3 else md.guid
         self.slave = slave(guid=token, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier,
@@ -139,7 +139,7 @@ class FmuInstance:
         self.initialized = False
         self.failed = False  # a call returned error or fatal
         self.fatal = False
-        self._experiment = (0.0, None)
+        self._experiment: tuple[float, float | None] = (0.0, None)
 
     def last_message(self) -> str:
         """The most severe recent log message of the FMU, or ``""``."""

@@ -114,7 +114,7 @@ def distinct_variables(md) -> list:
     """The model's variables, each once: without FMI 3.0 ``<Alias>`` entries (fmpy lists them as
     variables of their own) and, in FMI 2.0, one variable of each type and value reference
     (FMI 2.0's aliases): the first output among them, else the first."""
-    chosen = {}
+    chosen: dict = {}
     for v in md.modelVariables:
         if getattr(v, "alias", None) is not None:
             continue

@@ -88,7 +88,9 @@ class _Scan:
 
     def __init__(self, messages: bool = True):
         self.messages = messages
-        self.schemas, self.channels, self.metadata = {}, {}, {}
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.metadata: dict[str, dict] = {}
         self.pieces: list[bytes] = []
         self.size = 0
         self.payloads: dict = {}   # channel id -> ([offset], [length]) into the joined pieces
@@ -161,8 +163,8 @@ def _scan(path: Path, messages: bool = True) -> tuple[_Scan, bool]:
                 scan.add_record(schema)
             for channel in summary.channels.values():
                 scan.add_record(channel)
-            for record in reader.iter_metadata():
-                scan.add_record(record)
+            for entry in reader.iter_metadata():
+                scan.add_record(entry)
             if not messages:
                 return scan, True
             try:

@@ -211,7 +211,8 @@ class McapLogger:
             raise FuzzyslipError(f"{self.path}: cannot write the log ({exc})") from None
         self._time = time_base
         self._log = FoxgloveChannels(layout, self._context).log
-        self._t, self._stamp = None, 0
+        self._t: float | None = None
+        self._stamp = 0
         write = self._writer.write_metadata
         write("fuzzyslip.scenario", {
             "name": scenario.name, "file": str(scenario.source), "description": scenario.description,
@@ -278,7 +279,7 @@ class LiveView:
         self._stamp = 0
         self._period = 1.0 / rate
         self._next = 0.0
-        self._step_time = None
+        self._step_time: float | None = None
         self._sending = False
 
     def observe(self, t: float, name: str, values) -> None:

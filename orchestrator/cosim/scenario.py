@@ -344,7 +344,7 @@ def check_event_target(event: Event, kind: str, causality: str, tunable: bool, w
 
 def check_single_driver(connections, where: str) -> None:
     """Every input is driven by at most one connection."""
-    driven = {}
+    driven: dict[tuple[str, str], str] = {}
     for c in connections:
         key = (c.target, c.target_variable)
         if key in driven:
@@ -357,7 +357,8 @@ def parse_connection(text: str, where: str) -> Connection:
     match = _CONNECTION.match(text) if isinstance(text, str) else None
     if not match:
         raise FuzzyslipError(f"{where}: connection {text!r} must read 'instance.variable -> instance.variable'")
-    return Connection(*match.groups())
+    source, source_variable, target, target_variable = match.groups()
+    return Connection(source, source_variable, target, target_variable)
 
 
 def check_instance_steps(scenario: Scenario, where: str) -> None:

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from google.protobuf import descriptor_pb2
 
+from .errors import FuzzyslipError
+
 TIME_FIELD = "t"
 PRECISIONS = ("single", "double")
 _DOUBLE = struct.Struct("<d")
@@ -125,7 +127,10 @@ class SignalCodec:
         self._single_as_bytes = self._single.view(np.uint8)
         self._single_bytes = self.layout.field_bytes([1 + i for i in single])
         self._all_exact = not single
-        self._source, self._source_bytes, self._source_values = None, None, None
+        # the buffer last encoded and its views (viewed again only when another buffer comes)
+        self._source: object = None
+        self._source_values = np.empty(0)
+        self._source_bytes = self._source_values.view(np.uint8)
 
     def _file_descriptor_set(self) -> bytes:
         fds = descriptor_pb2.FileDescriptorSet()
@@ -140,8 +145,8 @@ class SignalCodec:
     def channel_metadata(self) -> dict:
         """Channel metadata: per field the FMI variable, its unit, description, precision and
         alias names (JSON)."""
-        rows = [{"field": TIME_FIELD, "variable": TIME_FIELD, "unit": "s", "description": "simulated time",
-                 "precision": "double"}]
+        rows: list[dict] = [{"field": TIME_FIELD, "variable": TIME_FIELD, "unit": "s",
+                             "description": "simulated time", "precision": "double"}]
         rows += [{"field": f, "variable": s.name, "unit": s.unit, "description": s.description,
                   "precision": s.precision, "aliases": list(s.aliases)}
                  for f, s in zip(self.fields[1:], self.signals)]
@@ -249,6 +254,8 @@ def decode_messages(schema, messages) -> dict:
     from mcap_protobuf.decoder import DecoderFactory
 
     decoder = DecoderFactory().decoder_for("protobuf", schema)
+    if decoder is None:
+        raise FuzzyslipError(f"schema '{schema.name}': not a protobuf schema (encoding '{schema.encoding}')")
     decoded = [decoder(data) for data in messages]
     if not decoded:
         return {}

@@ -82,7 +82,7 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
                                  f"{close_match_hint(name, variables[inst])}")
         return variables[inst][name]
 
-    used = {name: {} for name in scenario.order}
+    used: dict[str, dict] = {name: {} for name in scenario.order}
     for c in scenario.connections:
         used[c.source][c.source_variable] = variable(c.source, c.source_variable, f"connection '{c}'")
         used[c.target][c.target_variable] = variable(c.target, c.target_variable, f"connection '{c}'")
@@ -180,18 +180,18 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
     system = ssd.system
     annotation = root.find(f"{{{SSD}}}Annotations/{{{SSC}}}Annotation[@type='{ANNOTATION_TYPE}']/"
                            f"{{{FUZZYSLIP_NS}}}Scenario")
-    extra = json.loads(annotation.get("json")) if annotation is not None else {}
+    extra = json.loads(annotation.get("json", "{}")) if annotation is not None else {}
     experiment = root.find(f"{{{SSD}}}DefaultExperiment")
-    start_time = float(experiment.get("startTime", 0.0)) if experiment is not None else 0.0
-    stop = stop_time if stop_time is not None else (
-        float(experiment.get("stopTime")) if experiment is not None and experiment.get("stopTime") else None)
+    start_time = float(experiment.get("startTime", "0")) if experiment is not None else 0.0
+    written_stop = experiment.get("stopTime") if experiment is not None else None
+    stop = stop_time if stop_time is not None else (float(written_stop) if written_stop else None)
     h = step if step is not None else extra.get("step")
     if stop is None or h is None:
         raise FuzzyslipError(f"{path}: the archive gives no {'stop time' if stop is None else 'step size'}; "
                              f"pass --stop-time and --step")
 
     names = [e.name for e in system.elements]
-    starts = {name: {} for name in names}
+    starts: dict[str, dict] = {name: {} for name in names}
     for binding in system.parameterBindings:
         for parameter_set in binding.parameterValues:
             for parameter in parameter_set.parameters:

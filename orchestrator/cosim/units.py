@@ -98,10 +98,12 @@ def resolve_unit(symbol: str) -> SiUnit:
         return SiUnit(_exponents(UNITS[symbol]))
     # a single factor may carry an offset (degC); products and quotients may not
     parts = re.split(r"([./])", symbol)
-    if len(parts) == 1 and symbol not in _ANGLES and _FACTOR.match(symbol) and not _FACTOR.match(symbol).group(2):
+    single = _FACTOR.match(symbol) if len(parts) == 1 and symbol not in _ANGLES else None
+    if single is not None and not single.group(2):
         exponents, factor, offset = _pint_factor(symbol)
         return SiUnit(_exponents(exponents), factor, offset)
-    total, factor, sign = {}, 1.0, 1
+    total: dict[str, float] = {}
+    factor, sign = 1.0, 1
     for part in parts:
         if part in (".", "/"):
             sign = -1 if part == "/" else 1
