@@ -6,6 +6,7 @@ each, so the ratio is the result on a shared, noisy machine:
 
     .venv/bin/python benchmarks/integrator_vs_0_1.py
 """
+
 import importlib.util
 import subprocess
 import sys
@@ -20,8 +21,12 @@ BASELINE = "3e2d1d0"
 
 
 def baseline_integrator():
-    source = subprocess.run(["git", "-C", str(REPO), "show", f"{BASELINE}:fmus/fuzzyslip_models/integrate.py"],
-                            capture_output=True, text=True, check=True).stdout
+    source = subprocess.run(
+        ["git", "-C", str(REPO), "show", f"{BASELINE}:fmus/fuzzyslip_models/integrate.py"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     path = Path(tempfile.mkdtemp()) / "integrate_0_1.py"
     path.write_text(source)
     spec = importlib.util.spec_from_file_location("integrate_0_1", path)
@@ -45,8 +50,10 @@ def plant(fixed_step_module=None, torques=(4.7, -4.2), settle=0):
 
 # (label, torques [N m], settling steps): the state of `fuzzyslip bench` (a sudden turn
 # torque: the error control rejects and shortens some substeps), and a steady turn
-CASES = (("bench state (turn torque from straight cruise)", (4.7, -4.2), 0),
-         ("steady turn after 2 s", (4.7, -4.2), 2000))
+CASES = (
+    ("bench state (turn torque from straight cruise)", (4.7, -4.2), 0),
+    ("steady turn after 2 s", (4.7, -4.2), 2000),
+)
 
 
 def main() -> int:
@@ -57,8 +64,10 @@ def main() -> int:
             for label, p in (("0.1", plant(old, torques, settle)), ("now", plant(None, torques, settle))):
                 best[label].append(min(timeit.repeat(lambda p=p: p.do_step(0.0, 1e-3), number=2000, repeat=3)) / 2000)
         old_us, new_us = min(best["0.1"]) * 1e6, min(best["now"]) * 1e6
-        print(f"{name}: 0.1 fixed ROS2 {old_us:.1f} us, error-controlled ROS2 {new_us:.1f} us, "
-              f"ratio {new_us / old_us:.3f}")
+        print(
+            f"{name}: 0.1 fixed ROS2 {old_us:.1f} us, error-controlled ROS2 {new_us:.1f} us, "
+            f"ratio {new_us / old_us:.3f}"
+        )
     return 0
 
 

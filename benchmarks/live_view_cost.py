@@ -5,6 +5,7 @@ and a Foxglove WebSocket client subscribed to every channel, alternately in one 
 
 Needs the test extra (`websockets`, for the client).
 """
+
 import argparse
 import asyncio
 import json
@@ -44,8 +45,16 @@ class Client(threading.Thread):
                         continue
                     message = json.loads(frame)
                     if message["op"] == "advertise":
-                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                            {"id": c["id"], "channelId": c["id"]} for c in message["channels"]]}))
+                        await ws.send(
+                            json.dumps(
+                                {
+                                    "op": "subscribe",
+                                    "subscriptions": [
+                                        {"id": c["id"], "channelId": c["id"]} for c in message["channels"]
+                                    ],
+                                }
+                            )
+                        )
         except websockets.ConnectionClosed:
             pass
 
@@ -70,16 +79,19 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_live_") as tmp:
         for _ in range(args.repeats):
             for label, live in (("log", None), ("log + live", 0)):
-                result = run_fmi(scenario, Path(tmp) / "run.mcap", DEFAULT_FMU_DIR, read_back=False, live=live,
-                                 on_live=connect)
+                result = run_fmi(
+                    scenario, Path(tmp) / "run.mcap", DEFAULT_FMU_DIR, read_back=False, live=live, on_live=connect
+                )
                 times[label].append(result.wall_time)  # from the first step on: the client's wait is not in it
     for client in clients:
         client.join(timeout=10)
     log, live = statistics.median(times["log"]), statistics.median(times["log + live"])
     received = statistics.median(c.messages for c in clients)
-    print(f"{scenario.name}{' (native twins)' if args.native else ''}: log only {log:.2f} s, log and live view "
-          f"with a subscribed client {live:.2f} s (median of {args.repeats}); the client got {received:.0f} "
-          f"messages a run")
+    print(
+        f"{scenario.name}{' (native twins)' if args.native else ''}: log only {log:.2f} s, log and live view "
+        f"with a subscribed client {live:.2f} s (median of {args.repeats}); the client got {received:.0f} "
+        f"messages a run"
+    )
     print(f"ratio live / log only: {live / log:.3f}")
     return 0
 

@@ -12,6 +12,7 @@ what a stronger level would cost:
 
     .venv/bin/python benchmarks/log_size_vs_0_1.py [SCENARIO]
 """
+
 import dataclasses
 import importlib
 import importlib.util
@@ -42,12 +43,17 @@ def baseline_logger_module(folder: Path):
     package = folder / "fuzzyslip_0_1"
     package.mkdir()
     for name in ("mcap_log.py", "errors.py"):
-        source = subprocess.run(["git", "-C", str(REPO), "show", f"{BASELINE}:orchestrator/{name}"],
-                                capture_output=True, text=True, check=True).stdout
+        source = subprocess.run(
+            ["git", "-C", str(REPO), "show", f"{BASELINE}:orchestrator/{name}"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
         (package / name).write_text(source)
     (package / "__init__.py").write_text("")
-    spec = importlib.util.spec_from_file_location("fuzzyslip_0_1", package / "__init__.py",
-                                                  submodule_search_locations=[str(package)])
+    spec = importlib.util.spec_from_file_location(
+        "fuzzyslip_0_1", package / "__init__.py", submodule_search_locations=[str(package)]
+    )
     sys.modules["fuzzyslip_0_1"] = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(sys.modules["fuzzyslip_0_1"])
     return importlib.import_module("fuzzyslip_0_1.mcap_log")
@@ -91,18 +97,28 @@ def main() -> int:
         roles = {role: scenario.role(role) for role in ("plant", "trajectory")}
         old = baseline_logger_module(tmp)
         # 0.1's logger read the paper case from the scenario itself (now in its [report] table)
-        old_view = SimpleNamespace(**{f.name: getattr(scenario, f.name) for f in dataclasses.fields(scenario)},
-                                   paper_case=scenario.report.get("paper_case"))
+        old_view = SimpleNamespace(
+            **{f.name: getattr(scenario, f.name) for f in dataclasses.fields(scenario)},
+            paper_case=scenario.report.get("paper_case"),
+        )
         old_logger = old.McapLogger(tmp / "json.mcap", names, roles, old_view, {})
         old_seconds = replay(old_logger, data, names)
         poses = {scenario.role(role): names for role, names in METRIC_SIGNALS.items()}
         exact = {f"{inst}.{v}" for inst, variables in poses.items() for v in variables}
         written, seconds = {}, {}
         for precision in ("double", "single"):
-            signals = {name: [Signal(v, data.units[f"{name}.{v}"], data.descriptions[f"{name}.{v}"],
-                                     "double" if precision == "double" or f"{name}.{v}" in exact else "single")
-                              for v in variables]
-                       for name, variables in names.items()}
+            signals = {
+                name: [
+                    Signal(
+                        v,
+                        data.units[f"{name}.{v}"],
+                        data.descriptions[f"{name}.{v}"],
+                        "double" if precision == "double" or f"{name}.{v}" in exact else "single",
+                    )
+                    for v in variables
+                ]
+                for name, variables in names.items()
+            }
             layout = LogLayout(signals, poses, {name: scenario.step for name in names})
             written[precision] = tmp / f"protobuf_{precision}.mcap"
             logger = McapLogger(written[precision], layout, scenario, {}, TimeBase("wall", scenario.start_time))
@@ -119,13 +135,18 @@ def main() -> int:
     print(f"{scenario.name}: {steps} logged steps, {sum(len(v) for v in names.values())} signals")
     print(f"0.1 JSON channels:      {old_size / 1e6:6.2f} MB, written in {old_seconds:5.2f} s")
     print(f"protobuf channels now:  {new_size / 1e6:6.2f} MB, written in {seconds['double']:5.2f} s")
-    print(f"same, precision single: {single_size / 1e6:6.2f} MB, written in {seconds['single']:5.2f} s "
-          f"({single_size / old_size:.2f} of 0.1's)")
-    print(f"precision single, chunks at zstd 18: {(single_size - chunks + strong) / 1e6:6.2f} MB "
-          f"({(single_size - chunks + strong) / old_size:.2f} of 0.1's), compressing took {strong_seconds:.2f} s "
-          f"more than the {seconds['single']:.2f} s of writing")
-    print(f"float64 columns alone, zstd -19 each: {column_bound / 1e6:6.2f} MB "
-          f"({column_bound / old_size:.2f} of 0.1's)")
+    print(
+        f"same, precision single: {single_size / 1e6:6.2f} MB, written in {seconds['single']:5.2f} s "
+        f"({single_size / old_size:.2f} of 0.1's)"
+    )
+    print(
+        f"precision single, chunks at zstd 18: {(single_size - chunks + strong) / 1e6:6.2f} MB "
+        f"({(single_size - chunks + strong) / old_size:.2f} of 0.1's), compressing took {strong_seconds:.2f} s "
+        f"more than the {seconds['single']:.2f} s of writing"
+    )
+    print(
+        f"float64 columns alone, zstd -19 each: {column_bound / 1e6:6.2f} MB ({column_bound / old_size:.2f} of 0.1's)"
+    )
     print(f"size now / 0.1: {new_size / old_size:.2f}; writing time now / 0.1: {seconds['double'] / old_seconds:.2f}")
     return 0
 

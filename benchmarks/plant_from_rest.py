@@ -9,6 +9,7 @@ against scipy's Radau IIA at rtol 1e-10 / atol 1e-12 with the same held torques:
 
     .venv/bin/python benchmarks/plant_from_rest.py
 """
+
 import math
 
 import numpy as np
@@ -26,16 +27,22 @@ ATOLS = (1e-5, 1e-4)
 def radau(model):
     y = np.zeros(10)
     for start, stop, (left, right) in PHASES:
-        y = solve_ivp(lambda t, X, left=left, right=right: model.derivatives(X, left, right), (start, stop), y,
-                      method="Radau",
-                      rtol=1e-10, atol=1e-12).y[:, -1]
+        y = solve_ivp(
+            lambda t, X, left=left, right=right: model.derivatives(X, left, right),
+            (start, stop),
+            y,
+            method="Radau",
+            rtol=1e-10,
+            atol=1e-12,
+        ).y[:, -1]
     return y
 
 
 def ros2(model, h, atol):
     """(final state or None, substep trials, message)."""
-    integrator = Ros2(FULL_VELOCITY_STATES, PlantSettings.jacobian_interval, DEFAULT_RTOL, atol,
-                      PlantSettings.max_substeps)
+    integrator = Ros2(
+        FULL_VELOCITY_STATES, PlantSettings.jacobian_interval, DEFAULT_RTOL, atol, PlantSettings.max_substeps
+    )
     trials = [0]
     trial = integrator._trial
 
@@ -49,8 +56,9 @@ def ros2(model, h, atol):
         for start, stop, (left, right) in PHASES:
             first = int(round(start / h))
             for k in range(first, int(round(stop / h))):
-                y = integrator.advance(lambda X, left=left, right=right: model.derivatives(X, left, right),
-                                       y, h, k * h, 1)
+                y = integrator.advance(
+                    lambda X, left=left, right=right: model.derivatives(X, left, right), y, h, k * h, 1
+                )
     except ToleranceError as exc:
         return None, trials[0], str(exc)
     return y, trials[0], ""

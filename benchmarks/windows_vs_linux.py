@@ -4,6 +4,7 @@ and the outputs that are the same doubles (docs/fmus.md, "Windows"; tests/test_w
 
     python benchmarks/windows_vs_linux.py [--fmi-version 2|3]
 """
+
 import argparse
 import tempfile
 from pathlib import Path
@@ -20,10 +21,12 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario("paper_case1").with_models(TWIN_OF)
     with tempfile.TemporaryDirectory() as folder:
-        fmus = build_fmus(Path(folder) / "fmus", sorted({s.model for s in scenario.instances.values()}),
-                          fmi_version=args.fmi_version)
-        results = compare_windows_to_linux(scenario, {n: fmus[s.model] for n, s in scenario.instances.items()},
-                                           Path(folder) / "run", stop_time=23.0)
+        fmus = build_fmus(
+            Path(folder) / "fmus", sorted({s.model for s in scenario.instances.values()}), fmi_version=args.fmi_version
+        )
+        results = compare_windows_to_linux(
+            scenario, {n: fmus[s.model] for n, s in scenario.instances.items()}, Path(folder) / "run", stop_time=23.0
+        )
     print(f"FMI {args.fmi_version}.0, paper case 1, 23 s at 1 ms, Wine vs Linux")
     print("| instance | outputs | bit-equal | largest difference / range (output) |")
     print("|---|---|---|---|")

@@ -7,6 +7,7 @@ Plain pythonfmu stands in for "another tool" here (docs/plants.md):
     fuzzyslip run scenarios/paper_case1.toml --plant build/examples/ForeignUnicycle.fmu \
         --plant-map tau_left=TorqueL:N.m --plant-map tau_right=TorqueR:N.m --plant-map x=PosX:mm ...
 """
+
 import math
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real

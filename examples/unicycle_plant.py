@@ -10,6 +10,7 @@ Every variable is declared once, in ``signals``: name, causality, unit, descript
 start value. The line ``class UnicyclePlant(Fmi2Slave):`` must keep that form (pythonfmu's
 loader looks for it), hence the import alias.
 """
+
 import math
 
 from fuzzyslip_models.slave import PlantSlave as Fmi2Slave

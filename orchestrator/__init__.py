@@ -11,6 +11,7 @@ Examples
 >>> result = fuzzyslip.run(scenario, native=True)      # doctest: +SKIP
 >>> result.indices["rmse"]["e_x"]                      # doctest: +SKIP
 """
+
 from importlib import metadata
 
 from .api.fmus import build, build_fmu, export_ssp
@@ -22,6 +23,19 @@ from .cosim.errors import FuzzyslipError, RunStopped
 
 __version__ = metadata.version("fuzzyslip")
 __all__ = [
-    "CalibrationResult", "FuzzyslipError", "Result", "RunStopped", "Scenario", "Signal", "__version__", "build",
-    "build_fmu", "calibrate", "compare_plants", "export_ssp", "read_log", "run", "sweep",
+    "CalibrationResult",
+    "FuzzyslipError",
+    "Result",
+    "RunStopped",
+    "Scenario",
+    "Signal",
+    "__version__",
+    "build",
+    "build_fmu",
+    "calibrate",
+    "compare_plants",
+    "export_ssp",
+    "read_log",
+    "run",
+    "sweep",
 ]

@@ -3,6 +3,7 @@
 The machine is shared and noisy, so absolute times matter less than ratios of runs made
 back to back: each configuration is run ``repeats`` times and the median is used.
 """
+
 from __future__ import annotations
 
 import json
@@ -54,9 +55,13 @@ def sweep_times(folder: Path, scenario) -> tuple[float, float]:
     from .studies.sweep import design_from_dict, run_sweep
 
     stop = min(scenario.start_time + SWEEP_RUN_S, scenario.stop_time)
-    design = design_from_dict({"sweep": {"scenario": str(scenario.source), "stop_time": stop, "runner": "in-process"},
-                               "parameters": {"fuzzy.gamma_v": [250.0 * (i + 1) for i in range(16)]}},
-                              folder / "bench_sweep.toml")
+    design = design_from_dict(
+        {
+            "sweep": {"scenario": str(scenario.source), "stop_time": stop, "runner": "in-process"},
+            "parameters": {"fuzzy.gamma_v": [250.0 * (i + 1) for i in range(16)]},
+        },
+        folder / "bench_sweep.toml",
+    )
     times = []
     for workers in (1, 2):
         start = time.perf_counter()
@@ -78,9 +83,18 @@ def integrator_cost(repeats: int = 5) -> dict:
     n = 2000
     ros2 = min(timeit.repeat(lambda: plant.do_step(0.0, 1e-3), number=n, repeat=repeats)) / n
     model, X = plant._model, plant._state.copy()
-    radau = min(timeit.repeat(lambda: solve_ivp(lambda t, y: model.derivatives(y, 4.7, -4.2), (0, 1e-3), X,
-                                                method="Radau", rtol=1e-10, atol=1e-12), number=50,
-                              repeat=repeats)) / 50
+    radau = (
+        min(
+            timeit.repeat(
+                lambda: solve_ivp(
+                    lambda t, y: model.derivatives(y, 4.7, -4.2), (0, 1e-3), X, method="Radau", rtol=1e-10, atol=1e-12
+                ),
+                number=50,
+                repeat=repeats,
+            )
+        )
+        / 50
+    )
     return {"ros2_step_us": ros2 * 1e6, "radau_step_us": radau * 1e6}
 
 
@@ -91,8 +105,9 @@ def pose_error_against_radau(scenario) -> float:
 
     ours = run_in_process(scenario).signals
     reference = run_in_process(scenario, {**COMPONENTS, "RobotPlant": RadauRobotPlant}).signals
-    return float(np.hypot(ours["plant.x"][-1] - reference["plant.x"][-1],
-                          ours["plant.y"][-1] - reference["plant.y"][-1]))
+    return float(
+        np.hypot(ours["plant.x"][-1] - reference["plant.x"][-1], ours["plant.y"][-1] - reference["plant.y"][-1])
+    )
 
 
 def libcosim_runner(ssp_folder: Path, stop_time: float, step: float):
@@ -129,18 +144,28 @@ def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
     if peer is None:
         return {}
     ours = dataclasses.replace(scenario_from_ssp(archive, folder / "ours", catalogue=CATALOGUE), events=())
-    libcosim, logged = _interleaved_times(peer, lambda: run_fmi(ours, folder / "peer.mcap", fmu_dir,
-                                                                read_back=False), repeats)
-    _, unlogged = _interleaved_times(peer, lambda: run_fmi(ours, folder / "peer_off.mcap", fmu_dir, logging=False),
-                                     repeats)
-    return {"libcosim_native_s": libcosim, "fmi_native_ssp_full_logging_s": logged,
-            "fmi_native_ssp_logging_off_s": unlogged,
-            "ratio_libcosim_vs_master_native": libcosim / logged,
-            "ratio_libcosim_vs_master_native_no_log": libcosim / unlogged}
+    libcosim, logged = _interleaved_times(
+        peer, lambda: run_fmi(ours, folder / "peer.mcap", fmu_dir, read_back=False), repeats
+    )
+    _, unlogged = _interleaved_times(
+        peer, lambda: run_fmi(ours, folder / "peer_off.mcap", fmu_dir, logging=False), repeats
+    )
+    return {
+        "libcosim_native_s": libcosim,
+        "fmi_native_ssp_full_logging_s": logged,
+        "fmi_native_ssp_logging_off_s": unlogged,
+        "ratio_libcosim_vs_master_native": libcosim / logged,
+        "ratio_libcosim_vs_master_native_no_log": libcosim / unlogged,
+    }
 
 
-def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
-                  reference: bool = True, fmu_dir: Path = DEFAULT_FMU_DIR, report=print) -> dict:
+def run_benchmark(
+    scenario_path: Path = Path("paper_case1"),
+    repeats: int = 3,
+    reference: bool = True,
+    fmu_dir: Path = DEFAULT_FMU_DIR,
+    report=print,
+) -> dict:
     scenario = load_scenario(scenario_path)
     build_fmus(fmu_dir)
     simulated = scenario.stop_time - scenario.start_time
@@ -151,16 +176,20 @@ def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
         report("timing the FMI run without logging and with full MCAP logging, alternately ...")
         fmi_off, fmi_on = _interleaved_times(
             lambda: run_fmi(scenario, tmp / "off.mcap", fmu_dir, logging=False),
-            lambda: run_fmi(scenario, tmp / "on.mcap", fmu_dir, read_back=False), repeats)
+            lambda: run_fmi(scenario, tmp / "on.mcap", fmu_dir, read_back=False),
+            repeats,
+        )
         log_size = (tmp / "on.mcap").stat().st_size
         report("timing the quality indices read back from the log ...")
         read_back = _median_time(lambda: indices_from_log(tmp / "on.mcap"), repeats)
         report("timing the FMI run with the native C plant and full logging ...")
-        native_on = _median_time(lambda: run_fmi(with_plant(scenario, "NativePlant"), tmp / "native.mcap", fmu_dir,
-                                                 read_back=False), repeats)
+        native_on = _median_time(
+            lambda: run_fmi(with_plant(scenario, "NativePlant"), tmp / "native.mcap", fmu_dir, read_back=False), repeats
+        )
         report("timing the FMI run with all four native C twins and full logging ...")
-        all_native = _median_time(lambda: run_fmi(scenario.with_models(TWIN_OF), tmp / "all_native.mcap", fmu_dir,
-                                                  read_back=False), repeats)
+        all_native = _median_time(
+            lambda: run_fmi(scenario.with_models(TWIN_OF), tmp / "all_native.mcap", fmu_dir, read_back=False), repeats
+        )
         report("timing a chain of 4 trivial FMUs ...")
         chain = load_scenario(trivial_chain(tmp))
         chain_time = _median_time(lambda: run_fmi(chain, tmp / "chain.mcap", tmp, logging=False), repeats)
@@ -169,9 +198,11 @@ def run_benchmark(scenario_path: Path = Path("paper_case1"), repeats: int = 3,
         from fmpy.ssp.simulation import simulate_ssp
 
         from .cosim.ssp import export_ssp
+
         chain_ssp = export_ssp(chain, tmp / "chain.ssp", fmu_paths(chain, tmp))
-        ssp_time = _median_time(lambda: simulate_ssp(str(chain_ssp), stop_time=chain.stop_time, step_size=chain.step),
-                                repeats)
+        ssp_time = _median_time(
+            lambda: simulate_ssp(str(chain_ssp), stop_time=chain.stop_time, step_size=chain.step), repeats
+        )
         ssp_per_fmu_step = ssp_time / (chain.steps * len(chain.instances))
         report("timing OSP's libcosim and our master on the native case exported as SSP, alternately ...")
         peers = peer_times(tmp, scenario, fmu_dir, repeats)
@@ -223,33 +254,56 @@ def format_benchmark(result: dict) -> str:
         ("simulated time", f"{result['simulated_s']:g} s at 1 ms, median of {result['repeats']}"),
         ("in-process loop", f"{result['inprocess_s']:.2f} s (real-time factor {result['rtf_inprocess']:.1f})"),
         ("FMI, logging off", f"{result['fmi_logging_off_s']:.2f} s"),
-        ("FMI, full MCAP logging", f"{result['fmi_full_logging_s']:.2f} s (real-time factor "
-                                   f"{result['rtf_full_logging']:.1f}; log {result['log_bytes'] / 1e6:.1f} MB)"),
-        ("FMI, native C plant, full logging", f"{result['fmi_native_plant_full_logging_s']:.2f} s (real-time "
-                                              f"factor {result['rtf_native_plant_full_logging']:.1f})"),
-        ("FMI, all four native twins, full logging", f"{result['fmi_native_full_logging_s']:.2f} s (real-time "
-                                                     f"factor {result['rtf_native_full_logging']:.1f})"),
-        ("indices read back from the log",
-         f"{result['read_back_s']:.2f} s ({100 * result['ratio_read_back_vs_run']:.1f} % "
-                                           f"of the logged run)"),
+        (
+            "FMI, full MCAP logging",
+            f"{result['fmi_full_logging_s']:.2f} s (real-time factor "
+            f"{result['rtf_full_logging']:.1f}; log {result['log_bytes'] / 1e6:.1f} MB)",
+        ),
+        (
+            "FMI, native C plant, full logging",
+            f"{result['fmi_native_plant_full_logging_s']:.2f} s (real-time "
+            f"factor {result['rtf_native_plant_full_logging']:.1f})",
+        ),
+        (
+            "FMI, all four native twins, full logging",
+            f"{result['fmi_native_full_logging_s']:.2f} s (real-time factor {result['rtf_native_full_logging']:.1f})",
+        ),
+        (
+            "indices read back from the log",
+            f"{result['read_back_s']:.2f} s ({100 * result['ratio_read_back_vs_run']:.1f} % of the logged run)",
+        ),
         ("FMI / in-process", f"{result['ratio_fmi_vs_inprocess']:.2f}"),
         ("logging on / off", f"{result['ratio_logging_on_vs_off']:.2f}"),
         ("master overhead per FMU-step", f"{result['master_us_per_fmu_step']:.1f} us (a chain of 4 trivial C FMUs)"),
-        ("fmpy simulate_ssp per FMU-step", f"{result['simulate_ssp_us_per_fmu_step']:.1f} us on the same chain: "
-                                           f"{result['ratio_simulate_ssp_vs_master']:.2f}x our master's cost"),
-        ("libcosim / ours, native SSP case", "not measured (no libcosimpy: pip install 'fuzzyslip[test]')"
-         if "libcosim_native_s" not in result else
-         f"{result['libcosim_native_s']:.2f} s / {result['fmi_native_ssp_full_logging_s']:.2f} s with full logging = "
-         f"{result['ratio_libcosim_vs_master_native']:.2f} (> 1: we are faster); without a log "
-         f"{result['fmi_native_ssp_logging_off_s']:.2f} s = {result['ratio_libcosim_vs_master_native_no_log']:.2f}"),
-        ("sweep of 16 short runs, 2 workers vs 1", f"{result['sweep_speedup_2_workers']:.2f}x faster "
-                                                   f"({result['sweep_16_runs_1_worker_s']:.1f} s -> "
-                                                   f"{result['sweep_16_runs_2_workers_s']:.1f} s)"),
-        ("plant step (ROS2) / Radau step",
-         f"{result['plant_ros2_step_us']:.0f} us / {result['plant_radau_step_us']:.0f} us"),
-        ("plant pose error at the end vs Radau",
-         "not measured (--no-reference)" if result["plant_pose_error_m"] is None
-         else f"{result['plant_pose_error_m']:.2e} m"),
+        (
+            "fmpy simulate_ssp per FMU-step",
+            f"{result['simulate_ssp_us_per_fmu_step']:.1f} us on the same chain: "
+            f"{result['ratio_simulate_ssp_vs_master']:.2f}x our master's cost",
+        ),
+        (
+            "libcosim / ours, native SSP case",
+            "not measured (no libcosimpy: pip install 'fuzzyslip[test]')"
+            if "libcosim_native_s" not in result
+            else f"{result['libcosim_native_s']:.2f} s / {result['fmi_native_ssp_full_logging_s']:.2f} s "
+            f"with full logging = {result['ratio_libcosim_vs_master_native']:.2f} (> 1: we are faster); without a log "
+            f"{result['fmi_native_ssp_logging_off_s']:.2f} s = {result['ratio_libcosim_vs_master_native_no_log']:.2f}",
+        ),
+        (
+            "sweep of 16 short runs, 2 workers vs 1",
+            f"{result['sweep_speedup_2_workers']:.2f}x faster "
+            f"({result['sweep_16_runs_1_worker_s']:.1f} s -> "
+            f"{result['sweep_16_runs_2_workers_s']:.1f} s)",
+        ),
+        (
+            "plant step (ROS2) / Radau step",
+            f"{result['plant_ros2_step_us']:.0f} us / {result['plant_radau_step_us']:.0f} us",
+        ),
+        (
+            "plant pose error at the end vs Radau",
+            "not measured (--no-reference)"
+            if result["plant_pose_error_m"] is None
+            else f"{result['plant_pose_error_m']:.2e} m",
+        ),
     ]
     width = max(len(r[0]) for r in rows)
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
@@ -263,7 +317,8 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-reference", action="store_true")
     args = parser.parse_args(argv)
-    result = run_benchmark(repeats=args.repeats, reference=not args.no_reference,
-                           report=(lambda line: None) if args.json else print)
+    result = run_benchmark(
+        repeats=args.repeats, reference=not args.no_reference, report=(lambda line: None) if args.json else print
+    )
     print(json.dumps(result) if args.json else format_benchmark(result))
     return 0

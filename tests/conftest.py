@@ -1,4 +1,5 @@
 """Shared fixtures: repository paths and a subprocess runner for the CLI."""
+
 from __future__ import annotations
 
 import os
@@ -15,8 +16,14 @@ SCENARIOS = REPO / "scenarios"
 def run_cli(*args, cwd=None, timeout=600, env=None):
     """Run ``python -m fuzzyslip ARGS`` as a real subprocess (``env``: variables added to ours)."""
     env = {**os.environ, **(env or {})}
-    return subprocess.run([sys.executable, "-m", "fuzzyslip", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd or REPO, timeout=timeout, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "fuzzyslip", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd or REPO,
+        timeout=timeout,
+        env=env,
+    )
 
 
 def assert_one_line_error(proc, *fragments):
@@ -37,6 +44,7 @@ def scenario_dir():
 def fmu_dir(tmp_path_factory):
     """The five FMUs, built once per test session by the real builder."""
     from fuzzyslip.models.build import build_fmus
+
     out = tmp_path_factory.mktemp("fmus")
     build_fmus(out)
     return out
@@ -45,8 +53,13 @@ def fmu_dir(tmp_path_factory):
 # The files holding the longest tests (the Radau reference run, the parameter box, the
 # reproduction rerun) are handed to the pytest-xdist workers first, so that they overlap
 # the rest of the suite instead of running alone at its end.
-LONG_FILES_FIRST = ("test_integrator.py", "test_numerics.py", "test_report.py", "test_misuse.py",
-                    "test_plant_routes.py")
+LONG_FILES_FIRST = (
+    "test_integrator.py",
+    "test_numerics.py",
+    "test_report.py",
+    "test_misuse.py",
+    "test_plant_routes.py",
+)
 
 
 def pytest_collection_modifyitems(items):

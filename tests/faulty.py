@@ -1,7 +1,8 @@
 """Fault-injection FMUs for the reliability tests (built with pythonfmu in the test)."""
+
 from pathlib import Path
 
-SLAVE = '''
+SLAVE = """
 import math
 import time
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
@@ -34,11 +35,12 @@ class Faulty(Fmi2Slave):
                 time.sleep(3600)
         self.y = t + h
         return True
-'''
+"""
 
 
 def build_faulty(folder: Path) -> Path:
     from pythonfmu.builder import FmuBuilder
+
     script = folder / "Faulty.py"
     script.write_text(SLAVE)
     return Path(FmuBuilder.build_FMU(script, dest=folder))

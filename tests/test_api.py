@@ -1,4 +1,5 @@
 """The public Python API (fuzzyslip.__all__): pinned, documented, and equal to the CLI and files."""
+
 import inspect
 import json
 
@@ -9,17 +10,41 @@ from conftest import SCENARIOS, run_cli
 import fuzzyslip
 from fuzzyslip import FuzzyslipError, Result, Scenario
 
-PUBLIC = ["CalibrationResult", "FuzzyslipError", "Result", "RunStopped", "Scenario", "Signal", "__version__",
-          "build", "build_fmu", "calibrate", "compare_plants", "export_ssp", "read_log", "run", "sweep"]
+PUBLIC = [
+    "CalibrationResult",
+    "FuzzyslipError",
+    "Result",
+    "RunStopped",
+    "Scenario",
+    "Signal",
+    "__version__",
+    "build",
+    "build_fmu",
+    "calibrate",
+    "compare_plants",
+    "export_ssp",
+    "read_log",
+    "run",
+    "sweep",
+]
 
 CONNECTIONS = [
-    "trajectory.x_d -> kinematic.x_d", "trajectory.y_d -> kinematic.y_d", "trajectory.phi_d -> kinematic.phi_d",
-    "trajectory.v_d -> kinematic.v_d", "trajectory.omega_d -> kinematic.omega_d",
-    "plant.x -> kinematic.x", "plant.y -> kinematic.y", "plant.phi -> kinematic.phi",
-    "kinematic.v_cmd -> fuzzy.v_cmd", "kinematic.omega_cmd -> fuzzy.omega_cmd",
-    "kinematic.v_cmd_dot -> fuzzy.v_cmd_dot", "kinematic.omega_cmd_dot -> fuzzy.omega_cmd_dot",
-    "plant.v_meas -> fuzzy.v_meas", "plant.omega_meas -> fuzzy.omega_meas",
-    "fuzzy.tau_left -> plant.tau_left", "fuzzy.tau_right -> plant.tau_right",
+    "trajectory.x_d -> kinematic.x_d",
+    "trajectory.y_d -> kinematic.y_d",
+    "trajectory.phi_d -> kinematic.phi_d",
+    "trajectory.v_d -> kinematic.v_d",
+    "trajectory.omega_d -> kinematic.omega_d",
+    "plant.x -> kinematic.x",
+    "plant.y -> kinematic.y",
+    "plant.phi -> kinematic.phi",
+    "kinematic.v_cmd -> fuzzy.v_cmd",
+    "kinematic.omega_cmd -> fuzzy.omega_cmd",
+    "kinematic.v_cmd_dot -> fuzzy.v_cmd_dot",
+    "kinematic.omega_cmd_dot -> fuzzy.omega_cmd_dot",
+    "plant.v_meas -> fuzzy.v_meas",
+    "plant.omega_meas -> fuzzy.omega_meas",
+    "fuzzy.tau_left -> plant.tau_left",
+    "fuzzy.tau_right -> plant.tau_right",
 ]
 
 
@@ -27,17 +52,22 @@ def paper_case1_in_python() -> Scenario:
     return Scenario.create(
         "paper_case1",
         description="Paper path (straight - clockwise arc - straight, 23 s), f_r + 0.03 at t = 12 s, fuzzy + robust",
-        stop_time=23.0, step=0.001, order=["trajectory", "kinematic", "fuzzy", "plant"],
+        stop_time=23.0,
+        step=0.001,
+        order=["trajectory", "kinematic", "fuzzy", "plant"],
         instances={
             "trajectory": {"model": "ReferenceTrajectory", "start": {"shape": "paper"}},
             "kinematic": {"model": "KinematicController", "start": {"k_F": 10.0, "k_L": 15.0, "k_o": 5.0}},
-            "fuzzy": {"model": "AdaptiveFuzzyController",
-                      "start": {"compensation": True, "robust": True, "torque_mapping": "paper"}},
+            "fuzzy": {
+                "model": "AdaptiveFuzzyController",
+                "start": {"compensation": True, "robust": True, "torque_mapping": "paper"},
+            },
             "plant": {"model": "RobotPlant", "role": "plant"},
         },
         connections=CONNECTIONS,
         events=[{"time": 12.0, "variable": "plant.rolling_resistance", "action": "bias", "value": 0.03}],
-        report={"paper_case": 1})
+        report={"paper_case": 1},
+    )
 
 
 def test_the_public_names_are_pinned():
@@ -53,8 +83,9 @@ def test_every_public_name_imports_and_has_a_docstring():
         assert inspect.getdoc(value), f"fuzzyslip.{name} has no docstring"
         if inspect.isclass(value):  # and so has every public method and property of a public class
             for member, attribute in vars(value).items():
-                if not member.startswith("_") and (callable(attribute) or isinstance(attribute, property)
-                                                   or isinstance(attribute, classmethod)):
+                if not member.startswith("_") and (
+                    callable(attribute) or isinstance(attribute, property) or isinstance(attribute, classmethod)
+                ):
                     assert inspect.getdoc(getattr(value, member)), f"fuzzyslip.{name}.{member} has no docstring"
 
 
@@ -64,8 +95,9 @@ def test_a_scenario_built_in_python_equals_the_shipped_file():
     assert built != loaded.with_stop_time(2.0) and built != loaded.with_start("fuzzy.robust", False)
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.toml")
-                                        if p.stem not in ("robustness", "calibrate_paper")))
+@pytest.mark.parametrize(
+    "name", sorted(p.stem for p in SCENARIOS.glob("*.toml") if p.stem not in ("robustness", "calibrate_paper"))
+)
 def test_to_toml_loads_back_equal(tmp_path, name):
     scenario = Scenario.load(name)
     path = scenario.save(tmp_path / f"{name}.toml")
@@ -95,8 +127,9 @@ def test_copies_change_one_thing_and_keep_the_checks(tmp_path):
 def test_run_gives_the_indices_of_the_command_line_to_the_bit(tmp_path, fmu_dir):
     scenario = paper_case1_in_python().with_stop_time(2.0)
     result = fuzzyslip.run(scenario, log=tmp_path / "api.mcap", fmu_dir=fmu_dir)
-    proc = run_cli("run", "paper_case1", "--stop-time", "2", "--json", "--log", tmp_path / "cli.mcap",
-                   "--fmu-dir", fmu_dir)
+    proc = run_cli(
+        "run", "paper_case1", "--stop-time", "2", "--json", "--log", tmp_path / "cli.mcap", "--fmu-dir", fmu_dir
+    )
     assert proc.returncode == 0, proc.stderr
     cli = json.loads(proc.stdout)
     assert {k: result.indices[k] for k in ("rmse", "max")} == {k: cli[k] for k in ("rmse", "max")}
@@ -135,14 +168,26 @@ def test_an_in_process_run_is_a_result_too():
 
 
 def test_studies_give_dataframes(tmp_path, fmu_dir):
-    design = {"sweep": {"scenario": str(SCENARIOS / "paper_case1.toml"), "stop_time": 0.1,
-                        "runner": "in-process", "mode": "grid"},
-              "parameters": {"fuzzy.gamma_v": [500.0, 1500.0]}}
+    design = {
+        "sweep": {
+            "scenario": str(SCENARIOS / "paper_case1.toml"),
+            "stop_time": 0.1,
+            "runner": "in-process",
+            "mode": "grid",
+        },
+        "parameters": {"fuzzy.gamma_v": [500.0, 1500.0]},
+    }
     rows = fuzzyslip.sweep(design, out=tmp_path / "sweep", workers=1)
     assert list(rows["run"]) == [0, 1] and list(rows["status"]) == ["ok", "ok"]
     assert list(rows["fuzzy.gamma_v"]) == [500.0, 1500.0] and (tmp_path / "sweep" / "summary.md").exists()
-    table = fuzzyslip.compare_plants(Scenario.load("paper_case1").with_native(), ["NativePlant", "IdealPlant"],
-                                     out=tmp_path / "compare", stop_time=0.2, workers=1, fmu_dir=fmu_dir)
+    table = fuzzyslip.compare_plants(
+        Scenario.load("paper_case1").with_native(),
+        ["NativePlant", "IdealPlant"],
+        out=tmp_path / "compare",
+        stop_time=0.2,
+        workers=1,
+        fmu_dir=fmu_dir,
+    )
     assert list(table["plant"]) == ["NativePlant", "IdealPlant"] and table["rmse_e_x"].gt(0).all()
 
 

@@ -1,5 +1,6 @@
 """Calibration: a plant parameter recovered from indices and from a reference trajectory
 that a known value produced; the outputs; bad configurations."""
+
 import csv
 
 import pytest
@@ -15,7 +16,8 @@ TRUTH = 0.05  # plant.rolling_resistance that made the targets
 @pytest.fixture(scope="module")
 def truth_run():
     scenario = load_scenario(SCENARIOS / "paper_case1.toml").with_overrides(
-        stop_time=1.0, start_values=[("plant", "rolling_resistance", TRUTH)])
+        stop_time=1.0, start_values=[("plant", "rolling_resistance", TRUTH)]
+    )
     return run_in_process(scenario)
 
 
@@ -34,7 +36,7 @@ polish_evaluations = {polish_evaluations}
 "plant.rolling_resistance" = {{ low = 0.01, high = 0.15 }}
 
 [[targets]]
-scenario = "{(SCENARIOS / 'paper_case1.toml').as_posix()}"
+scenario = "{(SCENARIOS / "paper_case1.toml").as_posix()}"
 {target}
 """)
     return path
@@ -48,8 +50,10 @@ def fitted(out):
 
 def test_indices_of_a_known_plant_give_its_parameter_back(tmp_path, truth_run):
     indices = truth_run.indices
-    target = (f"rmse = {{ e_x = {indices['rmse']['e_x']!r}, e_phi = {indices['rmse']['e_phi']!r} }}\n"
-              f"max = {{ e_x = {indices['max']['e_x']!r} }}")
+    target = (
+        f"rmse = {{ e_x = {indices['rmse']['e_x']!r}, e_phi = {indices['rmse']['e_phi']!r} }}\n"
+        f"max = {{ e_x = {indices['max']['e_x']!r} }}"
+    )
     out = tmp_path / "out"
     proc = run_cli("calibrate", config(tmp_path, target), "--out", out, "--workers", "2")
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -74,8 +78,10 @@ def test_a_reference_trajectory_gives_the_parameter_back(tmp_path, truth_run):
         writer = csv.writer(handle)
         writer.writerow(["t", "x", "y", "phi"])
         for k in range(0, len(truth_run.times), 10):
-            writer.writerow([repr(float(truth_run.times[k]))]
-                            + [repr(float(truth_run.signals[f"plant.{v}"][k])) for v in ("x", "y", "phi")])
+            writer.writerow(
+                [repr(float(truth_run.times[k]))]
+                + [repr(float(truth_run.signals[f"plant.{v}"][k])) for v in ("x", "y", "phi")]
+            )
     out = tmp_path / "out"
     proc = run_cli("calibrate", config(tmp_path, f'reference = "{reference.as_posix()}"'), "--out", out)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -90,15 +96,19 @@ def test_the_shipped_paper_calibration_is_valid():
     assert [t.indices["rmse"]["e_x"] for t in calibration.targets] == [0.0101, 0.01324]
 
 
-@pytest.mark.parametrize("target, message", [
-    ("", "give either indices (paper, rmse, max) or a reference trajectory"),
-    ("paper = 3", "targets[0].paper = 3 must be one of [1, 2]"),
-    ("rmse = { e_z = 1.0 }", "unknown key 'e_z' in targets[0].rmse"),
-    ('reference = "nowhere.csv"', "targets[0].reference: file not found"),
-])
+@pytest.mark.parametrize(
+    "target, message",
+    [
+        ("", "give either indices (paper, rmse, max) or a reference trajectory"),
+        ("paper = 3", "targets[0].paper = 3 must be one of [1, 2]"),
+        ("rmse = { e_z = 1.0 }", "unknown key 'e_z' in targets[0].rmse"),
+        ('reference = "nowhere.csv"', "targets[0].reference: file not found"),
+    ],
+)
 def test_bad_calibrations_are_one_line_errors(tmp_path, target, message):
-    assert_one_line_error(run_cli("calibrate", config(tmp_path, target), "--out", tmp_path / "out"),
-                          message, "calibrate.toml")
+    assert_one_line_error(
+        run_cli("calibrate", config(tmp_path, target), "--out", tmp_path / "out"), message, "calibrate.toml"
+    )
 
 
 def test_a_calibration_goes_on_when_an_evaluation_crashes_its_worker(tmp_path, fmu_dir):

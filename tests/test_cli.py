@@ -1,4 +1,5 @@
 """The command line as a newcomer meets it: odd arguments, defaults that keep earlier work, one JSON shape, docs."""
+
 import json
 import re
 from concurrent.futures import ThreadPoolExecutor
@@ -32,33 +33,58 @@ def odd_cases(f, fmu_dir):
     cases = []
     for bad in (f / "sub", f / "empty.toml", f / "binary.toml", fmu, f / "missing.toml"):
         cases.append(("run", bad))
-    cases += [("run", scenario, "--log", f / "sub"), ("run", scenario, "--log", unwritable / "x.mcap", "--fmu-dir",
-                                                    fmu_dir, "--stop-time", "0.01"),
-              ("run", scenario, "--plant", f / "missing.fmu"), ("run", scenario, "--plant", f / "sub.fmu"),
-              ("run", scenario, "--plant", "NoSuchPlant"), ("run", scenario, "--set", "fuzzy"),
-              ("run", scenario, "--stop-time", "soon"), ("run", scenario, "--no-such-option"),
-              ("run", scenario, "--fmu-dir", fmu_dir, "--stop-time", "0.01", "--set", "fuzzy.nosuch=1")]
+    cases += [
+        ("run", scenario, "--log", f / "sub"),
+        ("run", scenario, "--log", unwritable / "x.mcap", "--fmu-dir", fmu_dir, "--stop-time", "0.01"),
+        ("run", scenario, "--plant", f / "missing.fmu"),
+        ("run", scenario, "--plant", f / "sub.fmu"),
+        ("run", scenario, "--plant", "NoSuchPlant"),
+        ("run", scenario, "--set", "fuzzy"),
+        ("run", scenario, "--stop-time", "soon"),
+        ("run", scenario, "--no-such-option"),
+        ("run", scenario, "--fmu-dir", fmu_dir, "--stop-time", "0.01", "--set", "fuzzy.nosuch=1"),
+    ]
     for command in ("metrics", "export-csv"):
         for bad in (f / "sub", f / "empty.mcap", f / "binary.mcap", scenario, fmu, f / "missing.mcap"):
             cases.append((command, bad))
-    cases += [("report", f / "empty.mcap", "--out", f / "r"), ("report", scenario, "--out", f / "r"),
-              ("report", f / "sub", "--out", f / "r"), ("report", f / "missing.mcap")]
+    cases += [
+        ("report", f / "empty.mcap", "--out", f / "r"),
+        ("report", scenario, "--out", f / "r"),
+        ("report", f / "sub", "--out", f / "r"),
+        ("report", f / "missing.mcap"),
+    ]
     for command in ("check-plant", "info"):
         for bad in (f / "sub", f / "empty.fmu", f / "text.fmu", scenario, f / "missing.fmu"):
             cases.append((command, bad))
-    cases += [("export-ssp", f / "missing.toml", f / "x.ssp"), ("export-ssp", scenario, f / "sub"),
-              ("export-ssp", scenario, unwritable / "x.ssp", "--fmu-dir", fmu_dir),
-              ("build-fmu", f / "sub"), ("build-fmu", f / "missing.py"), ("build-fmu", f / "empty.py"),
-              ("build-fmu", scenario), ("host-env", f / "missing.fmu"), ("host-env", f / "sub"),
-              ("foxglove-layout", f / "missing.toml"), ("foxglove-layout", scenario, "--out", f / "sub"),
-              ("foxglove-layout", scenario, "--out", unwritable / "layout.json"),
-              ("compare-plants", f / "missing.toml", "RobotPlant"), ("compare-plants", scenario, f / "missing.fmu"),
-              ("reproduce", "--scenarios", f / "sub", "--fmu-dir", fmu_dir, "--out", f / "repro"),
-              ("robustness", "--box", "--scenarios", f / "sub"), ("robustness", "--scenarios", f / "sub"),
-              ("sweep", f / "sub"), ("sweep", f / "missing.toml"), ("sweep", f / "binary.toml"),
-              ("sweep", f / "empty.toml"), ("sweep", scenario), ("robustness", "--dask", "nowhere"),
-              ("bench", "--scenario", f / "missing.toml"),
-              ("build", "NoSuchModel"), ("nosuchcommand",), ()]
+    cases += [
+        ("export-ssp", f / "missing.toml", f / "x.ssp"),
+        ("export-ssp", scenario, f / "sub"),
+        ("export-ssp", scenario, unwritable / "x.ssp", "--fmu-dir", fmu_dir),
+        ("build-fmu", f / "sub"),
+        ("build-fmu", f / "missing.py"),
+        ("build-fmu", f / "empty.py"),
+        ("build-fmu", scenario),
+        ("host-env", f / "missing.fmu"),
+        ("host-env", f / "sub"),
+        ("foxglove-layout", f / "missing.toml"),
+        ("foxglove-layout", scenario, "--out", f / "sub"),
+        ("foxglove-layout", scenario, "--out", unwritable / "layout.json"),
+        ("compare-plants", f / "missing.toml", "RobotPlant"),
+        ("compare-plants", scenario, f / "missing.fmu"),
+        ("reproduce", "--scenarios", f / "sub", "--fmu-dir", fmu_dir, "--out", f / "repro"),
+        ("robustness", "--box", "--scenarios", f / "sub"),
+        ("robustness", "--scenarios", f / "sub"),
+        ("sweep", f / "sub"),
+        ("sweep", f / "missing.toml"),
+        ("sweep", f / "binary.toml"),
+        ("sweep", f / "empty.toml"),
+        ("sweep", scenario),
+        ("robustness", "--dask", "nowhere"),
+        ("bench", "--scenario", f / "missing.toml"),
+        ("build", "NoSuchModel"),
+        ("nosuchcommand",),
+        (),
+    ]
     return cases
 
 
@@ -106,8 +132,10 @@ def test_a_second_default_run_keeps_the_first_log(tmp_path, fmu_dir):
     second = run_cli("run", "paper_case1", "--stop-time", "0.02", "--fmu-dir", fmu_dir, cwd=tmp_path)
     assert second.returncode == 0, second.stderr
     assert log.read_bytes() == before
-    assert ("note: out/paper_case1.mcap holds an earlier run; this run logs to out/paper_case1-2.mcap "
-            "(--overwrite replaces out/paper_case1.mcap)") in second.stdout
+    assert (
+        "note: out/paper_case1.mcap holds an earlier run; this run logs to out/paper_case1-2.mcap "
+        "(--overwrite replaces out/paper_case1.mcap)"
+    ) in second.stdout
     assert "log: out/paper_case1-2.mcap" in second.stdout
     third = run_cli("run", "paper_case1", "--stop-time", "0.02", "--fmu-dir", fmu_dir, "--overwrite", cwd=tmp_path)
     assert third.returncode == 0 and log.read_bytes() != before
@@ -117,14 +145,24 @@ def test_a_second_default_run_keeps_the_first_log(tmp_path, fmu_dir):
 def test_run_metrics_and_ssp_runs_print_the_same_json_keys(tmp_path, fmu_dir):
     from fuzzyslip.paper.summary import KEYS
 
-    ran = run_cli("run", "paper_case2", "--stop-time", "0.2", "--set", "fuzzy.gamma_v=300", "--json",
-                  "--log", tmp_path / "a.mcap", "--fmu-dir", fmu_dir)
+    ran = run_cli(
+        "run",
+        "paper_case2",
+        "--stop-time",
+        "0.2",
+        "--set",
+        "fuzzy.gamma_v=300",
+        "--json",
+        "--log",
+        tmp_path / "a.mcap",
+        "--fmu-dir",
+        fmu_dir,
+    )
     assert ran.returncode == 0, ran.stderr
     measured = run_cli("metrics", tmp_path / "a.mcap", "--json")
     ssp = tmp_path / "case2.ssp"
     assert run_cli("export-ssp", "paper_case2", ssp, "--fmu-dir", fmu_dir).returncode == 0
-    from_ssp = run_cli("run", ssp, "--stop-time", "0.2", "--json", "--log", tmp_path / "b.mcap",
-                       "--fmu-dir", fmu_dir)
+    from_ssp = run_cli("run", ssp, "--stop-time", "0.2", "--json", "--log", tmp_path / "b.mcap", "--fmu-dir", fmu_dir)
     assert from_ssp.returncode == 0, from_ssp.stderr
     inprocess = run_cli("run", "paper_case2", "--stop-time", "0.2", "--in-process", "--json")
     shapes = [json.loads(p.stdout) for p in (ran, measured, from_ssp, inprocess)]
@@ -138,8 +176,9 @@ def test_run_metrics_and_ssp_runs_print_the_same_json_keys(tmp_path, fmu_dir):
 
 
 def test_docs_cli_is_the_parser_s_own_reference():
-    assert (REPO / "docs" / "cli.md").read_text() == cli_docs.render(), \
+    assert (REPO / "docs" / "cli.md").read_text() == cli_docs.render(), (
         "rerun `python -m fuzzyslip.cli.docs > docs/cli.md`"
+    )
 
 
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
@@ -148,8 +187,10 @@ LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 def test_every_markdown_link_in_the_repository_resolves():
     broken = []
     for page in REPO.rglob("*.md"):
-        if any(part in (".venv", "out", "build", ".pytest_cache") or part.startswith(".") for part in
-               page.relative_to(REPO).parts):
+        if any(
+            part in (".venv", "out", "build", ".pytest_cache") or part.startswith(".")
+            for part in page.relative_to(REPO).parts
+        ):
             continue
         for target in LINK.findall(page.read_text()):
             if re.match(r"[a-z]+://|mailto:|#", target):
@@ -164,8 +205,9 @@ def test_a_system_without_plant_and_trajectory_runs_and_says_so(tmp_path):
     from test_orchestrator import build_third_party
 
     build_third_party(tmp_path, "Clock", "unused_in", "signal", 2.0, "self.gain * (t + h)")
-    (tmp_path / "clock.toml").write_text('name = "clock"\n[run]\nstop_time = 0.5\nstep = 0.01\n'
-                                         '[instances.clock]\nfmu = "Clock.fmu"\n')
+    (tmp_path / "clock.toml").write_text(
+        'name = "clock"\n[run]\nstop_time = 0.5\nstep = 0.01\n[instances.clock]\nfmu = "Clock.fmu"\n'
+    )
     proc = run_cli("run", tmp_path / "clock.toml", "--log", tmp_path / "clock.mcap")
     assert proc.returncode == 0, proc.stderr
     assert "no quality indices: no instances with role 'plant' and 'trajectory'" in proc.stdout

@@ -1,6 +1,7 @@
 """FuzzySlipController: the paper's controller as one native FMU. The two-FMU loop (controller +
 plant) equals the four-FMU Gauss-Seidel run of the native twins; the external reference fed by
 our trajectory FMU equals it too; FMI 3.0 and SSP; bad input."""
+
 import json
 
 import numpy as np
@@ -62,9 +63,15 @@ variable = "plant.rolling_resistance"
 action = "bias"
 value = 0.03
 """
-LOOP = ["plant.x -> controller.x", "plant.y -> controller.y", "plant.phi -> controller.phi",
-        "plant.v_meas -> controller.v_meas", "plant.omega_meas -> controller.omega_meas",
-        "controller.tau_left -> plant.tau_left", "controller.tau_right -> plant.tau_right"]
+LOOP = [
+    "plant.x -> controller.x",
+    "plant.y -> controller.y",
+    "plant.phi -> controller.phi",
+    "plant.v_meas -> controller.v_meas",
+    "plant.omega_meas -> controller.omega_meas",
+    "controller.tau_left -> plant.tau_left",
+    "controller.tau_right -> plant.tau_right",
+]
 
 
 def external_scenario(tmp_path, references=REFERENCE):
@@ -83,17 +90,28 @@ def test_the_external_reference_fed_by_our_trajectory_fmu_equals_the_internal_on
 
 
 def test_an_external_reference_left_unconnected_is_named(tmp_path, fmu_dir):
-    proc = run_cli("run", external_scenario(tmp_path, REFERENCE[:3]), "--fmu-dir", fmu_dir, "--log",
-                   tmp_path / "x.mcap")
-    assert_one_line_error(proc, "instance 'controller' (FuzzySlipController): reference = external",
-                          "v_d, omega_d are not connected")
+    proc = run_cli(
+        "run", external_scenario(tmp_path, REFERENCE[:3]), "--fmu-dir", fmu_dir, "--log", tmp_path / "x.mcap"
+    )
+    assert_one_line_error(
+        proc, "instance 'controller' (FuzzySlipController): reference = external", "v_d, omega_d are not connected"
+    )
 
 
 def test_a_parameter_out_of_range_names_the_prefixed_parameter(tmp_path, fmu_dir):
-    proc = run_cli("run", SCENARIOS / "paper_case1_controller.toml", "--set", "controller.kinematic_k_F=-1",
-                   "--fmu-dir", fmu_dir, "--log", tmp_path / "x.mcap")
-    assert_one_line_error(proc, "fmi2EnterInitializationMode returned error",
-                          "parameter 'kinematic_k_F' = -1 is invalid: must be >= 0")
+    proc = run_cli(
+        "run",
+        SCENARIOS / "paper_case1_controller.toml",
+        "--set",
+        "controller.kinematic_k_F=-1",
+        "--fmu-dir",
+        fmu_dir,
+        "--log",
+        tmp_path / "x.mcap",
+    )
+    assert_one_line_error(
+        proc, "fmi2EnterInitializationMode returned error", "parameter 'kinematic_k_F' = -1 is invalid: must be >= 0"
+    )
 
 
 def test_fmi3_and_ssp_run_the_controller_like_fmi2(tmp_path, fmu_dir):
@@ -115,5 +133,6 @@ def test_the_shipped_controller_scenarios_load_with_their_roles():
 
 def test_the_in_process_oracle_says_the_controller_fmu_is_native():
     proc = run_cli("run", "paper_case1_controller", "--in-process", "--stop-time", "0.1")
-    assert_one_line_error(proc, "[instances.controller].model = 'FuzzySlipController' is a native C model",
-                          "drop --in-process")
+    assert_one_line_error(
+        proc, "[instances.controller].model = 'FuzzySlipController' is a native C model", "drop --in-process"
+    )

@@ -1,4 +1,5 @@
 """Kinematic controller (eq. 5-6) and adaptive fuzzy controller (eq. 12-35)."""
+
 import math
 
 import numpy as np
@@ -106,6 +107,7 @@ def test_robust_term_has_a_boundary_layer():
 
 def test_adaptation_reduces_velocity_error_under_unknown_load():
     """First-order velocity plant M u' = tau - f_load: the fuzzy part learns f_load."""
+
     def run(compensation):
         c = make_controller(compensation=compensation, robust=False)
         u, h, mass, load = 0.0, 1e-3, 0.5, 1.5
@@ -116,6 +118,7 @@ def test_adaptation_reduces_velocity_error_under_unknown_load():
             u += h * (c.tau_left - load) / mass
             errors.append(abs(0.3 - u))
         return np.mean(errors[-2000:])
+
     adaptive, proportional = run(True), run(False)
     assert proportional == pytest.approx(1.5 / 20, rel=0.02)  # P leaves e = load / k_p
     assert adaptive < 0.1 * proportional
@@ -140,10 +143,19 @@ def test_gamma_hat_survives_state_round_trip():
     assert not np.shares_memory(saved["_law"].gamma_hat, c._law.gamma_hat)
 
 
-@pytest.mark.parametrize("name, value, fragment", [
-    ("centres_v", "", "centres_v"), ("widths_v", "0.2 0.2", "widths_v"), ("widths_omega", "0.4 0 0.4", "widths_omega"),
-    ("torque_mapping", "diagonal", "torque_mapping"), ("boundary_layer", 0.0, "boundary_layer"),
-    ("k_p_v", -1.0, "k_p_v"), ("gamma_v", float("nan"), "gamma_v"), ("centres_omega", "a b", "centres_omega")])
+@pytest.mark.parametrize(
+    "name, value, fragment",
+    [
+        ("centres_v", "", "centres_v"),
+        ("widths_v", "0.2 0.2", "widths_v"),
+        ("widths_omega", "0.4 0 0.4", "widths_omega"),
+        ("torque_mapping", "diagonal", "torque_mapping"),
+        ("boundary_layer", 0.0, "boundary_layer"),
+        ("k_p_v", -1.0, "k_p_v"),
+        ("gamma_v", float("nan"), "gamma_v"),
+        ("centres_omega", "a b", "centres_omega"),
+    ],
+)
 def test_invalid_fuzzy_parameters_name_the_parameter(name, value, fragment):
     c = AdaptiveFuzzyController()
     c.set(name, value)

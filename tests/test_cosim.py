@@ -1,5 +1,6 @@
 """The generic engine (fuzzyslip.cosim): its imports, FMUs that are not ours of both FMI
 versions in one system, multi-rate stepping, and our components as FMI 3.0 FMUs."""
+
 import ast
 import dataclasses
 import json
@@ -27,8 +28,17 @@ COSIM = REPO / "orchestrator" / "cosim"
 
 def test_the_engine_imports_nothing_of_the_paper_layer_or_the_math_core():
     modules = sorted(COSIM.glob("*.py"))
-    assert {m.stem for m in modules} >= {"scenario", "system", "algorithm", "execution", "fmu", "manipulators",
-                                         "mcap_log", "log_reader", "ssp"}
+    assert {m.stem for m in modules} >= {
+        "scenario",
+        "system",
+        "algorithm",
+        "execution",
+        "fmu",
+        "manipulators",
+        "mcap_log",
+        "log_reader",
+        "ssp",
+    }
     for module in modules:
         for node in ast.walk(ast.parse(module.read_text())):
             if isinstance(node, ast.ImportFrom):
@@ -49,10 +59,12 @@ def other_fmus(tmp_path_factory):
     """FMUs that are not ours, of both versions: the counter and one integrator in FMI 3.0,
     the sink and another integrator in FMI 2.0."""
     folder = tmp_path_factory.mktemp("other_fmus")
-    return {"counter": build_trivial_fmu(COUNTER, folder / "v3", 3),
-            "integrator3": build_trivial_fmu(INTEGRATOR, folder / "v3", 3),
-            "sink": build_trivial_fmu(TYPED_SINK, folder / "v2", 2),
-            "integrator2": build_trivial_fmu(INTEGRATOR, folder / "v2", 2)}
+    return {
+        "counter": build_trivial_fmu(COUNTER, folder / "v3", 3),
+        "integrator3": build_trivial_fmu(INTEGRATOR, folder / "v3", 3),
+        "sink": build_trivial_fmu(TYPED_SINK, folder / "v2", 2),
+        "integrator2": build_trivial_fmu(INTEGRATOR, folder / "v2", 2),
+    }
 
 
 MIXED = """
@@ -97,8 +109,9 @@ def test_a_system_of_fmi2_and_fmi3_fmus_runs_and_equals_fmpy_where_unconnected(t
     np.testing.assert_allclose(data.signals["counter.y"], n * 0.01, rtol=1e-12)
     assert data.units["counter.y"] == "s" and data.descriptions["sink.y"] == "what it read"
     for name, starts in (("integrator3", {"k": 2.0, "x0": 1.0, "u": 0.25}), ("integrator2", {"k": -1.0, "u": 3.0})):
-        alone = simulate_fmu(other_fmus[name], stop_time=0.5, step_size=0.01, output_interval=0.01,
-                             start_values=starts, output=["x"])
+        alone = simulate_fmu(
+            other_fmus[name], stop_time=0.5, step_size=0.01, output_interval=0.01, start_values=starts, output=["x"]
+        )
         # fmpy steps to n h computed its own way: the same to rounding
         np.testing.assert_allclose(data.signals[f"{name}.x"], alone["x"], rtol=0, atol=1e-12)
         np.testing.assert_allclose(data.times[name], alone["time"], rtol=0, atol=1e-12)
@@ -133,16 +146,32 @@ def edited_fmu(source: Path, target: Path, edit) -> Path:
     return target
 
 
-@pytest.mark.parametrize("what, edit, message", [
-    ("array", lambda x: x.replace('unit="m" />', 'unit="m"><Dimension start="3" /></Float64>', 1),
-     "variable 'x' is an array (FMI 3.0 arrays are not supported)"),
-    ("clock", lambda x: x.replace("<ModelVariables>", '<ModelVariables>\n    <Clock name="tick" valueReference="99" '
-                                  'causality="input" variability="discrete" intervalVariability="constant" '
-                                  'intervalDecimal="0.1" />', 1),
-     "variable 'tick' is or depends on a clock (FMI 3.0 clocks are not supported)"),
-    ("model-exchange", lambda x: x.replace("<CoSimulation", "<ModelExchange", 1),
-     "model exchange only; a co-simulation FMU is needed"),
-])
+@pytest.mark.parametrize(
+    "what, edit, message",
+    [
+        (
+            "array",
+            lambda x: x.replace('unit="m" />', 'unit="m"><Dimension start="3" /></Float64>', 1),
+            "variable 'x' is an array (FMI 3.0 arrays are not supported)",
+        ),
+        (
+            "clock",
+            lambda x: x.replace(
+                "<ModelVariables>",
+                '<ModelVariables>\n    <Clock name="tick" valueReference="99" '
+                'causality="input" variability="discrete" intervalVariability="constant" '
+                'intervalDecimal="0.1" />',
+                1,
+            ),
+            "variable 'tick' is or depends on a clock (FMI 3.0 clocks are not supported)",
+        ),
+        (
+            "model-exchange",
+            lambda x: x.replace("<CoSimulation", "<ModelExchange", 1),
+            "model exchange only; a co-simulation FMU is needed",
+        ),
+    ],
+)
 def test_unsupported_fmi3_features_are_one_line_errors(tmp_path, other_fmus, what, edit, message):
     fmu = edited_fmu(other_fmus["integrator3"], tmp_path / f"{what}.fmu", edit)
     fmus = {**other_fmus, "integrator3": fmu}
@@ -184,8 +213,9 @@ def test_a_kinematic_controller_at_its_own_step_runs_alike_in_both_runners(tmp_p
     for kind in ("rmse", "max"):
         for name, value in oracle.indices[kind].items():
             assert fmi.indices[kind][name] == pytest.approx(value, rel=1e-9, abs=1e-12)
-    single = run_in_process(dataclasses.replace(scenario, instances=load_scenario(
-        SCENARIOS / "paper_case1.toml").instances)).indices
+    single = run_in_process(
+        dataclasses.replace(scenario, instances=load_scenario(SCENARIOS / "paper_case1.toml").instances)
+    ).indices
     assert single["rmse"] != oracle.indices["rmse"]  # the slower controller did change the run
 
 
@@ -216,8 +246,9 @@ def test_the_paper_case_on_native_fmi3_twins_equals_the_fmi2_run(tmp_path, fmu_r
     fmi2 = run_fmi(native, tmp_path / "two.mcap", fmu_dir)
     three = run_fmi(native, tmp_path / "three.mcap", fmu_root, fmi_version=3)
     assert three.indices["samples"] == 23000
-    assert {record["path"] for record in three.fmus.values()} == {str(fmu_root / "fmi3" / f"{twin}.fmu")
-                                                                   for twin in TWIN_OF.values()}
+    assert {record["path"] for record in three.fmus.values()} == {
+        str(fmu_root / "fmi3" / f"{twin}.fmu") for twin in TWIN_OF.values()
+    }
     for kind in ("rmse", "max"):
         for name, value in fmi2.indices[kind].items():
             assert three.indices[kind][name] == pytest.approx(value, rel=1e-9, abs=1e-12)
@@ -243,13 +274,36 @@ def test_check_plant_info_and_plant_accept_an_fmi3_plant(tmp_path, fmi3_dir, fmu
     assert proc.returncode == 0 and "FMI version 3.0: ok" in proc.stdout, proc.stdout + proc.stderr
     info = run_cli("info", plant)
     assert info.returncode == 0 and "FMI 3.0" in info.stdout and "Float64" in info.stdout
-    proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--plant", plant, "--stop-time", "1", "--fmu-dir", fmu_dir,
-                   "--log", tmp_path / "p.mcap", "--json")
+    proc = run_cli(
+        "run",
+        SCENARIOS / "paper_case1.toml",
+        "--plant",
+        plant,
+        "--stop-time",
+        "1",
+        "--fmu-dir",
+        fmu_dir,
+        "--log",
+        tmp_path / "p.mcap",
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     ran = json.loads(proc.stdout)
     assert ran["samples"] == 1000 and ran["mode"] == "fmi"  # a 3.0 plant among 2.0 controllers
-    proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--native", "--fmi-version", "3", "--stop-time", "0.1",
-                   "--fmu-dir", fmi3_dir.parent, "--log", tmp_path / "n.mcap", "--json")
+    proc = run_cli(
+        "run",
+        SCENARIOS / "paper_case1.toml",
+        "--native",
+        "--fmi-version",
+        "3",
+        "--stop-time",
+        "0.1",
+        "--fmu-dir",
+        fmi3_dir.parent,
+        "--log",
+        tmp_path / "n.mcap",
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     metrics = run_cli("metrics", tmp_path / "n.mcap", "--json")
     assert json.loads(proc.stdout)["mode"] == json.loads(metrics.stdout)["mode"] == "fmi3"
@@ -293,17 +347,25 @@ def test_aliases_are_logged_once_under_the_variables_name(tmp_path, other_fmus, 
 
     fmu = other_fmus[f"integrator{version}"]
     if version == 3:
+
         def edit(text):
-            return re.sub(r'(<Float64 name="x"[^>]*?)/>', r'\1><Alias name="x_ft" description="x again"/>'
-                          r'<Alias name="height"/></Float64>', text)
+            return re.sub(
+                r'(<Float64 name="x"[^>]*?)/>',
+                r'\1><Alias name="x_ft" description="x again"/>'
+                r'<Alias name="height"/></Float64>',
+                text,
+            )
     else:
+
         def edit(text):
             block = re.search(r'\s*<ScalarVariable name="x".*?</ScalarVariable>', text, re.S).group(0)
             return text.replace(block, block + block.replace('name="x"', 'name="x_ft"'), 1)
+
     aliased = with_aliases(fmu, tmp_path / "aliased", edit)
     scenario = tmp_path / "alias.toml"
-    scenario.write_text(f'name = "alias"\n[run]\nstop_time = 0.1\nstep = 0.01\n'
-                        f'[instances.ball]\nfmu = "{aliased.as_posix()}"\n')
+    scenario.write_text(
+        f'name = "alias"\n[run]\nstop_time = 0.1\nstep = 0.01\n[instances.ball]\nfmu = "{aliased.as_posix()}"\n'
+    )
     log = tmp_path / "alias.mcap"
     proc = run_cli("run", scenario, "--log", log)
     assert proc.returncode == 0, proc.stderr

@@ -1,4 +1,5 @@
 """The docs' Python: every example uses public names only, and the API page's blocks run."""
+
 import ast
 import re
 import subprocess
@@ -14,8 +15,11 @@ import fuzzyslip.cosim
 PAGES = sorted((REPO / "docs").glob("*.md")) + [REPO / "README.md"]
 # the public surfaces a docs example may import from: the API, the engine's own, and the
 # slave-authoring classes of the math core (a plant of your own is written with them)
-PUBLIC = {"fuzzyslip": set(fuzzyslip.__all__), "fuzzyslip.cosim": set(fuzzyslip.cosim.__all__),
-          "fuzzyslip_models.slave": {"PlantSlave", "Signal"}}
+PUBLIC = {
+    "fuzzyslip": set(fuzzyslip.__all__),
+    "fuzzyslip.cosim": set(fuzzyslip.cosim.__all__),
+    "fuzzyslip_models.slave": {"PlantSlave", "Signal"},
+}
 
 
 def python_blocks(page):
@@ -38,8 +42,10 @@ def internal_names(code: str) -> list:
 
 
 def test_the_check_finds_internal_names():
-    assert internal_names("from fuzzyslip.paper.run import run_fmi\nimport fuzzyslip\nfuzzyslip.load_scenario") == \
-        ["fuzzyslip.paper.run.run_fmi", "fuzzyslip.load_scenario"]
+    assert internal_names("from fuzzyslip.paper.run import run_fmi\nimport fuzzyslip\nfuzzyslip.load_scenario") == [
+        "fuzzyslip.paper.run.run_fmi",
+        "fuzzyslip.load_scenario",
+    ]
     assert internal_names("from fuzzyslip import run, Scenario\nfrom fuzzyslip.cosim import run_system") == []
 
 
@@ -56,8 +62,9 @@ def test_the_api_page_runs(tmp_path, fmu_dir):
     # as the page tells a script that runs studies to (their workers are spawned processes)
     script.write_text('if __name__ == "__main__":\n' + textwrap.indent("\n\n".join(blocks), "    "))
     env = {"FUZZYSLIP_FMU_DIR": str(fmu_dir), "MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin"}
-    proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600,
-                          env=env)
+    proc = subprocess.run(
+        [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "input 2 --set fuzy.gamma_v: no instance 'fuzy'" in proc.stdout
     assert (tmp_path / "case1_errors.png").exists() and (tmp_path / "paper_case1.ssp").exists()

@@ -27,10 +27,14 @@ def test_a_build_that_breaks_a_rule_of_the_standard_is_a_build_error(tmp_path, f
     from fuzzyslip.models.trivial_fmus import TrivialModel, build_trivial_fmu
     from fuzzyslip_models.component import out
 
-    twice = TrivialModel("Twice", "two variables named y", (out("y", "first", "1"), out("y", "second", "1")),
-                         "R(y) = 0.0;", "R(y) = t;")
-    with pytest.raises(FuzzyslipError, match=r"Twice.fmu: the built FMU breaks a rule of the FMI standard "
-                                             r"\(fmpy's validate_fmu\): The variable name \"y\" .* is not unique"):
+    twice = TrivialModel(
+        "Twice", "two variables named y", (out("y", "first", "1"), out("y", "second", "1")), "R(y) = 0.0;", "R(y) = t;"
+    )
+    with pytest.raises(
+        FuzzyslipError,
+        match=r"Twice.fmu: the built FMU breaks a rule of the FMI standard "
+        r"\(fmpy's validate_fmu\): The variable name \"y\" .* is not unique",
+    ):
         build_trivial_fmu(twice, tmp_path, fmi_version)
     assert list(tmp_path.iterdir()) == []  # nothing published
 
@@ -109,12 +113,22 @@ def test_state_round_trip_is_bit_exact(fmu_dir, model, tmp_path):
     assert first[0] != first[-1]
 
 
-@pytest.mark.parametrize("model, parameter, value", [
-    ("RobotPlant", "mass_platform", -1.0), ("NativePlant", "mass_platform", -1.0), ("NativePlant", "substeps", 0),
-    ("NativePlant", "measurement", "gps"), ("RobotPlant", "track_width", 0.0),
-    ("ReducedPlant", "wheel_radius", -0.1), ("AdaptiveFuzzyController", "centres_v", ""),
-    ("AdaptiveFuzzyController", "widths_omega", "0.4 0.4"), ("ReferenceTrajectory", "shape", "spiral"),
-    ("KinematicController", "k_F", -2.0), ("RobotPlant", "substeps", 0)])
+@pytest.mark.parametrize(
+    "model, parameter, value",
+    [
+        ("RobotPlant", "mass_platform", -1.0),
+        ("NativePlant", "mass_platform", -1.0),
+        ("NativePlant", "substeps", 0),
+        ("NativePlant", "measurement", "gps"),
+        ("RobotPlant", "track_width", 0.0),
+        ("ReducedPlant", "wheel_radius", -0.1),
+        ("AdaptiveFuzzyController", "centres_v", ""),
+        ("AdaptiveFuzzyController", "widths_omega", "0.4 0.4"),
+        ("ReferenceTrajectory", "shape", "spiral"),
+        ("KinematicController", "k_F", -2.0),
+        ("RobotPlant", "substeps", 0),
+    ],
+)
 def test_invalid_parameters_fail_initialization_naming_the_parameter(fmu_dir, model, parameter, value, tmp_path):
     inst = open_instance(fmu_dir, model, tmp_path, start={parameter: value})
     with pytest.raises(FuzzyslipError) as info:
@@ -160,23 +174,38 @@ def test_plant_fmu_reproduces_the_in_process_pose(fmu_dir, tmp_path):
 
 
 def test_each_fmu_runs_standalone_in_simulate_fmu(fmu_dir):
-    ref = simulate_fmu(str(fmu_dir / "ReferenceTrajectory.fmu"), stop_time=23.0,
-                       output_interval=0.5, output=["x_d", "y_d", "phi_d"])
+    ref = simulate_fmu(
+        str(fmu_dir / "ReferenceTrajectory.fmu"), stop_time=23.0, output_interval=0.5, output=["x_d", "y_d", "phi_d"]
+    )
     assert (ref["x_d"][-1], ref["y_d"][-1]) == pytest.approx((2.93276, -3.83276), abs=1e-4)
-    torques = np.array([(0.0, 1.0, 1.0), (2.0, 1.0, 1.0)],
-                       dtype=[("time", float), ("tau_left", float), ("tau_right", float)])
+    torques = np.array(
+        [(0.0, 1.0, 1.0), (2.0, 1.0, 1.0)], dtype=[("time", float), ("tau_left", float), ("tau_right", float)]
+    )
     for plant in ("RobotPlant", "ReducedPlant"):
-        out = simulate_fmu(str(fmu_dir / f"{plant}.fmu"), stop_time=2.0, output_interval=0.001, input=torques,
-                           output=["x", "y", "phi", "v_meas"])
+        out = simulate_fmu(
+            str(fmu_dir / f"{plant}.fmu"),
+            stop_time=2.0,
+            output_interval=0.001,
+            input=torques,
+            output=["x", "y", "phi", "v_meas"],
+        )
         assert out["x"][-1] > 0.2 and abs(out["y"][-1]) < 1e-9 and abs(out["phi"][-1]) < 1e-9
-    kin = simulate_fmu(str(fmu_dir / "KinematicController.fmu"), stop_time=0.1, output_interval=0.001,
-                       start_values={"k_F": 10.0}, output=["v_cmd"],
-                       input=np.array([(0.0, 0.3, 0.01)], dtype=[("time", float), ("v_d", float), ("x_d", float)]))
+    kin = simulate_fmu(
+        str(fmu_dir / "KinematicController.fmu"),
+        stop_time=0.1,
+        output_interval=0.001,
+        start_values={"k_F": 10.0},
+        output=["v_cmd"],
+        input=np.array([(0.0, 0.3, 0.01)], dtype=[("time", float), ("v_d", float), ("x_d", float)]),
+    )
     assert kin["v_cmd"][-1] == pytest.approx(0.3 + 10 * 0.01)
-    fuzzy = simulate_fmu(str(fmu_dir / "AdaptiveFuzzyController.fmu"), stop_time=0.1, output_interval=0.001,
-                         output=["tau_left", "gamma_norm"],
-                         input=np.array([(0.0, 0.3, 0.2)], dtype=[("time", float), ("v_cmd", float), ("v_meas",
-                                        float)]))
+    fuzzy = simulate_fmu(
+        str(fmu_dir / "AdaptiveFuzzyController.fmu"),
+        stop_time=0.1,
+        output_interval=0.001,
+        output=["tau_left", "gamma_norm"],
+        input=np.array([(0.0, 0.3, 0.2)], dtype=[("time", float), ("v_cmd", float), ("v_meas", float)]),
+    )
     assert fuzzy["gamma_norm"][-1] > 0 and fuzzy["tau_left"][-1] > 20 * 0.1
 
 

@@ -4,6 +4,7 @@ The C host (fmus/fuzzyslip_models/c_host/fmu_host.c) calls fmi2FreeInstance, dlc
 0.7's teardown at exit used to read freed memory there (fixed in the status shim,
 fmus/fuzzyslip_models/shim/status_shim.c). The environment is exactly what `fuzzyslip host-env` prints.
 """
+
 import os
 import shlex
 import shutil
@@ -42,7 +43,7 @@ def printed_environment():
     env = {}
     for line in proc.stdout.splitlines():
         assert line.startswith("export "), line
-        name, value = line[len("export "):].split("=", 1)
+        name, value = line[len("export ") :].split("=", 1)
         env[name] = shlex.split(value)[0]
     assert {"PYTHONHOME", "PYTHONPATH", "LD_PRELOAD"} <= set(env)
     return env
@@ -50,8 +51,13 @@ def printed_environment():
 
 def run(host, dirs, env, folder: Path, wrapper=()):
     folder.mkdir(parents=True, exist_ok=True)
-    return subprocess.run([*wrapper, str(host), ",".join(map(str, dirs)), "0.01", "0.001", str(folder / "out.csv")],
-                          capture_output=True, text=True, env=env, timeout=600)
+    return subprocess.run(
+        [*wrapper, str(host), ",".join(map(str, dirs)), "0.01", "0.001", str(folder / "out.csv")],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
 
 
 def test_host_env_alone_runs_every_pythonfmu_fmu(host, unzipped, printed_environment, tmp_path):
@@ -71,8 +77,9 @@ def test_host_env_checks_the_fmu_it_is_given(fmu_dir):
     assert "set -gx LD_PRELOAD" in proc.stdout and "checked:" in proc.stderr
 
 
-@pytest.mark.parametrize("group", [(m,) for m in PYTHONFMU_MODELS] + [("ReferenceTrajectory", "RobotPlant")],
-                         ids=lambda g: "+".join(g))
+@pytest.mark.parametrize(
+    "group", [(m,) for m in PYTHONFMU_MODELS] + [("ReferenceTrajectory", "RobotPlant")], ids=lambda g: "+".join(g)
+)
 def test_twenty_clean_exits_in_a_row(host, unzipped, printed_environment, tmp_path, group):
     env = {**printed_environment, "MALLOC_CHECK_": "3"}
     dirs = [unzipped[m] for m in group]
@@ -86,8 +93,13 @@ def test_twenty_clean_exits_in_a_row(host, unzipped, printed_environment, tmp_pa
 def test_valgrind_reports_no_invalid_access(host, unzipped, printed_environment, tmp_path):
     """All six pythonfmu FMUs in one process under memcheck: no invalid read, write or free."""
     assert shutil.which("valgrind"), "valgrind is needed (apt-get install valgrind; .ci/run installs it)"
-    proc = run(host, list(unzipped.values()), printed_environment, tmp_path,
-               wrapper=("valgrind", "--error-exitcode=99", f"--suppressions={SUPPRESSIONS}", "--num-callers=30"))
+    proc = run(
+        host,
+        list(unzipped.values()),
+        printed_environment,
+        tmp_path,
+        wrapper=("valgrind", "--error-exitcode=99", f"--suppressions={SUPPRESSIONS}", "--num-callers=30"),
+    )
     assert "finalizePythonInterpreter" not in proc.stderr
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "ERROR SUMMARY: 0 errors" in proc.stderr

@@ -1,4 +1,5 @@
 """The in-process closed loop through the real CLI (subprocess) and the Python API."""
+
 import json
 
 import numpy as np
@@ -62,8 +63,10 @@ def test_errors_bounded_through_the_disturbance():
     scenario = load_scenario(SCENARIOS / "paper_case1.toml").with_overrides(stop_time=16.0)
     result = run_in_process(scenario)
     t = result.times
-    e = np.hypot(result.signals["trajectory.x_d"] - result.signals["plant.x"],
-                 result.signals["trajectory.y_d"] - result.signals["plant.y"])
+    e = np.hypot(
+        result.signals["trajectory.x_d"] - result.signals["plant.x"],
+        result.signals["trajectory.y_d"] - result.signals["plant.y"],
+    )
     before = e[(t > 10) & (t <= 12)].max()
     after = e[(t > 12) & (t <= 16)].max()
     assert after < 2.0 * before + 0.01
@@ -75,8 +78,11 @@ def test_indices_match_a_direct_computation():
     scenario = load_scenario(SCENARIOS / "paper_case2.toml").with_overrides(stop_time=3.0)
     result = run_in_process(scenario)
     s = result.signals
-    direct = quality_indices((s["trajectory.x_d"] - s["plant.x"])[1:], (s["trajectory.y_d"] - s["plant.y"])[1:],
-                             (s["trajectory.phi_d"] - s["plant.phi"])[1:])
+    direct = quality_indices(
+        (s["trajectory.x_d"] - s["plant.x"])[1:],
+        (s["trajectory.y_d"] - s["plant.y"])[1:],
+        (s["trajectory.phi_d"] - s["plant.phi"])[1:],
+    )
     assert result.indices == direct
     assert result.indices["samples"] == 3000
 
@@ -93,7 +99,8 @@ def test_jacobi_runs_and_differs_from_gauss_seidel(tmp_path):
 
 def test_set_override_changes_the_run():
     base = run_cli("run", SCENARIOS / "paper_case2.toml", "--in-process", "--json", "--stop-time", "2")
-    stiffer = run_cli("run", SCENARIOS / "paper_case2.toml", "--in-process", "--json", "--stop-time", "2",
-                      "--set", "fuzzy.k_p_v=60")
+    stiffer = run_cli(
+        "run", SCENARIOS / "paper_case2.toml", "--in-process", "--json", "--stop-time", "2", "--set", "fuzzy.k_p_v=60"
+    )
     assert base.returncode == stiffer.returncode == 0
     assert json.loads(base.stdout) != json.loads(stiffer.stdout)

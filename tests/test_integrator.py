@@ -1,4 +1,5 @@
 """ROS2 at the 1 ms communication step against a scipy Radau reference (rtol 1e-9)."""
+
 import numpy as np
 import pytest
 from conftest import SCENARIOS
@@ -23,6 +24,7 @@ def test_ros2_is_second_order_on_a_stiff_linear_problem():
             y = integ.step(lambda v: a @ v, y, h)
         if exact is None:
             from scipy.linalg import expm
+
             exact = expm(a) @ np.array([1.0, 1.0])
         errors.append(abs(y[1] - exact[1]))
     assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.15)
@@ -60,8 +62,10 @@ def test_paper_run_pose_matches_radau_reference(paper_runs):
     dy = ros2.signals["plant.y"] - radau.signals["plant.y"]
     position_error = np.hypot(dx, dy)
     heading_error = np.abs(ros2.signals["plant.phi"] - radau.signals["plant.phi"])
-    print(f"ROS2 vs Radau over the paper run: max position error {position_error.max():.3e} m, "
-          f"final {position_error[-1]:.3e} m, max heading error {heading_error.max():.3e} rad")
+    print(
+        f"ROS2 vs Radau over the paper run: max position error {position_error.max():.3e} m, "
+        f"final {position_error[-1]:.3e} m, max heading error {heading_error.max():.3e} rad"
+    )
     assert position_error.max() < POSE_TOLERANCE_M
     assert heading_error.max() < 10 * POSE_TOLERANCE_M
     assert np.max(np.abs(ros2.signals["plant.v_x"] - radau.signals["plant.v_x"])) < 1e-4

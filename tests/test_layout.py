@@ -1,4 +1,5 @@
 """The package layout: the engine below, the paper layer's subpackages above it, no import circle."""
+
 import ast
 from pathlib import Path
 
@@ -44,7 +45,7 @@ def cycle_in(graph: dict) -> list | None:
         stack.append(node)
         for target in sorted(graph[node]):
             if state.get(target) == "open":
-                return stack[stack.index(target):] + [target]
+                return stack[stack.index(target) :] + [target]
             if target not in state and (found := visit(target)):
                 return found
         state[node] = "done"
@@ -70,8 +71,16 @@ def test_a_circle_is_found():  # the check itself: a graph with a circle is caug
 def test_the_paper_layer_is_grouped_and_the_layers_import_downwards():
     graph = import_graph()
     top = {name for name in graph if name.count(".") == 1}
-    assert top == {"fuzzyslip.cosim", "fuzzyslip.models", "fuzzyslip.paper", "fuzzyslip.studies", "fuzzyslip.api",
-                   "fuzzyslip.cli", "fuzzyslip.bench", "fuzzyslip.__main__"}, top
+    assert top == {
+        "fuzzyslip.cosim",
+        "fuzzyslip.models",
+        "fuzzyslip.paper",
+        "fuzzyslip.studies",
+        "fuzzyslip.api",
+        "fuzzyslip.cli",
+        "fuzzyslip.bench",
+        "fuzzyslip.__main__",
+    }, top
     # each layer imports only itself and the layers below it, never the package's top (which
     # re-exports the public API of fuzzyslip.api)
     order = ["cosim", "models", "paper", "studies", "api", "bench", "cli"]

@@ -2,6 +2,7 @@
 paper case, with the pythonfmu FMUs and with the native twins, to 11 s at 1 ms (before the
 event: SSP 1.0 carries none), and its six indices equal our Jacobi run's to 1e-9 (libcosim
 steps every slave, then transfers, as Jacobi does)."""
+
 import dataclasses
 
 import numpy as np
@@ -31,8 +32,9 @@ def libcosim_run(ssp_folder):
     observer = CosimObserver.create_time_series(buffer_size=int(STOP * 1e9 / STEP_NS) + 10)
     assert execution.add_observer(observer=observer)
     slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
-    references = {name: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-                  for name, index in slaves.items()}
+    references = {
+        name: {v.name.decode(): v.reference for v in execution.slave_variables(index)} for name, index in slaves.items()
+    }
     for instance, names in SIGNALS.items():
         for name in names:
             assert observer.start_time_series(slaves[instance], references[instance][name], CosimVariableType.REAL)
@@ -41,7 +43,8 @@ def libcosim_run(ssp_folder):
     for instance, names in SIGNALS.items():
         for name in names:
             time_points, _, values = observer.time_series_real_samples(
-                slaves[instance], references[instance][name], from_step=0, sample_count=int(STOP * 1e9 / STEP_NS) + 10)
+                slaves[instance], references[instance][name], from_step=0, sample_count=int(STOP * 1e9 / STEP_NS) + 10
+            )
             samples[name] = np.array(values, dtype=float)
     return np.array(time_points, dtype=float) / 1e9, samples
 
@@ -53,8 +56,9 @@ def test_libcosim_runs_our_ssp_export_like_our_jacobi_master(tmp_path, fmu_dir, 
         scenario = scenario.with_models(TWIN_OF)
     archive = export_ssp(scenario, tmp_path / "paper.ssp", fmu_paths(scenario, fmu_dir))
     times, theirs = libcosim_run(safe_extract(archive, tmp_path / "ssp"))
-    ours = dataclasses.replace(scenario_from_ssp(archive, tmp_path / "x", stop_time=STOP, catalogue=CATALOGUE),
-                               algorithm="jacobi")
+    ours = dataclasses.replace(
+        scenario_from_ssp(archive, tmp_path / "x", stop_time=STOP, catalogue=CATALOGUE), algorithm="jacobi"
+    )
     log = read_log(run_fmi(ours, tmp_path / "jacobi.mcap", fmu_dir).log_path)
     at = np.searchsorted(log.times["plant"], times)
     np.testing.assert_allclose(log.times["plant"][at], times, rtol=0, atol=1e-12)  # the same sample times

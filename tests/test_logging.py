@@ -1,4 +1,5 @@
 """The binary MCAP log: protobuf channels any decoder reads, units, time bases, 0.1 logs, incomplete logs, live view."""
+
 import asyncio
 import base64
 import json
@@ -64,8 +65,9 @@ def test_every_channel_is_protobuf_that_a_generic_decoder_reads_as_we_do(short_l
         rows = json.loads(topics[topic].metadata["fuzzyslip.signals"])
         np.testing.assert_array_equal([m.t for m in decoded[topic]], data.times[name])
         for row in rows[1:]:
-            np.testing.assert_array_equal([getattr(m, row["field"]) for m in decoded[topic]],
-                                          data.signals[f"{name}.{row['variable']}"])
+            np.testing.assert_array_equal(
+                [getattr(m, row["field"]) for m in decoded[topic]], data.signals[f"{name}.{row['variable']}"]
+            )
     # the 3D view's poses: foxglove.PoseInFrame in frame "world", the plant's x, y and heading
     poses = decoded["/plant/pose"]
     every = round(POSE_PERIOD_S / 0.001)
@@ -74,7 +76,8 @@ def test_every_channel_is_protobuf_that_a_generic_decoder_reads_as_we_do(short_l
         assert pose.frame_id == "world" and pose.pose.position.x == data.signals["plant.x"][i]
         assert pose.pose.position.y == data.signals["plant.y"][i]
         assert 2 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w) == pytest.approx(
-            data.signals["plant.phi"][i], abs=1e-12)
+            data.signals["plant.phi"][i], abs=1e-12
+        )
     assert type(poses[0]).DESCRIPTOR.full_name == "foxglove.PoseInFrame"
     assert meta["fuzzyslip.result"]["status"] == "completed"
     assert json.loads(meta["fuzzyslip.command"]["argv"]) == ["fuzzyslip", "run", "x"]
@@ -124,8 +127,20 @@ def test_single_precision_logs_round_the_diagnostics_and_keep_what_the_indices_u
     small_run = run_fmi(single, tmp_path / "single.mcap", fmu_dir)
     exact, small = read_log(exact_run.log_path), read_log(small_run.log_path)
     assert exact.signals.keys() == small.signals.keys()
-    kept = {"plant.x", "plant.y", "plant.phi", "trajectory.x_d", "trajectory.y_d", "trajectory.phi_d",
-            "kinematic.e_x", "kinematic.e_y", "kinematic.e_phi", "kinematic.e_F", "kinematic.e_L", "kinematic.e_O"}
+    kept = {
+        "plant.x",
+        "plant.y",
+        "plant.phi",
+        "trajectory.x_d",
+        "trajectory.y_d",
+        "trajectory.phi_d",
+        "kinematic.e_x",
+        "kinematic.e_y",
+        "kinematic.e_phi",
+        "kinematic.e_F",
+        "kinematic.e_L",
+        "kinematic.e_O",
+    }
     rounded = 0
     for name, values in exact.signals.items():
         if name in kept:  # the roles' poses (the indices) and the [logging].exact patterns
@@ -137,8 +152,11 @@ def test_single_precision_logs_round_the_diagnostics_and_keep_what_the_indices_u
     assert small_run.indices == exact_run.indices
     with open(small_run.log_path, "rb") as handle:
         channels = make_reader(handle).get_summary().channels.values()
-        rows = {c.topic: json.loads(c.metadata["fuzzyslip.signals"]) for c in channels
-                if c.metadata.get("fuzzyslip.signals")}
+        rows = {
+            c.topic: json.loads(c.metadata["fuzzyslip.signals"])
+            for c in channels
+            if c.metadata.get("fuzzyslip.signals")
+        }
     precision = {f"{topic[1:]}.{row['variable']}": row["precision"] for topic, table in rows.items() for row in table}
     assert precision["plant.x"] == precision["kinematic.e_y"] == precision["plant.t"] == "double"
     assert precision["plant.slip_long_1"] == precision["fuzzy.tau_left"] == "single"
@@ -148,8 +166,19 @@ def test_single_precision_logs_round_the_diagnostics_and_keep_what_the_indices_u
 def test_run_log_precision_option(tmp_path, fmu_dir):
     runs = {}
     for precision in ("double", "single"):
-        proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--stop-time", "0.2", "--fmu-dir", fmu_dir,
-                       "--log-precision", precision, "--log", tmp_path / f"{precision}.mcap", "--json")
+        proc = run_cli(
+            "run",
+            SCENARIOS / "paper_case1.toml",
+            "--stop-time",
+            "0.2",
+            "--fmu-dir",
+            fmu_dir,
+            "--log-precision",
+            precision,
+            "--log",
+            tmp_path / f"{precision}.mcap",
+            "--json",
+        )
         assert proc.returncode == 0, proc.stderr
         runs[precision] = json.loads(proc.stdout)
         with open(tmp_path / f"{precision}.mcap", "rb") as handle:
@@ -165,8 +194,9 @@ def test_run_log_precision_option(tmp_path, fmu_dir):
 @pytest.mark.parametrize("single", [(), (1, 4, 7, 20, 25)], ids=["double", "mixed"])
 def test_fixed_layout_and_canonical_protobuf_decode_alike(single):
     names = ["x", "der(x)", "t", "a.b[1]", "class", "x"] + [f"s{i}" for i in range(20)]  # tags of 1 and 2 bytes
-    codec = SignalCodec("my plant", [Signal(n, "m", "d", "single" if i in single else "double")
-                                     for i, n in enumerate(names)])
+    codec = SignalCodec(
+        "my plant", [Signal(n, "m", "d", "single" if i in single else "double") for i, n in enumerate(names)]
+    )
     assert codec.fields[:7] == ["t", "x", "der_x_", "t_2", "a_b_1_", "v_class", "x_2"]
     assert codec.schema_name == "fuzzyslip.my_plant"
     rng = np.random.default_rng(3)
@@ -174,21 +204,30 @@ def test_fixed_layout_and_canonical_protobuf_decode_alike(single):
     rows[2, :] = 0.0  # proto3 leaves zeros out of canonical messages
     ours = [codec.encode(0.1 * k, row) for k, row in enumerate(rows)]
     Message = message_class(codec.schema_name, codec.schema_data)
-    canonical = [Message(**{f: v for f, v in zip(codec.fields, [0.1 * k, *row])}).SerializeToString()
-                 for k, row in enumerate(rows)]
+    canonical = [
+        Message(**{f: v for f, v in zip(codec.fields, [0.1 * k, *row])}).SerializeToString()
+        for k, row in enumerate(rows)
+    ]
     assert [Message.FromString(m) for m in ours] == [Message.FromString(m) for m in canonical]
     assert len(canonical[2]) < len(ours[2])
     assert len(ours[0]) == len(codec.layout.template) == 9 * (1 + len(names)) + 12 - 4 * len(single)
-    columns = decode_fixed(codec.schema_name, codec.schema_data,
-                           np.frombuffer(b"".join(ours), np.uint8).reshape(len(ours), -1))
+    columns = decode_fixed(
+        codec.schema_name, codec.schema_data, np.frombuffer(b"".join(ours), np.uint8).reshape(len(ours), -1)
+    )
     expected = rows.copy()
     expected[:, list(single)] = rows[:, list(single)].astype(np.float32)  # float fields hold the rounded value
     np.testing.assert_array_equal(np.column_stack([columns[f] for f in codec.fields[1:]]), expected)
     assert np.array_equal(expected, rows) == (not single)  # the mixed case really rounds
     np.testing.assert_array_equal(columns["t"], [0.1 * k for k in range(5)])
     # a payload of another layout is not misread
-    assert decode_fixed(codec.schema_name, codec.schema_data,
-                        np.frombuffer(canonical[0][:len(ours[0])].ljust(len(ours[0]), b"\0"), np.uint8)[None]) is None
+    assert (
+        decode_fixed(
+            codec.schema_name,
+            codec.schema_data,
+            np.frombuffer(canonical[0][: len(ours[0])].ljust(len(ours[0]), b"\0"), np.uint8)[None],
+        )
+        is None
+    )
 
 
 def test_messages_of_another_protobuf_writer_are_read_through_the_generic_decoder(tmp_path, short_log):
@@ -207,10 +246,16 @@ def test_messages_of_another_protobuf_writer_are_read_through_the_generic_decode
         channels = {}
         for schema, channel, message in reader.iter_messages():
             if channel.topic not in channels:
-                channels[channel.topic] = (foxglove.Channel(
-                    channel.topic, message_encoding="protobuf", context=context, metadata=dict(channel.metadata),
-                    schema=foxglove.Schema(name=schema.name, encoding="protobuf", data=schema.data)),
-                    message_class(schema.name, schema.data))
+                channels[channel.topic] = (
+                    foxglove.Channel(
+                        channel.topic,
+                        message_encoding="protobuf",
+                        context=context,
+                        metadata=dict(channel.metadata),
+                        schema=foxglove.Schema(name=schema.name, encoding="protobuf", data=schema.data),
+                    ),
+                    message_class(schema.name, schema.data),
+                )
             target, Message = channels[channel.topic]
             target.log(Message.FromString(message.data).SerializeToString(), log_time=message.log_time)
     writer.close()
@@ -239,7 +284,7 @@ def truncated_log(tmp_path_factory, fmu_dir):
     scenario = short_scenario(tmp, 1, stop=6.0, event_time=1.0)
     log = run_fmi(scenario, tmp / "full.mcap", fmu_dir).log_path
     cut = tmp / "cut.mcap"
-    cut.write_bytes(log.read_bytes()[:log.stat().st_size // 3])
+    cut.write_bytes(log.read_bytes()[: log.stat().st_size // 3])
     return log, cut
 
 
@@ -249,18 +294,20 @@ def test_a_truncated_log_is_read_as_far_as_it_goes_and_flagged(truncated_log, tm
     n = len(data.times["plant"])
     assert 0 < n < len(whole.times["plant"]) and data.complete is False
     for key, values in data.signals.items():
-        np.testing.assert_array_equal(values, whole.signals[key][:len(values)])
+        np.testing.assert_array_equal(values, whole.signals[key][: len(values)])
     # the cut may fall inside a step, between two instances' messages: the log covers
     # up to the latest message of any instance
     covered = max(times[-1] for times in data.times.values())
-    assert data.incomplete == (f"the file ends before the run's end record; messages up to t = {covered:g} s "
-                               f"of 6 s")
+    assert data.incomplete == (f"the file ends before the run's end record; messages up to t = {covered:g} s of 6 s")
     metrics = run_cli("metrics", cut)
     assert metrics.returncode == 0
     samples = json.loads(run_cli("metrics", cut, "--json").stdout)["samples"]
     assert metrics.stderr == f"warning: {cut} is incomplete ({data.incomplete}); indices over {samples} samples\n"
-    for command in (("metrics", cut), ("export-csv", cut, "--out", tmp_path / "x.csv"),
-                    ("report", cut, "--out", tmp_path / "r")):
+    for command in (
+        ("metrics", cut),
+        ("export-csv", cut, "--out", tmp_path / "x.csv"),
+        ("report", cut, "--out", tmp_path / "r"),
+    ):
         strict = run_cli(*command, "--strict")
         assert strict.returncode == 3, strict.stderr
         assert strict.stderr == f"error: {cut} is incomplete ({data.incomplete}) and --strict is given\n"
@@ -280,9 +327,23 @@ def test_a_truncated_log_is_read_as_far_as_it_goes_and_flagged(truncated_log, tm
 def test_an_interrupted_run_is_flagged_with_the_time_it_reached(tmp_path, fmu_dir):
     """Ctrl-C: the log is finished properly, and readers say where the run stopped."""
     log = tmp_path / "interrupted.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "fuzzyslip", "run", str(SCENARIOS / "paper_case1.toml"),
-                             "--log", str(log), "--fmu-dir", str(fmu_dir)], cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fuzzyslip",
+            "run",
+            str(SCENARIOS / "paper_case1.toml"),
+            "--log",
+            str(log),
+            "--fmu-dir",
+            str(fmu_dir),
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and (not log.exists() or log.stat().st_size < 100_000):
         time.sleep(0.1)
@@ -300,9 +361,25 @@ def test_an_interrupted_run_is_flagged_with_the_time_it_reached(tmp_path, fmu_di
 def test_live_view_serves_the_channels_while_the_run_goes(tmp_path, fmu_dir):
     """A Foxglove WebSocket client gets the advertisement and the run's messages; the log is still written."""
     log = tmp_path / "live.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "fuzzyslip", "run", str(SCENARIOS / "paper_case1.toml"),
-                             "--log", str(log), "--fmu-dir", str(fmu_dir), "--live", "0"], cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fuzzyslip",
+            "run",
+            str(SCENARIOS / "paper_case1.toml"),
+            "--log",
+            str(log),
+            "--fmu-dir",
+            str(fmu_dir),
+            "--live",
+            "0",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = proc.stderr.readline()
         assert line.startswith("live view: ws://127.0.0.1:"), line
@@ -321,7 +398,7 @@ def test_live_view_serves_the_channels_while_the_run_goes(tmp_path, fmu_dir):
                 while len(payloads) < 5:
                     frame = await asyncio.wait_for(ws.recv(), 30)
                     if isinstance(frame, bytes) and frame[0] == 1:  # opcode 1: message data
-                        payloads.append(frame[1 + 4 + 8:])
+                        payloads.append(frame[1 + 4 + 8 :])
                 return plant, payloads
 
         plant, payloads = asyncio.run(client())
@@ -368,7 +445,7 @@ def test_a_damaged_chunk_is_a_clear_error(short_log, tmp_path):
     """Bytes overwritten in the middle of a log whose summary is intact: one error line, exit 2."""
     data = bytearray(short_log.read_bytes())
     middle = len(data) // 2
-    data[middle:middle + 64] = bytes(64)
+    data[middle : middle + 64] = bytes(64)
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(bytes(data))
     proc = run_cli("metrics", damaged)

@@ -3,6 +3,7 @@ makes (wrong state, bad step, time going backwards, non-finite input, fixed para
 initialization, a call after an error, a reset) as the standard says: an error status and a
 log message naming what is wrong, never OK, never a crash. Each case runs in a fresh process
 of tests/misuse_host.c; the native cases also run under valgrind."""
+
 import math
 import shutil
 import subprocess
@@ -76,8 +77,13 @@ def battery():
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    return compile_c(REPO / "tests" / "misuse_host.c", tmp_path_factory.mktemp("misuse") / "misuse_host",
-                     "the misuse host", flags=("-Wextra",), libraries=("-ldl", "-lm"))
+    return compile_c(
+        REPO / "tests" / "misuse_host.c",
+        tmp_path_factory.mktemp("misuse") / "misuse_host",
+        "the misuse host",
+        flags=("-Wextra",),
+        libraries=("-ldl", "-lm"),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -93,18 +99,32 @@ def extracted(tmp_path_factory, fmu_dir):
         platform = fmpy.platform if version == 2 else fmpy.platform_tuple
         library = folder / "binaries" / platform / f"{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
         token = md.guid if version == 2 else md.instantiationToken
-        found[model, version] = (library, token, (folder / "resources").as_uri(),
-                                 {v.name: v.valueReference for v in md.modelVariables})
+        found[model, version] = (
+            library,
+            token,
+            (folder / "resources").as_uri(),
+            {v.name: v.valueReference for v in md.modelVariables},
+        )
     return found
 
 
 def run_case(host, extracted, model, version, case, names=(), wrapper=(), inputs=()):
     library, token, resources, refs = extracted[model, version]
-    args = [*wrapper, str(host), str(library), str(version), token, resources, case,
-            *(str(refs[name]) for name in names), *(f"i{refs[name]}" for name in inputs)]
+    args = [
+        *wrapper,
+        str(host),
+        str(library),
+        str(version),
+        token,
+        resources,
+        case,
+        *(str(refs[name]) for name in names),
+        *(f"i{refs[name]}" for name in inputs),
+    ]
     proc = subprocess.run(args, capture_output=True, text=True, env=python_environment(), timeout=300)
-    statuses = [(line.split()[1], int(line.split()[2])) for line in proc.stdout.splitlines()
-                if line.startswith("status ")]
+    statuses = [
+        (line.split()[1], int(line.split()[2])) for line in proc.stdout.splitlines() if line.startswith("status ")
+    ]
     messages = [line.split(" ", 2)[2] for line in proc.stdout.splitlines() if line.startswith("log ")]
     return proc, statuses, messages
 
@@ -121,8 +141,7 @@ def test_misuse_is_answered_with_an_error_and_a_message(host, extracted, model, 
     assert any(fragment(f"fmi{version}", variable) in m for m in messages), messages
 
 
-@pytest.mark.parametrize("model, version", [(m, v) for m in MODELS for v in (2, 3)
-                                            if native(m) or v == 2])
+@pytest.mark.parametrize("model, version", [(m, v) for m in MODELS for v in (2, 3) if native(m) or v == 2])
 def test_a_call_after_an_error_is_refused(host, extracted, model, version):
     """After an error the instance is in the error state: the next step is refused too (and,
     for the native twins, says so). After pythonfmu3's fatal no call may follow at all."""
@@ -201,8 +220,10 @@ def paper_run(slaves, scenario):
                     slave.set([slave.refs[c.target_variable]], source.get([source.refs[c.source_variable]]))
             slave.fmu.doStep(t, h)
         plant, fuzzy = slaves["plant"], slaves["fuzzy"]
-        record.append(plant.get([plant.refs[n] for n in ("x", "y", "phi")])
-                      + fuzzy.get([fuzzy.refs[n] for n in ("tau_left", "tau_right")]))
+        record.append(
+            plant.get([plant.refs[n] for n in ("x", "y", "phi")])
+            + fuzzy.get([fuzzy.refs[n] for n in ("tau_left", "tau_right")])
+        )
     return record
 
 
@@ -212,8 +233,7 @@ def test_the_paper_case_run_reset_and_run_again_repeats_to_the_bit(extracted, ve
     case again: every step's pose and torques are the same bits (the f_r event of the first
     run is undone by the reset, as every other value)."""
     scenario = load_scenario("paper_case1").with_models(TWIN_OF)
-    slaves = {name: Slave(*extracted[spec.model, version], version, name)
-              for name, spec in scenario.instances.items()}
+    slaves = {name: Slave(*extracted[spec.model, version], version, name) for name, spec in scenario.instances.items()}
     first = paper_run(slaves, scenario)
     for slave in slaves.values():
         slave.fmu.reset()
@@ -236,6 +256,14 @@ def test_the_native_cases_run_clean_under_valgrind(host, extracted):
                 if needs is not None and needs(model) is None:
                     continue
                 names = [needs(model)] if needs else []
-                proc, _, _ = run_case(host, extracted, model, version, case, names, wrapper,
-                                      [real_input(model)] if case == "reset" and real_input(model) else [])
+                proc, _, _ = run_case(
+                    host,
+                    extracted,
+                    model,
+                    version,
+                    case,
+                    names,
+                    wrapper,
+                    [real_input(model)] if case == "reset" and real_input(model) else [],
+                )
                 assert proc.returncode == 0, (model, version, case, proc.stderr[-3000:])

@@ -1,4 +1,5 @@
 """The FMUs in a C host compiled with gcc against fmpy's FMI 2.0 headers, compared with fmpy."""
+
 import numpy as np
 import pytest
 
@@ -76,8 +77,13 @@ def test_native_plant_needs_no_python(host, fmu_dir, tmp_path):
 
     unzip = safe_extract(fmu_dir / "NativePlant.fmu", tmp_path / "u")
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
-    proc = subprocess.run([str(host), str(unzip), "1.0", "0.001", str(tmp_path / "n.csv"), "tau_left=1.0",
-                           "tau_right=1.0"], capture_output=True, text=True, env=env, timeout=60)
+    proc = subprocess.run(
+        [str(host), str(unzip), "1.0", "0.001", str(tmp_path / "n.csv"), "tau_left=1.0", "tau_right=1.0"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     native = np.loadtxt(tmp_path / "n.csv", delimiter=",", skiprows=1)
     assert native.shape[0] == 1001 and native[-1, 1] > 0.05  # x moved forward

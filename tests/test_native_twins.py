@@ -4,6 +4,7 @@ The Python core is the readable reference: every output of every native twin mus
 the in-process run of the math core (which equals the pythonfmu FMUs exactly, tested in
 test_orchestrator.py) over the full paper run, for both cases and the consistent mapping.
 """
+
 import shutil
 import subprocess
 
@@ -25,12 +26,41 @@ PAPER_RUNS = {
 }
 # every fmi2 function of a co-simulation FMU that can get, set and serialize its state
 CO_SIMULATION_FUNCTIONS = (
-    "GetTypesPlatform", "GetVersion", "SetDebugLogging", "Instantiate", "FreeInstance", "SetupExperiment",
-    "EnterInitializationMode", "ExitInitializationMode", "Terminate", "Reset", "GetReal", "GetInteger",
-    "GetBoolean", "GetString", "SetReal", "SetInteger", "SetBoolean", "SetString", "GetFMUstate", "SetFMUstate",
-    "FreeFMUstate", "SerializedFMUstateSize", "SerializeFMUstate", "DeSerializeFMUstate",
-    "GetDirectionalDerivative", "SetRealInputDerivatives", "GetRealOutputDerivatives", "DoStep", "CancelStep",
-    "GetStatus", "GetRealStatus", "GetIntegerStatus", "GetBooleanStatus", "GetStringStatus")
+    "GetTypesPlatform",
+    "GetVersion",
+    "SetDebugLogging",
+    "Instantiate",
+    "FreeInstance",
+    "SetupExperiment",
+    "EnterInitializationMode",
+    "ExitInitializationMode",
+    "Terminate",
+    "Reset",
+    "GetReal",
+    "GetInteger",
+    "GetBoolean",
+    "GetString",
+    "SetReal",
+    "SetInteger",
+    "SetBoolean",
+    "SetString",
+    "GetFMUstate",
+    "SetFMUstate",
+    "FreeFMUstate",
+    "SerializedFMUstateSize",
+    "SerializeFMUstate",
+    "DeSerializeFMUstate",
+    "GetDirectionalDerivative",
+    "SetRealInputDerivatives",
+    "GetRealOutputDerivatives",
+    "DoStep",
+    "CancelStep",
+    "GetStatus",
+    "GetRealStatus",
+    "GetIntegerStatus",
+    "GetBooleanStatus",
+    "GetStringStatus",
+)
 
 
 def replay(fmu, instance, scenario, signals, tmp_path):
@@ -39,8 +69,11 @@ def replay(fmu, instance, scenario, signals, tmp_path):
     values and events; returns the largest difference of each output, relative to the
     output's largest magnitude over the run (at least 1)."""
     position = {name: i for i, name in enumerate(scenario.order)}
-    inputs = [(c.target_variable, f"{c.source}.{c.source_variable}", position[c.source] < position[instance])
-              for c in scenario.connections if c.target == instance]
+    inputs = [
+        (c.target_variable, f"{c.source}.{c.source_variable}", position[c.source] < position[instance])
+        for c in scenario.connections
+        if c.target == instance
+    ]
     inst = FmuInstance(instance, fmu, tmp_path / instance)
     inst.instantiate()
     inst.call("setupExperiment", None, scenario.start_time)
@@ -112,8 +145,9 @@ def test_run_native_gives_the_indices_of_the_pythonfmu_run(fmu_dir, tmp_path):
     scenario = str(SCENARIOS / "paper_case1.toml")
     results = []
     for extra, log in ((("--native",), "n.mcap"), ((), "p.mcap")):
-        proc = run_cli("run", scenario, *extra, "--stop-time", "3", "--json", "--fmu-dir", fmu_dir,
-                       "--log", tmp_path / log)
+        proc = run_cli(
+            "run", scenario, *extra, "--stop-time", "3", "--json", "--fmu-dir", fmu_dir, "--log", tmp_path / log
+        )
         assert proc.returncode == 0, proc.stderr
         results.append(__import__("json").loads(proc.stdout))
     native, python = results
@@ -165,13 +199,16 @@ def test_serialized_state_round_trip(fmu_dir, tmp_path, twin):
     assert first == second and first[0] != first[-1]
 
 
-@pytest.mark.parametrize("twin, parameter, value, rule", [
-    ("NativeKinematicController", "k_L", -1.0, "must be >= 0"),
-    ("NativeAdaptiveFuzzyController", "widths_omega", "0.4 0.4", "needs one width per centre"),
-    ("NativeAdaptiveFuzzyController", "torque_mapping", "diagonal", "must be one of paper, consistent"),
-    ("NativeReferenceTrajectory", "shape", "spiral", "must be one of paper"),
-    ("NativeReferenceTrajectory", "shape", "csv", "the native twin has no 'csv' shape"),
-])
+@pytest.mark.parametrize(
+    "twin, parameter, value, rule",
+    [
+        ("NativeKinematicController", "k_L", -1.0, "must be >= 0"),
+        ("NativeAdaptiveFuzzyController", "widths_omega", "0.4 0.4", "needs one width per centre"),
+        ("NativeAdaptiveFuzzyController", "torque_mapping", "diagonal", "must be one of paper, consistent"),
+        ("NativeReferenceTrajectory", "shape", "spiral", "must be one of paper"),
+        ("NativeReferenceTrajectory", "shape", "csv", "the native twin has no 'csv' shape"),
+    ],
+)
 def test_invalid_parameters_are_fmi2error_naming_the_parameter(fmu_dir, tmp_path, twin, parameter, value, rule):
     inst = FmuInstance("i", fmu_dir / f"{twin}.fmu", tmp_path / "x")
     inst.instantiate()

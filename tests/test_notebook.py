@@ -1,4 +1,5 @@
 """examples/quickstart.ipynb runs from top to bottom in a real Jupyter kernel (nbclient)."""
+
 import shutil
 
 import nbformat
@@ -14,10 +15,16 @@ def test_the_quickstart_notebook_runs(tmp_path, fmu_dir, monkeypatch):
     copy = tmp_path / NOTEBOOK.name
     shutil.copy(NOTEBOOK, copy)
     notebook = nbformat.read(copy, as_version=4)
-    assert not any(cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code"), \
+    assert not any(cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code"), (
         "the notebook is committed without outputs"
-    NotebookClient(notebook, timeout=600, kernel_name="python3", record_timing=True,
-                   resources={"metadata": {"path": str(tmp_path)}}).execute()
+    )
+    NotebookClient(
+        notebook,
+        timeout=600,
+        kernel_name="python3",
+        record_timing=True,
+        resources={"metadata": {"path": str(tmp_path)}},
+    ).execute()
     nbformat.write(notebook, tmp_path / "executed.ipynb")
     outputs = [cell.outputs for cell in notebook.cells if cell.cell_type == "code"]
     assert not any(o.get("output_type") == "error" for cell in outputs for o in cell)

@@ -1,4 +1,5 @@
 """Error-controlled plant integration, the parameter box and the consistent mapping's gains."""
+
 import math
 
 import numpy as np
@@ -20,7 +21,8 @@ BOX_HORIZON_S = 7.0
 
 def paper(case=1, stop_time=None, **plant):
     return load_scenario(SCENARIOS / f"paper_case{case}.toml").with_overrides(
-        stop_time=stop_time, start_values=[("plant", k, v) for k, v in plant.items()])
+        stop_time=stop_time, start_values=[("plant", k, v) for k, v in plant.items()]
+    )
 
 
 class TrialCounter:
@@ -52,17 +54,31 @@ def test_stiff_tyre_stays_finite_and_converges(monkeypatch):
     tight = run_in_process(paper(stop_time=BOX_HORIZON_S, peak_slip=0.05, rtol=1e-6, atol=1e-8))
     for run in (default, tight):
         assert all(np.isfinite(v).all() for v in run.signals.values())
-    gap = np.hypot(default.signals["plant.x"] - tight.signals["plant.x"],
-                   default.signals["plant.y"] - tight.signals["plant.y"])
+    gap = np.hypot(
+        default.signals["plant.x"] - tight.signals["plant.x"], default.signals["plant.y"] - tight.signals["plant.y"]
+    )
     assert gap.max() < 1e-3
 
 
 @pytest.mark.parametrize("where", [("--in-process",), ("--plant", "RobotPlant"), ("--plant", "NativePlant")])
 def test_tolerance_floor_is_a_clear_error(where, tmp_path, fmu_dir):
     log = () if where == ("--in-process",) else ("--log", tmp_path / "t.mcap")  # in-process runs write no log
-    proc = run_cli("run", SCENARIOS / "paper_case1.toml", *where, "--fmu-dir", fmu_dir, *log,
-                   "--stop-time", "0.05", "--set", "plant.rtol=1e-12", "--set", "plant.atol=1e-14",
-                   "--set", "plant.max_substeps=2")
+    proc = run_cli(
+        "run",
+        SCENARIOS / "paper_case1.toml",
+        *where,
+        "--fmu-dir",
+        fmu_dir,
+        *log,
+        "--stop-time",
+        "0.05",
+        "--set",
+        "plant.rtol=1e-12",
+        "--set",
+        "plant.atol=1e-14",
+        "--set",
+        "plant.max_substeps=2",
+    )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:")
@@ -148,8 +164,9 @@ def test_consistent_gains_follow_the_rule():
 def test_consistent_case2_is_within_1_2_of_the_paper_mapping():
     base = load_scenario(SCENARIOS / "paper_case2.toml")
     paper_mapping = run_in_process(base).indices["rmse"]
-    consistent = run_in_process(base.with_overrides(
-        start_values=[("fuzzy", "torque_mapping", "consistent")])).indices["rmse"]
+    consistent = run_in_process(base.with_overrides(start_values=[("fuzzy", "torque_mapping", "consistent")])).indices[
+        "rmse"
+    ]
     ratios = {name: consistent[name] / paper_mapping[name] for name in paper_mapping}
     print("consistent / paper, case 2 RMSE:", ratios)
     assert all(math.isfinite(r) and r <= 1.2 for r in ratios.values()), ratios
@@ -164,10 +181,16 @@ def test_a_torque_step_from_rest_runs_at_any_communication_step_in_fmpy(plant, f
 
     # held torques that step at t = 1 s, a communication point of every step size below, so
     # the runs differ by their integration only (fmpy interpolates between rows otherwise)
-    torques = np.array([(0.0, 1.0, 1.0), (1.0, 1.0, 1.0), (1.0, 1.2, 0.6), (2.0, 1.2, 0.6)],
-                       dtype=[("time", float), ("tau_left", float), ("tau_right", float)])
-    runs = {h: simulate_fmu(str(fmu_dir / f"{plant}.fmu"), stop_time=2.0, output_interval=h, input=torques,
-                            output=["x", "y", "phi"]) for h in (0.001, 0.004, 0.01, 0.05)}
+    torques = np.array(
+        [(0.0, 1.0, 1.0), (1.0, 1.0, 1.0), (1.0, 1.2, 0.6), (2.0, 1.2, 0.6)],
+        dtype=[("time", float), ("tau_left", float), ("tau_right", float)],
+    )
+    runs = {
+        h: simulate_fmu(
+            str(fmu_dir / f"{plant}.fmu"), stop_time=2.0, output_interval=h, input=torques, output=["x", "y", "phi"]
+        )
+        for h in (0.001, 0.004, 0.01, 0.05)
+    }
     fine = runs[0.001]
     assert fine["x"][-1] > 1.0 and fine["phi"][-1] < -0.01  # it drove off and turned right
     for h, run in runs.items():

@@ -1,4 +1,5 @@
 """The FMI master: equivalence with the oracle, MCAP log, metrics from the log, CLI, errors."""
+
 import json
 import textwrap
 
@@ -63,7 +64,7 @@ def test_cli_run_metrics_and_csv_agree(tmp_path, fmu_dir):
     assert last["time"] == pytest.approx(1.0)
 
 
-THIRD_PARTY = '''
+THIRD_PARTY = """
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 
@@ -83,11 +84,12 @@ class {name}(Fmi2Slave):
     def do_step(self, t, h):
         self.{out} = {body}
         return True
-'''
+"""
 
 
 def build_third_party(tmp_path, name, inp, out, gain, body):
     from pythonfmu.builder import FmuBuilder
+
     script = tmp_path / f"{name}.py"
     script.write_text(THIRD_PARTY.format(name=name, inp=inp, out=out, gain=gain, body=body))
     return FmuBuilder.build_FMU(script, dest=tmp_path)
@@ -96,7 +98,8 @@ def build_third_party(tmp_path, name, inp, out, gain, body):
 def test_runs_fmus_that_are_not_ours(tmp_path):
     build_third_party(tmp_path, "Clock", "unused_in", "signal", 2.0, "self.gain * (t + h)")
     build_third_party(tmp_path, "Accumulator", "u", "total", 1.0, "self.total + self.gain * self.u * h")
-    (tmp_path / "third.toml").write_text(textwrap.dedent('''
+    (tmp_path / "third.toml").write_text(
+        textwrap.dedent("""
         name = "third_party"
         connections = ["clock.signal -> acc.u"]
         [run]
@@ -112,7 +115,8 @@ def test_runs_fmus_that_are_not_ours(tmp_path):
         variable = "acc.gain"
         action = "set"
         value = 0.0
-    '''))
+    """)
+    )
     scenario = load_scenario(tmp_path / "third.toml")
     result = run_fmi(scenario, tmp_path / "third.mcap", tmp_path / "unused")
     assert result.indices is None
@@ -124,15 +128,18 @@ def test_runs_fmus_that_are_not_ours(tmp_path):
     assert total[50] == pytest.approx(expected, rel=1e-12)
 
 
-@pytest.mark.parametrize("old, new, fragment", [
-    ('"plant.x -> kinematic.x"', '"plant.xx -> kinematic.x"', "has no variable 'xx' (did you mean 'x'?)"),
-    ('"plant.x -> kinematic.x"', '"plant.x -> fuzzy.tau_left"', "from an output to an input"),
-    ('"plant.phi -> kinematic.phi"', '"plant.x -> kinematic.phi"', "units differ ('m' -> 'rad')"),
-    ('"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"', "driven twice"),
-    ('model = "RobotPlant"', 'fmu = "missing/Nope.fmu"', "file not found"),
-    ('start = { shape = "paper" }', 'start = { shap = "paper" }', "did you mean 'shape'"),
-    ('variable = "plant.rolling_resistance"', 'variable = "plant.mass_platform"', "not a Real input or tunable"),
-])
+@pytest.mark.parametrize(
+    "old, new, fragment",
+    [
+        ('"plant.x -> kinematic.x"', '"plant.xx -> kinematic.x"', "has no variable 'xx' (did you mean 'x'?)"),
+        ('"plant.x -> kinematic.x"', '"plant.x -> fuzzy.tau_left"', "from an output to an input"),
+        ('"plant.phi -> kinematic.phi"', '"plant.x -> kinematic.phi"', "units differ ('m' -> 'rad')"),
+        ('"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"', "driven twice"),
+        ('model = "RobotPlant"', 'fmu = "missing/Nope.fmu"', "file not found"),
+        ('start = { shape = "paper" }', 'start = { shap = "paper" }', "did you mean 'shape'"),
+        ('variable = "plant.rolling_resistance"', 'variable = "plant.mass_platform"', "not a Real input or tunable"),
+    ],
+)
 def test_system_errors_are_one_line_with_close_matches(tmp_path, fmu_dir, old, new, fragment):
     text = (SCENARIOS / "paper_case1.toml").read_text()
     assert old in text
@@ -144,7 +151,8 @@ def test_system_errors_are_one_line_with_close_matches(tmp_path, fmu_dir, old, n
 
 def test_failed_initialization_still_finishes_the_log(tmp_path, fmu_dir):
     scenario = short_scenario(tmp_path, 1, stop=0.1, event_time=0.05).with_overrides(
-        start_values=[("plant", "mass_platform", -3.0)])
+        start_values=[("plant", "mass_platform", -3.0)]
+    )
     with pytest.raises(FuzzyslipError, match="instance 'plant'.*fmi2EnterInitializationMode.*mass_platform"):
         run_fmi(scenario, tmp_path / "fail.mcap", fmu_dir)
     with open(tmp_path / "fail.mcap", "rb") as handle:
@@ -154,8 +162,11 @@ def test_failed_initialization_still_finishes_the_log(tmp_path, fmu_dir):
 
 
 def test_logging_selection_and_decimation(tmp_path, fmu_dir):
-    text = (SCENARIOS / "paper_case1.toml").read_text().replace(
-        "[report]", '[logging]\ndecimation = 10\nvariables = ["fuzzy.tau_*", "plant.slip_long_?"]\n\n[report]')
+    text = (
+        (SCENARIOS / "paper_case1.toml")
+        .read_text()
+        .replace("[report]", '[logging]\ndecimation = 10\nvariables = ["fuzzy.tau_*", "plant.slip_long_?"]\n\n[report]')
+    )
     path = tmp_path / "selected.toml"
     path.write_text(text)
     scenario = load_scenario(path).with_overrides(stop_time=0.5)
@@ -163,9 +174,22 @@ def test_logging_selection_and_decimation(tmp_path, fmu_dir):
     log = read_log(result.log_path)
     assert set(log.times) == {"fuzzy", "plant", "trajectory"}
     assert {k for k in log.signals if k.startswith("plant.")} == {
-        "plant.x", "plant.y", "plant.phi", "plant.slip_long_1", "plant.slip_long_2", "plant.slip_long_3",
-        "plant.slip_long_4"}
+        "plant.x",
+        "plant.y",
+        "plant.phi",
+        "plant.slip_long_1",
+        "plant.slip_long_2",
+        "plant.slip_long_3",
+        "plant.slip_long_4",
+    }
     assert {k for k in log.signals if k.startswith("fuzzy.")} == {
-        "fuzzy.tau_left", "fuzzy.tau_right", "fuzzy.tau_fuzzy_left", "fuzzy.tau_fuzzy_right", "fuzzy.tau_p_left",
-        "fuzzy.tau_p_right", "fuzzy.tau_robust_left", "fuzzy.tau_robust_right"}
+        "fuzzy.tau_left",
+        "fuzzy.tau_right",
+        "fuzzy.tau_fuzzy_left",
+        "fuzzy.tau_fuzzy_right",
+        "fuzzy.tau_p_left",
+        "fuzzy.tau_p_right",
+        "fuzzy.tau_robust_left",
+        "fuzzy.tau_robust_right",
+    }
     assert len(log.times["plant"]) == 51 and result.indices["samples"] == 50

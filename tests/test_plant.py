@@ -1,4 +1,5 @@
 """Full slip plant: contact model, load transfer, equations of motion."""
+
 import math
 
 import numpy as np

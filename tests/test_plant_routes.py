@@ -5,6 +5,7 @@ Every bash block line of docs/plants.md runs here (``fuzzyslip ...`` as
 a copy of examples/, this session's built FMUs); the Python and TOML blocks must be the example
 files' own text.
 """
+
 import json
 import re
 import shlex
@@ -48,9 +49,9 @@ def workspace(tmp_path_factory, fmu_dir):
 
 
 def test_code_blocks_are_the_example_files():
-    python, = blocks("python")
+    (python,) = blocks("python")
     assert python.strip() in (REPO / "examples" / "unicycle_plant.py").read_text()
-    toml, = blocks("toml")
+    (toml,) = blocks("toml")
     assert toml.strip() in (REPO / "examples" / "foreign_unicycle_case1.toml").read_text()
 
 
@@ -76,28 +77,43 @@ def test_route_3_compare_plants_writes_the_table_and_the_figure(workspace):
     out = workspace / "out" / "compare_plants"
     summary = (out / "summary.md").read_text()
     rows = [line for line in summary.splitlines() if line.startswith("| ") and not line.startswith("| plant")]
-    assert [r.split("|")[1].strip() for r in rows] == ["RobotPlant", "ReducedPlant", "IdealPlant", "NativePlant",
-                                                       "UnicyclePlant"]
+    assert [r.split("|")[1].strip() for r in rows] == [
+        "RobotPlant",
+        "ReducedPlant",
+        "IdealPlant",
+        "NativePlant",
+        "UnicyclePlant",
+    ]
     assert all(float(cell) > 0 for r in rows for cell in r.split("|")[2:8])
     assert "rolling_resistance" in summary  # what the unicycle swap left out is said
     image = (out / "compare_plants.png").read_bytes()
     assert image[:8] == b"\x89PNG\r\n\x1a\n" and len(image) > 20_000
 
 
-MAP = ["tau_left=TorqueL:N.m", "tau_right=TorqueR:N.m", "x=PosX:mm", "y=PosY:mm", "phi=Heading:deg",
-       "v_meas=Speed:mm/s", "omega_meas=YawRate:deg/s"]
+MAP = [
+    "tau_left=TorqueL:N.m",
+    "tau_right=TorqueR:N.m",
+    "x=PosX:mm",
+    "y=PosY:mm",
+    "phi=Heading:deg",
+    "v_meas=Speed:mm/s",
+    "omega_meas=YawRate:deg/s",
+]
 
 
-@pytest.mark.parametrize("change, message", [
-    ("foo=PosX", "--plant-map foo=PosX: 'foo' is not a plant contract variable"),
-    ("x=Nope:mm", "--plant-map x=Nope:mm: ForeignUnicycle.fmu has no variable 'Nope'"),
-    ("v_x=PosX:mm", "--plant-map v_x=PosX:mm: ForeignUnicycle.fmu variable 'PosX' is already mapped to 'x'"),
-    ("+x=PosY:mm", "'x' is mapped twice"),
-    ("x=TorqueL", "--plant-map x=TorqueL: 'TorqueL' is an input of ForeignUnicycle.fmu, but 'x' is an output"),
-    ("x=PosX:parsecz", "--plant-map x=PosX:parsecz: unknown unit 'parsecz'"),
-    ("x=PosX:s", "--plant-map x=PosX:s: unit 's' of 'PosX' is not compatible with 'm' of 'x'"),
-    ("xPosX", "--plant-map xPosX: must read OURS=THEIRS[:UNIT]"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ("foo=PosX", "--plant-map foo=PosX: 'foo' is not a plant contract variable"),
+        ("x=Nope:mm", "--plant-map x=Nope:mm: ForeignUnicycle.fmu has no variable 'Nope'"),
+        ("v_x=PosX:mm", "--plant-map v_x=PosX:mm: ForeignUnicycle.fmu variable 'PosX' is already mapped to 'x'"),
+        ("+x=PosY:mm", "'x' is mapped twice"),
+        ("x=TorqueL", "--plant-map x=TorqueL: 'TorqueL' is an input of ForeignUnicycle.fmu, but 'x' is an output"),
+        ("x=PosX:parsecz", "--plant-map x=PosX:parsecz: unknown unit 'parsecz'"),
+        ("x=PosX:s", "--plant-map x=PosX:s: unit 's' of 'PosX' is not compatible with 'm' of 'x'"),
+        ("xPosX", "--plant-map xPosX: must read OURS=THEIRS[:UNIT]"),
+    ],
+)
 def test_every_map_mistake_is_one_line_naming_the_entry(workspace, change, message):
     """``change`` replaces the entry of its OURS in a good map (``+``: is added to it)."""
     log = workspace / "out" / "never.mcap"
@@ -105,8 +121,16 @@ def test_every_map_mistake_is_one_line_naming_the_entry(workspace, change, messa
     entries = [m for m in MAP if change.startswith("+") or m.split("=")[0] != ours] + [change.lstrip("+")]
     if change == "xPosX":
         entries = [m for m in MAP if not m.startswith("x=")] + [change]
-    proc = run_cli("run", "scenarios/paper_case1.toml", "--plant", "build/examples/ForeignUnicycle.fmu",
-                   *[a for m in entries for a in ("--plant-map", m)], "--log", log, cwd=workspace)
+    proc = run_cli(
+        "run",
+        "scenarios/paper_case1.toml",
+        "--plant",
+        "build/examples/ForeignUnicycle.fmu",
+        *[a for m in entries for a in ("--plant-map", m)],
+        "--log",
+        log,
+        cwd=workspace,
+    )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: --plant-map ") and message in lines[0], lines
@@ -114,21 +138,33 @@ def test_every_map_mistake_is_one_line_naming_the_entry(workspace, change, messa
 
 
 def test_a_variable_without_any_unit_is_taken_in_the_contract_unit_with_a_warning(workspace):
-    proc = run_cli("check-plant", "build/examples/ForeignUnicycle.fmu",
-                   *[a for m in ["tau_left=TorqueL"] + MAP[1:] for a in ("--plant-map", m)], cwd=workspace)
+    proc = run_cli(
+        "check-plant",
+        "build/examples/ForeignUnicycle.fmu",
+        *[a for m in ["tau_left=TorqueL"] + MAP[1:] for a in ("--plant-map", m)],
+        cwd=workspace,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "warning: --plant-map tau_left=TorqueL: 'TorqueL' declares no unit" in proc.stderr
 
 
-@pytest.mark.parametrize("text, message", [
-    (None, "slave script not found"),
-    ("print('hello')\n", "has no line 'class <Name>(Fmi2Slave):'"),
-    ("from fuzzyslip_models.slave import PlantSlave as Fmi2Slave, Signal\n\n\nclass Odd(Fmi2Slave):\n"
-     "    signals = (Signal('x', 'output', 'furlongz', 'position'),)\n\n"
-     "    def do_step(self, t, h):\n        return True\n", "variable 'x': unknown unit 'furlongz'"),
-    ("raise RuntimeError('boom')\nclass Odd(Fmi2Slave):\n    pass\n",
-     "importing the slave script failed: RuntimeError: boom"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (None, "slave script not found"),
+        ("print('hello')\n", "has no line 'class <Name>(Fmi2Slave):'"),
+        (
+            "from fuzzyslip_models.slave import PlantSlave as Fmi2Slave, Signal\n\n\nclass Odd(Fmi2Slave):\n"
+            "    signals = (Signal('x', 'output', 'furlongz', 'position'),)\n\n"
+            "    def do_step(self, t, h):\n        return True\n",
+            "variable 'x': unknown unit 'furlongz'",
+        ),
+        (
+            "raise RuntimeError('boom')\nclass Odd(Fmi2Slave):\n    pass\n",
+            "importing the slave script failed: RuntimeError: boom",
+        ),
+    ],
+)
 def test_build_fmu_bad_input(tmp_path, text, message):
     script = tmp_path / "odd_plant.py"
     if text is not None:

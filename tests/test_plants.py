@@ -1,4 +1,5 @@
 """Plant contract, substitute plants and swapping a plant without editing the scenario."""
+
 import json
 
 import pytest
@@ -12,7 +13,7 @@ from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.scenarios import load_scenario, plant_substituted, with_plant
 
 # A foreign plant: a kinematic unicycle with the contract's names, none of the optional ones.
-FOREIGN = '''
+FOREIGN = """
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 import math
 
@@ -37,9 +38,16 @@ class {name}(Fmi2Slave):
         self.y += h * self.v_meas * math.sin(self.phi)
         self.phi += h * self.omega_meas
         return True
-'''
-CONTRACT_UNITS = {"tau_left": "N.m", "tau_right": "N.m", "x": "m", "y": "m", "phi": "rad", "v_meas": "m/s",
-                  "omega_meas": "rad/s"}
+"""
+CONTRACT_UNITS = {
+    "tau_left": "N.m",
+    "tau_right": "N.m",
+    "x": "m",
+    "y": "m",
+    "phi": "rad",
+    "v_meas": "m/s",
+    "omega_meas": "rad/s",
+}
 
 
 def build_foreign(folder, name, outputs=("x", "y", "phi", "v_meas", "omega_meas"), units=CONTRACT_UNITS):
@@ -79,13 +87,25 @@ def test_orchestrator_refuses_a_plant_that_violates_the_contract(tmp_path, fmu_d
 def test_foreign_plant_swaps_in_without_editing(tmp_path, fmu_dir):
     foreign = build_foreign(tmp_path, "Foreign")
     log = tmp_path / "foreign.mcap"
-    proc = run_cli("run", SCENARIOS / "paper_case1.toml", "--plant", foreign, "--fmu-dir", fmu_dir,
-                   "--log", log, "--stop-time", "2")
+    proc = run_cli(
+        "run",
+        SCENARIOS / "paper_case1.toml",
+        "--plant",
+        foreign,
+        "--fmu-dir",
+        fmu_dir,
+        "--log",
+        log,
+        "--stop-time",
+        "2",
+    )
     assert proc.returncode == 0, proc.stderr
     # the swap and what it dropped are said on stdout, and the paper's row is not set beside it
     assert f"plant: instance 'plant' swapped for {foreign}" in proc.stdout
-    assert ("dropped with the plant swap: event at t = 12.0: 'plant.rolling_resistance' left out, the substituted "
-            "plant (Foreign.fmu) does not offer it") in proc.stdout
+    assert (
+        "dropped with the plant swap: event at t = 12.0: 'plant.rolling_resistance' left out, the substituted "
+        "plant (Foreign.fmu) does not offer it"
+    ) in proc.stdout
     assert "paper case 1" not in proc.stdout and "its plant is swapped (Foreign)" in proc.stdout
     notes = read_log_metadata(log)["fuzzyslip.substitution"]
     assert any("rolling_resistance" in n for n in notes.values())
@@ -94,8 +114,11 @@ def test_foreign_plant_swaps_in_without_editing(tmp_path, fmu_dir):
 
 
 def test_scenario_key_selects_the_plant(tmp_path, fmu_dir):
-    text = (SCENARIOS / "paper_case1.toml").read_text().replace('name = "paper_case1"',
-                                                               'name = "ideal"\nplant = "IdealPlant"')
+    text = (
+        (SCENARIOS / "paper_case1.toml")
+        .read_text()
+        .replace('name = "paper_case1"', 'name = "ideal"\nplant = "IdealPlant"')
+    )
     path = tmp_path / "ideal.toml"
     path.write_text(text)
     scenario = load_scenario(path).with_overrides(stop_time=1.0)

@@ -1,12 +1,21 @@
 """The eq. 7 reduced plant: a1..a8 and agreement with the full model where they coincide."""
+
 import pytest
 
 from fuzzyslip_models.components import ReducedPlant, RobotPlant
 from fuzzyslip_models.plant import PlantParams
 from fuzzyslip_models.reduced import reduced_constants
 
-SPEC_VALUES = {"a1": 3.865e-3, "a2": 0.0, "a3": 3.408, "a4": 0.2382, "a5": 0.2160,
-               "a6": 0.1278, "a7": 8.93e-3, "a8": 8.10e-3}
+SPEC_VALUES = {
+    "a1": 3.865e-3,
+    "a2": 0.0,
+    "a3": 3.408,
+    "a4": 0.2382,
+    "a5": 0.2160,
+    "a6": 0.1278,
+    "a7": 8.93e-3,
+    "a8": 8.10e-3,
+}
 
 
 @pytest.mark.parametrize("name", sorted(SPEC_VALUES))

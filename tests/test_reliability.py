@@ -1,4 +1,5 @@
 """Fault injection: crashing, discarding, NaN-emitting, hanging and killed runs keep their log."""
+
 import os
 import signal
 import subprocess
@@ -29,8 +30,14 @@ def run_faulty(faulty_dir, tmp_path, mode, **kwargs):
     scenario = faulty_scenario(faulty_dir, mode, **kwargs)
     log = tmp_path / f"{mode}.mcap"
     env = dict(os.environ, TMPDIR=str(tmp_path))
-    proc = subprocess.run([sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
-                          capture_output=True, text=True, cwd=REPO, env=env, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env=env,
+        timeout=120,
+    )
     return proc, log
 
 
@@ -47,10 +54,13 @@ def no_leftovers(tmp_path):
     return [p.name for p in tmp_path.iterdir() if p.name.startswith("fuzzyslip_run_")] == []
 
 
-@pytest.mark.parametrize("mode, fragment", [
-    ("raise", "fmi2DoStep returned fatal at t = 0.5: RuntimeError: injected failure at t = 0.5"),
-    ("nan", "output 'y' is nan at t = 0.501"),
-])
+@pytest.mark.parametrize(
+    "mode, fragment",
+    [
+        ("raise", "fmi2DoStep returned fatal at t = 0.5: RuntimeError: injected failure at t = 0.5"),
+        ("nan", "output 'y' is nan at t = 0.501"),
+    ],
+)
 def test_faults_stop_the_run_with_a_clear_message_and_keep_the_log(faulty_dir, tmp_path, mode, fragment):
     proc, log = run_faulty(faulty_dir, tmp_path, mode)
     assert proc.returncode == 2
@@ -67,8 +77,10 @@ def test_a_discarded_step_ends_the_run_cleanly_at_the_last_completed_point(fault
     naming the instance and the time, the log finished and marked stopped."""
     proc, log = run_faulty(faulty_dir, tmp_path, "discard")
     assert proc.returncode == 4, proc.stderr
-    assert proc.stderr.startswith("stopped: instance 'faulty' (Faulty.fmu): fmi2DoStep returned discard at t = 0.5: "
-                                  "the FMU cannot complete the step; the run ends at t = 0.5"), proc.stderr
+    assert proc.stderr.startswith(
+        "stopped: instance 'faulty' (Faulty.fmu): fmi2DoStep returned discard at t = 0.5: "
+        "the FMU cannot complete the step; the run ends at t = 0.5"
+    ), proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     data = assert_log_holds_steps_until(log, 0.5)
     assert data.metadata["fuzzyslip.result"]["status"] == "stopped"
@@ -76,7 +88,7 @@ def test_a_discarded_step_ends_the_run_cleanly_at_the_last_completed_point(fault
     assert no_leftovers(tmp_path)
 
 
-TERMINATING = '''
+TERMINATING = """
 from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3StepResult, Fmi3Variability, Float64
 
 
@@ -95,7 +107,7 @@ class Terminating(Fmi3Slave):
     def do_step(self, current_time, step_size):
         self.y = current_time + step_size
         return Fmi3StepResult(terminateSimulation=self.y >= 0.5 - 1e-12)
-'''
+"""
 
 
 def test_an_fmi3_request_to_terminate_ends_the_run_cleanly(tmp_path):
@@ -103,14 +115,22 @@ def test_an_fmi3_request_to_terminate_ends_the_run_cleanly(tmp_path):
     script.write_text(TERMINATING)
     FmuBuilder.build_FMU(script, dest=tmp_path)
     scenario = tmp_path / "terminating.toml"
-    scenario.write_text('name = "terminating"\n[run]\nstop_time = 2.0\nstep = 0.001\n'
-                        '[instances.faulty]\nfmu = "Terminating.fmu"\n')
+    scenario.write_text(
+        'name = "terminating"\n[run]\nstop_time = 2.0\nstep = 0.001\n[instances.faulty]\nfmu = "Terminating.fmu"\n'
+    )
     log = tmp_path / "terminating.mcap"
-    proc = subprocess.run([sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
-                          capture_output=True, text=True, cwd=REPO, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
+    )
     assert proc.returncode == 4, proc.stderr
-    assert proc.stderr.startswith("stopped: instance 'faulty' (Terminating.fmu): fmi3DoStep asked to end the "
-                                  "simulation in the step from t = 0.499; the run ends at t = 0.499"), proc.stderr
+    assert proc.stderr.startswith(
+        "stopped: instance 'faulty' (Terminating.fmu): fmi3DoStep asked to end the "
+        "simulation in the step from t = 0.499; the run ends at t = 0.499"
+    ), proc.stderr
     data = read_log(log)
     assert data.metadata["fuzzyslip.result"]["status"] == "stopped"
     assert data.times["faulty"][-1] == pytest.approx(0.499, abs=1e-9)
@@ -130,9 +150,24 @@ def test_hanging_fmu_is_stopped_by_the_step_timeout(faulty_dir, tmp_path):
 def start_paper_run(tmp_path, fmu_dir):
     log = tmp_path / "killed.mcap"
     env = dict(os.environ, TMPDIR=str(tmp_path))
-    proc = subprocess.Popen([sys.executable, "-m", "fuzzyslip", "run", str(SCENARIOS / "paper_case1.toml"),
-                             "--log", str(log), "--fmu-dir", str(fmu_dir)], cwd=REPO, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fuzzyslip",
+            "run",
+            str(SCENARIOS / "paper_case1.toml"),
+            "--log",
+            str(log),
+            "--fmu-dir",
+            str(fmu_dir),
+        ],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and (not log.exists() or log.stat().st_size < 200_000):
         time.sleep(0.1)
@@ -175,12 +210,30 @@ def test_sigint_finishes_the_log_with_its_summary(tmp_path, fmu_dir):
 
 def test_failed_run_cleans_up_extraction_folders(tmp_path, fmu_dir):
     bad = tmp_path / "bad.toml"
-    bad.write_text((SCENARIOS / "paper_case1.toml").read_text().replace(
-        'start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }', 'start = { k_F = -1.0 }'))
+    bad.write_text(
+        (SCENARIOS / "paper_case1.toml")
+        .read_text()
+        .replace("start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }", "start = { k_F = -1.0 }")
+    )
     env_tmp = tmp_path / "tmp"
     env_tmp.mkdir()
-    proc = subprocess.run([sys.executable, "-m", "fuzzyslip", "run", str(bad), "--fmu-dir", str(fmu_dir),
-                           "--log", str(tmp_path / "b.mcap")], capture_output=True, text=True, cwd=REPO,
-                          env=dict(os.environ, TMPDIR=str(env_tmp)), timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fuzzyslip",
+            "run",
+            str(bad),
+            "--fmu-dir",
+            str(fmu_dir),
+            "--log",
+            str(tmp_path / "b.mcap"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env=dict(os.environ, TMPDIR=str(env_tmp)),
+        timeout=120,
+    )
     assert proc.returncode == 2 and "k_F" in proc.stderr
     assert list(env_tmp.iterdir()) == []

@@ -1,4 +1,5 @@
 """The reproduction report from real MCAP logs of short FMI runs."""
+
 import pytest
 from conftest import SCENARIOS, run_cli
 
@@ -21,8 +22,11 @@ def test_report_writes_every_figure_and_the_tables(short_logs, tmp_path):
     proc = run_cli("report", *short_logs, "--out", tmp_path / "report")
     assert proc.returncode == 0, proc.stderr
     out = tmp_path / "report"
-    expected = {f"{kind}_{label}.png" for label in ("case1", "case2")
-                for kind in ("fig7_desired", "fig8_torques", "fig6_memberships", "contact")}
+    expected = {
+        f"{kind}_{label}.png"
+        for label in ("case1", "case2")
+        for kind in ("fig7_desired", "fig8_torques", "fig6_memberships", "contact")
+    }
     expected |= {"fig9_errors_case1.png", "fig10_errors_case2.png", "gamma_case1.png"}
     written = {p.name for p in out.glob("*.png")}
     assert expected <= written
@@ -53,8 +57,18 @@ def test_report_on_a_swapped_plant_and_runs_of_other_lengths(short_logs, tmp_pat
     from test_plants import build_foreign
 
     foreign = build_foreign(tmp_path, "Foreign")
-    swapped = run_cli("run", SCENARIOS / "paper_case2.toml", "--plant", foreign, "--fmu-dir", fmu_dir,
-                      "--log", tmp_path / "foreign.mcap", "--stop-time", "2")
+    swapped = run_cli(
+        "run",
+        SCENARIOS / "paper_case2.toml",
+        "--plant",
+        foreign,
+        "--fmu-dir",
+        fmu_dir,
+        "--log",
+        tmp_path / "foreign.mcap",
+        "--stop-time",
+        "2",
+    )
     assert swapped.returncode == 0, swapped.stderr
     proc = run_cli("report", *short_logs, tmp_path / "foreign.mcap", "--out", tmp_path / "report")
     assert proc.returncode == 0, proc.stderr
@@ -92,16 +106,21 @@ def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
     copy = tmp_path / "docs" / "reproduction.md"
     copy.parent.mkdir()
     copy.write_text(document.read_text())
-    proc = run_cli("reproduce", "--out", tmp_path / "out", "--fmu-dir", fmu_dir, "--update-docs", copy,
-                   timeout=1200)
+    proc = run_cli("reproduce", "--out", tmp_path / "out", "--fmu-dir", fmu_dir, "--update-docs", copy, timeout=1200)
     assert proc.returncode == 0, proc.stderr
     assert copy.read_text() == document.read_text(), "rerun `fuzzyslip reproduce --update-docs docs/reproduction.md`"
     generated = copy.read_text().split(GENERATED_BEGIN)[1].split(GENERATED_END)[0]
     # the prose around the generated part says these; they must stay true
-    variants = {line.split(" / ")[0].strip("| "): [float(c) for c in line.split("|")[2:8]]
-                for line in generated.splitlines() if line.startswith("| case1_") and " / case1 (" in line}
-    against_paper = {line.split(" / ")[0].strip("| "): [float(c) for c in line.split("|")[2:8]]
-                     for line in generated.splitlines() if " / paper Table" in line}
+    variants = {
+        line.split(" / ")[0].strip("| "): [float(c) for c in line.split("|")[2:8]]
+        for line in generated.splitlines()
+        if line.startswith("| case1_") and " / case1 (" in line
+    }
+    against_paper = {
+        line.split(" / ")[0].strip("| "): [float(c) for c in line.split("|")[2:8]]
+        for line in generated.splitlines()
+        if " / paper Table" in line
+    }
     assert all(r < 1.0 for r in against_paper["case1_body_velocity"])
     assert all(r > 1.0 for r in against_paper["case1"])
     assert all(r < 0.9 for r in variants["case1_lateral_friction_0.5"])
@@ -126,4 +145,5 @@ def test_runs_on_other_reference_trajectories_are_not_compared(short_logs):
     eight = dataclasses.replace(two, start_values={**two.start_values, "trajectory": {"shape": "figure_eight"}})
     assert case_comparison([one, eight]) == [
         "- `case1` and `case2` are not compared: they follow different reference trajectories "
-        "(shape = paper and shape = figure_eight)"]
+        "(shape = paper and shape = figure_eight)"
+    ]

@@ -1,4 +1,5 @@
 """SSP 1.0 export and import, and the cross-check with fmpy's own simulate_ssp."""
+
 import zipfile
 
 import numpy as np
@@ -17,6 +18,7 @@ from fuzzyslip.paper.scenarios import load_scenario
 def export(scenario, tmp_path, fmu_dir):
     """``scenario`` as tmp_path/p.ssp, with our models built into ``fmu_dir``."""
     return export_ssp(scenario, tmp_path / "p.ssp", fmu_paths(scenario, fmu_dir))
+
 
 def short(case=1, stop=1.0):
     return load_scenario(SCENARIOS / f"paper_case{case}.toml").with_overrides(stop_time=stop)
@@ -57,6 +59,7 @@ def test_fmpy_simulate_ssp_agrees_with_our_jacobi_master(tmp_path, fmu_dir):
     theirs = simulate_ssp(str(archive), stop_time=1.0, step_size=0.001, parameter_set=parameters)
     scenario = scenario_from_ssp(archive, tmp_path / "x", stop_time=1.0, catalogue=CATALOGUE)
     import dataclasses
+
     scenario = dataclasses.replace(scenario, algorithm="jacobi")
     ours = read_log(run_fmi(scenario, tmp_path / "jacobi.mcap", fmu_dir).log_path)
     assert len(theirs) == 1000
@@ -92,7 +95,8 @@ def test_ssp_with_a_dangling_connection_is_refused(tmp_path, fmu_dir):
     with zipfile.ZipFile(archive) as z:
         members = {n: z.read(n) for n in z.namelist()}
     members["SystemStructure.ssd"] = members["SystemStructure.ssd"].replace(
-        b'endElement="plant" endConnector="tau_left"', b'endElement="plnt" endConnector="tau_left"')
+        b'endElement="plant" endConnector="tau_left"', b'endElement="plnt" endConnector="tau_left"'
+    )
     bad = tmp_path / "dangling.ssp"
     with zipfile.ZipFile(bad, "w") as z:
         for name, data in members.items():
@@ -116,11 +120,25 @@ def test_export_ssp_native_puts_the_twins_in_the_archive_and_runs_like_run_nativ
     assert proc.returncode == 0, proc.stderr
     with zipfile.ZipFile(archive) as z:
         fmus = sorted(name for name in z.namelist() if name.endswith(".fmu"))
-    assert fmus == ["resources/NativeAdaptiveFuzzyController.fmu", "resources/NativeKinematicController.fmu",
-                    "resources/NativePlant.fmu", "resources/NativeReferenceTrajectory.fmu"]
+    assert fmus == [
+        "resources/NativeAdaptiveFuzzyController.fmu",
+        "resources/NativeKinematicController.fmu",
+        "resources/NativePlant.fmu",
+        "resources/NativeReferenceTrajectory.fmu",
+    ]
     from_ssp = run_cli("run", archive, "--stop-time", "1", "--log", tmp_path / "ssp.mcap", "--json")
-    direct = run_cli("run", "paper_case1", "--native", "--stop-time", "1", "--log", tmp_path / "native.mcap",
-                     "--fmu-dir", fmu_dir, "--json")
+    direct = run_cli(
+        "run",
+        "paper_case1",
+        "--native",
+        "--stop-time",
+        "1",
+        "--log",
+        tmp_path / "native.mcap",
+        "--fmu-dir",
+        fmu_dir,
+        "--json",
+    )
     assert from_ssp.returncode == 0 and direct.returncode == 0, from_ssp.stderr + direct.stderr
     ssp_log, native_log = read_log(tmp_path / "ssp.mcap"), read_log(tmp_path / "native.mcap")
     for key in native_log.signals:

@@ -1,5 +1,6 @@
 """Sweeps: the same rows whatever the executor (local pool, Dask LocalCluster), a point equal
 to the single run, failed points recorded, --resume after a kill, the summary."""
+
 import csv
 import json
 import os
@@ -47,9 +48,21 @@ def test_a_grid_gives_the_same_rows_on_every_executor_and_a_point_equals_the_sin
     assert results["one"] == results["two"] == results["dask"]  # every index to the last bit (repr)
     point = results["one"][3]
     assert (point["plant.peak_adhesion"], point["fuzzy.gamma_v"]) == ("0.8", "1500.0")
-    single = run_cli("run", SCENARIOS / "paper_case1.toml", "--stop-time", "0.3", "--set", "plant.peak_adhesion=0.8",
-                     "--set", "fuzzy.gamma_v=1500.0", "--fmu-dir", fmu_dir, "--log", tmp_path / "single.mcap",
-                     "--json")
+    single = run_cli(
+        "run",
+        SCENARIOS / "paper_case1.toml",
+        "--stop-time",
+        "0.3",
+        "--set",
+        "plant.peak_adhesion=0.8",
+        "--set",
+        "fuzzy.gamma_v=1500.0",
+        "--fmu-dir",
+        fmu_dir,
+        "--log",
+        tmp_path / "single.mcap",
+        "--json",
+    )
     indices = json.loads(single.stdout)
     for kind in ("rmse", "max"):
         for name, value in indices[kind].items():
@@ -59,14 +72,17 @@ def test_a_grid_gives_the_same_rows_on_every_executor_and_a_point_equals_the_sin
 
 
 def test_an_invalid_point_is_recorded_and_the_others_finish(tmp_path):
-    design = write_design(tmp_path, """
+    design = write_design(
+        tmp_path,
+        """
 [sweep]
 scenario = "{scenario}"
 stop_time = 0.2
 runner = "in-process"
 [parameters]
 "plant.peak_adhesion" = [0.5, -1.0, 0.8]
-""")
+""",
+    )
     proc = run_cli("sweep", design, "--out", tmp_path / "out", "--workers", "2")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     rows = rows_of(tmp_path / "out" / "results.csv")
@@ -76,19 +92,25 @@ runner = "in-process"
 
 
 def test_resume_after_a_killed_sweep_runs_only_the_missing_points(tmp_path):
-    design = write_design(tmp_path, """
+    design = write_design(
+        tmp_path,
+        """
 [sweep]
 scenario = "{scenario}"
 stop_time = 1.5
 runner = "in-process"
 [parameters]
 "fuzzy.gamma_v" = [400.0, 800.0, 1200.0, 1600.0, 2000.0, 2400.0]
-""")
+""",
+    )
     out = tmp_path / "out"
     results = out / "results.csv"
-    sweep = subprocess.Popen([sys.executable, "-m", "fuzzyslip", "sweep", str(design), "--out", str(out),
-                              "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                             start_new_session=True)
+    sweep = subprocess.Popen(
+        [sys.executable, "-m", "fuzzyslip", "sweep", str(design), "--out", str(out), "--workers", "1"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not results.exists() or len(results.read_text().splitlines()) < 3):
         time.sleep(0.1)
@@ -107,11 +129,23 @@ runner = "in-process"
 
 
 def test_the_python_api_takes_a_dict_and_gives_the_rows(tmp_path):
-    design = design_from_dict({"sweep": {"scenario": "paper_case1.toml", "stop_time": 0.2, "runner": "in-process",
-                                         "mode": "random", "samples": 3, "seed": 7},
-                               "parameters": {"fuzzy.gamma_v": {"low": 100.0, "high": 3000.0, "scale": "log"},
-                                              "plant": ["RobotPlant", "IdealPlant"]}},
-                              SCENARIOS / "study.toml")
+    design = design_from_dict(
+        {
+            "sweep": {
+                "scenario": "paper_case1.toml",
+                "stop_time": 0.2,
+                "runner": "in-process",
+                "mode": "random",
+                "samples": 3,
+                "seed": 7,
+            },
+            "parameters": {
+                "fuzzy.gamma_v": {"low": 100.0, "high": 3000.0, "scale": "log"},
+                "plant": ["RobotPlant", "IdealPlant"],
+            },
+        },
+        SCENARIOS / "study.toml",
+    )
     points = design.points()
     assert points == design.points() and len(points) == 3  # the seed fixes the draws
     assert all(100.0 <= p["fuzzy.gamma_v"] <= 3000.0 and p["plant"] in ("RobotPlant", "IdealPlant") for p in points)
@@ -127,23 +161,35 @@ def test_the_shipped_robustness_design_is_valid():
     assert {p["events[0].value"] for p in points} == {0.03, 0.09}
 
 
-@pytest.mark.parametrize("text, message", [
-    ("[sweep]\nscenario = '{scenario}'\nmode = 'grd'\n[parameters]\n'plant.x0' = [1]", "did you mean 'grid'"),
-    ("[sweep]\nscenario = '{scenario}'\nrunr = 'fmi'\n[parameters]\n'plant.x0' = [1]",
-     "unknown key 'runr' in [sweep] (did you mean 'runner'?)"),
-    ("[sweep]\nscenario = '{scenario}'\nmode = 'zip'\n[parameters]\n'a.b' = [1, 2]\n'c.d' = [1]",
-     "zip mode needs lists of one length (a.b: 2, c.d: 1)"),
-    ("[sweep]\nscenario = '{scenario}'\n[parameters]\n'a.b' = {{ low = 1.0, high = 2.0 }}",
-     "a range {low, high} applies to random mode"),
-    ("[sweep]\nscenario = '{scenario}'\nmode = 'random'\n[parameters]\n'a.b' = [1.0]",
-     "[sweep].samples (>= 1) is needed in random mode"),
-    ("[sweep]\nscenario = 'missing.toml'\n[parameters]\n'a.b' = [1.0]", "scenario file not found"),
-    ("[sweep]\nscenario = '{scenario}'\n[parameters]\ngain = [1.0]", "a parameter is 'instance.variable'"),
-    ("[sweep]\nscenario = '{scenario}'\n[parameters]", "has no [parameters]"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[sweep]\nscenario = '{scenario}'\nmode = 'grd'\n[parameters]\n'plant.x0' = [1]", "did you mean 'grid'"),
+        (
+            "[sweep]\nscenario = '{scenario}'\nrunr = 'fmi'\n[parameters]\n'plant.x0' = [1]",
+            "unknown key 'runr' in [sweep] (did you mean 'runner'?)",
+        ),
+        (
+            "[sweep]\nscenario = '{scenario}'\nmode = 'zip'\n[parameters]\n'a.b' = [1, 2]\n'c.d' = [1]",
+            "zip mode needs lists of one length (a.b: 2, c.d: 1)",
+        ),
+        (
+            "[sweep]\nscenario = '{scenario}'\n[parameters]\n'a.b' = {{ low = 1.0, high = 2.0 }}",
+            "a range {low, high} applies to random mode",
+        ),
+        (
+            "[sweep]\nscenario = '{scenario}'\nmode = 'random'\n[parameters]\n'a.b' = [1.0]",
+            "[sweep].samples (>= 1) is needed in random mode",
+        ),
+        ("[sweep]\nscenario = 'missing.toml'\n[parameters]\n'a.b' = [1.0]", "scenario file not found"),
+        ("[sweep]\nscenario = '{scenario}'\n[parameters]\ngain = [1.0]", "a parameter is 'instance.variable'"),
+        ("[sweep]\nscenario = '{scenario}'\n[parameters]", "has no [parameters]"),
+    ],
+)
 def test_bad_designs_are_one_line_errors(tmp_path, text, message):
-    assert_one_line_error(run_cli("sweep", write_design(tmp_path, text), "--out", tmp_path / "out"),
-                          message, "design.toml")
+    assert_one_line_error(
+        run_cli("sweep", write_design(tmp_path, text), "--out", tmp_path / "out"), message, "design.toml"
+    )
 
 
 def test_workers_and_dask_exclude_each_other(tmp_path):
@@ -163,15 +209,20 @@ def test_a_dask_sweep_sends_the_fmu_files_it_runs_to_the_workers(tmp_path, fmu_d
     foreign = tmp_path / "theirs" / "TheirPlant.fmu"
     foreign.parent.mkdir()
     shutil.copy(fmu_dir / "NativePlant.fmu", foreign)
-    design = design_from_dict({"sweep": {"scenario": "paper_case1.toml", "stop_time": 0.2},
-                               "parameters": {"plant": [str(foreign)], "plant.peak_adhesion": [0.5, 0.8]}},
-                              SCENARIOS / "study.toml")
+    design = design_from_dict(
+        {
+            "sweep": {"scenario": "paper_case1.toml", "stop_time": 0.2},
+            "parameters": {"plant": [str(foreign)], "plant.peak_adhesion": [0.5, 0.8]},
+        },
+        SCENARIOS / "study.toml",
+    )
     digest = hashlib.sha256(foreign.read_bytes()).hexdigest()
     staged = os.path.join(tempfile.gettempdir(), "fuzzyslip_staged", digest, "TheirPlant.fmu")
     ran = {}
     for label, options in (("pool", {"workers": 1}), ("dask", {"dask": "local:2"})):
-        rows = sorted(run_sweep(design, tmp_path / label, keep_logs=True, fmu_dir=fmu_dir, **options),
-                      key=lambda row: row["run"])
+        rows = sorted(
+            run_sweep(design, tmp_path / label, keep_logs=True, fmu_dir=fmu_dir, **options), key=lambda row: row["run"]
+        )
         assert [row["status"] for row in rows] == ["ok", "ok"], rows
         paths = {json.loads(read_log(row["log"]).metadata["fuzzyslip.fmus"]["plant"])["path"] for row in rows}
         ran[label] = ([{k: v for k, v in row.items() if k not in ("wall_s", "log")} for row in rows], paths)
@@ -197,8 +248,10 @@ def test_a_sweep_after_our_fmus_ran_in_this_process_imports_the_installed_packag
     assert resources not in sys.path
     found = importlib.machinery.PathFinder.find_spec("fuzzyslip_models", sys.path)
     assert found is None or found.origin == fuzzyslip_models.__file__
-    design = design_from_dict({"sweep": {"scenario": "paper_case1.toml", "stop_time": 0.1},
-                               "parameters": {"plant.peak_adhesion": [0.5]}}, SCENARIOS / "study.toml")
+    design = design_from_dict(
+        {"sweep": {"scenario": "paper_case1.toml", "stop_time": 0.1}, "parameters": {"plant.peak_adhesion": [0.5]}},
+        SCENARIOS / "study.toml",
+    )
     rows = run_sweep(design, tmp_path / "after", workers=1, fmu_dir=fmu_dir)
     assert [row["status"] for row in rows] == ["ok"]
 

@@ -1,4 +1,5 @@
 """Reference trajectories: the paper path's check values and the other shapes."""
+
 import math
 
 import numpy as np
@@ -8,9 +9,13 @@ from fuzzyslip_models.components import ReferenceTrajectory
 from fuzzyslip_models.trajectory import TrajectoryParams, desired_wheel_speeds, make_path
 
 CHECKS = [  # controllers.md section 1
-    (2.5, 0.375, 0.0, 0.0), (6.0, 1.425, 0.0, 0.0), (6.5, 1.57496, -0.00233, -0.05236),
-    (12.0, 2.83725, -0.91944, -1.20428), (14.0, 2.93276, -1.50776, -math.pi / 2),
-    (23.0, 2.93276, -3.83276, -math.pi / 2)]
+    (2.5, 0.375, 0.0, 0.0),
+    (6.0, 1.425, 0.0, 0.0),
+    (6.5, 1.57496, -0.00233, -0.05236),
+    (12.0, 2.83725, -0.91944, -1.20428),
+    (14.0, 2.93276, -1.50776, -math.pi / 2),
+    (23.0, 2.93276, -3.83276, -math.pi / 2),
+]
 
 
 @pytest.mark.parametrize("t, x, y, phi", CHECKS)

@@ -3,6 +3,7 @@ paper case's closed loop (the four native twins, and FuzzySlipController with th
 under Wine on their Windows DLLs (FMI 2.0
 binaries/win64, FMI 3.0 binaries/x86_64-windows), and every output equals the Linux run of
 the same host to 1e-9 of its range (the plant's accelerations: 1e-8, docs/fmus.md)."""
+
 import shutil
 
 import pytest
@@ -24,12 +25,21 @@ def test_the_paper_case_on_the_win64_dlls_under_wine_equals_linux(tmp_path, fmi_
     """The four native twins, and the controller FMU with the native plant."""
     assert shutil.which(WIN64_COMPILER) and wine_command(), "mingw-w64 and Wine are needed (.ci/run installs them)"
     scenario = load_scenario(case).with_models(TWIN_OF)
-    fmus = build_fmus(tmp_path / "fmus", sorted({spec.model for spec in scenario.instances.values()}),
-                      fmi_version=fmi_version)
-    results = compare_windows_to_linux(scenario, {name: fmus[spec.model] for name, spec in scenario.instances.items()},
-                                       tmp_path / "run", stop_time=23.0)
-    outputs = {(name, v.name) for name, spec in scenario.instances.items() for v in model_variables(spec.model)
-               if v.causality == "output" and v.type_name == "Real"}
+    fmus = build_fmus(
+        tmp_path / "fmus", sorted({spec.model for spec in scenario.instances.values()}), fmi_version=fmi_version
+    )
+    results = compare_windows_to_linux(
+        scenario,
+        {name: fmus[spec.model] for name, spec in scenario.instances.items()},
+        tmp_path / "run",
+        stop_time=23.0,
+    )
+    outputs = {
+        (name, v.name)
+        for name, spec in scenario.instances.items()
+        for v in model_variables(spec.model)
+        if v.causality == "output" and v.type_name == "Real"
+    }
     assert {(r.instance, r.output) for r in results} == outputs  # every Real output compared
     worse = [r for r in results if r.relative > LOOSER.get((r.instance, r.output), 1e-9)]
     assert not worse, worse

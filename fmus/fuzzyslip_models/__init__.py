@@ -4,6 +4,7 @@ Importable without pythonfmu or fmpy. :mod:`fuzzyslip_models.components` adapts 
 math to the FMI co-simulation lifecycle; the FMU slaves and the in-process runner both
 drive those components.
 """
+
 from importlib import metadata
 
 try:

@@ -9,6 +9,7 @@ Timing convention (documented in docs/model.md): after ``do_step(t, h)`` the out
 a plant are its outputs at ``t + h``; a sampled component (trajectory, controllers)
 computes its outputs from the inputs present at the call and holds them over the step.
 """
+
 from __future__ import annotations
 
 import copy

@@ -4,6 +4,7 @@ Three plants, the reference trajectory and the two controllers. Variable names, 
 the execution semantics follow the project's interface specification, documented for
 users in docs/fmus.md, docs/plants.md and docs/orchestrator.md.
 """
+
 from __future__ import annotations
 
 from dataclasses import MISSING, dataclass, fields
@@ -57,20 +58,33 @@ PLANT_DOCS = {
     "x0": ("initial x of point R", "m"),
     "y0": ("initial y of point R", "m"),
     "phi0": ("initial heading", "rad"),
-    "substeps": ("minimum integrator substeps per communication step (ROS2, L-stable); more are taken "
-                 "where the error estimate needs them", ""),
-    "jacobian_interval": ("re-form the integrator Jacobian every this many accepted substeps (and after "
-                          "every rejected one)", ""),
+    "substeps": (
+        "minimum integrator substeps per communication step (ROS2, L-stable); more are taken "
+        "where the error estimate needs them",
+        "",
+    ),
+    "jacobian_interval": (
+        "re-form the integrator Jacobian every this many accepted substeps (and after every rejected one)",
+        "",
+    ),
     "rtol": ("relative tolerance of the integrator's local error estimate per substep", "1"),
-    "atol": ("absolute tolerance of the integrator's local error estimate per substep, in the units of "
-             "each state (m, rad, m/s, rad/s)", "1"),
-    "max_substeps": ("substep floor as a count: a communication step that would need more substeps "
-                     "fails with an error instead of losing accuracy", ""),
-    "measurement": ("what v_meas/omega_meas report: 'odometry' (eq. 8 from wheel speeds) or 'body' "
-                    "(true body velocity, as from an IMU)", ""),
+    "atol": (
+        "absolute tolerance of the integrator's local error estimate per substep, in the units of "
+        "each state (m, rad, m/s, rad/s)",
+        "1",
+    ),
+    "max_substeps": (
+        "substep floor as a count: a communication step that would need more substeps "
+        "fails with an error instead of losing accuracy",
+        "",
+    ),
+    "measurement": (
+        "what v_meas/omega_meas report: 'odometry' (eq. 8 from wheel speeds) or 'body' "
+        "(true body velocity, as from an IMU)",
+        "",
+    ),
 }
-PLANT_TUNABLE = ("rolling_resistance", "peak_adhesion", "peak_slip", "lateral_friction_ratio",
-                 "bearing_torque")
+PLANT_TUNABLE = ("rolling_resistance", "peak_adhesion", "peak_slip", "lateral_friction_ratio", "bearing_torque")
 MEASUREMENTS = ("odometry", "body")
 
 
@@ -94,10 +108,18 @@ class PlantSettings(PlantParams):
         require(self.jacobian_interval >= 1, "jacobian_interval", self.jacobian_interval, "must be >= 1")
         require(self.rtol >= 0.0, "rtol", self.rtol, "must be >= 0")
         require(self.atol > 0.0, "atol", self.atol, "must be > 0")
-        require(self.max_substeps >= self.substeps, "max_substeps", self.max_substeps,
-                f"must be >= substeps ({self.substeps})")
-        require(self.measurement in MEASUREMENTS, "measurement", self.measurement,
-                f"must be one of {', '.join(MEASUREMENTS)}")
+        require(
+            self.max_substeps >= self.substeps,
+            "max_substeps",
+            self.max_substeps,
+            f"must be >= substeps ({self.substeps})",
+        )
+        require(
+            self.measurement in MEASUREMENTS,
+            "measurement",
+            self.measurement,
+            f"must be one of {', '.join(MEASUREMENTS)}",
+        )
 
 
 PLANT_INPUTS = (
@@ -126,13 +148,16 @@ POSE_OUTPUTS = (
     out("rolling_resistance_active", "rolling resistance coefficient in force during the last step", "1"),
 )
 WHEEL_OUTPUTS = tuple(
-    v for i in range(1, 5) for v in (
+    v
+    for i in range(1, 5)
+    for v in (
         out(f"slip_long_{i}", f"longitudinal slip of wheel {i} (1 FL, 2 FR, 3 RL, 4 RR)", "1"),
         out(f"slip_lat_{i}", f"lateral slip of wheel {i}", "1"),
         out(f"normal_force_{i}", f"normal load of wheel {i}", "N"),
         out(f"force_long_{i}", f"longitudinal contact force of wheel {i}", "N"),
         out(f"force_lat_{i}", f"lateral contact force of wheel {i}", "N"),
-    ))
+    )
+)
 
 
 class _PlantBase(Component):
@@ -200,8 +225,9 @@ class _PlantBase(Component):
 class RobotPlant(_PlantBase):
     """Full slip model (spec plant.md sections 1-5)."""
 
-    variables = parameter_variables(PlantSettings, PLANT_DOCS, PLANT_TUNABLE) + PLANT_INPUTS + \
-        POSE_OUTPUTS + WHEEL_OUTPUTS
+    variables = (
+        parameter_variables(PlantSettings, PLANT_DOCS, PLANT_TUNABLE) + PLANT_INPUTS + POSE_OUTPUTS + WHEEL_OUTPUTS
+    )
     model_type = SlipModel
     velocity_states = FULL_VELOCITY_STATES
     state_size = 10
@@ -217,8 +243,9 @@ class RobotPlant(_PlantBase):
 class ReducedPlant(_PlantBase):
     """Eq. 7 with a1..a8 from the physical parameters (spec plant.md section 6)."""
 
-    variables = parameter_variables(PlantSettings, PLANT_DOCS, PLANT_TUNABLE) + PLANT_INPUTS + \
-        POSE_OUTPUTS + WHEEL_OUTPUTS
+    variables = (
+        parameter_variables(PlantSettings, PLANT_DOCS, PLANT_TUNABLE) + PLANT_INPUTS + POSE_OUTPUTS + WHEEL_OUTPUTS
+    )
     model_type = ReducedModel
     velocity_states = REDUCED_VELOCITY_STATES
     state_size = 9
@@ -230,8 +257,7 @@ class ReducedPlant(_PlantBase):
         self.a_x, self.a_y = ax, ay
         n_left, n_right = self._model.normal_forces(ax, ay)
         f_left, f_right = (t / (2.0 * self.params.wheel_radius) for t in (t_l, t_r))
-        self._publish_wheels((slip_l, slip_r) * 2, (0.0,) * 4, (n_left, n_right) * 2, (f_left, f_right) * 2,
-                             (0.0,) * 4)
+        self._publish_wheels((slip_l, slip_r) * 2, (0.0,) * 4, (n_left, n_right) * 2, (f_left, f_right) * 2, (0.0,) * 4)
 
 
 class IdealPlant(_PlantBase):
@@ -249,10 +275,10 @@ class IdealPlant(_PlantBase):
         self.a_x, self.a_y = d[3], v * om
         p = self.params
         rr_left, rr_right = self._model.rolling_torques(spin_left, spin_right)
-        f_left, f_right = ((t - rr) / (2.0 * p.wheel_radius) for t, rr in ((torque_left, rr_left),
-                                                                          (torque_right, rr_right)))
-        self._publish_wheels((0.0,) * 4, (0.0,) * 4, (p.mass * p.gravity / 4.0,) * 4, (f_left, f_right) * 2,
-                             (0.0,) * 4)
+        f_left, f_right = (
+            (t - rr) / (2.0 * p.wheel_radius) for t, rr in ((torque_left, rr_left), (torque_right, rr_right))
+        )
+        self._publish_wheels((0.0,) * 4, (0.0,) * 4, (p.mass * p.gravity / 4.0,) * 4, (f_left, f_right) * 2, (0.0,) * 4)
 
 
 # ----------------------------------------------------------------------- trajectory
@@ -267,8 +293,10 @@ TRAJECTORY_DOCS = {
     "turn_start": ("start of the arc (shape paper)", "s"),
     "turn_end": ("end of the arc (shape paper)", "s"),
     "clockwise": ("turn clockwise (shapes paper and circle)", ""),
-    "csv_file": ("CSV file with header t,x,y[,phi] (shape csv); relative paths are resolved "
-                 "against the working directory", ""),
+    "csv_file": (
+        "CSV file with header t,x,y[,phi] (shape csv); relative paths are resolved against the working directory",
+        "",
+    ),
     "x0": ("start x", "m"),
     "y0": ("start y", "m"),
     "phi0": ("start heading", "rad"),
@@ -317,7 +345,8 @@ class ReferenceTrajectory(Component):
         p = self.params
         self.x_d, self.y_d, self.phi_d, self.v_d, self.omega_d = self._path.sample(t)
         self.omega_wheel_left_d, self.omega_wheel_right_d = desired_wheel_speeds(
-            self.v_d, self.omega_d, p.track_width, p.wheel_radius)
+            self.v_d, self.omega_d, p.track_width, p.wheel_radius
+        )
 
 
 # ------------------------------------------------------------------------ kinematic
@@ -326,11 +355,15 @@ class KinematicController(Component):
 
     parameters_type = kin.KinematicGains
     state_attributes = ("_previous_command",)
-    variables = parameter_variables(kin.KinematicGains, {
-        "k_F": ("k_F, longitudinal error gain", "1/s"),
-        "k_L": ("k_L, lateral error gain", "rad/m2"),
-        "k_o": ("k_o, heading error gain", "rad/m"),
-    }, tunable=("k_F", "k_L", "k_o")) + (
+    variables = parameter_variables(
+        kin.KinematicGains,
+        {
+            "k_F": ("k_F, longitudinal error gain", "1/s"),
+            "k_L": ("k_L, lateral error gain", "rad/m2"),
+            "k_o": ("k_o, heading error gain", "rad/m"),
+        },
+        tunable=("k_F", "k_L", "k_o"),
+    ) + (
         inp("x", "x of point R", "m"),
         inp("y", "y of point R", "m"),
         inp("phi", "heading", "rad"),
@@ -361,8 +394,7 @@ class KinematicController(Component):
 
     def _command(self) -> None:
         e = kin.tracking_errors((self.x, self.y, self.phi), (self.x_d, self.y_d, self.phi_d))
-        self.e_x, self.e_y, self.e_phi, self.e_F, self.e_L, self.e_O = (
-            e.e_x, e.e_y, e.e_phi, e.e_F, e.e_L, e.e_O)
+        self.e_x, self.e_y, self.e_phi, self.e_F, self.e_L, self.e_O = (e.e_x, e.e_y, e.e_phi, e.e_F, e.e_L, e.e_O)
         self.v_cmd, self.omega_cmd = kin.velocity_command(e, self.v_d, self.omega_d, self.params)
 
     def do_step(self, t: float, h: float) -> None:
@@ -436,10 +468,18 @@ class FuzzySettings:
         consistent = self.torque_mapping == "consistent"
         gains = (self.k_q_v, self.k_q_omega) if consistent else (self.k_p_v, self.k_p_omega)
         robust = (self.robust_gain_q_v, self.robust_gain_q_omega) if consistent else (self.robust_gain,) * 2
-        return FuzzyLawParams(gains, (self.gamma_v, self.gamma_omega), robust,
-                              self.boundary_layer, bool(self.compensation), bool(self.robust),
-                              self.torque_mapping, self.wheel_radius, self.track_width,
-                              MembershipGrid(tuple(centres), tuple(widths)))
+        return FuzzyLawParams(
+            gains,
+            (self.gamma_v, self.gamma_omega),
+            robust,
+            self.boundary_layer,
+            bool(self.compensation),
+            bool(self.robust),
+            self.torque_mapping,
+            self.wheel_radius,
+            self.track_width,
+            MembershipGrid(tuple(centres), tuple(widths)),
+        )
 
 
 FUZZY_DOCS = {
@@ -468,9 +508,20 @@ FUZZY_DOCS = {
     "wheel_radius": ("r, for the consistent mapping", "m"),
     "track_width": ("W, for the consistent mapping", "m"),
 }
-FUZZY_TUNABLE = ("k_p_v", "k_p_omega", "k_q_v", "k_q_omega", "gamma_v", "gamma_omega", "robust_gain",
-                 "robust_gain_q_v", "robust_gain_q_omega",
-                 "boundary_layer", "compensation", "robust")
+FUZZY_TUNABLE = (
+    "k_p_v",
+    "k_p_omega",
+    "k_q_v",
+    "k_q_omega",
+    "gamma_v",
+    "gamma_omega",
+    "robust_gain",
+    "robust_gain_q_v",
+    "robust_gain_q_omega",
+    "boundary_layer",
+    "compensation",
+    "robust",
+)
 
 
 class AdaptiveFuzzyController(Component):
@@ -519,8 +570,7 @@ class AdaptiveFuzzyController(Component):
         premise = (self.v_meas, self.omega_meas)
         if self.params.use_command_derivative:
             premise += (self.v_cmd_dot, self.omega_cmd_dot)
-        result, basis = self._law.evaluate((self.v_cmd, self.omega_cmd), (self.v_meas, self.omega_meas),
-                                           premise)
+        result, basis = self._law.evaluate((self.v_cmd, self.omega_cmd), (self.v_meas, self.omega_meas), premise)
         self.tau_left, self.tau_right = result.tau
         self.tau_fuzzy_left, self.tau_fuzzy_right = result.fuzzy
         self.tau_p_left, self.tau_p_right = result.proportional
@@ -538,5 +588,7 @@ class AdaptiveFuzzyController(Component):
         self.gamma_norm_omega = float(np.linalg.norm(g[:, 1]))
 
 
-COMPONENTS = {cls.__name__: cls for cls in (RobotPlant, ReducedPlant, IdealPlant, ReferenceTrajectory,
-                                            KinematicController, AdaptiveFuzzyController)}
+COMPONENTS = {
+    cls.__name__: cls
+    for cls in (RobotPlant, ReducedPlant, IdealPlant, ReferenceTrajectory, KinematicController, AdaptiveFuzzyController)
+}

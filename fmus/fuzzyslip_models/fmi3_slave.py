@@ -6,6 +6,7 @@ build time, names the component and subclasses :class:`ComponentSlave3`. Only th
 imports pythonfmu3. FMI 3.0 needs one independent variable: ``time``, the instance's
 current time. Units are completed in the modelDescription by the builder, as for FMI 2.0.
 """
+
 from __future__ import annotations
 
 from typing import ClassVar
@@ -32,10 +33,16 @@ def _fmi_variable(core, lifecycle, variable):
     fmi_type = _TYPES[variable.type_name]
     start = {} if variable.causality == OUTPUT else {"start": variable.start}
     return fmi_type(
-        variable.name, causality=_CAUSALITY[variable.causality], variability=_variability(variable),
-        description=variable.description, getter=lambda name=variable.name: getattr(core, name),
-        setter=None if variable.causality == OUTPUT else checked_setter(
-            core, lifecycle, fmi_type.__name__, variable.name, _CASTS[variable.type_name]), **start)
+        variable.name,
+        causality=_CAUSALITY[variable.causality],
+        variability=_variability(variable),
+        description=variable.description,
+        getter=lambda name=variable.name: getattr(core, name),
+        setter=None
+        if variable.causality == OUTPUT
+        else checked_setter(core, lifecycle, fmi_type.__name__, variable.name, _CASTS[variable.type_name]),
+        **start,
+    )
 
 
 class ComponentSlave3(Fmi3Slave):
@@ -59,8 +66,14 @@ class ComponentSlave3(Fmi3Slave):
         self.core = core = core_class()
         self.time = 0.0
         self.lifecycle = lifecycle = component_lifecycle("fmi3", core.variables)
-        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
-                                       variability=Fmi3Variability.continuous, description="simulation time"))
+        self.register_variable(
+            Float64(
+                "time",
+                causality=Fmi3Causality.independent,
+                variability=Fmi3Variability.continuous,
+                description="simulation time",
+            )
+        )
         for variable in core.variables:
             self.register_variable(_fmi_variable(core, lifecycle, variable))
 

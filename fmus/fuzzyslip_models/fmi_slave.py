@@ -4,6 +4,7 @@ Each FMU's slave script is four lines (``fmus/fuzzyslip_models/slaves/``): it na
 component and subclasses :class:`ComponentSlave`. No physics or control happens here.
 Only this module imports pythonfmu; the rest of the math core does not need it.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -50,10 +51,15 @@ def _variability(variable) -> Fmi2Variability:
 
 def _fmi_variable(core, lifecycle, variable):
     return _TYPES[variable.type_name](
-        variable.name, causality=_CAUSALITY[variable.causality], variability=_variability(variable),
-        description=variable.description, getter=lambda name=variable.name: getattr(core, name),
-        setter=None if variable.causality == OUTPUT else checked_setter(
-            core, lifecycle, variable.type_name, variable.name, _CASTS[variable.type_name]))
+        variable.name,
+        causality=_CAUSALITY[variable.causality],
+        variability=_variability(variable),
+        description=variable.description,
+        getter=lambda name=variable.name: getattr(core, name),
+        setter=None
+        if variable.causality == OUTPUT
+        else checked_setter(core, lifecycle, variable.type_name, variable.name, _CASTS[variable.type_name]),
+    )
 
 
 class ComponentSlave(Fmi2Slave):
@@ -83,8 +89,9 @@ class ComponentSlave(Fmi2Slave):
             self.register_variable(_fmi_variable(core, lifecycle, variable), nested=False)
         # value reference -> attribute name of the Real variables, for the fast accessors
         self._real_names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, Real)}
-        self._real_inputs = {vr: v.name for vr, v in self.vars.items()
-                             if isinstance(v, Real) and v.causality == Fmi2Causality.input}
+        self._real_inputs = {
+            vr: v.name for vr, v in self.vars.items() if isinstance(v, Real) and v.causality == Fmi2Causality.input
+        }
 
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self.start_time = start_time

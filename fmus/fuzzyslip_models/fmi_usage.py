@@ -7,6 +7,7 @@ core as they come. The slaves check them here and raise :class:`UsageError`, who
 the FMI function; pythonfmu answers every exception with fatal, which the status shim of our
 FMI 2.0 FMUs turns into fmi2Error (docs/fmus.md, "Misuse").
 """
+
 from __future__ import annotations
 
 import math
@@ -50,9 +51,11 @@ class Lifecycle:
         if not (h > 0.0 and math.isfinite(h)):
             raise UsageError(f"{function}: communicationStepSize = {h!r} must be a finite number > 0")
         if not abs(t - self.time) <= 1e-12 * max(abs(t), abs(self.time)):
-            raise UsageError(f"{function}: currentCommunicationPoint = {t!r} is not the instance's time "
-                             f"{self.time!r} (a step must start where the last one ended, or where a "
-                             f"restored FMU state was taken)")
+            raise UsageError(
+                f"{function}: currentCommunicationPoint = {t!r} is not the instance's time "
+                f"{self.time!r} (a step must start where the last one ended, or where a "
+                f"restored FMU state was taken)"
+            )
 
     def stepped(self, t: float, h: float) -> None:
         self.time = t + h
@@ -62,17 +65,22 @@ class Lifecycle:
         allowed: a finite number for an input, a fixed parameter only before initialization ends."""
         function = f"{self.fmi}Set{type_name}"
         if name in self.inputs and isinstance(value, float) and not math.isfinite(value):
-            raise UsageError(f"{function}: input '{name}' = {value!r} at t = {self.time!r}: inputs must be "
-                             f"finite numbers")
+            raise UsageError(
+                f"{function}: input '{name}' = {value!r} at t = {self.time!r}: inputs must be finite numbers"
+            )
         if name in self.fixed and self.time is not None:
-            raise UsageError(f"{function}: parameter '{name}' is fixed: it can be set only before "
-                             f"{self.fmi}ExitInitializationMode")
+            raise UsageError(
+                f"{function}: parameter '{name}' is fixed: it can be set only before {self.fmi}ExitInitializationMode"
+            )
 
 
 def component_lifecycle(fmi: str, variables) -> Lifecycle:
     """The usage checks of a slave around a math-core component with ``variables``."""
-    return Lifecycle(fmi, [v.name for v in variables if v.causality == INPUT],
-                     [v.name for v in variables if v.causality == PARAMETER and not v.tunable])
+    return Lifecycle(
+        fmi,
+        [v.name for v in variables if v.causality == INPUT],
+        [v.name for v in variables if v.causality == PARAMETER and not v.tunable],
+    )
 
 
 def checked_setter(core, lifecycle: Lifecycle, type_name: str, name: str, cast):

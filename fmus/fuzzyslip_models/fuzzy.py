@@ -7,6 +7,7 @@ Euler at every control step, robust term (eq. 35) with a boundary layer
 ``Q`` is ``[tau_left, tau_right]`` directly (``paper`` mapping) or the generalised forces
 ``J^T tau = [F_traction, M_yaw]`` (``consistent``), with gains in those units.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,7 +47,7 @@ class MembershipGrid:
         """
         exponent = np.zeros(1)
         for xi, c, w in zip(x, self.centres, self.widths):
-            e = -((xi - np.asarray(c)) / np.asarray(w)) ** 2
+            e = -(((xi - np.asarray(c)) / np.asarray(w)) ** 2)
             exponent = (exponent[:, None] + e[None, :]).ravel()
         weights = np.exp(exponent - exponent.max())
         return weights / weights.sum()
@@ -83,10 +84,10 @@ def generalised_to_torque(q1: float, q2: float, mapping: str, wheel_radius: floa
 class FuzzyLawParams:
     """Numerical parameters of the control law (see module docstring for the symbols)."""
 
-    gains: tuple          # diagonal of K, in the units of the chosen mapping
-    rates: tuple          # (gamma_v, gamma_omega)
-    robust_gains: tuple   # eps_M + Z per output, in the units of the chosen mapping
-    boundary_layer: float # eps_delta
+    gains: tuple  # diagonal of K, in the units of the chosen mapping
+    rates: tuple  # (gamma_v, gamma_omega)
+    robust_gains: tuple  # eps_M + Z per output, in the units of the chosen mapping
+    boundary_layer: float  # eps_delta
     compensation: bool
     robust: bool
     mapping: str
@@ -97,8 +98,10 @@ class FuzzyLawParams:
     def __post_init__(self):
         require(self.mapping in MAPPINGS, "torque_mapping", self.mapping, f"must be one of {', '.join(MAPPINGS)}")
         require(self.boundary_layer > 0.0, "boundary_layer", self.boundary_layer, "must be > 0")
-        for name, gain in zip(("robust_gain", "robust_gain") if self.mapping == "paper"
-                              else ("robust_gain_q_v", "robust_gain_q_omega"), self.robust_gains):
+        for name, gain in zip(
+            ("robust_gain", "robust_gain") if self.mapping == "paper" else ("robust_gain_q_v", "robust_gain_q_omega"),
+            self.robust_gains,
+        ):
             require(gain >= 0.0, name, gain, "must be >= 0")
 
 
@@ -153,6 +156,10 @@ class AdaptiveFuzzyLaw:
 
 def fuzzy_params_check(name: str, centres: tuple, widths: tuple) -> None:
     """Memberships of one input: as many widths as centres, widths > 0."""
-    require(len(centres) == len(widths), f"widths_{name}", widths,
-            f"needs one width per centre ({len(centres)} centres in centres_{name})")
+    require(
+        len(centres) == len(widths),
+        f"widths_{name}",
+        widths,
+        f"needs one width per centre ({len(centres)} centres in centres_{name})",
+    )
     require(all(w > 0.0 for w in widths), f"widths_{name}", widths, "every width must be > 0")

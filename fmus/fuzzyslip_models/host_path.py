@@ -10,6 +10,7 @@ comes after every ``sys.path`` entry). Once the slave is constructed its modules
 imported (later imports inside a package follow the package's own path), so the slave
 takes the entry out again.
 """
+
 from __future__ import annotations
 
 import sys

@@ -9,6 +9,7 @@ energy of the spinning sides adds to the body's: ``m_eff = m + 2 I_s / r^2`` and
 State ``X = [x, y, phi, v, omega, Omega_L, Omega_R, theta_L, theta_R]`` (the spin rates are
 carried as states so the plant shares the reduced plant's layout; they stay on eq. 8).
 """
+
 from __future__ import annotations
 
 import math
@@ -26,8 +27,8 @@ class NoSlipModel:
     def __init__(self, p: PlantParams):
         self.p = p
         r, w = p.wheel_radius, p.track_width
-        self.mass = p.mass + 2.0 * p.side_spin_inertia / r ** 2
-        self.inertia = p.yaw_inertia + p.side_spin_inertia * w ** 2 / (2.0 * r ** 2)
+        self.mass = p.mass + 2.0 * p.side_spin_inertia / r**2
+        self.inertia = p.yaw_inertia + p.side_spin_inertia * w**2 / (2.0 * r**2)
         self.omega_eps = p.slip_velocity_floor / r
 
     def rolling_torques(self, spin_left: float, spin_right: float) -> tuple[float, float]:
@@ -43,14 +44,16 @@ class NoSlipModel:
         left, right = torque_left - rr_left, torque_right - rr_right
         v_dot = (left + right) / r / self.mass
         om_dot = half_w * (right - left) / r / self.inertia
-        return np.array((
-            v * math.cos(phi),
-            v * math.sin(phi),
-            om,
-            v_dot,
-            om_dot,
-            (v_dot - om_dot * half_w) / r,
-            (v_dot + om_dot * half_w) / r,
-            spin_left,
-            spin_right,
-        ))
+        return np.array(
+            (
+                v * math.cos(phi),
+                v * math.sin(phi),
+                om,
+                v_dot,
+                om_dot,
+                (v_dot - om_dot * half_w) / r,
+                (v_dot + om_dot * half_w) / r,
+                spin_left,
+                spin_right,
+            )
+        )

@@ -14,6 +14,7 @@ covered by equal substeps; a substep whose scaled RMS error exceeds 1 (or that t
 non-finite) is rejected, the Jacobian re-formed and the substep shrunk. Below the floor
 ``h / max_substeps`` the step fails with :class:`ToleranceError` instead of producing NaN.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,8 +42,9 @@ class ToleranceError(ArithmeticError):
     """The integrator could not meet its tolerance within ``max_substeps`` substeps."""
 
 
-def stiff_jacobian(f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, f0: np.ndarray,
-                   stiff: Sequence[int]) -> np.ndarray:
+def stiff_jacobian(
+    f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, f0: np.ndarray, stiff: Sequence[int]
+) -> np.ndarray:
     """Forward-difference columns ``df/dy[:, stiff]`` (shape ``n x len(stiff)``)."""
     columns = np.empty((y.size, len(stiff)))
     for j, i in enumerate(stiff):
@@ -100,8 +102,14 @@ class Ros2:
     (they are saved and restored with the FMU state).
     """
 
-    def __init__(self, stiff: Sequence[int], jacobian_interval: int = 1, rtol: float = 0.0,
-                 atol: float = math.inf, max_substeps: int = 1000):
+    def __init__(
+        self,
+        stiff: Sequence[int],
+        jacobian_interval: int = 1,
+        rtol: float = 0.0,
+        atol: float = math.inf,
+        max_substeps: int = 1000,
+    ):
         self.stiff = np.asarray(stiff)
         contiguous = list(stiff) == list(range(stiff[0], stiff[0] + len(stiff)))
         self._stiff_index = slice(stiff[0], stiff[0] + len(stiff)) if contiguous else self.stiff
@@ -168,8 +176,9 @@ class Ros2:
         return y_new
 
     # -- one communication step --------------------------------------------------------
-    def advance(self, f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float, t: float = 0.0,
-                min_substeps: int = 1) -> np.ndarray:
+    def advance(
+        self, f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float, t: float = 0.0, min_substeps: int = 1
+    ) -> np.ndarray:
         """Return ``y`` advanced over ``[t, t + h]`` in at least ``min_substeps`` substeps.
 
         Raises
@@ -212,4 +221,5 @@ class Ros2:
         return ToleranceError(
             f"the plant could not meet its tolerance at t = {t:.6g} s after {taken} accepted substeps "
             f"(rtol = {self.rtol:g}, atol = {self.atol:g}, substep floor {h / self.max_substeps:.3g} s = "
-            f"h / max_substeps); loosen rtol/atol, raise max_substeps or shorten the communication step")
+            f"h / max_substeps); loosen rtol/atol, raise max_substeps or shorten the communication step"
+        )

@@ -1,4 +1,5 @@
 """Backstepping kinematic controller (paper eq. 5-6)."""
+
 from __future__ import annotations
 
 import math

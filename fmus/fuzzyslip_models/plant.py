@@ -4,6 +4,7 @@ State ``X = [x, y, phi, v_x, v_y, omega, Omega_L, Omega_R, theta_L, theta_R]``,
 input ``u = [tau_left, tau_right, tau_dist_left, tau_dist_right]``.
 Wheels: 1 front-left, 2 front-right, 3 rear-left, 4 rear-right (index 0..3).
 """
+
 from __future__ import annotations
 
 import math
@@ -76,14 +77,34 @@ class PlantParams:
 
     def __post_init__(self):
         require_finite(self)
-        for name in ("wheelbase", "track_width", "wheel_radius", "mass_platform", "yaw_inertia",
-                     "peak_adhesion", "peak_slip", "slip_velocity_floor", "gravity"):
+        for name in (
+            "wheelbase",
+            "track_width",
+            "wheel_radius",
+            "mass_platform",
+            "yaw_inertia",
+            "peak_adhesion",
+            "peak_slip",
+            "slip_velocity_floor",
+            "gravity",
+        ):
             require(getattr(self, name) > 0.0, name, getattr(self, name), "must be > 0")
-        for name in ("mass_wheel", "mass_belt", "cog_height", "spin_inertia", "lateral_friction_ratio",
-                     "rolling_resistance", "bearing_torque"):
+        for name in (
+            "mass_wheel",
+            "mass_belt",
+            "cog_height",
+            "spin_inertia",
+            "lateral_friction_ratio",
+            "rolling_resistance",
+            "bearing_torque",
+        ):
             require(getattr(self, name) >= 0.0, name, getattr(self, name), "must be >= 0")
-        require(self.side_spin_inertia > 0.0, "spin_inertia", self.spin_inertia,
-                "the side spin inertia must be > 0 (set it, or give the wheels and belts mass)")
+        require(
+            self.side_spin_inertia > 0.0,
+            "spin_inertia",
+            self.spin_inertia,
+            "the side spin inertia must be > 0 (set it, or give the wheels and belts mass)",
+        )
 
     @property
     def mass(self) -> float:
@@ -95,7 +116,7 @@ class PlantParams:
         """I_s [kg m^2]: the parameter, or ``(m_w + m_b) r^2`` when it is 0."""
         if self.spin_inertia > 0.0:
             return self.spin_inertia
-        return (self.mass_wheel + self.mass_belt) * self.wheel_radius ** 2
+        return (self.mass_wheel + self.mass_belt) * self.wheel_radius**2
 
 
 @dataclass(frozen=True)
@@ -138,7 +159,7 @@ class SlipModel:
         # overhead on 4-element arrays would dominate.
         p = self.p
         two_mu_lam = 2.0 * p.peak_adhesion * p.peak_slip
-        lam2 = p.peak_slip ** 2
+        lam2 = p.peak_slip**2
         floor = p.slip_velocity_floor
         ky = p.lateral_friction_ratio
         r = p.wheel_radius
@@ -178,7 +199,8 @@ class SlipModel:
             self._distributions[active] = (
                 tuple(pinv @ (_VERTICAL_WEIGHT * self.m * p.gravity, 0.0, 0.0)),
                 tuple(pinv @ (0.0, -mh, 0.0)),
-                tuple(pinv @ (0.0, 0.0, -mh)))
+                tuple(pinv @ (0.0, 0.0, -mh)),
+            )
         return self._distributions[active]
 
     def _load_transfer(self, gx, gy):
@@ -209,24 +231,34 @@ class SlipModel:
         _, _, phi, vx, vy, om, spin_left, spin_right, _, _ = X
         _, _, n, fx, fy, ax, ay = self._contact(vx, vy, om, spin_left, spin_right)
         wx, wy = self.wx, self.wy
-        yaw_moment = (wx[0] * fy[0] + wx[1] * fy[1] + wx[2] * fy[2] + wx[3] * fy[3]
-                      - wy[0] * fx[0] - wy[1] * fx[1] - wy[2] * fx[2] - wy[3] * fx[3])
+        yaw_moment = (
+            wx[0] * fy[0]
+            + wx[1] * fy[1]
+            + wx[2] * fy[2]
+            + wx[3] * fy[3]
+            - wy[0] * fx[0]
+            - wy[1] * fx[1]
+            - wy[2] * fx[2]
+            - wy[3] * fx[3]
+        )
         rr = p.rolling_resistance * p.wheel_radius
         t_rr_left = (rr * (n[0] + n[2]) + 2.0 * p.bearing_torque) * math.tanh(spin_left / self.omega_eps)
         t_rr_right = (rr * (n[1] + n[3]) + 2.0 * p.bearing_torque) * math.tanh(spin_right / self.omega_eps)
         cos_phi, sin_phi = math.cos(phi), math.sin(phi)
-        return np.array((
-            vx * cos_phi - vy * sin_phi,
-            vx * sin_phi + vy * cos_phi,
-            om,
-            ax + om * vy,
-            ay - om * vx,
-            yaw_moment / p.yaw_inertia,
-            (torque_left - p.wheel_radius * (fx[0] + fx[2]) - t_rr_left) / self.i_s,
-            (torque_right - p.wheel_radius * (fx[1] + fx[3]) - t_rr_right) / self.i_s,
-            spin_left,
-            spin_right,
-        ))
+        return np.array(
+            (
+                vx * cos_phi - vy * sin_phi,
+                vx * sin_phi + vy * cos_phi,
+                om,
+                ax + om * vy,
+                ay - om * vx,
+                yaw_moment / p.yaw_inertia,
+                (torque_left - p.wheel_radius * (fx[0] + fx[2]) - t_rr_left) / self.i_s,
+                (torque_right - p.wheel_radius * (fx[1] + fx[3]) - t_rr_right) / self.i_s,
+                spin_left,
+                spin_right,
+            )
+        )
 
 
 def rhs(t: float, X, u, params: PlantParams) -> np.ndarray:

@@ -7,6 +7,7 @@ longitudinal body velocity ``v`` and yaw rate ``omega`` driven by the side tract
 
 State ``X = [x, y, phi, v, omega, Omega_L, Omega_R, theta_L, theta_R]``.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,7 +42,7 @@ def reduced_constants(p: PlantParams) -> ReducedConstants:
     pitch = m * p.cog_height / (2.0 * p.wheelbase)
     roll = m * p.cog_height / (2.0 * p.track_width)
     return ReducedConstants(
-        a1=p.mass_wheel * r ** 2 / 2.0 + p.mass_belt * r ** 2 / 2.0,
+        a1=p.mass_wheel * r**2 / 2.0 + p.mass_belt * r**2 / 2.0,
         a2=p.bearing_torque,
         a3=p.peak_adhesion * r * static,
         a4=p.peak_adhesion * r * pitch,
@@ -65,7 +66,7 @@ class ReducedModel:
         p = self.p
         rim = p.wheel_radius * spin
         slip = (rim - v_side) / max(abs(rim), abs(v_side), p.slip_velocity_floor)
-        return slip, 4.0 * p.peak_slip * slip / (p.peak_slip ** 2 + slip ** 2)
+        return slip, 4.0 * p.peak_slip * slip / (p.peak_slip**2 + slip**2)
 
     def side_terms(self, v, om, spin_left, spin_right):
         """Slips, traction torques, a_x, a_y for a velocity state."""
@@ -75,8 +76,7 @@ class ReducedModel:
         slip_r, g_r = self._adhesion_gain(spin_right, v + om * half_w)
         ay = v * om
         # m a_x = (T_L + T_R) / r with T depending on a_x: one linear equation.
-        ax = (g_l * (a.a3 - a.a5 * ay) + g_r * (a.a3 + a.a5 * ay)) / (
-            p.wheel_radius * p.mass - a.a4 * (g_l + g_r))
+        ax = (g_l * (a.a3 - a.a5 * ay) + g_r * (a.a3 + a.a5 * ay)) / (p.wheel_radius * p.mass - a.a4 * (g_l + g_r))
         t_l = g_l * (a.a3 + a.a4 * ax - a.a5 * ay)
         t_r = g_r * (a.a3 + a.a4 * ax + a.a5 * ay)
         return slip_l, slip_r, t_l, t_r, ax, ay
@@ -89,17 +89,19 @@ class ReducedModel:
         sig_r = math.tanh(spin_right / self.omega_eps)
         resist_l = 2.0 * a.a2 * sig_l + 2.0 * (a.a6 + a.a7 * ax - a.a8 * ay) * sig_l
         resist_r = 2.0 * a.a2 * sig_r + 2.0 * (a.a6 + a.a7 * ax + a.a8 * ay) * sig_r
-        return np.array((
-            v * math.cos(phi),
-            v * math.sin(phi),
-            om,
-            ax,
-            (p.track_width / 2.0) * (t_r - t_l) / p.wheel_radius / p.yaw_inertia,
-            (torque_left - t_l - resist_l) / (2.0 * a.a1),
-            (torque_right - t_r - resist_r) / (2.0 * a.a1),
-            spin_left,
-            spin_right,
-        ))
+        return np.array(
+            (
+                v * math.cos(phi),
+                v * math.sin(phi),
+                om,
+                ax,
+                (p.track_width / 2.0) * (t_r - t_l) / p.wheel_radius / p.yaw_inertia,
+                (torque_left - t_l - resist_l) / (2.0 * a.a1),
+                (torque_right - t_r - resist_r) / (2.0 * a.a1),
+                spin_left,
+                spin_right,
+            )
+        )
 
     def normal_forces(self, ax: float, ay: float) -> tuple[float, float]:
         """Per-wheel normal load of the left and right side implied by eq. 7 [N]."""

@@ -1,4 +1,5 @@
 """Tight-tolerance reference plant for verifying the ROS2 integrator (scipy Radau)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,8 +21,9 @@ class RadauRobotPlant(RobotPlant):
     """
 
     def _advance(self, f, state: np.ndarray, t: float, h: float) -> np.ndarray:
-        solution = solve_ivp(lambda t, X: f(X), (0.0, h), state, method="Radau",
-                             rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL)
+        solution = solve_ivp(
+            lambda t, X: f(X), (0.0, h), state, method="Radau", rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL
+        )
         if not solution.success:
             raise FloatingPointError(f"Radau reference failed: {solution.message}")
         return solution.y[:, -1]

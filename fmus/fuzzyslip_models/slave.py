@@ -17,6 +17,7 @@ unit (with UnitDefinitions), the initial unknowns and a default experiment, with
 shim in front of pythonfmu's library. The name ``Fmi2Slave`` in the class line matters:
 pythonfmu's C loader finds the slave class by the text ``class <Name>(Fmi2Slave):``.
 """
+
 from __future__ import annotations
 
 import copy
@@ -64,8 +65,9 @@ class Signal:
 
     def __post_init__(self):
         if self.causality not in CAUSALITIES:
-            raise ValueError(f"signal '{self.name}': causality {self.causality!r} is not one of "
-                             f"{', '.join(CAUSALITIES)}")
+            raise ValueError(
+                f"signal '{self.name}': causality {self.causality!r} is not one of {', '.join(CAUSALITIES)}"
+            )
 
 
 def _variability(signal: Signal) -> Fmi2Variability:
@@ -101,13 +103,17 @@ class PlantSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         forget_resources_path(self.resources)
-        self.lifecycle = Lifecycle("fmi2", [s.name for s in self.signals if s.causality == "input"],
-                                   [s.name for s in self.signals if s.causality == "parameter" and not s.tunable])
+        self.lifecycle = Lifecycle(
+            "fmi2",
+            [s.name for s in self.signals if s.causality == "input"],
+            [s.name for s in self.signals if s.causality == "parameter" and not s.tunable],
+        )
         for signal in self.signals:
             setattr(self, signal.name, float(signal.start))
             causality = getattr(Fmi2Causality, signal.causality)
-            self.register_variable(Real(signal.name, causality=causality, variability=_variability(signal),
-                                        description=signal.description))
+            self.register_variable(
+                Real(signal.name, causality=causality, variability=_variability(signal), description=signal.description)
+            )
 
     @classmethod
     def units(cls) -> dict:

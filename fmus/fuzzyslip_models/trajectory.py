@@ -7,6 +7,7 @@ quadrature between cached knots, so it is exact to rounding. The paper path is o
 such profile; straight line, circle and figure eight are others. A sampled CSV path is
 interpolated with cubic splines instead.
 """
+
 from __future__ import annotations
 
 import csv
@@ -253,11 +254,19 @@ class TrajectoryParams:
             require(getattr(self, name) >= 0.0, name, getattr(self, name), "must be >= 0")
         for name in ("accel_time", "brake_time", "ramp_time"):
             require(getattr(self, name) > 0.0, name, getattr(self, name), "must be > 0")
-        require(self.brake_start >= self.accel_time, "brake_start", self.brake_start,
-                "must not be before the end of the acceleration (accel_time)")
+        require(
+            self.brake_start >= self.accel_time,
+            "brake_start",
+            self.brake_start,
+            "must not be before the end of the acceleration (accel_time)",
+        )
         if self.shape == "paper":
-            require(self.turn_end - self.turn_start >= 2.0 * self.ramp_time, "turn_end", self.turn_end,
-                    "the arc must last at least two ramp times (turn_end - turn_start >= 2 ramp_time)")
+            require(
+                self.turn_end - self.turn_start >= 2.0 * self.ramp_time,
+                "turn_end",
+                self.turn_end,
+                "the arc must last at least two ramp times (turn_end - turn_start >= 2 ramp_time)",
+            )
         if self.shape in ("circle", "figure_eight"):
             require(self.yaw_rate > 0.0, "yaw_rate", self.yaw_rate, f"must be > 0 for shape '{self.shape}'")
         if self.shape == "csv":
@@ -280,8 +289,10 @@ def make_path(p: TrajectoryParams):
         # Two full turns of opposite sense: each segment turns 2 pi (its ramps lose one T_w).
         lap = 2.0 * math.pi / p.yaw_rate + p.ramp_time
         first = p.accel_time
-        segments = [YawSegment(first, first + lap, p.yaw_rate, p.ramp_time),
-                    YawSegment(first + lap, first + 2.0 * lap, -p.yaw_rate, p.ramp_time)]
+        segments = [
+            YawSegment(first, first + lap, p.yaw_rate, p.ramp_time),
+            YawSegment(first + lap, first + 2.0 * lap, -p.yaw_rate, p.ramp_time),
+        ]
     return VelocityProfilePath(speed, segments, p.x0, p.y0, p.phi0)
 
 

@@ -1,4 +1,5 @@
 """Our FMUs from Python: build them, build a slave script of your own, export a scenario as SSP."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,8 +10,9 @@ from ..paper.run import fmu_paths
 from .scenario import Scenario, as_scenario
 
 
-def build(models=None, *, fmu_dir: str | Path | None = None, fmi_version: int = 2,
-          force: bool = False) -> dict[str, Path]:
+def build(
+    models=None, *, fmu_dir: str | Path | None = None, fmi_version: int = 2, force: bool = False
+) -> dict[str, Path]:
     """Build our models' FMUs (``models``: names, default all ten) for FMI ``fmi_version`` where
     missing or stale (``force``: always), into ``fmu_dir`` (default ``~/.cache/fuzzyslip/fmus``
     or ``$FUZZYSLIP_FMU_DIR``; FMI 3.0 ones into its ``fmi3`` folder); returns name -> FMU path."""
@@ -26,8 +28,9 @@ def build_fmu(script: str | Path, out: str | Path | None = None) -> Path:
     return build_slave_fmu(script, out)
 
 
-def export_ssp(scenario: Scenario | str | Path, path: str | Path, *, native: bool = False,
-               fmu_dir: str | Path | None = None) -> Path:
+def export_ssp(
+    scenario: Scenario | str | Path, path: str | Path, *, native: bool = False, fmu_dir: str | Path | None = None
+) -> Path:
     """Write ``scenario`` (or a scenario file or shipped name) as an SSP 1.0 archive with its
     FMUs, as ``fuzzyslip export-ssp`` does (``native``: the native C twins inside; events are
     kept in a fuzzyslip annotation, SSP 1.0 has none); returns the archive's path."""

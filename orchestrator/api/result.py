@@ -1,5 +1,6 @@
 """What a run gives a script: :class:`Result` (indices, signals with units, a DataFrame, plots),
 the same object for a run just done and for a log read back."""
+
 from __future__ import annotations
 
 import json
@@ -28,7 +29,7 @@ class Signal:
     variable: str
     unit: str
     description: str
-    times: np.ndarray = field(repr=False)   # simulated time [s] of each value
+    times: np.ndarray = field(repr=False)  # simulated time [s] of each value
     values: np.ndarray = field(repr=False)
 
     @property
@@ -121,8 +122,9 @@ class Result:
         references = [trajectory[name] for name in reference_signals(model)]
         poses = [plant[name] for name in POSE_SIGNALS]
         # the times both logged (all of them, unless one runs at its own, slower step)
-        times, at_reference, at_pose = np.intersect1d(references[0].times, poses[0].times, assume_unique=True,
-                                                      return_indices=True)
+        times, at_reference, at_pose = np.intersect1d(
+            references[0].times, poses[0].times, assume_unique=True, return_indices=True
+        )
         errors = {"time": times}
         for name, reference, pose in zip(ERROR_NAMES, references, poses):
             errors[name] = reference.values[at_reference] - pose.values[at_pose]
@@ -158,27 +160,30 @@ def signals_of_log(data: LogData) -> dict:
     for key, values in data.signals.items():
         instance, _, variable = key.partition(".")
         signals.setdefault(instance, {})[variable] = Signal(
-            instance, variable, data.units.get(key, ""), data.descriptions.get(key, ""), data.times[instance], values)
+            instance, variable, data.units.get(key, ""), data.descriptions.get(key, ""), data.times[instance], values
+        )
     return signals
 
 
 def result_of_log(path: Path, data: LogData, indices: dict | None, scenario: Scenario | None = None) -> Result:
     """The :class:`Result` of a log read back (``data``) with its indices."""
-    return Result(indices, Path(path), signals_of_log(data), data.metadata, data.complete and not data.incomplete,
-                  scenario)
+    return Result(
+        indices, Path(path), signals_of_log(data), data.metadata, data.complete and not data.incomplete, scenario
+    )
 
 
-def result_of_oracle(scenario: Scenario, times: np.ndarray, table: dict, indices: dict | None,
-                     variables: dict) -> Result:
+def result_of_oracle(
+    scenario: Scenario, times: np.ndarray, table: dict, indices: dict | None, variables: dict
+) -> Result:
     """The :class:`Result` of an in-process run (``table``: ``"instance.variable"`` -> values at
     ``times``; ``variables``: instance -> name -> the math core's Variable, for units)."""
     signals: dict = {}
     for key, values in table.items():
         instance, _, variable = key.partition(".")
         declared = variables[instance][variable]
-        signals.setdefault(instance, {})[variable] = Signal(instance, variable, declared.unit,
-                                                            declared.description, times, values)
+        signals.setdefault(instance, {})[variable] = Signal(
+            instance, variable, declared.unit, declared.description, times, values
+        )
     models = {name: json.dumps({"modelName": spec.model}) for name, spec in scenario.instances.items()}
     metadata = {"fuzzyslip.scenario": {"roles": json.dumps(scenario.roles())}, "fuzzyslip.fmus": models}
     return Result(indices, None, signals, metadata, True, scenario)
-

@@ -1,4 +1,5 @@
 """Running a scenario from Python and reading a log back: both give a :class:`Result`."""
+
 from __future__ import annotations
 
 import json
@@ -17,9 +18,16 @@ from .result import Result, result_of_log, result_of_oracle
 from .scenario import Scenario, as_scenario
 
 
-def run(scenario: Scenario | str | Path, *, log: str | Path | None = None, native: bool = False,
-        fmi_version: int = 2, in_process: bool = False, live: int | None = None,
-        fmu_dir: str | Path | None = None) -> Result:
+def run(
+    scenario: Scenario | str | Path,
+    *,
+    log: str | Path | None = None,
+    native: bool = False,
+    fmi_version: int = 2,
+    in_process: bool = False,
+    live: int | None = None,
+    fmu_dir: str | Path | None = None,
+) -> Result:
     """Run a scenario, as ``fuzzyslip run`` does, and return its :class:`Result`.
 
     Parameters
@@ -58,21 +66,32 @@ def run(scenario: Scenario | str | Path, *, log: str | Path | None = None, nativ
     if fmi_version not in FMI_VERSIONS:
         raise FuzzyslipError(f"fmi_version = {fmi_version!r}: must be one of {', '.join(map(str, FMI_VERSIONS))}")
     if in_process:
-        given = [name for name, value in (("native", native), ("log", log), ("live", live),
-                                          ("fmi_version", fmi_version != 2)) if value not in (None, False)]
+        given = [
+            name
+            for name, value in (("native", native), ("log", log), ("live", live), ("fmi_version", fmi_version != 2))
+            if value not in (None, False)
+        ]
         if given:
             raise FuzzyslipError(f"in_process=True loads no FMUs and writes no log: drop {', '.join(given)}")
         oracle = run_in_process(scenario)
-        variables = {name: {v.name: v for v in model_variables(spec.model)}
-                     for name, spec in scenario.instances.items()}
+        variables = {
+            name: {v.name: v for v in model_variables(spec.model)} for name, spec in scenario.instances.items()
+        }
         return result_of_oracle(scenario, oracle.times, oracle.signals, oracle.indices, variables)
     if native:
         scenario = scenario.with_native()
     log_path = Path(log) if log is not None else numbered_log_path(default_log_path(scenario))
     if log_path.is_dir():
         raise FuzzyslipError(f"log = {str(log_path)!r}: is a folder; give the log file's path")
-    run_fmi(scenario, log_path, Path(fmu_dir) if fmu_dir else DEFAULT_FMU_DIR, read_back=False, live=live,
-            fmi_version=fmi_version, on_live=lambda url: print(f"live view: {url}", file=sys.stderr))
+    run_fmi(
+        scenario,
+        log_path,
+        Path(fmu_dir) if fmu_dir else DEFAULT_FMU_DIR,
+        read_back=False,
+        live=live,
+        fmi_version=fmi_version,
+        on_live=lambda url: print(f"live view: {url}", file=sys.stderr),
+    )
     return _result_of(log_path, scenario)
 
 

@@ -1,5 +1,6 @@
 """The public :class:`Scenario`: loaded from a file or a shipped name, built in Python, changed
 by copies, written back as TOML."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -37,10 +38,23 @@ class Scenario(EngineScenario):
         return cls._of(load_scenario(name_or_path))
 
     @classmethod
-    def create(cls, name: str, *, instances: dict, stop_time: float, step: float, start_time: float = 0.0,
-               algorithm: str = "gauss-seidel", order=None, step_timeout: float = DEFAULT_STEP_TIMEOUT,
-               connections=(), events=(), logging: dict | None = None, report: dict | None = None,
-               description: str = "") -> Scenario:
+    def create(
+        cls,
+        name: str,
+        *,
+        instances: dict,
+        stop_time: float,
+        step: float,
+        start_time: float = 0.0,
+        algorithm: str = "gauss-seidel",
+        order=None,
+        step_timeout: float = DEFAULT_STEP_TIMEOUT,
+        connections=(),
+        events=(),
+        logging: dict | None = None,
+        report: dict | None = None,
+        description: str = "",
+    ) -> Scenario:
         """A scenario built in Python, checked as a scenario file is.
 
         Parameters
@@ -62,13 +76,25 @@ class Scenario(EngineScenario):
             The ``[logging]`` and ``[report]`` tables.
         description : str
         """
-        run = {"start_time": start_time, "stop_time": stop_time, "step": step, "algorithm": algorithm,
-               "step_timeout": step_timeout}
+        run = {
+            "start_time": start_time,
+            "stop_time": stop_time,
+            "step": step,
+            "algorithm": algorithm,
+            "step_timeout": step_timeout,
+        }
         if order is not None:
             run["order"] = list(order)
-        data = {"name": name, "description": description, "run": run, "instances": dict(instances),
-                "connections": list(connections), "events": [dict(e) for e in events],
-                "logging": dict(logging or {}), "report": dict(report or {})}
+        data = {
+            "name": name,
+            "description": description,
+            "run": run,
+            "instances": dict(instances),
+            "connections": list(connections),
+            "events": [dict(e) for e in events],
+            "logging": dict(logging or {}),
+            "report": dict(report or {}),
+        }
         return cls.from_dict(data, Path(f"<Scenario {name}>"))
 
     @classmethod
@@ -104,26 +130,47 @@ class Scenario(EngineScenario):
             instances[name] = table
         for connection in self.connections:
             if connection.transformed:
-                raise FuzzyslipError(f"{self.source}: connection '{connection}' has factor {connection.factor:g} "
-                                     f"and offset {connection.offset:g}, which a scenario file cannot hold")
+                raise FuzzyslipError(
+                    f"{self.source}: connection '{connection}' has factor {connection.factor:g} "
+                    f"and offset {connection.offset:g}, which a scenario file cannot hold"
+                )
         data: dict = {"name": self.name}
         if self.description:
             data["description"] = self.description
         for name in self.substituted:  # a swapped model: the role key marks it so (as --plant does)
             spec = self.instances[name]
             if spec.variable_map:
-                raise FuzzyslipError(f"instance '{name}' was swapped in with a variable map, which a scenario "
-                                     f"file holds only as [instances.{name}] with fmu and map")
+                raise FuzzyslipError(
+                    f"instance '{name}' was swapped in with a variable map, which a scenario "
+                    f"file holds only as [instances.{name}] with fmu and map"
+                )
             data[spec.role] = instances[name].get("model") or instances[name]["fmu"]
-        data["run"] = {"start_time": self.start_time, "stop_time": self.stop_time, "step": self.step,
-                       "algorithm": self.algorithm, "order": list(self.order), "step_timeout": self.step_timeout}
+        data["run"] = {
+            "start_time": self.start_time,
+            "stop_time": self.stop_time,
+            "step": self.step,
+            "algorithm": self.algorithm,
+            "order": list(self.order),
+            "step_timeout": self.step_timeout,
+        }
         data["instances"] = instances
         data["connections"] = [str(c) for c in self.connections]
-        data["events"] = [{"time": e.time, "variable": f"{e.instance}.{e.variable}", "action": e.action,
-                           "value": e.value, **({"duration": e.duration} if e.duration else {})}
-                          for e in self.events]
-        data["logging"] = {"decimation": self.logging.decimation, "variables": list(self.logging.variables),
-                           "precision": self.logging.precision, "exact": list(self.logging.exact)}
+        data["events"] = [
+            {
+                "time": e.time,
+                "variable": f"{e.instance}.{e.variable}",
+                "action": e.action,
+                "value": e.value,
+                **({"duration": e.duration} if e.duration else {}),
+            }
+            for e in self.events
+        ]
+        data["logging"] = {
+            "decimation": self.logging.decimation,
+            "variables": list(self.logging.variables),
+            "precision": self.logging.precision,
+            "exact": list(self.logging.exact),
+        }
         if self.report:
             data["report"] = dict(self.report)
         return data

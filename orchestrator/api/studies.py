@@ -1,4 +1,5 @@
 """Studies from Python: sweeps and plant comparisons as DataFrames, calibrations as results."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -19,9 +20,16 @@ def _pandas():
     return pandas
 
 
-def sweep(design: str | Path | dict, *, out: str | Path | None = None, workers: int | None = None,
-          dask: str | None = None, resume: bool = False, keep_logs: bool = False,
-          fmu_dir: str | Path | None = None):
+def sweep(
+    design: str | Path | dict,
+    *,
+    out: str | Path | None = None,
+    workers: int | None = None,
+    dask: str | None = None,
+    resume: bool = False,
+    keep_logs: bool = False,
+    fmu_dir: str | Path | None = None,
+):
     """Run a parameter study (docs/sweeps.md), as ``fuzzyslip sweep`` does, and return its rows.
 
     Parameters
@@ -85,8 +93,14 @@ class CalibrationResult:
     out: Path
 
 
-def calibrate(config: str | Path, *, out: str | Path | None = None, workers: int | None = None,
-              dask: str | None = None, overwrite: bool = False) -> CalibrationResult:
+def calibrate(
+    config: str | Path,
+    *,
+    out: str | Path | None = None,
+    workers: int | None = None,
+    dask: str | None = None,
+    overwrite: bool = False,
+) -> CalibrationResult:
     """Fit bounded parameters to quality indices or a reference trajectory (docs/calibration.md),
     as ``fuzzyslip calibrate`` does. ``out`` defaults to ``out/calibrate_<name>``; an earlier
     calibration there is replaced only with ``overwrite``."""
@@ -95,15 +109,31 @@ def calibrate(config: str | Path, *, out: str | Path | None = None, workers: int
     calibration = load_calibration(config)
     folder = Path(out) if out is not None else Path("out") / f"calibrate_{calibration.name}"
     if (folder / "history.csv").exists() and not overwrite:
-        raise FuzzyslipError(f"{folder / 'history.csv'}: exists (an earlier calibration); pass overwrite=True "
-                             f"to replace it, or another out")
+        raise FuzzyslipError(
+            f"{folder / 'history.csv'}: exists (an earlier calibration); pass overwrite=True "
+            f"to replace it, or another out"
+        )
     found = run_calibration(calibration, folder, workers, dask)
-    return CalibrationResult(found["values"], found["objective"], found["indices"], found["sensitivity"],
-                             found["evaluations"], found["status"], folder)
+    return CalibrationResult(
+        found["values"],
+        found["objective"],
+        found["indices"],
+        found["sensitivity"],
+        found["evaluations"],
+        found["status"],
+        folder,
+    )
 
 
-def compare_plants(scenario: Scenario | str | Path, plants, *, out: str | Path | None = None,
-                   stop_time: float | None = None, workers: int | None = None, fmu_dir: str | Path | None = None):
+def compare_plants(
+    scenario: Scenario | str | Path,
+    plants,
+    *,
+    out: str | Path | None = None,
+    stop_time: float | None = None,
+    workers: int | None = None,
+    fmu_dir: str | Path | None = None,
+):
     """Run one scenario with several plants in parallel, as ``fuzzyslip compare-plants`` does.
 
     Parameters
@@ -130,9 +160,16 @@ def compare_plants(scenario: Scenario | str | Path, plants, *, out: str | Path |
     if isinstance(scenario, EngineScenario):
         folder.mkdir(parents=True, exist_ok=True)
         scenario = Scenario._of(scenario).save(folder / f"{name}.toml", overwrite=True)
-    _, results = run_comparison(Path(scenario), list(plants), folder, Path(fmu_dir or DEFAULT_FMU_DIR), stop_time,
-                                workers, report=None)
-    rows = [{"label": r["label"], "plant": r["plant"], "log": r["log"],
-             **{f"{kind}_{error}": r["indices"][kind][error] for kind in ("rmse", "max") for error in ERROR_NAMES}}
-            for r in results]
+    _, results = run_comparison(
+        Path(scenario), list(plants), folder, Path(fmu_dir or DEFAULT_FMU_DIR), stop_time, workers, report=None
+    )
+    rows = [
+        {
+            "label": r["label"],
+            "plant": r["plant"],
+            "log": r["log"],
+            **{f"{kind}_{error}": r["indices"][kind][error] for kind in ("rmse", "max") for error in ERROR_NAMES},
+        }
+        for r in results
+    ]
     return _pandas().DataFrame(rows)

@@ -1,5 +1,6 @@
 """The ``fuzzyslip`` command: :func:`main` dispatches to one module per command family
 (:mod:`.run`, :mod:`.logs`, :mod:`.studies`, :mod:`.paper`, :mod:`.fmus`; the parser in :mod:`.parser`)."""
+
 from __future__ import annotations
 
 import os
@@ -44,8 +45,11 @@ def main(argv=None) -> int:
         while where.tb_next is not None:
             where = where.tb_next
         location = f"{Path(where.tb_frame.f_code.co_filename).name}:{where.tb_lineno}"
-        print(f"error: internal error {type(exc).__name__}: {exc} (at {location}); this is a bug of fuzzyslip: "
-              f"rerun as fuzzyslip --debug {args.command} ... for the traceback and please report it", file=sys.stderr)
+        print(
+            f"error: internal error {type(exc).__name__}: {exc} (at {location}); this is a bug of fuzzyslip: "
+            f"rerun as fuzzyslip --debug {args.command} ... for the traceback and please report it",
+            file=sys.stderr,
+        )
         return 1
 
 
@@ -59,4 +63,3 @@ def console_main() -> None:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         code = 0
     sys.exit(code)
-

@@ -1,4 +1,5 @@
 """What the commands share: progress and result lines, log paths, ``--set`` values, options."""
+
 from __future__ import annotations
 
 import json
@@ -54,15 +55,19 @@ class ProgressBar:
         share = k / max(n, 1)
         if self.terminal:
             filled = int(30 * share)
-            sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * share:5.1f} %"
-                             f"{self._remaining(k, n)}   ")
+            sys.stderr.write(
+                f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * share:5.1f} %{self._remaining(k, n)}   "
+            )
             if k >= n:
                 sys.stderr.write("\n")
             sys.stderr.flush()
         elif k < n and time.monotonic() >= self._next_line:
             self._next_line = time.monotonic() + self.LINE_INTERVAL_S
-            print(f"{self.label}: {100 * share:.0f} % ({k} of {n} {self.unit}{self._remaining(k, n)})",
-                  file=sys.stderr, flush=True)
+            print(
+                f"{self.label}: {100 * share:.0f} % ({k} of {n} {self.unit}{self._remaining(k, n)})",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 def progress_line(line: str) -> None:
@@ -79,8 +84,10 @@ def choose_log_path(requested: Path | None, scenario_name: str, overwrite: bool,
     when an earlier run's log is there (``--overwrite`` replaces it instead)."""
     if requested is not None:
         if requested.is_dir():
-            raise FuzzyslipError(f"--log {requested}: is a folder; give the log file's path "
-                                 f"(e.g. {requested / (scenario_name + '.mcap')})")
+            raise FuzzyslipError(
+                f"--log {requested}: is a folder; give the log file's path "
+                f"(e.g. {requested / (scenario_name + '.mcap')})"
+            )
         if requested.exists():
             say(f"note: replacing {requested} (named with --log)")
         return requested
@@ -98,8 +105,10 @@ def overrides_text(overrides) -> str:
 
 def print_header(scenario, mode: str, say) -> None:
     """What is about to run: the scenario and its file, the mode, the time grid, the plant, the overrides."""
-    say(f"scenario {scenario.name} ({scenario.source}): {mode}, {scenario.algorithm}, h = {scenario.step:g} s, "
-        f"t = {scenario.start_time:g}..{scenario.stop_time:g} s")
+    say(
+        f"scenario {scenario.name} ({scenario.source}): {mode}, {scenario.algorithm}, h = {scenario.step:g} s, "
+        f"t = {scenario.start_time:g}..{scenario.stop_time:g} s"
+    )
     plant = scenario.role("plant")
     if plant is not None and plant_substituted(scenario):
         spec = scenario.instances[plant]
@@ -115,8 +124,11 @@ def print_results(info: dict, say, notes=(), log_line: str = "") -> None:
         say("no quality indices: no instances with role 'plant' and 'trajectory' (docs/scenarios.md)")
     else:
         reason = paper_row_reason(info)
-        say(format_table({k: info[k] for k in ("rmse", "max", "samples")},
-                         info["paper_case"] if reason is None else None))
+        say(
+            format_table(
+                {k: info[k] for k in ("rmse", "max", "samples")}, info["paper_case"] if reason is None else None
+            )
+        )
         if reason is not None and info["paper_case"] in PAPER_TABLES:
             say(f"(the paper's row is not shown: {reason})")
     if log_line:
@@ -137,25 +149,38 @@ def print_summary(args, info: dict, say, notes=(), log_line: str = "") -> None:
 def add_study_options(parser) -> None:
     """The executor and results options of a study (sweep, robustness)."""
     parser.add_argument("--workers", type=int, help="local worker processes (default: the number of cores)")
-    parser.add_argument("--dask", metavar="ADDRESS|local[:N]",
-                        help="run on a Dask distributed scheduler (tcp://host:8786) or a LocalCluster of N "
-                             "workers started for the study")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue a killed study: run only the points results.csv lacks")
+    parser.add_argument(
+        "--dask",
+        metavar="ADDRESS|local[:N]",
+        help="run on a Dask distributed scheduler (tcp://host:8786) or a LocalCluster of N "
+        "workers started for the study",
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="continue a killed study: run only the points results.csv lacks"
+    )
     parser.add_argument("--keep-logs", action="store_true", help="keep every FMI run's MCAP log in OUT/logs")
-    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
-                        help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
+    parser.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=DEFAULT_FMU_DIR,
+        help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})",
+    )
 
 
 EXIT_CODES = (  # docs/cli.md
     (0, "success"),
-    (1, "an internal error (a bug of fuzzyslip: please report it; --debug prints the traceback); "
-        "check-plant: the FMU violates the plant contract"),
+    (
+        1,
+        "an internal error (a bug of fuzzyslip: please report it; --debug prints the traceback); "
+        "check-plant: the FMU violates the plant contract",
+    ),
     (2, "wrong input: an option, a file, a key or a variable (one line on stderr naming it)"),
     (3, "a run or a log that did not complete: a step timeout, an incomplete log read with --strict"),
-    (4, "an FMU ended the run early: a step it could not complete (discard) or its request to end the "
+    (
+        4,
+        "an FMU ended the run early: a step it could not complete (discard) or its request to end the "
         "simulation; one line on stderr naming the instance and the time, the log finished with every point "
-        "before (status stopped)"),
+        "before (status stopped)",
+    ),
     (130, "interrupted (Ctrl-C or SIGTERM); a run's log is finished with everything up to then"),
 )
-

@@ -1,4 +1,5 @@
 """What is read from logs: ``metrics``, ``export-csv``, ``report``, and ``foxglove-layout`` for viewing them."""
+
 from __future__ import annotations
 
 import json
@@ -19,8 +20,10 @@ def cmd_metrics(args) -> int:
     if args.json:
         print(json.dumps(info))
         return 0
-    print(f"log {args.log}: scenario {info['scenario']}, t = {info['start_time']:g}..{info['stop_time']:g} s"
-          + (f", overrides: {overrides_text(info['overrides'].items())}" if info["overrides"] else ""))
+    print(
+        f"log {args.log}: scenario {info['scenario']}, t = {info['start_time']:g}..{info['stop_time']:g} s"
+        + (f", overrides: {overrides_text(info['overrides'].items())}" if info["overrides"] else "")
+    )
     print_results(info, print)
     return 0
 
@@ -53,29 +56,48 @@ def add_commands(sub) -> None:
     metrics = sub.add_parser("metrics", help="quality indices from an MCAP log alone")
     metrics.add_argument("log", type=Path, help="an MCAP log written by fuzzyslip run")
     metrics.add_argument("--json", action="store_true", help="print one JSON object (same shape as run --json)")
-    metrics.add_argument("--strict", action="store_true",
-                       help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
+    metrics.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)",
+    )
     metrics.set_defaults(handler=cmd_metrics)
 
     export = sub.add_parser("export-csv", help="write the logged signals of an MCAP log as CSV")
     export.add_argument("log", type=Path, help="an MCAP log written by fuzzyslip run")
     export.add_argument("--out", type=Path, help="CSV file (default: the log path with .csv)")
-    export.add_argument("--strict", action="store_true",
-                       help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
+    export.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)",
+    )
     export.set_defaults(handler=cmd_export_csv)
 
     report = sub.add_parser("report", help="figures, tables and claim checks from MCAP logs")
-    report.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="MCAP logs of runs with plant and "
-                                                                         "trajectory roles")
+    report.add_argument(
+        "logs", nargs="+", type=Path, metavar="LOG", help="MCAP logs of runs with plant and trajectory roles"
+    )
     report.add_argument("--out", type=Path, required=True, help="output folder")
-    report.add_argument("--strict", action="store_true",
-                       help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)")
+    report.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 3 instead of warning when a log is incomplete (killed, interrupted, failed run)",
+    )
     report.set_defaults(handler=cmd_report)
 
-    layout = sub.add_parser("foxglove-layout", help="write a Foxglove layout for a scenario's log and live view: "
-                                                     "3D poses, errors, torques, slips (docs/orchestrator.md)")
-    layout.add_argument("scenario", nargs="?", type=Path, default=Path("paper_case1"),
-                        help="the scenario whose instance names the layout uses (default: paper case 1)")
-    layout.add_argument("--out", type=Path, default=Path("fuzzyslip-layout.json"),
-                        help="layout file (default: fuzzyslip-layout.json)")
+    layout = sub.add_parser(
+        "foxglove-layout",
+        help="write a Foxglove layout for a scenario's log and live view: "
+        "3D poses, errors, torques, slips (docs/orchestrator.md)",
+    )
+    layout.add_argument(
+        "scenario",
+        nargs="?",
+        type=Path,
+        default=Path("paper_case1"),
+        help="the scenario whose instance names the layout uses (default: paper case 1)",
+    )
+    layout.add_argument(
+        "--out", type=Path, default=Path("fuzzyslip-layout.json"), help="layout file (default: fuzzyslip-layout.json)"
+    )
     layout.set_defaults(handler=cmd_foxglove_layout)

@@ -1,4 +1,5 @@
 """The paper's experiment and the product's timings: ``reproduce``, ``bench``."""
+
 from __future__ import annotations
 
 import json
@@ -18,8 +19,10 @@ def cmd_reproduce(args) -> int:
     from ..paper.report import update_document, write_report
 
     build_fmus(args.fmu_dir, report=print)  # once here, not in every worker
-    tasks = [(label, str(args.scenarios / file), overrides, args.native, str(args.out / f"{label}.mcap"),
-              str(args.fmu_dir)) for label, file, overrides in REPRODUCTION]
+    tasks = [
+        (label, str(args.scenarios / file), overrides, args.native, str(args.out / f"{label}.mcap"), str(args.fmu_dir))
+        for label, file, overrides in REPRODUCTION
+    ]
     print(f"running {len(tasks)} FMI runs on {min(len(tasks), os.cpu_count() or 1)} processes ...")
     logs = []
     started = time.monotonic()
@@ -52,22 +55,42 @@ def add_commands(sub) -> None:
     """The parsers of this family's commands."""
     reproduce = sub.add_parser("reproduce", help="run the paper's cases as FMI co-simulation and write the report")
     reproduce.add_argument("--out", type=Path, default=Path("out") / "reproduction", help="output folder")
-    reproduce.add_argument("--scenarios", type=Path, default=shipped_scenarios(),
-                           help="folder of the paper scenarios (default: the shipped ones)")
-    reproduce.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
-                            help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
+    reproduce.add_argument(
+        "--scenarios",
+        type=Path,
+        default=shipped_scenarios(),
+        help="folder of the paper scenarios (default: the shipped ones)",
+    )
+    reproduce.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=DEFAULT_FMU_DIR,
+        help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})",
+    )
     reproduce.add_argument("--native", action="store_true", help="run the native C twins of our components")
-    reproduce.add_argument("--update-docs", type=Path, metavar="MARKDOWN",
-                           help="also put the report's tables and claims into this document's generated part "
-                                "(docs/reproduction.md) and copy the case figures beside it")
+    reproduce.add_argument(
+        "--update-docs",
+        type=Path,
+        metavar="MARKDOWN",
+        help="also put the report's tables and claims into this document's generated part "
+        "(docs/reproduction.md) and copy the case figures beside it",
+    )
     reproduce.set_defaults(handler=cmd_reproduce)
 
     bench = sub.add_parser("bench", help="time the paper scenario in-process, as FMI with and without logging")
-    bench.add_argument("--scenario", type=Path, default=Path("paper_case1"),
-                       help="scenario file or shipped scenario name (default: paper_case1)")
+    bench.add_argument(
+        "--scenario",
+        type=Path,
+        default=Path("paper_case1"),
+        help="scenario file or shipped scenario name (default: paper_case1)",
+    )
     bench.add_argument("--repeats", type=int, default=3, help="median of this many runs (default 3)")
     bench.add_argument("--no-reference", action="store_true", help="skip the 2-minute Radau accuracy run")
-    bench.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
-                            help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
+    bench.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=DEFAULT_FMU_DIR,
+        help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})",
+    )
     bench.add_argument("--json", action="store_true")
     bench.set_defaults(handler=cmd_bench)

@@ -1,6 +1,7 @@
 """fuzzyslip: the adaptive fuzzy tracking controller of a skid-steered robot with wheel slip, as FMI
 co-simulation. `fuzzyslip COMMAND --help` for one command; every command, option and exit code:
 docs/cli.md of the source tree (the README lists them too)."""
+
 from __future__ import annotations
 
 import argparse
@@ -23,8 +24,9 @@ def version() -> str:
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="fuzzyslip", description=__doc__)
     parser.add_argument("--version", action="version", version=f"fuzzyslip {version()}")
-    parser.add_argument("--debug", action="store_true",
-                        help="on an internal error (a bug), print the traceback instead of one line")
+    parser.add_argument(
+        "--debug", action="store_true", help="on an internal error (a bug), print the traceback instead of one line"
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser, metavar="COMMAND")
     for family in (run, logs, studies, paper, fmus):
         family.add_commands(sub)

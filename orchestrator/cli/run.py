@@ -1,4 +1,5 @@
 """``run`` (a scenario file or an SSP archive) and ``export-ssp``."""
+
 from __future__ import annotations
 
 import sys
@@ -33,10 +34,23 @@ def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
     print_header(scenario, mode, say)
     log = choose_log_path(args.log, scenario.name, args.overwrite, say)
     args.log_in_progress = log
-    result = run_fmi(scenario, log, args.fmu_dir, progress=ProgressBar(scenario.name), report=say, argv=sys.argv,
-                     log_time=args.log_time, **options)
-    print_summary(args, summary_of_run(scenario, None, result.log_path, result.indices, result.fmus), say,
-                   result.notes, log_summary_line(result))
+    result = run_fmi(
+        scenario,
+        log,
+        args.fmu_dir,
+        progress=ProgressBar(scenario.name),
+        report=say,
+        argv=sys.argv,
+        log_time=args.log_time,
+        **options,
+    )
+    print_summary(
+        args,
+        summary_of_run(scenario, None, result.log_path, result.indices, result.fmus),
+        say,
+        result.notes,
+        log_summary_line(result),
+    )
     return 0
 
 
@@ -54,21 +68,29 @@ def cmd_run(args) -> int:
             raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
         scenario = scenario.with_models(TWIN_OF)
     if args.in_process and (args.live is not None or args.log is not None or args.log_precision is not None):
-        raise FuzzyslipError("--in-process writes no log and serves no live view (--log, --log-precision, --live "
-                             "need an FMI run)")
+        raise FuzzyslipError(
+            "--in-process writes no log and serves no live view (--log, --log-precision, --live need an FMI run)"
+        )
     if args.in_process and args.fmi_version != 2:
         raise FuzzyslipError("--fmi-version and --in-process exclude each other (an in-process run loads no FMUs)")
-    scenario = scenario.with_overrides(stop_time=args.stop_time, step=args.step,
-                                       start_values=[parse_assignment(a) for a in args.set])
+    scenario = scenario.with_overrides(
+        stop_time=args.stop_time, step=args.step, start_values=[parse_assignment(a) for a in args.set]
+    )
     say = output_for(args)
     if args.in_process:
         print_header(scenario, "in-process", say)
         print_summary(args, summary_of_run(scenario, "in-process", None, run_in_process(scenario).indices), say)
         return 0
     mode = "fmi" if args.fmi_version == 2 else f"fmi{args.fmi_version}"
-    return _run_fmi_and_print(args, scenario, mode, say, live=args.live, fmi_version=args.fmi_version,
-                              on_live=lambda url: progress_line(f"live view: {url} (Foxglove: Open connection, "
-                                                                f"Foxglove WebSocket)"))
+    return _run_fmi_and_print(
+        args,
+        scenario,
+        mode,
+        say,
+        live=args.live,
+        fmi_version=args.fmi_version,
+        on_live=lambda url: progress_line(f"live view: {url} (Foxglove: Open connection, Foxglove WebSocket)"),
+    )
 
 
 def _run_ssp(args) -> int:
@@ -77,14 +99,16 @@ def _run_ssp(args) -> int:
 
     from ..cosim.ssp import scenario_from_ssp
 
-    if args.in_process or args.plant or args.plant_map or args.native or args.live is not None \
-            or args.fmi_version != 2:
-        raise FuzzyslipError(f"{args.scenario}: --in-process, --plant, --plant-map, --native, --live and "
-                             f"--fmi-version apply to scenario files, not SSP archives (which carry their FMUs)")
+    if args.in_process or args.plant or args.plant_map or args.native or args.live is not None or args.fmi_version != 2:
+        raise FuzzyslipError(
+            f"{args.scenario}: --in-process, --plant, --plant-map, --native, --live and "
+            f"--fmi-version apply to scenario files, not SSP archives (which carry their FMUs)"
+        )
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
-        scenario = scenario_from_ssp(args.scenario, folder, step=args.step, stop_time=args.stop_time,
-                                     catalogue=CATALOGUE)
+        scenario = scenario_from_ssp(
+            args.scenario, folder, step=args.step, stop_time=args.stop_time, catalogue=CATALOGUE
+        )
         scenario = scenario.with_overrides(start_values=[parse_assignment(a) for a in args.set])
         return _run_fmi_and_print(args, scenario, "fmi-ssp", output_for(args))
     finally:
@@ -98,8 +122,9 @@ def cmd_export_ssp(args) -> int:
     if args.native:
         scenario = scenario.with_models(TWIN_OF)
     if args.out.is_dir():
-        raise FuzzyslipError(f"{args.out}: is a folder; give the archive's path "
-                             f"(e.g. {args.out / (scenario.name + '.ssp')})")
+        raise FuzzyslipError(
+            f"{args.out}: is a folder; give the archive's path (e.g. {args.out / (scenario.name + '.ssp')})"
+        )
     if not args.out.parent.exists():
         print(f"note: creating the folder {args.out.parent}")
     elif args.out.exists():
@@ -114,48 +139,93 @@ def add_commands(sub) -> None:
     """The parsers of this family's commands."""
     run = sub.add_parser("run", help="run a scenario and print the quality indices")
     run.add_argument("scenario", help="scenario TOML file, or an SSP archive (.ssp)")
-    run.add_argument("--in-process", action="store_true",
-                     help="run the math core directly (the oracle), no FMUs, no log")
+    run.add_argument(
+        "--in-process", action="store_true", help="run the math core directly (the oracle), no FMUs, no log"
+    )
     run.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     run.add_argument("--stop-time", type=float, help="override [run].stop_time [s]")
     run.add_argument("--step", type=float, help="override [run].step [s]")
-    run.add_argument("--set", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
-                     help="override a start value (repeatable)")
+    run.add_argument(
+        "--set", action="append", default=[], metavar="INSTANCE.VAR=VALUE", help="override a start value (repeatable)"
+    )
     run.set_defaults(handler=cmd_run)
 
-    run.add_argument("--plant", metavar="MODEL_OR_FMU",
-                     help="replace the plant-role instance by one of our plant models or an FMU file (docs/plants.md)")
-    run.add_argument("--plant-map", action="append", default=[], metavar="OURS=THEIRS[:UNIT]",
-                     help="with --plant FMU: the contract variable OURS is the FMU's THEIRS, in its declared unit "
-                          "or UNIT (repeatable; docs/plants.md)")
-    run.add_argument("--native", action="store_true",
-                     help="run the native C twin of every instance that has one (no Python inside; docs/fmus.md)")
-    run.add_argument("--log", type=Path, help="MCAP log file (default: out/<scenario name>.mcap, numbered -2, -3 ... "
-                                              "if an earlier run's log is there)")
+    run.add_argument(
+        "--plant",
+        metavar="MODEL_OR_FMU",
+        help="replace the plant-role instance by one of our plant models or an FMU file (docs/plants.md)",
+    )
+    run.add_argument(
+        "--plant-map",
+        action="append",
+        default=[],
+        metavar="OURS=THEIRS[:UNIT]",
+        help="with --plant FMU: the contract variable OURS is the FMU's THEIRS, in its declared unit "
+        "or UNIT (repeatable; docs/plants.md)",
+    )
+    run.add_argument(
+        "--native",
+        action="store_true",
+        help="run the native C twin of every instance that has one (no Python inside; docs/fmus.md)",
+    )
+    run.add_argument(
+        "--log",
+        type=Path,
+        help="MCAP log file (default: out/<scenario name>.mcap, numbered -2, -3 ... if an earlier run's log is there)",
+    )
     run.add_argument("--overwrite", action="store_true", help="replace out/<scenario name>.mcap instead of numbering")
-    run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
-                     help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
-    run.add_argument("--fmi-version", type=int, choices=FMI_VERSIONS, default=2,
-                     help="run our models as FMI 2.0 (the default) or 3.0 FMUs (3.0 ones are built into the "
-                          "fmi3 folder of --fmu-dir); FMU files run as they are")
-    run.add_argument("--log-time", choices=TIME_BASES, default="wall",
-                     help="log time of the messages: wall-clock start of the run plus simulated time (wall, the "
-                          "default: Foxglove shows a real date) or simulated time (sim); the messages carry the "
-                          "simulated time either way")
-    run.add_argument("--log-precision", choices=LOG_PRECISIONS,
-                     help="store the signals as float64 (double) or float32 (single: about 0.7 of the size; "
-                          "the poses the indices use stay float64); default: the scenario's [logging].precision, "
-                          "else double")
-    run.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
-                     help=f"also serve the channels live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
-                          f"(default {LIVE_PORT}) while the run goes")
+    run.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=DEFAULT_FMU_DIR,
+        help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})",
+    )
+    run.add_argument(
+        "--fmi-version",
+        type=int,
+        choices=FMI_VERSIONS,
+        default=2,
+        help="run our models as FMI 2.0 (the default) or 3.0 FMUs (3.0 ones are built into the "
+        "fmi3 folder of --fmu-dir); FMU files run as they are",
+    )
+    run.add_argument(
+        "--log-time",
+        choices=TIME_BASES,
+        default="wall",
+        help="log time of the messages: wall-clock start of the run plus simulated time (wall, the "
+        "default: Foxglove shows a real date) or simulated time (sim); the messages carry the "
+        "simulated time either way",
+    )
+    run.add_argument(
+        "--log-precision",
+        choices=LOG_PRECISIONS,
+        help="store the signals as float64 (double) or float32 (single: about 0.7 of the size; "
+        "the poses the indices use stay float64); default: the scenario's [logging].precision, "
+        "else double",
+    )
+    run.add_argument(
+        "--live",
+        type=int,
+        nargs="?",
+        const=LIVE_PORT,
+        metavar="PORT",
+        help=f"also serve the channels live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
+        f"(default {LIVE_PORT}) while the run goes",
+    )
 
     export_ssp = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (docs/ssp.md)")
     export_ssp.add_argument("scenario", type=Path, help="scenario file or shipped scenario name")
     export_ssp.add_argument("out", type=Path, help="the SSP archive to write (OUT.ssp)")
-    export_ssp.add_argument("--native", action="store_true",
-                            help="put the native C twin of every instance that has one into the archive (no Python "
-                                 "inside: for tools without our Python environment; docs/fmus.md)")
-    export_ssp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR,
-                            help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})")
+    export_ssp.add_argument(
+        "--native",
+        action="store_true",
+        help="put the native C twin of every instance that has one into the archive (no Python "
+        "inside: for tools without our Python environment; docs/fmus.md)",
+    )
+    export_ssp.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=DEFAULT_FMU_DIR,
+        help=f"where our model FMUs are built and found (default: {FMU_DIR_HELP})",
+    )
     export_ssp.set_defaults(handler=cmd_export_ssp)

@@ -10,6 +10,7 @@ nothing of the paper.
 The names in ``__all__`` are the engine's public surface (docs/orchestrator.md, "The engine
 alone"); the modules' other names are internal and may change in any release.
 """
+
 from .algorithm import ALGORITHMS, Algorithm, GaussSeidel, Jacobi
 from .csv_export import export_csv
 from .errors import EXIT_CODES, FuzzyslipError, RunStopped
@@ -35,10 +36,41 @@ from .ssp import export_ssp, scenario_from_ssp
 from .system import System, VariableMap, build_system, resolve_fmu_paths
 
 __all__ = [
-    "ALGORITHMS", "Algorithm", "Catalogue", "Connection", "EXIT_CODES", "Event", "EventManipulator",
-    "FuzzyslipError", "GaussSeidel", "InstanceSpec", "Jacobi", "LiveView", "LogData", "LoggingSpec",
-    "Manipulator", "MapEntry", "McapLogger", "Observer", "RunOptions", "RunOutcome", "RunStopped", "Scenario",
-    "System", "VariableMap", "build_system", "describe_fmu", "executor", "export_csv", "export_ssp",
-    "load_model_description", "load_scenario", "read_log", "read_log_metadata", "resolve_fmu_paths", "run_system",
-    "scenario_from_dict", "scenario_from_ssp",
+    "ALGORITHMS",
+    "Algorithm",
+    "Catalogue",
+    "Connection",
+    "EXIT_CODES",
+    "Event",
+    "EventManipulator",
+    "FuzzyslipError",
+    "GaussSeidel",
+    "InstanceSpec",
+    "Jacobi",
+    "LiveView",
+    "LogData",
+    "LoggingSpec",
+    "Manipulator",
+    "MapEntry",
+    "McapLogger",
+    "Observer",
+    "RunOptions",
+    "RunOutcome",
+    "RunStopped",
+    "Scenario",
+    "System",
+    "VariableMap",
+    "build_system",
+    "describe_fmu",
+    "executor",
+    "export_csv",
+    "export_ssp",
+    "load_model_description",
+    "load_scenario",
+    "read_log",
+    "read_log_metadata",
+    "resolve_fmu_paths",
+    "run_system",
+    "scenario_from_dict",
+    "scenario_from_ssp",
 ]

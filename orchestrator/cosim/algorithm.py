@@ -12,6 +12,7 @@ hold until its next step (sample-and-hold at both ends). Gauss-Seidel keeps the 
 order among the instances stepping at a point; Jacobi gives them all the outputs held at
 the point.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -46,8 +47,11 @@ def raise_non_finite(values, names, instance: str, time: float) -> None:
     spread through every connection."""
     for name, value in zip(names, values):
         if not math.isfinite(value):
-            raise FuzzyslipError(f"instance '{instance}': output '{name}' is {value} at t = {time:g}; the run "
-                                 f"stops here (the log holds every step before)", category="fmu")
+            raise FuzzyslipError(
+                f"instance '{instance}': output '{name}' is {value} at t = {time:g}; the run "
+                f"stops here (the log holds every step before)",
+                category="fmu",
+            )
 
 
 def raise_status(instance, status: int, function: str, time) -> None:
@@ -117,10 +121,10 @@ class Slot:
         # Real inputs: one SetReal per exchange
         self.in_vrs: list[int] = []
         self.in_buf: ctypes.Array
-        self.copy_plan: list[tuple] = []          # (source slot, source index, target index)
-        self.transformed_plan: list[tuple] = []   # (source slot, source index, target index, factor, offset)
-        self.other_links: list = []               # non-Real links: (Link)
-        self.n_observed = 0                       # the reader's first outputs are the observed ones
+        self.copy_plan: list[tuple] = []  # (source slot, source index, target index)
+        self.transformed_plan: list[tuple] = []  # (source slot, source index, target index, factor, offset)
+        self.other_links: list = []  # non-Real links: (Link)
+        self.n_observed = 0  # the reader's first outputs are the observed ones
         self.observed_values: memoryview[float]
 
     def add_output(self, variable) -> int:
@@ -135,7 +139,7 @@ class Slot:
     def finish(self) -> None:
         """Allocate the buffers (the readers of every slot exist before :meth:`compile`)."""
         self.reader = OutputReader(self.instance, self.out_names, self.out_vrs)
-        self.observed_values = self.reader.values[:self.n_observed]
+        self.observed_values = self.reader.values[: self.n_observed]
         self.n_in = len(self.in_vrs)
         self.in_vr_array = (fmi2ValueReference * self.n_in)(*self.in_vrs)
         self.in_buf = (fmi2Real * self.n_in)()
@@ -153,8 +157,10 @@ class Slot:
     def compile(self) -> None:
         """Build :attr:`write_inputs` (None when the instance has no inputs) and :attr:`step`."""
         copies = [(source.reader.values, src, dst) for source, src, dst in self.copy_plan]
-        transformed = [(source.reader.values, src, dst, factor, offset)
-                       for source, src, dst, factor, offset in self.transformed_plan]
+        transformed = [
+            (source.reader.values, src, dst, factor, offset)
+            for source, src, dst, factor, offset in self.transformed_plan
+        ]
         buf, n, vrs, set_real = self.in_buf, self.n_in, self.in_vr_array, self.set_real
         component, count = ctypes.c_void_p(self.component), ctypes.c_size_t(self.n_in)
         others, check, set_real_name = self.other_links, self.check, self.set_real_name
@@ -169,25 +175,29 @@ class Slot:
                 if status > _WARNING:
                     check(status, set_real_name, time)
             for link in others:
-                link.target.set_value(link.target_variable.name,
-                                      link.source.get_value(link.source_variable.name, time), time)
+                link.target.set_value(
+                    link.target_variable.name, link.source.get_value(link.source_variable.name, time), time
+                )
 
         self.write_inputs = write_inputs if (n or others) else None
         name, do_step, instance = self.name, unconverted(self.do_step), self.instance
         c_double = ctypes.c_double
 
         if self.fmi3:  # its doStep has out-arguments (a request to terminate among them)
+
             def step(t: float, h: float, watchdog=None) -> None:
                 if watchdog is not None:
                     watchdog.current = name
                 instance.do_step(t, h)
         else:
+
             def step(t: float, h: float, watchdog=None) -> None:
                 if watchdog is not None:
                     watchdog.current = name
                 status = do_step(component, c_double(t), c_double(h), fmi2True)
                 if status > _WARNING:
                     check(status, "fmi2DoStep", t)
+
         self.step = step
 
     def write_all_inputs(self, time) -> None:
@@ -246,8 +256,7 @@ class Algorithm(ABC):
         self.multi_rate = any(slot.ratio > 1 for slot in slots)
         # per slot, in order: its input writer (None without inputs), its step, its output reader
         # (None without outputs to read)
-        self.plan = [(slot.write_inputs, slot.step, slot.reader.read if slot.reader.count else None)
-                     for slot in slots]
+        self.plan = [(slot.write_inputs, slot.step, slot.reader.read if slot.reader.count else None) for slot in slots]
 
     def read_all(self, t: float) -> None:
         for slot in self.slots:
@@ -343,8 +352,11 @@ def observed_outputs(system: System, selected=None) -> dict:
     """
     plan = {}
     for name, instance in system.instances.items():
-        outs = [v for v in distinct_variables(instance.model_description) if v.causality == "output"
-                and is_float64(v) and (selected is None or selected(name, v.name))]
+        outs = [
+            v
+            for v in distinct_variables(instance.model_description)
+            if v.causality == "output" and is_float64(v) and (selected is None or selected(name, v.name))
+        ]
         if outs:
             plan[name] = outs
     return plan

@@ -1,4 +1,5 @@
 """``fuzzyslip export-csv``: the logged signals of an MCAP log as one CSV table."""
+
 from __future__ import annotations
 
 import csv

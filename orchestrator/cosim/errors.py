@@ -1,15 +1,16 @@
 """The one error type of fuzzyslip: a one-line message naming the place and the fix."""
+
 from __future__ import annotations
 
 import difflib
 
 # What went wrong, for scripts (``FuzzyslipError.category``), and the CLI's exit status for it.
 EXIT_CODES = {
-    "input": 2,       # a wrong file, option, key, name, value: nothing (more) ran
-    "fmu": 2,         # an FMU answered error or fatal, failed to load or produced a non-finite output
+    "input": 2,  # a wrong file, option, key, name, value: nothing (more) ran
+    "fmu": 2,  # an FMU answered error or fatal, failed to load or produced a non-finite output
     "incomplete": 3,  # a run or log that did not complete (an incomplete log read strictly)
-    "timeout": 3,     # a communication step took longer than [run].step_timeout
-    "stopped": 4,     # an FMU ended the run early (discard, terminateSimulation): RunStopped
+    "timeout": 3,  # a communication step took longer than [run].step_timeout
+    "stopped": 4,  # an FMU ended the run early (discard, terminateSimulation): RunStopped
 }
 
 

@@ -6,6 +6,7 @@ exchange (in the algorithm's order) -> exit initialization -> fixed steps
 free. Instances are always terminated and freed, the extraction folder is always
 removed, and the log is always finished with a record of how the run ended.
 """
+
 from __future__ import annotations
 
 import fnmatch
@@ -69,8 +70,10 @@ class StepWatchdog(threading.Thread):
             if step != seen:
                 seen, since = step, now
             elif now - since > self.timeout:
-                message = (f"instance '{self.current}' did not finish the step from t = {self.time:g} within "
-                           f"the step timeout of {self.timeout:g} s (scenario [run].step_timeout)")
+                message = (
+                    f"instance '{self.current}' did not finish the step from t = {self.time:g} within "
+                    f"the step timeout of {self.timeout:g} s (scenario [run].step_timeout)"
+                )
                 self.on_expiry(message)
                 print(f"error: {message}", file=sys.stderr, flush=True)
                 os._exit(self.EXIT_CODE)
@@ -140,7 +143,7 @@ class RunOutcome:
     steps: int
     wall_time: float
     fmus: dict = field(default_factory=dict)  # instance -> {"path", "guid", "modelName", "generationTool"}
-    notes: tuple = ()                          # what a model substitution left out
+    notes: tuple = ()  # what a model substitution left out
 
 
 @dataclass(frozen=True)
@@ -242,10 +245,16 @@ def run_system(scenario: Scenario, paths: dict, options: RunOptions | None = Non
 
 def fmu_records(system) -> dict:
     """Instance -> the FMU's path, GUID, model name, FMI version and generation tool (log metadata, run results)."""
-    return {name: {"path": str(inst.path), "guid": inst.model_description.guid,
-                   "modelName": inst.model_description.modelName, "fmiVersion": inst.model_description.fmiVersion,
-                   "generationTool": inst.model_description.generationTool or ""}
-            for name, inst in system.instances.items()}
+    return {
+        name: {
+            "path": str(inst.path),
+            "guid": inst.model_description.guid,
+            "modelName": inst.model_description.modelName,
+            "fmiVersion": inst.model_description.fmiVersion,
+            "generationTool": inst.model_description.generationTool or "",
+        }
+        for name, inst in system.instances.items()
+    }
 
 
 def logged_signals(system, observed: dict, scenario: Scenario, exact=()) -> dict:
@@ -259,14 +268,22 @@ def logged_signals(system, observed: dict, scenario: Scenario, exact=()) -> dict
     def precision(instance: str, variable: str) -> str:
         return "double" if spec.precision == "double" or kept_exact(instance, variable) else "single"
 
-    return {name: [Signal(v.name, variable_unit(v) or "", v.description or "", precision(name, v.name),
-                          alias_names(system.instances[name].model_description, v))
-                   for v in outs]
-            for name, outs in observed.items()}
+    return {
+        name: [
+            Signal(
+                v.name,
+                variable_unit(v) or "",
+                v.description or "",
+                precision(name, v.name),
+                alias_names(system.instances[name].model_description, v),
+            )
+            for v in outs
+        ]
+        for name, outs in observed.items()
+    }
 
 
-def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions,
-             extract_root: Path) -> tuple[int, float]:
+def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions, extract_root: Path) -> tuple[int, float]:
     scenario = system.scenario
     progress, live, on_live, always_logged = options.progress, options.live, options.on_live, options.always_logged
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
@@ -274,9 +291,11 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions,
     if log_path is not None or live is not None:
         observed = observed_outputs(system, logging_selection(scenario, always_logged))
     time_base = TimeBase(options.log_time, t0)
-    layout = LogLayout(logged_signals(system, observed, scenario, always_logged), options.poses or {},
-                       {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation)
-                        for name in observed})
+    layout = LogLayout(
+        logged_signals(system, observed, scenario, always_logged),
+        options.poses or {},
+        {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation) for name in observed},
+    )
     observers: list[Observer] = []
     live_view = None
     if live is not None:  # first: a busy port then leaves no log file behind
@@ -284,8 +303,11 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions,
         observers.append(live_view)
     if log_path is not None:
         try:
-            observers.append(McapLogger(log_path, layout, scenario, fmus, time_base, options.argv, system.notes,
-                                        system.variable_maps))
+            observers.append(
+                McapLogger(
+                    log_path, layout, scenario, fmus, time_base, options.argv, system.notes, system.variable_maps
+                )
+            )
         except FuzzyslipError:
             for observer in observers:
                 observer.close("failed", "the log could not be written", 0)
@@ -332,9 +354,14 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions,
                         if k1 % every == 0:
                             logger.observe(t, name, values)
             else:
-                readers = [(name, OutputReader(instances[name], [v.name for v in outs],
-                                               [v.valueReference for v in outs]), period[name])
-                           for name, outs in observed.items()]
+                readers = [
+                    (
+                        name,
+                        OutputReader(instances[name], [v.name for v in outs], [v.valueReference for v in outs]),
+                        period[name],
+                    )
+                    for name, outs in observed.items()
+                ]
 
                 def observe(k1):
                     t = t0 + k1 * h

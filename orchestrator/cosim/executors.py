@@ -18,6 +18,7 @@ each file's bytes once per worker (scattered by the client), stored in the worke
 folder under the content's SHA-256, so a worker on another machine needs no shared file
 system for them.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -198,8 +199,11 @@ class DaskCluster:
             raise FuzzyslipError(f"--dask {address}: a local cluster needs at least one worker")
         if match is None and "://" not in address and ":" not in address:
             raise FuzzyslipError(f"--dask {address}: give a scheduler address (tcp://host:8786) or local[:N]")
-        self.name = (f"Dask LocalCluster of {self.local_workers} workers" if self.local_workers is not None
-                     else f"Dask scheduler {address}")
+        self.name = (
+            f"Dask LocalCluster of {self.local_workers} workers"
+            if self.local_workers is not None
+            else f"Dask scheduler {address}"
+        )
         self._connection = None
 
     def _connect(self):
@@ -208,8 +212,9 @@ class DaskCluster:
         cluster = None
         try:
             if self.local_workers is not None:
-                cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                cluster = LocalCluster(
+                    n_workers=self.local_workers, threads_per_worker=1, processes=True, dashboard_address=None
+                )
                 return Client(cluster), cluster
             return Client(self.address, timeout="10s"), None
         except OSError as exc:
@@ -275,7 +280,8 @@ def executor(workers: int | None = None, dask: str | None = None):
     """The local pool, or the Dask cluster ``dask`` names (``--workers`` and ``--dask`` exclude each other)."""
     if dask is not None:
         if workers is not None:
-            raise FuzzyslipError("--workers and --dask exclude each other (a Dask cluster has its own workers: "
-                                 "--dask local:N)")
+            raise FuzzyslipError(
+                "--workers and --dask exclude each other (a Dask cluster has its own workers: --dask local:N)"
+            )
         return DaskCluster(dask)
     return LocalPool(workers)

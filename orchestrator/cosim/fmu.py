@@ -8,6 +8,7 @@ no ``setupExperiment`` (start and stop time go to ``enterInitializationMode``), 
 accessors (``getFloat64``...), a ``doStep`` that may ask to end the simulation, and one log
 callback per instance.
 """
+
 from __future__ import annotations
 
 import collections
@@ -99,8 +100,10 @@ def safe_extract(fmu: Path, target: Path) -> Path:
             name = PurePosixPath(member.filename)
             destination = (root / name).resolve()
             if name.is_absolute() or ".." in name.parts or os.path.commonpath([root, destination]) != str(root):
-                raise FuzzyslipError(f"{fmu}: refused to extract '{member.filename}', which points outside "
-                                     f"the extraction folder (unsafe archive)")
+                raise FuzzyslipError(
+                    f"{fmu}: refused to extract '{member.filename}', which points outside "
+                    f"the extraction folder (unsafe archive)"
+                )
         archive.extractall(root)
     return root
 
@@ -112,8 +115,10 @@ class FmuInstance:
         self.name, self.path = name, Path(path)
         md = load_model_description(self.path)
         if md.fmiVersion not in FMI_VERSIONS:
-            raise FuzzyslipError(f"{self.path}: FMI version {md.fmiVersion}; instance '{name}' needs an FMI "
-                                 f"{' or '.join(FMI_VERSIONS)} FMU")
+            raise FuzzyslipError(
+                f"{self.path}: FMI version {md.fmiVersion}; instance '{name}' needs an FMI "
+                f"{' or '.join(FMI_VERSIONS)} FMU"
+            )
         problem = unsupported_feature(md)
         if problem:
             raise FuzzyslipError(f"{self.path}: {problem}; instance '{name}' cannot run it")
@@ -124,17 +129,25 @@ class FmuInstance:
         binary = PurePosixPath("binaries", platform, identifier + fmpy.sharedLibraryExtension)
         with zipfile.ZipFile(self.path) as archive:
             if str(binary) not in archive.namelist():
-                platforms = sorted({PurePosixPath(n).parts[1] for n in archive.namelist()
-                                    if n.startswith("binaries/") and len(PurePosixPath(n).parts) > 2})
-                raise FuzzyslipError(f"{self.path}: no binary for this platform ({platform}); the FMU has "
-                                     f"{', '.join(platforms) or 'no binaries'}")
+                platforms = sorted(
+                    {
+                        PurePosixPath(n).parts[1]
+                        for n in archive.namelist()
+                        if n.startswith("binaries/") and len(PurePosixPath(n).parts) > 2
+                    }
+                )
+                raise FuzzyslipError(
+                    f"{self.path}: no binary for this platform ({platform}); the FMU has "
+                    f"{', '.join(platforms) or 'no binaries'}"
+                )
         self.unzip_dir = safe_extract(self.path, Path(extract_root) / name)
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages: collections.deque[tuple[int, str]] = collections.deque(maxlen=16)
         slave = FMU3Slave if self.fmi3 else FMU2Slave
         token = md.instantiationToken if self.fmi3 else md.guid
-        self.slave = slave(guid=token, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier,
-                           instanceName=name)
+        self.slave = slave(
+            guid=token, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier, instanceName=name
+        )
         self.instantiated = False
         self.initialized = False
         self.failed = False  # a call returned error or fatal
@@ -176,8 +189,11 @@ class FmuInstance:
         self.fatal = self.fatal or label == "fatal"
         when = f" at t = {time:g}" if time is not None else ""
         detail = self.last_message()
-        return FuzzyslipError(f"instance '{self.name}' ({self.path.name}): {function} returned {label}{when}"
-                              + (f": {detail}" if detail else ""), category="fmu")
+        return FuzzyslipError(
+            f"instance '{self.name}' ({self.path.name}): {function} returned {label}{when}"
+            + (f": {detail}" if detail else ""),
+            category="fmu",
+        )
 
     def instantiate(self) -> None:
         try:
@@ -189,8 +205,9 @@ class FmuInstance:
         except Exception as exc:  # fmpy raises a bare Exception when instantiation returns NULL
             detail = self.last_message() or str(exc)
             function = "fmi3InstantiateCoSimulation" if self.fmi3 else "fmi2Instantiate"
-            raise FuzzyslipError(f"instance '{self.name}' ({self.path.name}): {function} failed: {detail}",
-                                 category="fmu") from None
+            raise FuzzyslipError(
+                f"instance '{self.name}' ({self.path.name}): {function} failed: {detail}", category="fmu"
+            ) from None
         self.instantiated = True
 
     def _log_message(self, environment, status, category, message) -> None:
@@ -221,9 +238,12 @@ class FmuInstance:
         if terminate:
             detail = self.last_message()
             # the others have not all stepped to t + h: t is the last point the whole system completed
-            raise RunStopped(f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to end the simulation "
-                             f"in the step from t = {t:g}; the run ends at t = {t:g}, the last completed point"
-                             + (f" ({detail})" if detail else ""), t)
+            raise RunStopped(
+                f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to end the simulation "
+                f"in the step from t = {t:g}; the run ends at t = {t:g}, the last completed point"
+                + (f" ({detail})" if detail else ""),
+                t,
+            )
 
     def stopped(self, function: str, t: float) -> RunStopped:
         """The end of the run at ``t`` after a step from ``t`` answered discard: the FMU could not
@@ -236,9 +256,11 @@ class FmuInstance:
                     why = "asks to end the simulation"
             except Exception:  # an FMU that gives no status: a plain discard
                 pass
-        return RunStopped(f"instance '{self.name}' ({self.path.name}): {function} returned discard at t = {t:g}: "
-                          f"the FMU {why}; the run ends at t = {t:g}, the last completed point"
-                          + (f" ({detail})" if detail else ""), t)
+        return RunStopped(
+            f"instance '{self.name}' ({self.path.name}): {function} returned discard at t = {t:g}: "
+            f"the FMU {why}; the run ends at t = {t:g}, the last completed point" + (f" ({detail})" if detail else ""),
+            t,
+        )
 
     # -- state --------------------------------------------------------------------------
     def get_state(self):
@@ -256,8 +278,10 @@ class FmuInstance:
         """fmpy's ScalarVariable ``name``, or an error with the closest name."""
         if name not in self.variables:
             prefix = f"{where}: " if where else ""
-            raise FuzzyslipError(f"{prefix}instance '{self.name}' ({self.path.name}) has no variable '{name}'"
-                                 f"{close_match_hint(name, self.variables)}")
+            raise FuzzyslipError(
+                f"{prefix}instance '{self.name}' ({self.path.name}) has no variable '{name}'"
+                f"{close_match_hint(name, self.variables)}"
+            )
         return self.variables[name]
 
     def set_value(self, name: str, value, time: float | None = None) -> None:
@@ -265,8 +289,15 @@ class FmuInstance:
         vr = [v.valueReference]
         if self.fmi3:
             kind = "Int64" if v.type == "Enumeration" else v.type
-            convert = float if kind.startswith("Float") else int if kind in _FMI3_INTEGERS else \
-                bool if kind == "Boolean" else str
+            convert = (
+                float
+                if kind.startswith("Float")
+                else int
+                if kind in _FMI3_INTEGERS
+                else bool
+                if kind == "Boolean"
+                else str
+            )
             self.call(f"set{kind}", vr, [convert(value)], time=time)
         elif v.type == "Real":
             self.call("setReal", vr, [float(value)], time=time)

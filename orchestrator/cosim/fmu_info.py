@@ -1,4 +1,5 @@
 """Read FMU model descriptions through fmpy, with one-line errors for bad files."""
+
 from __future__ import annotations
 
 import zipfile
@@ -32,8 +33,11 @@ def is_real(variable) -> bool:
 def unsupported_feature(md) -> str | None:
     """What in an FMU's model description this engine does not run, in words, or None."""
     if md.coSimulation is None:
-        return ("scheduled execution only (not supported)" if getattr(md, "scheduledExecution", None)
-                else "model exchange only; a co-simulation FMU is needed")
+        return (
+            "scheduled execution only (not supported)"
+            if getattr(md, "scheduledExecution", None)
+            else "model exchange only; a co-simulation FMU is needed"
+        )
     for v in md.modelVariables:
         if v.dimensions:
             return f"variable '{v.name}' is an array (FMI 3.0 arrays are not supported)"
@@ -102,8 +106,17 @@ def describe_fmu(path: Path | str) -> str:
         lines.append(md.description)
     rows = [("name", "causality", "variability", "type", "unit", "start", "description")]
     for v in md.modelVariables:
-        rows.append((v.name, v.causality or "", v.variability or "", v.type, v.unit or "",
-                     "" if v.start is None else str(v.start), v.description or ""))
+        rows.append(
+            (
+                v.name,
+                v.causality or "",
+                v.variability or "",
+                v.type,
+                v.unit or "",
+                "" if v.start is None else str(v.start),
+                v.description or "",
+            )
+        )
     widths = [max(len(r[i]) for r in rows) for i in range(6)]
     for r in rows:
         lines.append("  ".join(c.ljust(w) for c, w in zip(r[:6], widths)) + "  " + r[6])
@@ -128,5 +141,8 @@ def distinct_variables(md) -> list:
 def alias_names(md, variable) -> tuple:
     """The other names of ``variable``: its FMI 3.0 ``<Alias>`` names, or the FMI 2.0 variables
     of the same type and value reference."""
-    return tuple(v.name for v in md.modelVariables if v is not variable and v.type == variable.type
-                 and v.valueReference == variable.valueReference)
+    return tuple(
+        v.name
+        for v in md.modelVariables
+        if v is not variable and v.type == variable.type and v.valueReference == variable.valueReference
+    )

@@ -5,6 +5,7 @@ The master algorithm's interface is :class:`fuzzyslip.cosim.algorithm.Algorithm`
 base class: the algorithms share its code). These two are protocols: anything with the methods
 plugs in, and :func:`isinstance` checks it.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence

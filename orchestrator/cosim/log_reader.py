@@ -8,6 +8,7 @@ into one byte matrix and decoded at once (:mod:`fuzzyslip.signal_codec`). A file
 its summary (a killed run, a copy in progress) is streamed record by record up to its
 last complete chunk instead. Logs of fuzzyslip 0.1 (JSON channels) are read too.
 """
+
 from __future__ import annotations
 
 import io
@@ -43,10 +44,10 @@ class LogData:
     """
 
     metadata: dict
-    times: dict          # instance -> np.ndarray of simulated time [s]
-    signals: dict        # "instance.variable" -> np.ndarray
+    times: dict  # instance -> np.ndarray of simulated time [s]
+    signals: dict  # "instance.variable" -> np.ndarray
     complete: bool = True
-    units: dict = field(default_factory=dict)         # "instance.variable" -> unit ("" if none)
+    units: dict = field(default_factory=dict)  # "instance.variable" -> unit ("" if none)
     descriptions: dict = field(default_factory=dict)  # "instance.variable" -> description
 
     @property
@@ -93,7 +94,7 @@ class _Scan:
         self.metadata: dict[str, dict] = {}
         self.pieces: list[bytes] = []
         self.size = 0
-        self.payloads: dict = {}   # channel id -> ([offset], [length]) into the joined pieces
+        self.payloads: dict = {}  # channel id -> ([offset], [length]) into the joined pieces
 
     def add_record(self, record) -> None:
         if isinstance(record, Schema):
@@ -140,7 +141,7 @@ class _Scan:
                 lengths.append(length - _MESSAGE_HEADER.size)
             elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
                 record_type = Schema if opcode == Opcode.SCHEMA else Channel
-                self.add_record(record_type.read(ReadDataStream(io.BytesIO(data[body:body + length]))))
+                self.add_record(record_type.read(ReadDataStream(io.BytesIO(data[body : body + length]))))
             pos = body + length
         self._append(data)
 
@@ -194,17 +195,19 @@ def _channel_columns(scan: _Scan, channel: Channel, buffer: np.ndarray, path: Pa
     offsets, lengths = (np.asarray(v, dtype=np.int64) for v in scan.payloads.get(channel.id, ([], [])))
     schema = scan.schemas.get(channel.schema_id)
     if channel.message_encoding == "json":  # logs of fuzzyslip 0.1
-        rows = [json.loads(buffer[o:o + n].tobytes()) for o, n in zip(offsets, lengths)]
+        rows = [json.loads(buffer[o : o + n].tobytes()) for o, n in zip(offsets, lengths)]
         return {key: np.array([row[key] for row in rows], dtype=float) for key in (rows[0] if rows else {})}
     if channel.message_encoding != "protobuf" or schema is None:
-        raise FuzzyslipError(f"{path}: channel '{channel.topic}' has encoding '{channel.message_encoding}', "
-                             f"which fuzzyslip cannot decode")
+        raise FuzzyslipError(
+            f"{path}: channel '{channel.topic}' has encoding '{channel.message_encoding}', "
+            f"which fuzzyslip cannot decode"
+        )
     if len(offsets) and np.all(lengths == lengths[0]):
         payloads = buffer[offsets[:, None] + np.arange(lengths[0])]
         columns = decode_fixed(schema.name, schema.data, payloads)
         if columns is not None:
             return columns
-    return decode_messages(schema, (buffer[o:o + n].tobytes() for o, n in zip(offsets, lengths)))
+    return decode_messages(schema, (buffer[o : o + n].tobytes() for o, n in zip(offsets, lengths)))
 
 
 def read_log(path: Path | str, instances=None) -> LogData:

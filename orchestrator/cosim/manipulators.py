@@ -1,4 +1,5 @@
 """Manipulators: scenario events that write inputs or tunable parameters during a run."""
+
 from __future__ import annotations
 
 import math

@@ -13,6 +13,7 @@ Message log times are the wall-clock start of the run plus the simulated time si
 start (``time_base="wall"``, so Foxglove shows a real date) or the simulated time itself
 (``"sim"``); the messages carry the simulated time either way, and readers use that.
 """
+
 from __future__ import annotations
 
 import json
@@ -76,8 +77,28 @@ class PoseEncoder:
         return b"\x0a" + bytes([len(body)]) + body
 
     def encode(self, timestamp: bytes, x: float, y: float, phi: float) -> bytes:
-        pose = self._POSE.pack(0x1A, self._POSE_LENGTH, 0x0A, 27, 0x09, x, 0x11, y, 0x19, 0.0,
-                               0x12, 36, 0x09, 0.0, 0x11, 0.0, 0x19, math.sin(phi / 2), 0x21, math.cos(phi / 2))
+        pose = self._POSE.pack(
+            0x1A,
+            self._POSE_LENGTH,
+            0x0A,
+            27,
+            0x09,
+            x,
+            0x11,
+            y,
+            0x19,
+            0.0,
+            0x12,
+            36,
+            0x09,
+            0.0,
+            0x11,
+            0.0,
+            0x19,
+            math.sin(phi / 2),
+            0x21,
+            math.cos(phi / 2),
+        )
         return timestamp + self._FRAME + pose
 
 
@@ -99,8 +120,9 @@ class LogLayout:
 
     def __init__(self, channels: dict, poses: dict, log_intervals: dict):
         self.codecs = {name: SignalCodec(name, signals) for name, signals in channels.items()}
-        self.pose_every = {name: max(1, int(round(POSE_PERIOD_S / interval)))
-                           for name, interval in log_intervals.items()}
+        self.pose_every = {
+            name: max(1, int(round(POSE_PERIOD_S / interval))) for name, interval in log_intervals.items()
+        }
         self.poses = {}
         for inst, variables in poses.items():
             names = [s.name for s in channels.get(inst, ())]
@@ -116,22 +138,31 @@ class FoxgloveChannels:
     """
 
     def __init__(self, layout: LogLayout, context):
-        pose_schema = foxglove.Schema(name=PoseEncoder.schema.name, encoding=PoseEncoder.schema.encoding,
-                                      data=PoseEncoder.schema.data)
+        pose_schema = foxglove.Schema(
+            name=PoseEncoder.schema.name, encoding=PoseEncoder.schema.encoding, data=PoseEncoder.schema.data
+        )
         self._poses = PoseEncoder()
         self._stamp, self._timestamp = None, b""
         self.log = {}
         for name, codec in layout.codecs.items():
-            channel = foxglove.Channel(f"/{name}", message_encoding="protobuf", context=context,
-                                       schema=foxglove.Schema(name=codec.schema_name, encoding="protobuf",
-                                                              data=codec.schema_data),
-                                       metadata=codec.channel_metadata())
+            channel = foxglove.Channel(
+                f"/{name}",
+                message_encoding="protobuf",
+                context=context,
+                schema=foxglove.Schema(name=codec.schema_name, encoding="protobuf", data=codec.schema_data),
+                metadata=codec.channel_metadata(),
+            )
             if name in layout.poses:
-                pose = foxglove.Channel(f"/{name}/pose", message_encoding="protobuf", context=context,
-                                        schema=pose_schema, metadata={"fuzzyslip.source": json.dumps(
-                                            [f"{name}.{v}" for v in _pose_variables(layout, name)])})
-                self.log[name] = self._with_pose(codec.encode, channel.base.log, pose.base.log, layout.poses[name],
-                                                 layout.pose_every[name])
+                pose = foxglove.Channel(
+                    f"/{name}/pose",
+                    message_encoding="protobuf",
+                    context=context,
+                    schema=pose_schema,
+                    metadata={"fuzzyslip.source": json.dumps([f"{name}.{v}" for v in _pose_variables(layout, name)])},
+                )
+                self.log[name] = self._with_pose(
+                    codec.encode, channel.base.log, pose.base.log, layout.poses[name], layout.pose_every[name]
+                )
             else:
                 self.log[name] = self._signals_only(codec.encode, channel.base.log)
 
@@ -139,6 +170,7 @@ class FoxgloveChannels:
     def _signals_only(encode, log):
         def log_step(t, stamp_ns, values):
             log(encode(t, values), stamp_ns, None)
+
         return log_step
 
     def _with_pose(self, encode, log, log_pose, index, every):
@@ -152,6 +184,7 @@ class FoxgloveChannels:
                     self._stamp, self._timestamp = stamp_ns, PoseEncoder.timestamp(stamp_ns)
                 log_pose(self._poses.encode(self._timestamp, values[ix], values[iy], values[iphi]), stamp_ns, None)
             steps[0] += 1
+
         return log_step
 
 
@@ -167,8 +200,10 @@ class TimeBase:
         if kind not in TIME_BASES:
             raise FuzzyslipError(f"--log-time: '{kind}' is not one of {', '.join(TIME_BASES)}")
         if kind == "sim" and start_time < 0:
-            raise FuzzyslipError(f"--log-time sim: the run starts at t = {start_time:g} s; MCAP log times "
-                                 f"cannot be negative (use --log-time wall)")
+            raise FuzzyslipError(
+                f"--log-time sim: the run starts at t = {start_time:g} s; MCAP log times "
+                f"cannot be negative (use --log-time wall)"
+            )
         self.kind, self.start_time = kind, start_time
         self.origin_ns = wallclock.time_ns() if kind == "wall" else int(round(start_time * 1e9))
 
@@ -193,8 +228,17 @@ class McapLogger:
         How simulated time maps to the messages' log times.
     """
 
-    def __init__(self, path: Path, layout: LogLayout, scenario, fmus: dict, time_base: TimeBase,
-                 argv=None, notes=(), variable_maps=None):
+    def __init__(
+        self,
+        path: Path,
+        layout: LogLayout,
+        scenario,
+        fmus: dict,
+        time_base: TimeBase,
+        argv=None,
+        notes=(),
+        variable_maps=None,
+    ):
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -202,11 +246,13 @@ class McapLogger:
             raise FuzzyslipError(f"{self.path}: cannot write the log ({exc.strerror})") from None
         self._context = foxglove.Context()
         # compression on the logging thread: measured faster than the SDK's zstd worker threads here
-        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, chunk_size=CHUNK_SIZE, profile=PROFILE,
-                                   compression_threads=0)
+        options = MCAPWriteOptions(
+            compression=MCAPCompression.Zstd, chunk_size=CHUNK_SIZE, profile=PROFILE, compression_threads=0
+        )
         try:
-            self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._context,
-                                              writer_options=options)
+            self._writer = foxglove.open_mcap(
+                self.path, allow_overwrite=True, context=self._context, writer_options=options
+            )
         except Exception as exc:  # the SDK raises its own error types for I/O failures
             raise FuzzyslipError(f"{self.path}: cannot write the log ({exc})") from None
         self._time = time_base
@@ -214,27 +260,45 @@ class McapLogger:
         self._t: float | None = None
         self._stamp = 0
         write = self._writer.write_metadata
-        write("fuzzyslip.scenario", {
-            "name": scenario.name, "file": str(scenario.source), "description": scenario.description,
-            "algorithm": scenario.algorithm, "start_time": repr(scenario.start_time),
-            "stop_time": repr(scenario.stop_time), "step": repr(scenario.step),
-            "order": json.dumps(list(scenario.order)), "roles": json.dumps(scenario.roles()),
-            "report": json.dumps(scenario.report),
-            "steps": json.dumps({name: scenario.instance_step(name) for name in scenario.order}),
-            "text": _scenario_text(scenario),
-            "start_values": json.dumps({name: dict(spec.start) for name, spec in scenario.instances.items()}),
-            "overrides": json.dumps([list(o) for o in scenario.overrides]),
-            "substituted": json.dumps(list(scenario.substituted))})
+        write(
+            "fuzzyslip.scenario",
+            {
+                "name": scenario.name,
+                "file": str(scenario.source),
+                "description": scenario.description,
+                "algorithm": scenario.algorithm,
+                "start_time": repr(scenario.start_time),
+                "stop_time": repr(scenario.stop_time),
+                "step": repr(scenario.step),
+                "order": json.dumps(list(scenario.order)),
+                "roles": json.dumps(scenario.roles()),
+                "report": json.dumps(scenario.report),
+                "steps": json.dumps({name: scenario.instance_step(name) for name in scenario.order}),
+                "text": _scenario_text(scenario),
+                "start_values": json.dumps({name: dict(spec.start) for name, spec in scenario.instances.items()}),
+                "overrides": json.dumps([list(o) for o in scenario.overrides]),
+                "substituted": json.dumps(list(scenario.substituted)),
+            },
+        )
         write(LOG_RECORD, time_base.record())
         write("fuzzyslip.fmus", {name: json.dumps(info) for name, info in fmus.items()})
         if notes:
             write("fuzzyslip.substitution", {str(i): note for i, note in enumerate(notes)})
         if variable_maps:
             # the FMU's own names and units are logged; readers derive the scenario's (read_log)
-            write(VARIABLE_MAP_RECORD, {inst: json.dumps({m.ours: {"variable": m.theirs, "factor": m.factor,
-                                                                   "offset": m.offset, "unit": m.unit}
-                                                          for m in maps.values()})
-                                        for inst, maps in variable_maps.items() if maps})
+            write(
+                VARIABLE_MAP_RECORD,
+                {
+                    inst: json.dumps(
+                        {
+                            m.ours: {"variable": m.theirs, "factor": m.factor, "offset": m.offset, "unit": m.unit}
+                            for m in maps.values()
+                        }
+                    )
+                    for inst, maps in variable_maps.items()
+                    if maps
+                },
+            )
         write("fuzzyslip.versions", package_versions())
         write("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None else sys.argv))})
         self.closed = False
@@ -266,8 +330,7 @@ class LiveView:
     whatever the step; the file log still gets every step.
     """
 
-    def __init__(self, layout: LogLayout, time_base: TimeBase, port: int, host: str = "127.0.0.1",
-                 rate: float = 30.0):
+    def __init__(self, layout: LogLayout, time_base: TimeBase, port: int, host: str = "127.0.0.1", rate: float = 30.0):
         self._context = foxglove.Context()
         try:
             self.server = foxglove.start_server(name="fuzzyslip", host=host, port=port, context=self._context)
@@ -309,5 +372,3 @@ def _scenario_text(scenario) -> str:
         return source.read_text(errors="replace")
     except (OSError, KeyError):
         return ""
-
-

@@ -1,4 +1,5 @@
 """Independent runs on a local process pool (fresh interpreters, one per core by default)."""
+
 from __future__ import annotations
 
 import multiprocessing
@@ -9,8 +10,9 @@ from concurrent.futures import TimeoutError as FuturesTimeout
 HEARTBEAT_INTERVAL_S = 5.0
 
 
-def map_in_processes(function, tasks: list, workers: int | None = None, heartbeat=None,
-                     interval: float = HEARTBEAT_INTERVAL_S):
+def map_in_processes(
+    function, tasks: list, workers: int | None = None, heartbeat=None, interval: float = HEARTBEAT_INTERVAL_S
+):
     """``function(task)`` for every task, in order, on up to ``workers`` processes.
 
     Processes are spawned, not forked: no FMU or interpreter state is inherited. Yields

@@ -6,6 +6,7 @@ A scenario names FMU instances (an FMU file, or a model name an application's
 logging. Nothing in it is executed. Every key is checked: a typo is an error naming the
 file, the key and the closest valid key.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -23,9 +24,12 @@ DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI
 EVENT_ACTIONS = ("set", "bias", "ramp")
 # value types of FMI 2.0 and 3.0 that take numbers (integers: their range)
 FLOAT_TYPES = ("Real", "Float64", "Float32")
-INTEGER_RANGES = {"Integer": (-2**31, 2**31 - 1), "Enumeration": (-2**63, 2**63 - 1),
-                  **{f"Int{n}": (-2**(n - 1), 2**(n - 1) - 1) for n in (8, 16, 32, 64)},
-                  **{f"UInt{n}": (0, 2**n - 1) for n in (8, 16, 32, 64)}}
+INTEGER_RANGES = {
+    "Integer": (-(2**31), 2**31 - 1),
+    "Enumeration": (-(2**63), 2**63 - 1),
+    **{f"Int{n}": (-(2 ** (n - 1)), 2 ** (n - 1) - 1) for n in (8, 16, 32, 64)},
+    **{f"UInt{n}": (0, 2**n - 1) for n in (8, 16, 32, 64)},
+}
 _CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
 
 
@@ -214,27 +218,33 @@ class Scenario:
         if model.endswith(".fmu"):
             path = Path(model)
             if not path.is_file():
-                raise FuzzyslipError(f"{where} {model}: " + ("is a folder, not an FMU" if path.is_dir()
-                                                              else "file not found"))
+                raise FuzzyslipError(
+                    f"{where} {model}: " + ("is a folder, not an FMU" if path.is_dir() else "file not found")
+                )
             spec = dataclasses.replace(old, model=None, fmu=path, variable_map=tuple(variable_map))
         else:
             models = self.catalogue.models
             if model not in models:
                 ours = f"one of the models ({', '.join(models)}) " if models else "a model name "
-                raise FuzzyslipError(f"{where} {model}: neither {ours}nor an .fmu file"
-                                     f"{close_match_hint(model, models)}")
+                raise FuzzyslipError(
+                    f"{where} {model}: neither {ours}nor an .fmu file{close_match_hint(model, models)}"
+                )
             if variable_map:
-                raise FuzzyslipError(f"{variable_map[0].where}: a variable map applies to an FMU file, not to "
-                                     f"the model {model}")
+                raise FuzzyslipError(
+                    f"{variable_map[0].where}: a variable map applies to an FMU file, not to the model {model}"
+                )
             spec = dataclasses.replace(old, model=model, fmu=None, variable_map=())
-        return dataclasses.replace(self, instances={**self.instances, name: spec},
-                                   substituted=tuple(sorted({*self.substituted, name})))
+        return dataclasses.replace(
+            self, instances={**self.instances, name: spec}, substituted=tuple(sorted({*self.substituted, name}))
+        )
 
     def with_models(self, replacements: dict) -> Scenario:
         """Copy in which every instance of a model in ``replacements`` runs the replacement
         instead (same name, role, start values and connections); e.g. the native twins."""
-        instances = {name: dataclasses.replace(spec, model=replacements[spec.model])
-                     if spec.model in replacements else spec for name, spec in self.instances.items()}
+        instances = {
+            name: dataclasses.replace(spec, model=replacements[spec.model]) if spec.model in replacements else spec
+            for name, spec in self.instances.items()
+        }
         return dataclasses.replace(self, instances=instances)
 
     def with_logging(self, **changes) -> Scenario:
@@ -248,17 +258,22 @@ class Scenario:
         overrides = list(self.overrides)
         for inst, var, value in start_values:
             if inst not in instances:
-                raise FuzzyslipError(f"--set {inst}.{var}: no instance '{inst}' in {self.source}"
-                                     f"{close_match_hint(inst, instances)}")
+                raise FuzzyslipError(
+                    f"--set {inst}.{var}: no instance '{inst}' in {self.source}{close_match_hint(inst, instances)}"
+                )
             spec = instances[inst]
             instances[inst] = dataclasses.replace(spec, start={**spec.start, var: value})
             overrides.append((f"{inst}.{var}", value))
-        overrides += [(key, float(value)) for key, value in (("stop_time", stop_time), ("step", step))
-                      if value is not None]
+        overrides += [
+            (key, float(value)) for key, value in (("stop_time", stop_time), ("step", step)) if value is not None
+        ]
         scenario = dataclasses.replace(
-            self, instances=instances, overrides=tuple(overrides),
+            self,
+            instances=instances,
+            overrides=tuple(overrides),
             stop_time=self.stop_time if stop_time is None else float(stop_time),
-            step=self.step if step is None else float(step))
+            step=self.step if step is None else float(step),
+        )
         _check_time_grid(scenario.start_time, scenario.stop_time, scenario.step, "command line")
         check_instance_steps(scenario, "command line")
         return scenario
@@ -311,8 +326,7 @@ class _Table:
             value = float(value)
         if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
             names = kind.__name__ if isinstance(kind, type) else "/".join(k.__name__ for k in kind)
-            raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be of type {names}, "
-                                 f"got {value!r}")
+            raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be of type {names}, got {value!r}")
         if isinstance(value, float) and not math.isfinite(value):
             raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be a finite number, got {value!r}")
         return value
@@ -338,8 +352,10 @@ def check_start_value(name: str, kind: str, causality: str, value, where: str):
 def check_event_target(event: Event, kind: str, causality: str, tunable: bool, where) -> None:
     """Events write floating-point inputs and tunable floating-point parameters only."""
     if kind not in FLOAT_TYPES or not (causality == "input" or (causality == "parameter" and tunable)):
-        raise FuzzyslipError(f"{where}: event at t = {event.time} targets '{event.instance}.{event.variable}', "
-                             f"which is not a Real input or tunable parameter")
+        raise FuzzyslipError(
+            f"{where}: event at t = {event.time} targets '{event.instance}.{event.variable}', "
+            f"which is not a Real input or tunable parameter"
+        )
 
 
 def check_single_driver(connections, where: str) -> None:
@@ -348,8 +364,9 @@ def check_single_driver(connections, where: str) -> None:
     for c in connections:
         key = (c.target, c.target_variable)
         if key in driven:
-            raise FuzzyslipError(f"{where}: input '{c.target}.{c.target_variable}' is driven twice "
-                                 f"(by '{driven[key]}' and '{c}')")
+            raise FuzzyslipError(
+                f"{where}: input '{c.target}.{c.target_variable}' is driven twice (by '{driven[key]}' and '{c}')"
+            )
         driven[key] = str(c)
 
 
@@ -369,12 +386,16 @@ def check_instance_steps(scenario: Scenario, where: str) -> None:
             continue
         ratio = spec.step / scenario.step
         if spec.step <= 0.0 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
-            raise FuzzyslipError(f"{where}: [instances.{name}].step = {spec.step:g} s is not a whole multiple "
-                                 f"of [run].step = {scenario.step:g} s")
+            raise FuzzyslipError(
+                f"{where}: [instances.{name}].step = {spec.step:g} s is not a whole multiple "
+                f"of [run].step = {scenario.step:g} s"
+            )
         if scenario.steps % int(round(ratio)):
-            raise FuzzyslipError(f"{where}: [instances.{name}].step = {spec.step:g} s does not divide the run "
-                                 f"({scenario.stop_time - scenario.start_time:g} s in steps of "
-                                 f"[run].step = {scenario.step:g} s)")
+            raise FuzzyslipError(
+                f"{where}: [instances.{name}].step = {spec.step:g} s does not divide the run "
+                f"({scenario.stop_time - scenario.start_time:g} s in steps of "
+                f"[run].step = {scenario.step:g} s)"
+            )
 
 
 def _check_time_grid(start_time: float, stop_time: float, step: float, where: str) -> None:
@@ -384,8 +405,9 @@ def _check_time_grid(start_time: float, stop_time: float, step: float, where: st
         raise FuzzyslipError(f"{where}: stop_time ({stop_time}) must be after start_time ({start_time})")
     n = (stop_time - start_time) / step
     if abs(n - round(n)) > 1e-9 * max(1.0, n):
-        raise FuzzyslipError(f"{where}: stop_time - start_time ({stop_time - start_time}) must be a "
-                             f"whole number of steps of {step} s")
+        raise FuzzyslipError(
+            f"{where}: stop_time - start_time ({stop_time - start_time}) must be a whole number of steps of {step} s"
+        )
 
 
 def load_scenario(path: str | Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
@@ -393,28 +415,38 @@ def load_scenario(path: str | Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Sc
     raises :class:`FuzzyslipError` with a one-line message."""
     source = Path(path)
     if source.suffix.lower() == ".fmu" and not source.is_dir():
-        raise FuzzyslipError(f"{source}: is an FMU, not a scenario: name it in a scenario's [instances] "
-                             f"(docs/scenarios.md)")
+        raise FuzzyslipError(
+            f"{source}: is an FMU, not a scenario: name it in a scenario's [instances] (docs/scenarios.md)"
+        )
     data = read_toml(source, "scenario", "scenarios are TOML text, SSP archives end in .ssp")
     return scenario_from_dict(data, source, catalogue)
 
 
 def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
-    top = _Table(data, "the scenario", source,
-                 ("name", "description", "run", "instances", "connections", "events", "logging", "report",
-                  *catalogue.roles))
+    top = _Table(
+        data,
+        "the scenario",
+        source,
+        ("name", "description", "run", "instances", "connections", "events", "logging", "report", *catalogue.roles),
+    )
     name = top.get("name", str, source.stem)
     description = top.get("description", str, "")
 
-    run = _Table(top.get("run", dict, required=True), "[run]", source,
-               ("start_time", "stop_time", "step", "algorithm", "order", "step_timeout"))
+    run = _Table(
+        top.get("run", dict, required=True),
+        "[run]",
+        source,
+        ("start_time", "stop_time", "step", "algorithm", "order", "step_timeout"),
+    )
     start_time = run.get("start_time", float, 0.0)
     stop_time = run.get("stop_time", float, required=True)
     step = run.get("step", float, required=True)
     algorithm = run.get("algorithm", str, "gauss-seidel")
     if algorithm not in ALGORITHMS:
-        raise FuzzyslipError(f"{source}: [run].algorithm = {algorithm!r} must be one of "
-                             f"{', '.join(ALGORITHMS)}{close_match_hint(algorithm, ALGORITHMS)}")
+        raise FuzzyslipError(
+            f"{source}: [run].algorithm = {algorithm!r} must be one of "
+            f"{', '.join(ALGORITHMS)}{close_match_hint(algorithm, ALGORITHMS)}"
+        )
     order = run.get("order", list, None)
     step_timeout = run.get("step_timeout", float, DEFAULT_STEP_TIMEOUT)
     if step_timeout <= 0.0:
@@ -433,28 +465,36 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
         own_step = t.get("step", float)
         if (model is None) == (fmu is None):
             what = "'model' (a model name) or " if catalogue.models else ""
-            raise FuzzyslipError(f"{source}: [instances.{inst_name}] needs exactly one of {what}"
-                                 f"'fmu' (a path to an .fmu file)")
+            raise FuzzyslipError(
+                f"{source}: [instances.{inst_name}] needs exactly one of {what}'fmu' (a path to an .fmu file)"
+            )
         if model is not None and model not in catalogue.models:
             known = f"one of {', '.join(catalogue.models)}" if catalogue.models else "a known model (none here)"
-            raise FuzzyslipError(f"{source}: [instances.{inst_name}].model = {model!r} is not {known}"
-                                 f"{close_match_hint(model, catalogue.models)}")
+            raise FuzzyslipError(
+                f"{source}: [instances.{inst_name}].model = {model!r} is not {known}"
+                f"{close_match_hint(model, catalogue.models)}"
+            )
         roles = catalogue.roles
         if role is not None and role not in roles:
-            raise FuzzyslipError(f"{source}: [instances.{inst_name}].role = {role!r} must be one of "
-                                 f"{', '.join(roles) or '(no roles here)'}{close_match_hint(role, roles)}")
+            raise FuzzyslipError(
+                f"{source}: [instances.{inst_name}].role = {role!r} must be one of "
+                f"{', '.join(roles) or '(no roles here)'}{close_match_hint(role, roles)}"
+            )
         for key, value in start.items():
             if isinstance(value, float) and not math.isfinite(value):
                 raise FuzzyslipError(f"{source}: [instances.{inst_name}.start].{key} must be finite, got {value}")
             if not isinstance(value, (bool, int, float, str)):
-                raise FuzzyslipError(f"{source}: [instances.{inst_name}.start].{key} must be a number, "
-                                     f"boolean or string, got {value!r}")
+                raise FuzzyslipError(
+                    f"{source}: [instances.{inst_name}.start].{key} must be a number, boolean or string, got {value!r}"
+                )
         if role is None:
             role = catalogue.default_roles.get(model)
         if raw_map and fmu is None:
             raise FuzzyslipError(f"{source}: [instances.{inst_name}].map applies to an FMU file, not to a model")
-        variable_map = tuple(MapEntry.parse(ours, theirs, f"{source}: [instances.{inst_name}.map].{ours}")
-                             for ours, theirs in raw_map.items())
+        variable_map = tuple(
+            MapEntry.parse(ours, theirs, f"{source}: [instances.{inst_name}.map].{ours}")
+            for ours, theirs in raw_map.items()
+        )
         fmu_path = (source.parent / fmu) if fmu is not None else None
         instances[inst_name] = InstanceSpec(inst_name, model, fmu_path, role, dict(start), variable_map, own_step)
     if not instances:
@@ -464,20 +504,24 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
         order = list(instances)
     for inst_name in order:
         if inst_name not in instances:
-            raise FuzzyslipError(f"{source}: [run].order names unknown instance '{inst_name}'"
-                                 f"{close_match_hint(inst_name, instances)}")
+            raise FuzzyslipError(
+                f"{source}: [run].order names unknown instance '{inst_name}'{close_match_hint(inst_name, instances)}"
+            )
     if sorted(order) != sorted(instances):
         missing = sorted(set(instances) - set(order))
-        raise FuzzyslipError(f"{source}: [run].order must list every instance exactly once "
-                             f"(missing or repeated: {', '.join(missing) or 'a repeated name'})")
+        raise FuzzyslipError(
+            f"{source}: [run].order must list every instance exactly once "
+            f"(missing or repeated: {', '.join(missing) or 'a repeated name'})"
+        )
 
     connections = []
     for i, text in enumerate(top.get("connections", list, [])):
         c = parse_connection(text, f"{source}: connections[{i}]")
         for inst in (c.source, c.target):
             if inst not in instances:
-                raise FuzzyslipError(f"{source}: connection '{c}' names unknown instance '{inst}'"
-                                     f"{close_match_hint(inst, instances)}")
+                raise FuzzyslipError(
+                    f"{source}: connection '{c}' names unknown instance '{inst}'{close_match_hint(inst, instances)}"
+                )
         connections.append(c)
     check_single_driver(connections, str(source))
 
@@ -490,45 +534,66 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
         value = t.get("value", float, required=True)
         duration = t.get("duration", float, 0.0)
         if action not in EVENT_ACTIONS:
-            raise FuzzyslipError(f"{source}: events[{i}].action = {action!r} must be one of "
-                                 f"{', '.join(EVENT_ACTIONS)}{close_match_hint(action, EVENT_ACTIONS)}")
+            raise FuzzyslipError(
+                f"{source}: events[{i}].action = {action!r} must be one of "
+                f"{', '.join(EVENT_ACTIONS)}{close_match_hint(action, EVENT_ACTIONS)}"
+            )
         if "." not in target:
             raise FuzzyslipError(f"{source}: events[{i}].variable = {target!r} must read 'instance.variable'")
         inst, var = target.split(".", 1)
         if inst not in instances:
-            raise FuzzyslipError(f"{source}: events[{i}].variable names unknown instance '{inst}'"
-                                 f"{close_match_hint(inst, instances)}")
+            raise FuzzyslipError(
+                f"{source}: events[{i}].variable names unknown instance '{inst}'{close_match_hint(inst, instances)}"
+            )
         if action == "ramp" and duration <= 0.0:
             raise FuzzyslipError(f"{source}: events[{i}] is a ramp and needs duration > 0")
         if not start_time <= time < stop_time:
-            raise FuzzyslipError(f"{source}: events[{i}].time = {time} lies outside the run "
-                                 f"[{start_time}, {stop_time})")
+            raise FuzzyslipError(
+                f"{source}: events[{i}].time = {time} lies outside the run [{start_time}, {stop_time})"
+            )
         events.append(Event(time, inst, var, action, value, duration))
 
-    log_table = _Table(top.get("logging", dict, {}), "[logging]", source,
-                       ("decimation", "variables", "precision", "exact"))
+    log_table = _Table(
+        top.get("logging", dict, {}), "[logging]", source, ("decimation", "variables", "precision", "exact")
+    )
     decimation = log_table.get("decimation", int, 1)
     patterns = {}
     for key in ("variables", "exact"):
         patterns[key] = tuple(log_table.get(key, list, []))
         for pattern in patterns[key]:
             if not isinstance(pattern, str) or "." not in pattern:
-                raise FuzzyslipError(f"{source}: [logging].{key} entry {pattern!r} must read 'instance.variable' "
-                                     f"(wildcards * and ? allowed, e.g. 'plant.slip_*')")
+                raise FuzzyslipError(
+                    f"{source}: [logging].{key} entry {pattern!r} must read 'instance.variable' "
+                    f"(wildcards * and ? allowed, e.g. 'plant.slip_*')"
+                )
     if decimation < 1:
         raise FuzzyslipError(f"{source}: [logging].decimation must be >= 1, got {decimation}")
     precision = log_table.get("precision", str, "double")
     if precision not in LOG_PRECISIONS:
-        raise FuzzyslipError(f"{source}: [logging].precision must be one of {', '.join(LOG_PRECISIONS)}, "
-                             f"got '{precision}'")
+        raise FuzzyslipError(
+            f"{source}: [logging].precision must be one of {', '.join(LOG_PRECISIONS)}, got '{precision}'"
+        )
     logging = LoggingSpec(decimation, patterns["variables"], precision, patterns["exact"])
 
     report = dict(_Table(top.get("report", dict, {}), "[report]", source, catalogue.report_keys).data)
 
-    scenario = Scenario(name, source, start_time, stop_time, step, algorithm, tuple(order), instances,
-                        tuple(connections), tuple(sorted(events, key=lambda e: e.time)),
-                        logging, report, description, step_timeout,
-                        catalogue=catalogue)
+    scenario = Scenario(
+        name,
+        source,
+        start_time,
+        stop_time,
+        step,
+        algorithm,
+        tuple(order),
+        instances,
+        tuple(connections),
+        tuple(sorted(events, key=lambda e: e.time)),
+        logging,
+        report,
+        description,
+        step_timeout,
+        catalogue=catalogue,
+    )
     check_instance_steps(scenario, str(source))
     for role in catalogue.roles:
         model = top.get(role, str)

@@ -17,6 +17,7 @@ gathered into an ``(n, size)`` byte matrix, the tags checked, the value columns 
 float64 or float32. Messages of another layout (a tool that omits zero fields, say) are
 decoded by a protobuf parser instead (:func:`decode_messages`).
 """
+
 from __future__ import annotations
 
 import json
@@ -33,8 +34,10 @@ from .errors import FuzzyslipError
 TIME_FIELD = "t"
 PRECISIONS = ("single", "double")
 _DOUBLE = struct.Struct("<d")
-_FIELD_TYPE = {"double": descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
-               "single": descriptor_pb2.FieldDescriptorProto.TYPE_FLOAT}
+_FIELD_TYPE = {
+    "double": descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
+    "single": descriptor_pb2.FieldDescriptorProto.TYPE_FLOAT,
+}
 _PRECISION_OF_TYPE = {kind: precision for precision, kind in _FIELD_TYPE.items()}
 # protobuf wire type and value bytes of each precision
 _WIRE = {"double": (1, 8), "single": (5, 4)}
@@ -134,22 +137,41 @@ class SignalCodec:
 
     def _file_descriptor_set(self) -> bytes:
         fds = descriptor_pb2.FileDescriptorSet()
-        proto = fds.file.add(name=f"{self.schema_name.replace('.', '/')}.proto", package=self.PACKAGE,
-                             syntax="proto3")
+        proto = fds.file.add(name=f"{self.schema_name.replace('.', '/')}.proto", package=self.PACKAGE, syntax="proto3")
         message = proto.message_type.add(name=self.schema_name.split(".", 1)[1])
         for number, (name, precision) in enumerate(zip(self.fields, self.precisions), 1):
-            message.field.add(name=name, number=number, type=_FIELD_TYPE[precision],
-                              label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL, json_name=name)
+            message.field.add(
+                name=name,
+                number=number,
+                type=_FIELD_TYPE[precision],
+                label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL,
+                json_name=name,
+            )
         return fds.SerializeToString()
 
     def channel_metadata(self) -> dict:
         """Channel metadata: per field the FMI variable, its unit, description, precision and
         alias names (JSON)."""
-        rows: list[dict] = [{"field": TIME_FIELD, "variable": TIME_FIELD, "unit": "s",
-                             "description": "simulated time", "precision": "double"}]
-        rows += [{"field": f, "variable": s.name, "unit": s.unit, "description": s.description,
-                  "precision": s.precision, "aliases": list(s.aliases)}
-                 for f, s in zip(self.fields[1:], self.signals)]
+        rows: list[dict] = [
+            {
+                "field": TIME_FIELD,
+                "variable": TIME_FIELD,
+                "unit": "s",
+                "description": "simulated time",
+                "precision": "double",
+            }
+        ]
+        rows += [
+            {
+                "field": f,
+                "variable": s.name,
+                "unit": s.unit,
+                "description": s.description,
+                "precision": s.precision,
+                "aliases": list(s.aliases),
+            }
+            for f, s in zip(self.fields[1:], self.signals)
+        ]
         return {"fuzzyslip.signals": json.dumps(rows)}
 
     def encode(self, t: float, values) -> bytes:
@@ -209,8 +231,9 @@ class FixedLayout:
         """``(n, size)`` uint8 payloads -> one float64 column per field, or None if not this layout."""
         expected = np.frombuffer(self.template, dtype=np.uint8)
         tag_columns = np.concatenate([np.arange(o, o + len(t)) for o, t in self.tag_spans])
-        if not np.array_equal(payloads[:, tag_columns], np.broadcast_to(expected[tag_columns],
-                                                                        (len(payloads), tag_columns.size))):
+        if not np.array_equal(
+            payloads[:, tag_columns], np.broadcast_to(expected[tag_columns], (len(payloads), tag_columns.size))
+        ):
             return None
         columns = []
         for i, precision in enumerate(self.precisions):

@@ -9,6 +9,7 @@ annotation of type ``org.fuzzyslip.scenario`` that other tools ignore and our ru
 components become FMU instances, connections keep their linear transformations, and the
 parameter bindings' values become start values. fmpy reads the SSD and the SSV.
 """
+
 from __future__ import annotations
 
 import json
@@ -52,8 +53,9 @@ def _type_element(parent, ns, variable, value=None):
     """``ssc:Real unit=..`` (connector) or ``ssv:Real value=..`` (parameter value)."""
     attributes = {}
     if value is not None:
-        attributes["value"] = str(value).lower() if isinstance(value, bool) else repr(value) \
-            if isinstance(value, float) else str(value)
+        attributes["value"] = (
+            str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else str(value)
+        )
     kind = ssp_type(variable)
     if kind == "Real" and variable.unit and value is None:
         attributes["unit"] = variable.unit
@@ -78,8 +80,9 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
 
     def variable(inst, name, where):
         if name not in variables[inst]:
-            raise FuzzyslipError(f"{where}: instance '{inst}' has no variable '{name}'"
-                                 f"{close_match_hint(name, variables[inst])}")
+            raise FuzzyslipError(
+                f"{where}: instance '{inst}' has no variable '{name}'{close_match_hint(name, variables[inst])}"
+            )
         return variables[inst][name]
 
     used: dict[str, dict] = {name: {} for name in scenario.order}
@@ -90,17 +93,24 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
         for var in spec.start:
             used[name][var] = variable(name, var, f"[instances.{name}.start]")
 
-    root = etree.Element(_q(SSD, "SystemStructureDescription"), nsmap={"ssd": SSD, "ssc": SSC},
-                         version="1.0", name=scenario.name)
-    system = etree.SubElement(root, _q(SSD, "System"), name=scenario.name, description=scenario.description or
-                              scenario.name)
+    root = etree.Element(
+        _q(SSD, "SystemStructureDescription"), nsmap={"ssd": SSD, "ssc": SSC}, version="1.0", name=scenario.name
+    )
+    system = etree.SubElement(
+        root, _q(SSD, "System"), name=scenario.name, description=scenario.description or scenario.name
+    )
     bindings = etree.SubElement(system, _q(SSD, "ParameterBindings"))
     etree.SubElement(bindings, _q(SSD, "ParameterBinding"), source=SSV_PATH)
     elements = etree.SubElement(system, _q(SSD, "Elements"))
     units = set()
     for name in scenario.order:
-        component = etree.SubElement(elements, _q(SSD, "Component"), name=name,
-                                     source=f"resources/{paths[name].name}", type="application/x-fmu-sharedlibrary")
+        component = etree.SubElement(
+            elements,
+            _q(SSD, "Component"),
+            name=name,
+            source=f"resources/{paths[name].name}",
+            type="application/x-fmu-sharedlibrary",
+        )
         connectors = etree.SubElement(component, _q(SSD, "Connectors"))
         for var_name, v in used[name].items():
             connector = etree.SubElement(connectors, _q(SSD, "Connector"), name=var_name, kind=v.causality)
@@ -109,8 +119,14 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
                 units.add(v.unit)
     connections = etree.SubElement(system, _q(SSD, "Connections"))
     for c in scenario.connections:
-        etree.SubElement(connections, _q(SSD, "Connection"), startElement=c.source, startConnector=c.source_variable,
-                         endElement=c.target, endConnector=c.target_variable)
+        etree.SubElement(
+            connections,
+            _q(SSD, "Connection"),
+            startElement=c.source,
+            startConnector=c.source_variable,
+            endElement=c.target,
+            endConnector=c.target_variable,
+        )
     if units:
         unit_root = etree.SubElement(root, _q(SSD, "Units"))
         for unit in sorted(units):
@@ -119,19 +135,30 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
                 continue
             u = etree.SubElement(unit_root, _q(SSC, "Unit"), name=unit)
             etree.SubElement(u, _q(SSC, "BaseUnit"), {k: str(e) for k, e in base.items()})
-    etree.SubElement(root, _q(SSD, "DefaultExperiment"), startTime=repr(scenario.start_time),
-                     stopTime=repr(scenario.stop_time))
+    etree.SubElement(
+        root, _q(SSD, "DefaultExperiment"), startTime=repr(scenario.start_time), stopTime=repr(scenario.stop_time)
+    )
     annotations = etree.SubElement(root, _q(SSD, "Annotations"))
     annotation = etree.SubElement(annotations, _q(SSC, "Annotation"), type=ANNOTATION_TYPE)
-    etree.SubElement(annotation, _q(FUZZYSLIP_NS, "Scenario"), nsmap={"fz": FUZZYSLIP_NS}, json=json.dumps({
-        "step": scenario.step, "algorithm": scenario.algorithm, "order": list(scenario.order),
-        "roles": scenario.roles(), "report": scenario.report,
-        "steps": {name: spec.step for name, spec in scenario.instances.items() if spec.step is not None},
-        "events": [e.__dict__ for e in scenario.events]}))
+    etree.SubElement(
+        annotation,
+        _q(FUZZYSLIP_NS, "Scenario"),
+        nsmap={"fz": FUZZYSLIP_NS},
+        json=json.dumps(
+            {
+                "step": scenario.step,
+                "algorithm": scenario.algorithm,
+                "order": list(scenario.order),
+                "roles": scenario.roles(),
+                "report": scenario.report,
+                "steps": {name: spec.step for name, spec in scenario.instances.items() if spec.step is not None},
+                "events": [e.__dict__ for e in scenario.events],
+            }
+        ),
+    )
     validate_tree(root, "SystemStructureDescription.xsd")
 
-    ssv = etree.Element(_q(SSV, "ParameterSet"), nsmap={"ssv": SSV, "ssc": SSC}, version="1.0",
-                        name="start_values")
+    ssv = etree.Element(_q(SSV, "ParameterSet"), nsmap={"ssv": SSV, "ssc": SSC}, version="1.0", name="start_values")
     parameters = etree.SubElement(ssv, _q(SSV, "Parameters"))
     for name, spec in scenario.instances.items():
         for var, value in spec.start.items():
@@ -145,8 +172,9 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
     except OSError as exc:
         raise FuzzyslipError(f"{out}: cannot write the SSP archive ({exc.strerror})") from None
     with archive:
-        archive.writestr("SystemStructure.ssd", etree.tostring(root, pretty_print=True, xml_declaration=True,
-                                                                encoding="UTF-8"))
+        archive.writestr(
+            "SystemStructure.ssd", etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
+        )
         archive.writestr(SSV_PATH, etree.tostring(ssv, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
         for name in scenario.order:
             archive.write(paths[name], f"resources/{paths[name].name}")
@@ -163,8 +191,13 @@ def _parse_value(parameter):
     return parameter.value
 
 
-def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
-                      stop_time: float | None = None, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
+def scenario_from_ssp(
+    path: Path,
+    extract_root: Path,
+    step: float | None = None,
+    stop_time: float | None = None,
+    catalogue: Catalogue = FMU_FILES_ONLY,
+) -> Scenario:
     """A Scenario running the SSP archive at ``path`` (extracted into ``extract_root``);
     the roles and ``[report]`` table our annotation carries are kept if ``catalogue`` has them."""
     path = Path(path)
@@ -174,12 +207,14 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
         ssd = read_ssd(str(path), validate=True)
     except Exception as exc:  # fmpy raises bare Exceptions with the schema errors
         first = str(exc).strip().splitlines()
-        raise FuzzyslipError(f"{path}: invalid SystemStructure.ssd ({first[-1] if first else type(exc).__name__})") \
-            from None
+        raise FuzzyslipError(
+            f"{path}: invalid SystemStructure.ssd ({first[-1] if first else type(exc).__name__})"
+        ) from None
     folder = safe_extract(path, Path(extract_root) / "ssp")
     system = ssd.system
-    annotation = root.find(f"{{{SSD}}}Annotations/{{{SSC}}}Annotation[@type='{ANNOTATION_TYPE}']/"
-                           f"{{{FUZZYSLIP_NS}}}Scenario")
+    annotation = root.find(
+        f"{{{SSD}}}Annotations/{{{SSC}}}Annotation[@type='{ANNOTATION_TYPE}']/{{{FUZZYSLIP_NS}}}Scenario"
+    )
     extra = json.loads(annotation.get("json", "{}")) if annotation is not None else {}
     experiment = root.find(f"{{{SSD}}}DefaultExperiment")
     start_time = float(experiment.get("startTime", "0")) if experiment is not None else 0.0
@@ -187,8 +222,9 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
     stop = stop_time if stop_time is not None else (float(written_stop) if written_stop else None)
     h = step if step is not None else extra.get("step")
     if stop is None or h is None:
-        raise FuzzyslipError(f"{path}: the archive gives no {'stop time' if stop is None else 'step size'}; "
-                             f"pass --stop-time and --step")
+        raise FuzzyslipError(
+            f"{path}: the archive gives no {'stop time' if stop is None else 'step size'}; pass --stop-time and --step"
+        )
 
     names = [e.name for e in system.elements]
     starts: dict[str, dict] = {name: {} for name in names}
@@ -197,8 +233,9 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
             for parameter in parameter_set.parameters:
                 inst, _, var = parameter.name.partition(".")
                 if inst not in starts:
-                    raise FuzzyslipError(f"{path}: parameter '{parameter.name}' names no component"
-                                         f"{close_match_hint(inst, starts)}")
+                    raise FuzzyslipError(
+                        f"{path}: parameter '{parameter.name}' names no component{close_match_hint(inst, starts)}"
+                    )
                 starts[inst][var] = _parse_value(parameter)
     roles = {role: inst for role, inst in extra.get("roles", {}).items() if role in catalogue.roles}
     # archives written by 0.1 carry paper_case at the top of the annotation
@@ -208,27 +245,52 @@ def scenario_from_ssp(path: Path, extract_root: Path, step: float | None = None,
     instances = {}
     for element in system.elements:
         if element.source is None:
-            raise FuzzyslipError(f"{path}: element '{element.name}' is not an FMU component (nested systems "
-                                 f"and signal dictionaries are not supported)")
+            raise FuzzyslipError(
+                f"{path}: element '{element.name}' is not an FMU component (nested systems "
+                f"and signal dictionaries are not supported)"
+            )
         role = next((r for r, inst in roles.items() if inst == element.name), None)
-        instances[element.name] = InstanceSpec(element.name, None, folder / element.source, role,
-                                               starts[element.name], step=steps.get(element.name))
+        instances[element.name] = InstanceSpec(
+            element.name, None, folder / element.source, role, starts[element.name], step=steps.get(element.name)
+        )
     connections = []
     for c in system.connections:
         for element in (c.startElement, c.endElement):
             if element not in instances:
-                raise FuzzyslipError(f"{path}: connection {c.startElement}.{c.startConnector} -> "
-                                     f"{c.endElement}.{c.endConnector} names no component '{element}'"
-                                     f"{close_match_hint(element or '', instances)} (dangling connection)")
+                raise FuzzyslipError(
+                    f"{path}: connection {c.startElement}.{c.startConnector} -> "
+                    f"{c.endElement}.{c.endConnector} names no component '{element}'"
+                    f"{close_match_hint(element or '', instances)} (dangling connection)"
+                )
         t = getattr(c, "linearTransformation", None)
-        connections.append(Connection(c.startElement, c.startConnector, c.endElement, c.endConnector,
-                                      float(t.factor) if t else 1.0, float(t.offset) if t else 0.0))
+        connections.append(
+            Connection(
+                c.startElement,
+                c.startConnector,
+                c.endElement,
+                c.endConnector,
+                float(t.factor) if t else 1.0,
+                float(t.offset) if t else 0.0,
+            )
+        )
     check_single_driver(connections, str(path))
     events = tuple(Event(**e) for e in extra.get("events", ()))
     order = tuple(extra.get("order", names))
-    scenario = Scenario(name=ssd.name or path.stem, source=path, start_time=start_time, stop_time=stop, step=h,
-                        algorithm=extra.get("algorithm", "jacobi"), order=order, instances=instances,
-                        connections=tuple(connections), events=events, logging=LoggingSpec(), report=report,
-                        description=system.description or "", catalogue=catalogue)
+    scenario = Scenario(
+        name=ssd.name or path.stem,
+        source=path,
+        start_time=start_time,
+        stop_time=stop,
+        step=h,
+        algorithm=extra.get("algorithm", "jacobi"),
+        order=order,
+        instances=instances,
+        connections=tuple(connections),
+        events=events,
+        logging=LoggingSpec(),
+        report=report,
+        description=system.description or "",
+        catalogue=catalogue,
+    )
     check_instance_steps(scenario, str(path))
     return scenario

@@ -4,6 +4,7 @@ Loads every instance's FMU through fmpy, checks start values, connections and ev
 targets against the model descriptions, and resolves value references by name. Nothing
 here steps or writes FMU values.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -49,9 +50,9 @@ class Link:
 @dataclass
 class System:
     scenario: Scenario
-    instances: dict                     # name -> FmuInstance, in stepping order
+    instances: dict  # name -> FmuInstance, in stepping order
     links: list
-    start_values: dict                  # name -> list of (variable name, value)
+    start_values: dict  # name -> list of (variable name, value)
     fmu_paths: dict = field(default_factory=dict)
     events: tuple = ()
     notes: list = field(default_factory=list)  # what a model substitution left out
@@ -75,8 +76,9 @@ def resolve_fmu_paths(scenario: Scenario, resolve_models=None) -> dict:
             paths[name] = spec.fmu
     if needed:
         if resolve_models is None:
-            raise FuzzyslipError(f"{scenario.source}: names models ({', '.join(sorted(needed))}) but no builder "
-                                 f"for them was given")
+            raise FuzzyslipError(
+                f"{scenario.source}: names models ({', '.join(sorted(needed))}) but no builder for them was given"
+            )
         built = resolve_models(sorted(needed))
         for name, spec in scenario.instances.items():
             if spec.model is not None:
@@ -107,8 +109,10 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
             # after a model substitution, what the new FMU does not offer is left out, not an error
             if inst in scenario.substituted and fmu_name(inst, var) not in instances[inst].variables:
                 role = scenario.instances[inst].role
-                notes.append(f"{what}: '{inst}.{var}' left out, the substituted {role or 'instance'} "
-                             f"({paths[inst].name}) does not offer it")
+                notes.append(
+                    f"{what}: '{inst}.{var}' left out, the substituted {role or 'instance'} "
+                    f"({paths[inst].name}) does not offer it"
+                )
                 return False
             return True
 
@@ -117,8 +121,11 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
         for name, spec in scenario.instances.items():
             checked = []
             for var, value in spec.start.items():
-                where = (f"--set {name}.{var}={value}" if f"{name}.{var}" in from_command_line
-                         else f"{scenario.source}: [instances.{name}.start]")
+                where = (
+                    f"--set {name}.{var}={value}"
+                    if f"{name}.{var}" in from_command_line
+                    else f"{scenario.source}: [instances.{name}.start]"
+                )
                 if not offered(name, var, "start value"):
                     continue
                 variable = instances[name].variable(fmu_name(name, var), where)
@@ -129,20 +136,25 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
             start_values[name] = checked
         links = []
         for c in scenario.connections:
-            if not (offered(c.source, c.source_variable, f"connection '{c}'")
-                    and offered(c.target, c.target_variable, f"connection '{c}'")):
+            if not (
+                offered(c.source, c.source_variable, f"connection '{c}'")
+                and offered(c.target, c.target_variable, f"connection '{c}'")
+            ):
                 continue
             where = f"{scenario.source}: connection '{c}'"
             src = instances[c.source].variable(fmu_name(c.source, c.source_variable), where)
             dst = instances[c.target].variable(fmu_name(c.target, c.target_variable), where)
             for inst, v, wanted in ((c.source, src, "output"), (c.target, dst, "input")):
                 if v.causality != wanted:
-                    raise FuzzyslipError(f"{where}: '{inst}.{v.name}' is an {v.causality}, a connection must go "
-                                         f"from an output to an input")
+                    raise FuzzyslipError(
+                        f"{where}: '{inst}.{v.name}' is an {v.causality}, a connection must go "
+                        f"from an output to an input"
+                    )
             for v in (src, dst):
                 if v.type in ("Binary", "Clock"):
-                    raise FuzzyslipError(f"{where}: '{v.name}' is {v.type}; connections of {v.type} variables "
-                                         f"are not supported")
+                    raise FuzzyslipError(
+                        f"{where}: '{v.name}' is {v.type}; connections of {v.type} variables are not supported"
+                    )
             if value_kind(src) != value_kind(dst):
                 raise FuzzyslipError(f"{where}: types differ ({src.type} -> {dst.type})")
             factor, offset = c.factor, c.offset
@@ -155,8 +167,10 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
                 factor, offset, through_map = factor / m.factor, (offset - m.offset) / m.factor, True
             src_unit, dst_unit = variable_unit(src) or "", variable_unit(dst) or ""
             if src_unit != dst_unit and not (c.transformed or through_map):
-                raise FuzzyslipError(f"{where}: units differ ('{src_unit or 'none'}' -> '{dst_unit or 'none'}'); "
-                                     f"connect variables of the same unit")
+                raise FuzzyslipError(
+                    f"{where}: units differ ('{src_unit or 'none'}' -> '{dst_unit or 'none'}'); "
+                    f"connect variables of the same unit"
+                )
             links.append(Link(instances[c.source], src, instances[c.target], dst, str(c), factor, offset))
         events = []
         for event in scenario.events:

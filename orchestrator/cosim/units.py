@@ -5,6 +5,7 @@ Unit symbols follow the FMI convention ``N.m``, ``m/s2``, ``kg.m2``: factors joi
 anything else (``mm``, ``deg``, ``km/h``, ``N.cm``, ``degC``) is resolved with pint, except
 angles, which FMI counts as a base unit (``rad``) and pint as dimensionless.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,11 +37,24 @@ UNITS = {
 
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 # pint dimension -> FMI BaseUnit attribute
-_DIMENSIONS = {"[mass]": "kg", "[length]": "m", "[time]": "s", "[current]": "A", "[temperature]": "K",
-               "[substance]": "mol", "[luminosity]": "cd"}
+_DIMENSIONS = {
+    "[mass]": "kg",
+    "[length]": "m",
+    "[time]": "s",
+    "[current]": "A",
+    "[temperature]": "K",
+    "[substance]": "mol",
+    "[luminosity]": "cd",
+}
 # angle units pint treats as dimensionless: factor to rad
-_ANGLES = {"rad": 1.0, "deg": math.pi / 180.0, "degree": math.pi / 180.0, "rev": 2.0 * math.pi,
-           "turn": 2.0 * math.pi, "mrad": 1e-3}
+_ANGLES = {
+    "rad": 1.0,
+    "deg": math.pi / 180.0,
+    "degree": math.pi / 180.0,
+    "rev": 2.0 * math.pi,
+    "turn": 2.0 * math.pi,
+    "mrad": 1e-3,
+}
 _FACTOR = re.compile(r"^([A-Za-z_\u00b5\u03bc]+)(-?\d+)?$")
 
 
@@ -120,5 +134,5 @@ def resolve_unit(symbol: str) -> SiUnit:
                 raise UnitError(f"unit '{symbol}': '{name}' has an offset and cannot be part of a product")
         for base, e in exponents.items():
             total[base] = total.get(base, 0) + e * power
-        factor *= scale ** power
+        factor *= scale**power
     return SiUnit(_exponents(total), factor)

@@ -6,6 +6,7 @@ incomplete for tool use, so the build completes it: ``unit`` attributes and
 ``UnitDefinitions`` (SI base-unit exponents), ``InitialUnknowns``, ``canGetAndSetFMUstate``.
 An FMU is rebuilt only when a source it is made of changed (a stamp beside it).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -54,11 +55,16 @@ NATIVE_MODELS = {**NATIVE_TWINS, CONTROLLER.name: CONTROLLER}
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
 SLAVE_DIR = CORE_DIR / "slaves"
 
+
 def source_digest() -> str:
     """Hash of everything an FMU is made of: the math core, this builder, pythonfmu's version."""
     digest = hashlib.sha256()
-    native = [*NATIVE_SOURCES, *composed_sources(), SHIM_SOURCE,
-              *(Path(__file__).with_name(name) for name in ("native.py", "model_description.py"))]
+    native = [
+        *NATIVE_SOURCES,
+        *composed_sources(),
+        SHIM_SOURCE,
+        *(Path(__file__).with_name(name) for name in ("native.py", "model_description.py")),
+    ]
     for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)] + [p for p in native if p.exists()]:
         digest.update(path.relative_to(path.parents[1]).as_posix().encode())
         digest.update(path.read_bytes())
@@ -81,8 +87,13 @@ def build_status_shim(folder: Path) -> Path | None:
     if c_compiler() is None or not SHIM_SOURCE.exists():
         return None
     # -z nodelete: the shim's exit handler must outlive a host's dlclose (status_shim.c)
-    return compile_c(SHIM_SOURCE, folder / "status_shim.so", "the status shim",
-                     flags=("-shared", "-fPIC", "-Wl,-z,nodelete"), libraries=("-ldl",))
+    return compile_c(
+        SHIM_SOURCE,
+        folder / "status_shim.so",
+        "the status shim",
+        flags=("-shared", "-fPIC", "-Wl,-z,nodelete"),
+        libraries=("-ldl",),
+    )
 
 
 def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) -> None:
@@ -98,8 +109,11 @@ def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) 
             data = source.read(item.filename)
             if item.filename == "modelDescription.xml":
                 data = complete_model_description(data, units)
-            elif shim is not None and item.filename.startswith(platform_dir) and item.filename.endswith(
-                    fmpy.sharedLibraryExtension):
+            elif (
+                shim is not None
+                and item.filename.startswith(platform_dir)
+                and item.filename.endswith(fmpy.sharedLibraryExtension)
+            ):
                 target.writestr(platform_dir + SHIM_INNER_NAME, data)
                 data = shim.read_bytes()
             target.writestr(item, data)
@@ -135,16 +149,26 @@ def build_fmu(model: str, out_dir: Path, digest: str, fmi_version: int = 2) -> P
             script = tmp / f"{model}_fmi3.py"
             script.write_text(FMI3_SLAVE_SCRIPT.format(model=model))
             with contextlib.redirect_stdout(io.StringIO()):
-                built = Fmu3Builder.build_FMU(script, dest=tmp / "out", project_files=[core],
-                                              canGetAndSetFMUState=True, canSerializeFMUState=True,
-                                              canHandleVariableCommunicationStepSize=True,
-                                              needsExecutionTool=True)
+                built = Fmu3Builder.build_FMU(
+                    script,
+                    dest=tmp / "out",
+                    project_files=[core],
+                    canGetAndSetFMUState=True,
+                    canSerializeFMUState=True,
+                    canHandleVariableCommunicationStepSize=True,
+                    needsExecutionTool=True,
+                )
             rewrite_model_description(Path(built), component_units(model))
         else:
             # pythonfmu prints its progress; keep the CLI's output clean.
             with contextlib.redirect_stdout(io.StringIO()):
-                built = FmuBuilder.build_FMU(SLAVE_DIR / f"{model}.py", dest=tmp / "out", project_files=[core],
-                                             canGetAndSetFMUstate=True, needsExecutionTool=True)
+                built = FmuBuilder.build_FMU(
+                    SLAVE_DIR / f"{model}.py",
+                    dest=tmp / "out",
+                    project_files=[core],
+                    canGetAndSetFMUstate=True,
+                    needsExecutionTool=True,
+                )
             rewrite_model_description(Path(built), component_units(model), build_status_shim(tmp))
         publish_fmu(Path(built), target)
     target.with_suffix(".fmu.stamp").write_text(digest)
@@ -186,9 +210,11 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
         raise FuzzyslipError(f"{script}: not a Python slave script (not UTF-8 text)") from None
     match = SLAVE_CLASS_LINE.search(text)
     if match is None:
-        raise FuzzyslipError(f"{script}: has no line 'class <Name>(Fmi2Slave):', which pythonfmu's loader needs "
-                             f"(import our base as Fmi2Slave: from fuzzyslip_models.slave import PlantSlave as "
-                             f"Fmi2Slave)")
+        raise FuzzyslipError(
+            f"{script}: has no line 'class <Name>(Fmi2Slave):', which pythonfmu's loader needs "
+            f"(import our base as Fmi2Slave: from fuzzyslip_models.slave import PlantSlave as "
+            f"Fmi2Slave)"
+        )
     class_name = match.group(1)
     units = slave_units(script, class_name)
     from ..cosim.units import UnitError, resolve_unit
@@ -197,8 +223,10 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
         try:
             resolve_unit(unit)
         except UnitError as exc:
-            raise FuzzyslipError(f"{script}: variable '{name}': {exc}; give an SI symbol such as m, N.m, rad/s "
-                                 f"or one pint knows (mm, deg, km/h)") from None
+            raise FuzzyslipError(
+                f"{script}: variable '{name}': {exc}; give an SI symbol such as m, N.m, rad/s "
+                f"or one pint knows (mm, deg, km/h)"
+            ) from None
     out_dir = Path(out_dir) if out_dir is not None else script.parent
     target = out_dir / f"{class_name}.fmu"
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_build_") as tmp:
@@ -207,8 +235,9 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
         shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "slaves", "*.pyc"))
         try:
             with contextlib.redirect_stdout(io.StringIO()):
-                built = FmuBuilder.build_FMU(script, dest=tmp / "out", project_files=[core],
-                                             canGetAndSetFMUstate=True, needsExecutionTool=True)
+                built = FmuBuilder.build_FMU(
+                    script, dest=tmp / "out", project_files=[core], canGetAndSetFMUstate=True, needsExecutionTool=True
+                )
         except Exception as exc:  # pythonfmu's builder runs the user's class
             raise FuzzyslipError(f"{script}: pythonfmu could not build it: {type(exc).__name__}: {exc}") from None
         rewrite_model_description(Path(built), units, build_status_shim(tmp))
@@ -227,8 +256,14 @@ def versioned_fmu_dir(fmu_dir: Path | str, fmi_version: int) -> Path:
     return Path(fmu_dir) if fmi_version == 2 else Path(fmu_dir) / f"fmi{fmi_version}"
 
 
-def build_fmus(out_dir: Path | str = DEFAULT_FMU_DIR, models=MODEL_NAMES, force: bool = False,
-               report=None, report_unchanged: bool = False, fmi_version: int = 2) -> dict[str, Path]:
+def build_fmus(
+    out_dir: Path | str = DEFAULT_FMU_DIR,
+    models=MODEL_NAMES,
+    force: bool = False,
+    report=None,
+    report_unchanged: bool = False,
+    fmi_version: int = 2,
+) -> dict[str, Path]:
     """Build the named models' FMUs for FMI ``fmi_version`` (2 or 3) into ``out_dir`` where
     missing or stale; returns name -> path.
 

@@ -6,6 +6,7 @@ and their native C twins), the roles the quality indices and the plant contract 
 the role each of our models gets by default, and ``[report].paper_case`` (which of the
 paper's tables a run is compared with).
 """
+
 from __future__ import annotations
 
 from fuzzyslip_models.components import COMPONENTS
@@ -20,8 +21,11 @@ ROLES = ("plant", "trajectory")
 PLANT_MODELS = ("RobotPlant", "ReducedPlant", "IdealPlant", "NativePlant")
 _PYTHON_ROLES = {**dict.fromkeys(PLANT_MODELS, "plant"), "ReferenceTrajectory": "trajectory"}
 # a native twin plays its Python original's role; the composed controller holds the reference
-DEFAULT_ROLES = {**_PYTHON_ROLES, **{twin: _PYTHON_ROLES[model] for model, twin in TWIN_OF.items()
-                                     if model in _PYTHON_ROLES}, CONTROLLER.name: "trajectory"}
+DEFAULT_ROLES = {
+    **_PYTHON_ROLES,
+    **{twin: _PYTHON_ROLES[model] for model, twin in TWIN_OF.items() if model in _PYTHON_ROLES},
+    CONTROLLER.name: "trajectory",
+}
 
 
 def model_variables(model: str) -> tuple:

@@ -1,4 +1,5 @@
 """The plant contract of docs/plants.md, as code: what any plant FMU must offer to be swapped in."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -39,8 +40,11 @@ OPTIONAL = (
     Requirement("omega_wheel_right", "output", "rad/s", "right spin rate"),
     Requirement("a_x", "output", "m/s2", "body acceleration, longitudinal"),
     Requirement("a_y", "output", "m/s2", "body acceleration, lateral"),
-) + tuple(Requirement(f"{kind}_{i}", "output", unit, f"{kind.replace('_', ' ')} of wheel {i}")
-          for i in range(1, 5) for kind, unit in (("slip_long", "1"), ("slip_lat", "1"), ("normal_force", "N")))
+) + tuple(
+    Requirement(f"{kind}_{i}", "output", unit, f"{kind.replace('_', ' ')} of wheel {i}")
+    for i in range(1, 5)
+    for kind, unit in (("slip_long", "1"), ("slip_lat", "1"), ("normal_force", "N"))
+)
 
 
 CONTRACT = {req.name: req for req in REQUIRED + OPTIONAL}
@@ -52,8 +56,9 @@ def _defined_unit(md, name: str) -> SiUnit | None:
         if unit.name == name and unit.baseUnit is not None:
             b = unit.baseUnit
             exponents = {k: int(getattr(b, k) or 0) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")}
-            return SiUnit(tuple((k, e) for k, e in exponents.items() if e),
-                          float(b.factor or 1.0), float(b.offset or 0.0))
+            return SiUnit(
+                tuple((k, e) for k, e in exponents.items() if e), float(b.factor or 1.0), float(b.offset or 0.0)
+            )
     return None
 
 
@@ -77,23 +82,29 @@ def resolve_plant_map(md, entries, path, warn=None) -> dict:
         where = entry.where
         requirement = CONTRACT.get(entry.ours)
         if requirement is None:
-            raise FuzzyslipError(f"{where}: '{entry.ours}' is not a plant contract variable"
-                                 f"{close_match_hint(entry.ours, CONTRACT)}")
+            raise FuzzyslipError(
+                f"{where}: '{entry.ours}' is not a plant contract variable{close_match_hint(entry.ours, CONTRACT)}"
+            )
         if entry.ours in mapped:
             raise FuzzyslipError(f"{where}: '{entry.ours}' is mapped twice")
         variable = variables.get(entry.theirs)
         if variable is None:
-            raise FuzzyslipError(f"{where}: {path.name} has no variable '{entry.theirs}'"
-                                 f"{close_match_hint(entry.theirs, variables)}")
+            raise FuzzyslipError(
+                f"{where}: {path.name} has no variable '{entry.theirs}'{close_match_hint(entry.theirs, variables)}"
+            )
         if variable.causality != requirement.causality:
-            raise FuzzyslipError(f"{where}: '{entry.theirs}' is an {variable.causality} of {path.name}, but "
-                                 f"'{entry.ours}' is an {requirement.causality} of the contract")
+            raise FuzzyslipError(
+                f"{where}: '{entry.theirs}' is an {variable.causality} of {path.name}, but "
+                f"'{entry.ours}' is an {requirement.causality} of the contract"
+            )
         if not is_float64(variable):
-            raise FuzzyslipError(f"{where}: '{entry.theirs}' is {variable.type}, the contract needs Real "
-                                 f"(FMI 2.0) or Float64 (FMI 3.0)")
+            raise FuzzyslipError(
+                f"{where}: '{entry.theirs}' is {variable.type}, the contract needs Real (FMI 2.0) or Float64 (FMI 3.0)"
+            )
         if entry.theirs in used:
-            raise FuzzyslipError(f"{where}: {path.name} variable '{entry.theirs}' is already mapped to "
-                                 f"'{used[entry.theirs]}'")
+            raise FuzzyslipError(
+                f"{where}: {path.name} variable '{entry.theirs}' is already mapped to '{used[entry.theirs]}'"
+            )
         try:
             unit_name, unit = declared_unit(md, variable)
             if unit is None and entry.unit is not None:
@@ -103,14 +114,23 @@ def resolve_plant_map(md, entries, path, warn=None) -> dict:
         contract = resolve_unit(requirement.unit)
         if unit is None:
             if warn:
-                warn(f"warning: {where}: '{entry.theirs}' declares no unit and the map gives none; taken to be "
-                     f"in the contract's unit '{requirement.unit}'")
+                warn(
+                    f"warning: {where}: '{entry.theirs}' declares no unit and the map gives none; taken to be "
+                    f"in the contract's unit '{requirement.unit}'"
+                )
             unit = contract
         elif not unit.same_dimension(contract):
-            raise FuzzyslipError(f"{where}: unit '{unit_name}' of '{entry.theirs}' is not compatible with "
-                                 f"'{requirement.unit}' of '{entry.ours}'")
-        mapped[entry.ours] = VariableMap(entry.ours, entry.theirs, unit.factor / contract.factor,
-                                         (unit.offset - contract.offset) / contract.factor, requirement.unit)
+            raise FuzzyslipError(
+                f"{where}: unit '{unit_name}' of '{entry.theirs}' is not compatible with "
+                f"'{requirement.unit}' of '{entry.ours}'"
+            )
+        mapped[entry.ours] = VariableMap(
+            entry.ours,
+            entry.theirs,
+            unit.factor / contract.factor,
+            (unit.offset - contract.offset) / contract.factor,
+            requirement.unit,
+        )
         used[entry.theirs] = entry.ours
     return mapped
 
@@ -183,17 +203,22 @@ def check_plant(path: Path | str, plant_map=(), warn=None) -> ContractReport:
         violations.append(f"FMI version {md.fmiVersion}, must be 2.0 or 3.0")
     if not cs_ok:
         violations.append("no co-simulation interface")
+
     def shown(req):
         if req.name not in mapped:
             return req.name
         m = mapped[req.name]
-        return f"{req.name} = {m.theirs}" + ("" if (m.factor, m.offset) == (1.0, 0.0) else
-                                              f" (x {m.factor:.6g}{f' + {m.offset:.6g}' if m.offset else ''})")
+        return f"{req.name} = {m.theirs}" + (
+            ""
+            if (m.factor, m.offset) == (1.0, 0.0)
+            else f" (x {m.factor:.6g}{f' + {m.offset:.6g}' if m.offset else ''})"
+        )
 
     for req in REQUIRED:
         reason = check_requirement(md, req, mapped)
-        lines.append(f"  required {req.causality:<9} {shown(req):<12} [{req.unit}]: "
-                     f"{'ok' if reason is None else reason}")
+        lines.append(
+            f"  required {req.causality:<9} {shown(req):<12} [{req.unit}]: {'ok' if reason is None else reason}"
+        )
         if reason is not None:
             violations.append(f"'{req.name}' {reason}")
     offered = []
@@ -204,8 +229,10 @@ def check_plant(path: Path | str, plant_map=(), warn=None) -> ContractReport:
         else:
             missing_optional.append(req.name)
             if reason != "missing":
-                lines.append(f"  optional {req.causality:<9} {req.name:<12} [{req.unit}]: present but {reason}; "
-                             f"it will be left unconnected")
+                lines.append(
+                    f"  optional {req.causality:<9} {req.name:<12} [{req.unit}]: present but {reason}; "
+                    f"it will be left unconnected"
+                )
     lines.append(f"  optional offered: {', '.join(offered) or 'none'}")
     return ContractReport(path, lines, violations, missing_optional, mapped)
 
@@ -214,6 +241,9 @@ def require_plant(path: Path | str, instance: str, plant_map=(), warn=None) -> C
     """The orchestrator's check for the instance with role plant; raises on a violation."""
     report = check_plant(path, plant_map, warn)
     if not report.ok:
-        raise FuzzyslipError(f"{path}: instance '{instance}' has role plant but violates the plant contract: "
-                             + "; ".join(report.violations) + " (see fuzzyslip check-plant)")
+        raise FuzzyslipError(
+            f"{path}: instance '{instance}' has role plant but violates the plant contract: "
+            + "; ".join(report.violations)
+            + " (see fuzzyslip check-plant)"
+        )
     return report

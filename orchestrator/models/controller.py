@@ -13,6 +13,7 @@ composition (``native/compose.c``) steps the parts in the paper's order within e
 (trajectory, kinematic, fuzzy), as a Gauss-Seidel master steps the three FMUs, so the
 two-FMU loop (controller + plant) equals the four-FMU run.
 """
+
 from __future__ import annotations
 
 import re
@@ -29,13 +30,18 @@ from .native_host import compile_c
 NAME = "FuzzySlipController"
 COMPOSITION = FMUS_DIR / "native" / "compose.c"
 # (prefix, native twin), in the order the parts step
-PARTS = (("trajectory", "NativeReferenceTrajectory"), ("kinematic", "NativeKinematicController"),
-         ("fuzzy", "NativeAdaptiveFuzzyController"))
+PARTS = (
+    ("trajectory", "NativeReferenceTrajectory"),
+    ("kinematic", "NativeKinematicController"),
+    ("fuzzy", "NativeAdaptiveFuzzyController"),
+)
 REFERENCE_PART = "trajectory"
 REFERENCE = ("x_d", "y_d", "phi_d", "v_d", "omega_d")  # what the trajectory gives the kinematic controller
 PLANT_INPUTS = {"x": "kinematic", "y": "kinematic", "phi": "kinematic", "v_meas": "fuzzy", "omega_meas": "fuzzy"}
-WIRES = (*(("trajectory", name, "kinematic", name) for name in REFERENCE),
-         *(("kinematic", name, "fuzzy", name) for name in ("v_cmd", "omega_cmd", "v_cmd_dot", "omega_cmd_dot")))
+WIRES = (
+    *(("trajectory", name, "kinematic", name) for name in REFERENCE),
+    *(("kinematic", name, "fuzzy", name) for name in ("v_cmd", "omega_cmd", "v_cmd_dot", "omega_cmd_dot")),
+)
 # the reference the controller tracks, out (the trajectory role's signals: x_ref, y_ref, phi_ref)
 REFERENCE_OUTPUTS = {name: name.replace("_d", "_ref") for name in REFERENCE}
 
@@ -50,18 +56,37 @@ def controller_variables() -> tuple[Variable, ...]:
     ``reference`` switch and every parameter of the parts under its prefix."""
     parts = {prefix: _variables_of(twin) for prefix, twin in PARTS}
     kinematic, fuzzy = parts["kinematic"], parts["fuzzy"]
-    variables = [*(v for v in fuzzy.values() if v.causality == OUTPUT),
-                 *(v for v in kinematic.values() if v.causality == OUTPUT)]
-    variables += [Variable(ours, OUTPUT, f"the reference tracked: {kinematic[name].description}", kinematic[name].unit)
-                  for name, ours in REFERENCE_OUTPUTS.items()]
-    variables += [Variable(name, INPUT, parts[where][name].description, parts[where][name].unit)
-                  for name, where in PLANT_INPUTS.items()]
-    variables += [Variable(name, INPUT, f"with reference = external: {kinematic[name].description}",
-                           kinematic[name].unit) for name in REFERENCE]
-    variables.append(Variable("reference", PARAMETER, "where the reference comes from: internal (the trajectory "
-                              "part) or external (the inputs x_d ... omega_d)", "", "internal"))
-    variables += [Variable(f"{prefix}_{v.name}", PARAMETER, f"{prefix}: {v.description}", v.unit, v.start, v.tunable)
-                  for prefix, _ in PARTS for v in parts[prefix].values() if v.causality == PARAMETER]
+    variables = [
+        *(v for v in fuzzy.values() if v.causality == OUTPUT),
+        *(v for v in kinematic.values() if v.causality == OUTPUT),
+    ]
+    variables += [
+        Variable(ours, OUTPUT, f"the reference tracked: {kinematic[name].description}", kinematic[name].unit)
+        for name, ours in REFERENCE_OUTPUTS.items()
+    ]
+    variables += [
+        Variable(name, INPUT, parts[where][name].description, parts[where][name].unit)
+        for name, where in PLANT_INPUTS.items()
+    ]
+    variables += [
+        Variable(name, INPUT, f"with reference = external: {kinematic[name].description}", kinematic[name].unit)
+        for name in REFERENCE
+    ]
+    variables.append(
+        Variable(
+            "reference",
+            PARAMETER,
+            "where the reference comes from: internal (the trajectory part) or external (the inputs x_d ... omega_d)",
+            "",
+            "internal",
+        )
+    )
+    variables += [
+        Variable(f"{prefix}_{v.name}", PARAMETER, f"{prefix}: {v.description}", v.unit, v.start, v.tunable)
+        for prefix, _ in PARTS
+        for v in parts[prefix].values()
+        if v.causality == PARAMETER
+    ]
     return tuple(variables)
 
 
@@ -111,8 +136,10 @@ class ComposedController:
     :meth:`objects` compiles the parts for each compiler."""
 
     name: str = NAME
-    description: str = ("The paper's controller in one native FMU: reference trajectory, kinematic controller "
-                        "(eq. 5-6) and adaptive fuzzy controller (eq. 12-35), plant outputs in, wheel torques out.")
+    description: str = (
+        "The paper's controller in one native FMU: reference trajectory, kinematic controller "
+        "(eq. 5-6) and adaptive fuzzy controller (eq. 12-35), plant outputs in, wheel torques out."
+    )
     sources: tuple = (COMPOSITION,)
     model_header: Path | None = None
     serializable: bool = True
@@ -137,19 +164,26 @@ class ComposedController:
             folder.mkdir(parents=True)
             (folder / "variables.h").write_text(generate_header(twin, "part"))
             (folder / "model.h").write_text(twin.model_header.read_text())
-            (folder / "rename.h").write_text("".join(f"#define {symbol} {prefix}__{symbol}\n"
-                                                     for symbol in _renamed_symbols()))
+            (folder / "rename.h").write_text(
+                "".join(f"#define {symbol} {prefix}__{symbol}\n" for symbol in _renamed_symbols())
+            )
             (folder / "adapter.c").write_text(ADAPTER.format(prefix=prefix, twin=twin_name))
             (folder / "probe.c").write_text(PROBE)
-            probe = compile_c(folder / "probe.c", folder / "probe", f"the size probe of {prefix}",
-                              flags=self._flags(folder, fmi_version))
+            probe = compile_c(
+                folder / "probe.c",
+                folder / "probe",
+                f"the size probe of {prefix}",
+                flags=self._flags(folder, fmi_version),
+            )
             sizes[prefix] = int(subprocess.run([str(probe)], capture_output=True, text=True, check=True).stdout)
             (folder / "size").write_text(str(sizes[prefix]))
         words = {prefix: (size + 7) // 8 for prefix, size in sizes.items()}
         (tmp / "model.h").write_text(
             "/* generated by fuzzyslip.models.controller: the parts' instances, as plain data */\n"
             "typedef struct ModelState {\n    int ready; /* the parts are initialized */\n"
-            + "".join(f"    double {prefix}[{words[prefix]}];\n" for prefix, _ in PARTS) + "} ModelState;\n")
+            + "".join(f"    double {prefix}[{words[prefix]}];\n" for prefix, _ in PARTS)
+            + "} ModelState;\n"
+        )
         (tmp / "composition.h").write_text(self._composition())
 
     def _flags(self, folder: Path, fmi_version: int) -> tuple:
@@ -163,55 +197,100 @@ class ComposedController:
             sources = (SKELETON, *NATIVE_TWINS[twin_name].sources, folder / "adapter.c")
             for source in sources:
                 target = folder / f"{source.stem}{suffix}.o"
-                compile_c(source, target, f"{NAME}'s part {prefix}", compiler=compiler,
-                          flags=("-c", "-fPIC", "-include", str(folder / "rename.h"),
-                                 f"-D{prefix}_BYTES={(folder / 'size').read_text()}",
-                                 f'-DPARAMETER_PREFIX="{prefix}_"', *self._flags(folder, fmi_version)))
+                compile_c(
+                    source,
+                    target,
+                    f"{NAME}'s part {prefix}",
+                    compiler=compiler,
+                    flags=(
+                        "-c",
+                        "-fPIC",
+                        "-include",
+                        str(folder / "rename.h"),
+                        f"-D{prefix}_BYTES={(folder / 'size').read_text()}",
+                        f'-DPARAMETER_PREFIX="{prefix}_"',
+                        *self._flags(folder, fmi_version),
+                    ),
+                )
                 built.append(target)
         return built
 
     def _composition(self) -> str:
         index = {v.name: i for i, v in enumerate(self.variables)}
-        parts = {prefix: {v.name: (i, v) for i, v in enumerate(COMPONENTS[NATIVE_TWINS[twin].component].variables)}
-                 for prefix, twin in PARTS}
+        parts = {
+            prefix: {v.name: (i, v) for i, v in enumerate(COMPONENTS[NATIVE_TWINS[twin].component].variables)}
+            for prefix, twin in PARTS
+        }
         number = {prefix: i for i, (prefix, _) in enumerate(PARTS)}
         types = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S"}
 
         def link(prefix, outer, inner, type_name="Real"):
             return f"{{{number[prefix]}, {index[outer]}, {parts[prefix][inner][0]}, '{types[type_name]}'}}"
 
-        parameters = [link(prefix, f"{prefix}_{name}", name, v.type_name) for prefix, _ in PARTS
-                      for name, (_, v) in parts[prefix].items() if v.causality == PARAMETER]
+        parameters = [
+            link(prefix, f"{prefix}_{name}", name, v.type_name)
+            for prefix, _ in PARTS
+            for name, (_, v) in parts[prefix].items()
+            if v.causality == PARAMETER
+        ]
         inputs = [link(where, name, name) for name, where in PLANT_INPUTS.items()]
         references = [link("kinematic", name, name) for name in REFERENCE]
-        outputs = [link(prefix, name, name) for prefix in ("kinematic", "fuzzy")
-                   for name, (_, v) in parts[prefix].items() if v.causality == OUTPUT]
+        outputs = [
+            link(prefix, name, name)
+            for prefix in ("kinematic", "fuzzy")
+            for name, (_, v) in parts[prefix].items()
+            if v.causality == OUTPUT
+        ]
         outputs += [link("kinematic", ours, name) for name, ours in REFERENCE_OUTPUTS.items()]
         wires = [f"{{{number[a]}, {parts[a][x][0]}, {number[b]}, {parts[b][y][0]}}}" for a, x, b, y in WIRES]
-        lines = ["/* generated by fuzzyslip.models.controller: the parts and how they are wired */",
-                 f"#define NPARTS {len(PARTS)}", f"#define REFERENCE_PART {number[REFERENCE_PART]}",
-                 "typedef struct { int part, outer, inner; char type; } Link; /* a composed variable <-> a part's */",
-                 "typedef struct { int from_part, from, to_part, to; } Wire; /* a part's output -> a part's input */",
-                 "typedef struct {", "    void (*init)(void *, const Host *, const char *);",
-                 "    double *(*reals)(void *);", "    int *(*integers)(void *);", "    int *(*booleans)(void *);",
-                 "    char *(*string)(void *, int);", "    int (*configure)(void *);",
-                 "    void (*start)(void *, double);", "    void (*after_exchange)(void *);",
-                 "    int (*step)(void *, double, double);", "    void (*changed)(void *, int);", "} Part;"]
+        lines = [
+            "/* generated by fuzzyslip.models.controller: the parts and how they are wired */",
+            f"#define NPARTS {len(PARTS)}",
+            f"#define REFERENCE_PART {number[REFERENCE_PART]}",
+            "typedef struct { int part, outer, inner; char type; } Link; /* a composed variable <-> a part's */",
+            "typedef struct { int from_part, from, to_part, to; } Wire; /* a part's output -> a part's input */",
+            "typedef struct {",
+            "    void (*init)(void *, const Host *, const char *);",
+            "    double *(*reals)(void *);",
+            "    int *(*integers)(void *);",
+            "    int *(*booleans)(void *);",
+            "    char *(*string)(void *, int);",
+            "    int (*configure)(void *);",
+            "    void (*start)(void *, double);",
+            "    void (*after_exchange)(void *);",
+            "    int (*step)(void *, double, double);",
+            "    void (*changed)(void *, int);",
+            "} Part;",
+        ]
         # the adapter's functions, in the order of the Part struct's members
-        signatures = {"init": "void {}(void *, const Host *, const char *)", "reals": "double *{}(void *)",
-                      "integers": "int *{}(void *)", "booleans": "int *{}(void *)", "string": "char *{}(void *, int)",
-                      "configure": "int {}(void *)", "start": "void {}(void *, double)",
-                      "after_exchange": "void {}(void *)", "step": "int {}(void *, double, double)",
-                      "changed": "void {}(void *, int)"}
+        signatures = {
+            "init": "void {}(void *, const Host *, const char *)",
+            "reals": "double *{}(void *)",
+            "integers": "int *{}(void *)",
+            "booleans": "int *{}(void *)",
+            "string": "char *{}(void *, int)",
+            "configure": "int {}(void *)",
+            "start": "void {}(void *, double)",
+            "after_exchange": "void {}(void *)",
+            "step": "int {}(void *, double, double)",
+            "changed": "void {}(void *, int)",
+        }
         for prefix, _ in PARTS:
             lines += [signature.format(f"{prefix}_{f}") + ";" for f, signature in signatures.items()]
-        lines.append("static const Part PARTS[NPARTS] = {" + ", ".join(
-            "{" + ", ".join(f"{prefix}_{f}" for f in signatures) + "}" for prefix, _ in PARTS) + "};")
+        lines.append(
+            "static const Part PARTS[NPARTS] = {"
+            + ", ".join("{" + ", ".join(f"{prefix}_{f}" for f in signatures) + "}" for prefix, _ in PARTS)
+            + "};"
+        )
         lines.append("static void *part(Instance *c, int i) {")
         lines += [f"    if (i == {number[prefix]}) return c->v.state.{prefix};" for prefix, _ in PARTS[:-1]]
         lines += [f"    return c->v.state.{PARTS[-1][0]};", "}"]
-        for name, rows in (("PARAMETER_LINKS", parameters), ("INPUT_LINKS", inputs),
-                           ("REFERENCE_LINKS", references), ("OUTPUT_LINKS", outputs)):
+        for name, rows in (
+            ("PARAMETER_LINKS", parameters),
+            ("INPUT_LINKS", inputs),
+            ("REFERENCE_LINKS", references),
+            ("OUTPUT_LINKS", outputs),
+        ):
             lines.append(f"static const Link {name}[] = {{{', '.join(rows)}}};")
         lines.append(f"static const Wire WIRES[] = {{{', '.join(wires)}}};")
         return "\n".join(lines) + "\n"

@@ -1,6 +1,7 @@
 """What our builders add to a modelDescription.xml (units with their SI definitions, the
 initial unknowns: pythonfmu's and our native builder's descriptions alike), and the check
 every FMU we build passes before it is published (fmpy's ``validate_fmu``)."""
+
 from __future__ import annotations
 
 import shutil
@@ -36,23 +37,31 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
     if fmi3:
         reals = [(v.get("name"), v) for v in root.find("ModelVariables") if v.tag == "Float64"]
     else:
-        reals = [(sv.get("name"), sv.find("Real")) for sv in root.find("ModelVariables").findall("ScalarVariable")
-                 if sv.find("Real") is not None]
+        reals = [
+            (sv.get("name"), sv.find("Real"))
+            for sv in root.find("ModelVariables").findall("ScalarVariable")
+            if sv.find("Real") is not None
+        ]
     for name, real in reals:
         unit = "s" if fmi3 and real.get("causality") == "independent" else units.get(name, "")
         if unit:
             try:
                 resolve_unit(unit)
             except UnitError as exc:
-                raise FuzzyslipError(f"variable '{name}': {exc}; give an SI symbol such as m, "
-                                     f"N.m, rad/s or one pint knows (mm, deg, km/h)") from None
+                raise FuzzyslipError(
+                    f"variable '{name}': {exc}; give an SI symbol such as m, "
+                    f"N.m, rad/s or one pint knows (mm, deg, km/h)"
+                ) from None
             real.set("unit", unit)
             if unit not in used_units:
                 used_units.append(unit)
     definitions = unit_definitions(used_units)
     children = list(root)
-    position = next(i for i, child in enumerate(children)
-                    if child.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables"))
+    position = next(
+        i
+        for i, child in enumerate(children)
+        if child.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables")
+    )
     root.insert(position, definitions)
 
     structure = root.find("ModelStructure")
@@ -78,8 +87,9 @@ def publish_fmu(built: Path, target: Path) -> Path:
     problems = validate_fmu(str(built))
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise FuzzyslipError(f"{target.name}: the built FMU breaks a rule of the FMI standard (fmpy's "
-                             f"validate_fmu): {problems[0]}{more}")
+        raise FuzzyslipError(
+            f"{target.name}: the built FMU breaks a rule of the FMI standard (fmpy's validate_fmu): {problems[0]}{more}"
+        )
     target.parent.mkdir(parents=True, exist_ok=True)
     partial = target.with_suffix(".fmu.partial")
     shutil.copyfile(built, partial)

@@ -6,6 +6,7 @@ its installation (else the embedded interpreter may pick up another ``python3``'
 library) and the packages the FMU imports (numpy) on PYTHONPATH: :func:`host_environment`
 computes exactly those, ``fuzzyslip host-env`` prints them (docs/fmus.md).
 """
+
 from __future__ import annotations
 
 import os
@@ -50,8 +51,11 @@ def compile_c(source, output: Path, what: str, flags=(), libraries=(), compiler:
     for path in sources:
         if not path.exists():
             raise FuzzyslipError(f"{path}: C source of {what} not found (it ships with the repository, not the wheel)")
-    proc = subprocess.run([compiler, "-O2", "-Wall", *flags, "-I", str(fmi_headers()), *map(str, sources), *libraries,
-                           "-o", str(output)], capture_output=True, text=True)
+    proc = subprocess.run(
+        [compiler, "-O2", "-Wall", *flags, "-I", str(fmi_headers()), *map(str, sources), *libraries, "-o", str(output)],
+        capture_output=True,
+        text=True,
+    )
     if proc.returncode != 0:
         raise FuzzyslipError(f"{sources[-1]}: {Path(compiler).name} failed: {proc.stderr.strip().splitlines()[-1]}")
     return output
@@ -64,17 +68,21 @@ def build_host(out_dir: Path, source: Path = SOURCE, windows: bool = False) -> P
     if not windows:
         return compile_c(source, out_dir / "fmu_host", "the C host", libraries=("-ldl",))
     if win64_compiler() is None:
-        raise FuzzyslipError(f"building the Windows C host needs {WIN64_COMPILER} on PATH "
-                             f"(apt-get install gcc-mingw-w64-x86-64)")
-    return compile_c(source, out_dir / "fmu_host.exe", "the Windows C host", flags=("-static-libgcc",),
-                     compiler=win64_compiler())
+        raise FuzzyslipError(
+            f"building the Windows C host needs {WIN64_COMPILER} on PATH (apt-get install gcc-mingw-w64-x86-64)"
+        )
+    return compile_c(
+        source, out_dir / "fmu_host.exe", "the Windows C host", flags=("-static-libgcc",), compiler=win64_compiler()
+    )
 
 
 def libpython() -> Path:
     """The shared libpython of this interpreter (what a non-Python host must preload)."""
     if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
-        raise FuzzyslipError("this Python is built without a shared libpython; pythonfmu FMUs need one "
-                             "in non-Python hosts (use a Python built with --enable-shared)")
+        raise FuzzyslipError(
+            "this Python is built without a shared libpython; pythonfmu FMUs need one "
+            "in non-Python hosts (use a Python built with --enable-shared)"
+        )
     return Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
 
 
@@ -118,8 +126,13 @@ def check_host_environment(fmu: Path, env: dict) -> None:
         folder = Path(folder)
         unzip = safe_extract(Path(fmu), folder / "fmu")
         host = build_host(folder)
-        proc = subprocess.run([str(host), str(unzip), "0.001", "0.001", str(folder / "out.csv")],
-                              capture_output=True, text=True, env=env, timeout=120)
+        proc = subprocess.run(
+            [str(host), str(unzip), "0.001", "0.001", str(folder / "out.csv")],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+        )
     if proc.returncode != 0:
         detail = (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1]
         raise FuzzyslipError(f"{fmu}: the C host did not run it with this environment: {detail}")
@@ -130,8 +143,9 @@ def host_assignment(name: str, value) -> str:
     return f"{name}={str(value).lower() if isinstance(value, bool) else value}"
 
 
-def run_host(executable: Path, unzip_dir: Path, stop_time: float, step: float, csv: Path,
-             assignments: dict | None = None) -> subprocess.CompletedProcess:
+def run_host(
+    executable: Path, unzip_dir: Path, stop_time: float, step: float, csv: Path, assignments: dict | None = None
+) -> subprocess.CompletedProcess:
     """Run the C host on an extracted FMU; values in ``assignments`` are set before initialization."""
     args = [str(executable), str(unzip_dir), repr(stop_time), repr(step), str(csv)]
     args += [host_assignment(k, v) for k, v in (assignments or {}).items()]

@@ -5,6 +5,7 @@ without Python inside for the benchmark of the master's own cost.
 Each model is a variable table and a few lines of C (the skeleton's ``model_*`` functions,
 docs/fmus.md); :func:`build_trivial_fmu` compiles it with gcc into ``<name>.fmu``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -41,39 +42,66 @@ class TrivialModel:
         return f"fuzzyslip.models.trivial_fmus ({self.name})"
 
     def c_source(self) -> str:
-        return (f"/* {self.name}: {self.description} */\n#include <stdio.h>\n#include <string.h>\n"
-                f"#include \"component.h\"\n"
-                "int model_configure(Instance *c) { (void)c; return 1; }\n"
-                f"void model_start(Instance *c, double start_time) {{ (void)start_time; {self.start_code} }}\n"
-                "void model_after_exchange(Instance *c) { (void)c; }\n"
-                f"int model_step(Instance *c, double t, double h) {{ (void)t; (void)h; {self.step_code} return 1; }}\n")
+        return (
+            f"/* {self.name}: {self.description} */\n#include <stdio.h>\n#include <string.h>\n"
+            f'#include "component.h"\n'
+            "int model_configure(Instance *c) { (void)c; return 1; }\n"
+            f"void model_start(Instance *c, double start_time) {{ (void)start_time; {self.start_code} }}\n"
+            "void model_after_exchange(Instance *c) { (void)c; }\n"
+            f"int model_step(Instance *c, double t, double h) {{ (void)t; (void)h; {self.step_code} return 1; }}\n"
+        )
 
 
 def pass_through(name: str) -> TrivialModel:
     """``y = u + 1`` at every step: the benchmark chain's link."""
-    return TrivialModel(name, "pass-through y = u + 1, for measuring master overhead",
-                        (inp("u", "input", "1"), out("y", "output", "1")), "R(y) = 0.0;", "R(y) = R(u) + 1.0;")
+    return TrivialModel(
+        name,
+        "pass-through y = u + 1, for measuring master overhead",
+        (inp("u", "input", "1"), out("y", "output", "1")),
+        "R(y) = 0.0;",
+        "R(y) = R(u) + 1.0;",
+    )
 
 
 INTEGRATOR = TrivialModel(
-    "Integrator", "x' = k u (explicit Euler per communication step), from x0",
-    (param("k", "gain", "1", 1.0, tunable=True), param("x0", "initial value", "m", 0.0),
-     inp("u", "rate", "m/s", 0.5), out("x", "integral", "m")),
-    "R(x) = R(x0);", "R(x) += R(k) * R(u) * h;")
+    "Integrator",
+    "x' = k u (explicit Euler per communication step), from x0",
+    (
+        param("k", "gain", "1", 1.0, tunable=True),
+        param("x0", "initial value", "m", 0.0),
+        inp("u", "rate", "m/s", 0.5),
+        out("x", "integral", "m"),
+    ),
+    "R(x) = R(x0);",
+    "R(x) += R(k) * R(u) * h;",
+)
 
 COUNTER = TrivialModel(
-    "Counter", "counts its steps: n (integer), odd (boolean), label (string), y = n h (real)",
-    (out("n", "steps done", "", 0), out("odd", "n is odd", "", False), out("label", "'odd' or 'even'", "", ""),
-     out("y", "n times the step", "s")),
+    "Counter",
+    "counts its steps: n (integer), odd (boolean), label (string), y = n h (real)",
+    (
+        out("n", "steps done", "", 0),
+        out("odd", "n is odd", "", False),
+        out("label", "'odd' or 'even'", "", ""),
+        out("y", "n times the step", "s"),
+    ),
     'c->v.integer[VR_n] = 0; B(odd) = 0; snprintf(S(label), STRING_SIZE, "even"); R(y) = 0.0;',
     'int n = ++c->v.integer[VR_n]; B(odd) = n % 2; snprintf(S(label), STRING_SIZE, "%s", n % 2 ? "odd" : "even"); '
-    'R(y) += h;')
+    "R(y) += h;",
+)
 
 TYPED_SINK = TrivialModel(
-    "TypedSink", "y = m + (b ? 0.5 : 0) + 10 * len(s): reads an integer, a boolean and a string",
-    (inp("m", "integer input", "", 0), inp("b", "boolean input", "", False), inp("s", "string input", "", ""),
-     out("y", "what it read", "1")),
-    "R(y) = 0.0;", "R(y) = c->v.integer[VR_m] + (B(b) ? 0.5 : 0.0) + 10.0 * (double)strlen(S(s));")
+    "TypedSink",
+    "y = m + (b ? 0.5 : 0) + 10 * len(s): reads an integer, a boolean and a string",
+    (
+        inp("m", "integer input", "", 0),
+        inp("b", "boolean input", "", False),
+        inp("s", "string input", "", ""),
+        out("y", "what it read", "1"),
+    ),
+    "R(y) = 0.0;",
+    "R(y) = c->v.integer[VR_m] + (B(b) ? 0.5 : 0.0) + 10.0 * (double)strlen(S(s));",
+)
 
 
 def build_trivial_fmu(model: TrivialModel, out_dir: Path, fmi_version: int = 2) -> Path:
@@ -85,8 +113,9 @@ def build_trivial_fmu(model: TrivialModel, out_dir: Path, fmi_version: int = 2) 
         source.write_text(model.c_source())
         header.write_text(STATE_HEADER)
         guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"fuzzyslip-trivial:{model.name}:{fmi_version}"))
-        return build_native_fmu(dataclasses.replace(model, sources=(source,), model_header=header), out_dir, guid,
-                                fmi_version=fmi_version)
+        return build_native_fmu(
+            dataclasses.replace(model, sources=(source,), model_header=header), out_dir, guid, fmi_version=fmi_version
+        )
 
 
 def trivial_chain(folder: Path, length: int = 4, steps: int = 23000, fmi_version: int = 2) -> Path:
@@ -94,12 +123,15 @@ def trivial_chain(folder: Path, length: int = 4, steps: int = 23000, fmi_version
     folder = Path(folder)
     for i in range(length):
         build_trivial_fmu(pass_through(f"Trivial{i}"), folder, fmi_version)
-    lines = ['name = "trivial_chain"',
-             "connections = [" + ", ".join(f'"t{i}.y -> t{i + 1}.u"' for i in range(length - 1)) + "]",
-             "[run]", f"stop_time = {steps * 0.001}", "step = 0.001"]
+    lines = [
+        'name = "trivial_chain"',
+        "connections = [" + ", ".join(f'"t{i}.y -> t{i + 1}.u"' for i in range(length - 1)) + "]",
+        "[run]",
+        f"stop_time = {steps * 0.001}",
+        "step = 0.001",
+    ]
     for i in range(length):
         lines += [f"[instances.t{i}]", f'fmu = "Trivial{i}.fmu"']
     path = folder / "trivial_chain.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
-

@@ -1,6 +1,7 @@
 """Our native FMUs' Windows binaries, run: the C host cross-compiled for win64 with mingw-w64
 and run under Wine on the FMUs' win64 DLLs, against the same C host on Linux on their
 linux64 libraries, over a scenario's closed loop (docs/fmus.md, "Windows")."""
+
 from __future__ import annotations
 
 import csv
@@ -30,12 +31,21 @@ def host_arguments(scenario: Scenario, folders: dict, stop_time: float, csv_path
     """The C host's arguments for ``scenario`` (instance -> extracted FMU folder in ``folders``):
     the folders in the stepping order, the time grid, the CSV, the start values, the connections."""
     order = list(scenario.order)
-    values = [host_assignment(name, value) for instance in order
-              for name, value in scenario.instances[instance].start.items()]
-    links = [f"{order.index(c.source)}.{c.source_variable}->{order.index(c.target)}.{c.target_variable}"
-             for c in scenario.connections]
-    return [",".join(str(folders[instance]) for instance in order), repr(stop_time), repr(scenario.step),
-            str(csv_path), *values, *links]
+    values = [
+        host_assignment(name, value) for instance in order for name, value in scenario.instances[instance].start.items()
+    ]
+    links = [
+        f"{order.index(c.source)}.{c.source_variable}->{order.index(c.target)}.{c.target_variable}"
+        for c in scenario.connections
+    ]
+    return [
+        ",".join(str(folders[instance]) for instance in order),
+        repr(stop_time),
+        repr(scenario.step),
+        str(csv_path),
+        *values,
+        *links,
+    ]
 
 
 @dataclass(frozen=True)
@@ -84,6 +94,12 @@ def compare_windows_to_linux(scenario: Scenario, fmus: dict, folder: Path, stop_
         position, output = name.split(".", 1)
         scale = float(np.max(np.abs(linux[:, column]))) or 1.0
         difference = float(np.max(np.abs(windows[:, column] - linux[:, column])))
-        results.append(Comparison(order[int(position)], output, difference / scale,
-                                  bool(np.array_equal(windows[:, column], linux[:, column]))))
+        results.append(
+            Comparison(
+                order[int(position)],
+                output,
+                difference / scale,
+                bool(np.array_equal(windows[:, column], linux[:, column])),
+            )
+        )
     return results

@@ -5,6 +5,7 @@ plant's and the reference's poses beside plots of the three tracking errors, the
 torques and their parts, and the wheel slips. Channel names come from the scenario's
 instance names, so the layout fits any scenario that uses our controllers.
 """
+
 from __future__ import annotations
 
 import json
@@ -27,9 +28,16 @@ def _instance_of(scenario, model: str) -> str | None:
 
 
 def _plot(title: str, paths, y_label: str) -> fl.PlotPanel:
-    return fl.PlotPanel(title=title, config=fl.PlotConfig(
-        paths=[fl.PlotSeries(value=path) for path in paths], y_axis_label=y_label, show_legend=True,
-        legend_display="top", is_synced=True))
+    return fl.PlotPanel(
+        title=title,
+        config=fl.PlotConfig(
+            paths=[fl.PlotSeries(value=path) for path in paths],
+            y_axis_label=y_label,
+            show_legend=True,
+            legend_display="top",
+            is_synced=True,
+        ),
+    )
 
 
 def paper_layout(scenario) -> fl.Layout:
@@ -39,24 +47,52 @@ def paper_layout(scenario) -> fl.Layout:
         raise FuzzyslipError(f"{scenario.source}: the layout needs instances with role 'plant' and 'trajectory'")
     kinematic = _instance_of(scenario, "KinematicController")
     fuzzy = _instance_of(scenario, "AdaptiveFuzzyController")
-    three_d = fl.ThreeDeePanel(title="robot (axes) and reference (arrow), frame world", config=fl.ThreeDeeConfig(
-        follow_tf="world", topics={
-            f"/{plant}/pose": fl.BaseRendererPoseTopicSettings(visible=True, type="axis", axis_scale=0.3),
-            f"/{trajectory}/pose": fl.BaseRendererPoseTopicSettings(visible=True, type="arrow",
-                                                                     color="#2ca02c")}))
+    three_d = fl.ThreeDeePanel(
+        title="robot (axes) and reference (arrow), frame world",
+        config=fl.ThreeDeeConfig(
+            follow_tf="world",
+            topics={
+                f"/{plant}/pose": fl.BaseRendererPoseTopicSettings(visible=True, type="axis", axis_scale=0.3),
+                f"/{trajectory}/pose": fl.BaseRendererPoseTopicSettings(visible=True, type="arrow", color="#2ca02c"),
+            },
+        ),
+    )
     plots = []
     if kinematic:
-        plots.append(_plot("tracking errors e_x, e_y [m], e_phi [rad]",
-                           [f"/{kinematic}.{e}" for e in ("e_x", "e_y", "e_phi")], "m, rad"))
+        plots.append(
+            _plot(
+                "tracking errors e_x, e_y [m], e_phi [rad]",
+                [f"/{kinematic}.{e}" for e in ("e_x", "e_y", "e_phi")],
+                "m, rad",
+            )
+        )
     if fuzzy:
-        plots.append(_plot("drive torques and their parts [N m]",
-                           [f"/{fuzzy}.{part}_{side}" for part, _ in TORQUE_PARTS for side in SIDES], "N m"))
-    plots.append(_plot("wheel slips: longitudinal, lateral [1]",
-                       [f"/{plant}.slip_{kind}_{i}" for kind in ("long", "lat") for i in range(1, 5)], "1"))
-    return fl.Layout(content=fl.SplitContainer(direction="row", items=[
-        fl.SplitItem(proportion=1, content=three_d),
-        fl.SplitItem(proportion=1, content=fl.SplitContainer(
-            direction="column", items=[fl.SplitItem(content=p) for p in plots]))]))
+        plots.append(
+            _plot(
+                "drive torques and their parts [N m]",
+                [f"/{fuzzy}.{part}_{side}" for part, _ in TORQUE_PARTS for side in SIDES],
+                "N m",
+            )
+        )
+    plots.append(
+        _plot(
+            "wheel slips: longitudinal, lateral [1]",
+            [f"/{plant}.slip_{kind}_{i}" for kind in ("long", "lat") for i in range(1, 5)],
+            "1",
+        )
+    )
+    return fl.Layout(
+        content=fl.SplitContainer(
+            direction="row",
+            items=[
+                fl.SplitItem(proportion=1, content=three_d),
+                fl.SplitItem(
+                    proportion=1,
+                    content=fl.SplitContainer(direction="column", items=[fl.SplitItem(content=p) for p in plots]),
+                ),
+            ],
+        )
+    )
 
 
 def write_layout(scenario, out: Path) -> Path:

@@ -1,4 +1,5 @@
 """The paper's quality indices (section 6): RMSE and maximum of e_x, e_y, e_phi."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -18,11 +19,16 @@ def reference_signals(model_name: str | None) -> tuple[str, ...]:
         return tuple(REFERENCE_OUTPUTS[name] for name in REFERENCE_SIGNALS)
     return REFERENCE_SIGNALS
 
+
 PAPER_TABLES = {
-    1: {"rmse": {"e_x": 0.0101, "e_y": 0.005403, "e_phi": 0.01001},
-        "max": {"e_x": 0.02004, "e_y": 0.01345, "e_phi": 0.01787}},
-    2: {"rmse": {"e_x": 0.01324, "e_y": 0.009465, "e_phi": 0.01001},
-        "max": {"e_x": 0.02278, "e_y": 0.02314, "e_phi": 0.04633}},
+    1: {
+        "rmse": {"e_x": 0.0101, "e_y": 0.005403, "e_phi": 0.01001},
+        "max": {"e_x": 0.02004, "e_y": 0.01345, "e_phi": 0.01787},
+    },
+    2: {
+        "rmse": {"e_x": 0.01324, "e_y": 0.009465, "e_phi": 0.01001},
+        "max": {"e_x": 0.02278, "e_y": 0.02314, "e_phi": 0.04633},
+    },
 }
 
 
@@ -38,7 +44,7 @@ def quality_indices(e_x, e_y, e_phi) -> dict:
     """
     errors = {name: np.asarray(e, dtype=float) for name, e in zip(ERROR_NAMES, (e_x, e_y, e_phi))}
     return {
-        "rmse": {name: float(np.sqrt(np.mean(e ** 2))) for name, e in errors.items()},
+        "rmse": {name: float(np.sqrt(np.mean(e**2))) for name, e in errors.items()},
         "max": {name: float(np.max(np.abs(e))) for name, e in errors.items()},
         "samples": int(errors["e_x"].size),
     }
@@ -51,16 +57,20 @@ def indices_from_signals(times, reference: dict, pose: dict, start_time: float) 
     sum over n samples); the start point, where the error is zero by construction, is left out.
     """
     keep = np.asarray(times) > start_time
-    return quality_indices(np.asarray(reference["x_d"])[keep] - np.asarray(pose["x"])[keep],
-                           np.asarray(reference["y_d"])[keep] - np.asarray(pose["y"])[keep],
-                           np.asarray(reference["phi_d"])[keep] - np.asarray(pose["phi"])[keep])
+    return quality_indices(
+        np.asarray(reference["x_d"])[keep] - np.asarray(pose["x"])[keep],
+        np.asarray(reference["y_d"])[keep] - np.asarray(pose["y"])[keep],
+        np.asarray(reference["phi_d"])[keep] - np.asarray(pose["phi"])[keep],
+    )
 
 
 def format_table(indices: dict, paper_case: int | None = None) -> str:
     """Plain-text table of the six indices, with the paper's row when a case is given."""
     header = f"{'':<14}" + "".join(f"{f'{k} {n}':>14}" for k in ("rmse", "max") for n in ERROR_NAMES)
+
     def row(label, values):
         return f"{label:<14}" + "".join(f"{values[k][n]:>14.6g}" for k in ("rmse", "max") for n in ERROR_NAMES)
+
     lines = [header, row("this run", indices)]
     if paper_case in PAPER_TABLES:
         lines.append(row(f"paper case {paper_case}", PAPER_TABLES[paper_case]))

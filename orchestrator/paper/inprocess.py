@@ -7,6 +7,7 @@ An instance with its own step of ``r h`` (multi-rate) steps at the points ``k % 
 only, over ``r h``; its outputs hold in between (they are attributes only its step changes).
 Kept deliberately simple: it is the reference the FMI run must match.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -39,21 +40,26 @@ def _make_components(scenario: Scenario, registry: dict) -> dict:
     for name in scenario.order:
         spec = scenario.instances[name]
         if spec.model is None:
-            raise FuzzyslipError(f"{scenario.source}: [instances.{name}] uses an FMU file; the in-process "
-                                 f"run needs 'model' = one of {', '.join(COMPONENTS)} (or drop --in-process)")
+            raise FuzzyslipError(
+                f"{scenario.source}: [instances.{name}] uses an FMU file; the in-process "
+                f"run needs 'model' = one of {', '.join(COMPONENTS)} (or drop --in-process)"
+            )
         if spec.model in MODEL_NAMES and spec.model not in registry:
-            raise FuzzyslipError(f"{scenario.source}: [instances.{name}].model = {spec.model!r} is a native C model, "
-                                 f"with no in-process implementation: run the scenario as FMI (drop --in-process)")
+            raise FuzzyslipError(
+                f"{scenario.source}: [instances.{name}].model = {spec.model!r} is a native C model, "
+                f"with no in-process implementation: run the scenario as FMI (drop --in-process)"
+            )
         if spec.model not in registry:
-            raise FuzzyslipError(f"{scenario.source}: [instances.{name}].model = {spec.model!r} is not one of "
-                                 f"{', '.join(registry)}{close_match_hint(spec.model, registry)}")
+            raise FuzzyslipError(
+                f"{scenario.source}: [instances.{name}].model = {spec.model!r} is not one of "
+                f"{', '.join(registry)}{close_match_hint(spec.model, registry)}"
+            )
         component = registry[spec.model]()
         declared = {v.name: v for v in component.variables}
         for var, value in spec.start.items():
             where = f"{scenario.source}: [instances.{name}.start]"
             if var not in declared:
-                raise FuzzyslipError(f"{where}: {spec.model} has no variable '{var}'"
-                                     f"{close_match_hint(var, declared)}")
+                raise FuzzyslipError(f"{where}: {spec.model} has no variable '{var}'{close_match_hint(var, declared)}")
             v = declared[var]
             component.set(var, check_start_value(var, v.type_name, v.causality, value, where))
         components[name] = component
@@ -66,14 +72,20 @@ def _resolve_connections(scenario: Scenario, components: dict) -> dict:
     for c in scenario.connections:
         src_vars = {v.name: v for v in components[c.source].variables}
         dst_vars = {v.name: v for v in components[c.target].variables}
-        for inst, var, table, causality in ((c.source, c.source_variable, src_vars, OUTPUT),
-                                            (c.target, c.target_variable, dst_vars, INPUT)):
+        for inst, var, table, causality in (
+            (c.source, c.source_variable, src_vars, OUTPUT),
+            (c.target, c.target_variable, dst_vars, INPUT),
+        ):
             if var not in table:
-                raise FuzzyslipError(f"{scenario.source}: connection '{c}': instance '{inst}' has no variable "
-                                     f"'{var}'{close_match_hint(var, table)}")
+                raise FuzzyslipError(
+                    f"{scenario.source}: connection '{c}': instance '{inst}' has no variable "
+                    f"'{var}'{close_match_hint(var, table)}"
+                )
             if table[var].causality != causality:
-                raise FuzzyslipError(f"{scenario.source}: connection '{c}': '{inst}.{var}' is an "
-                                     f"{table[var].causality}, a connection must go from an output to an input")
+                raise FuzzyslipError(
+                    f"{scenario.source}: connection '{c}': '{inst}.{var}' is an "
+                    f"{table[var].causality}, a connection must go from an output to an input"
+                )
         wiring[c.target].append((components[c.source], c.source_variable, c.target_variable))
     return wiring
 
@@ -114,8 +126,7 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> OracleRu
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
     decimation = scenario.logging.decimation
 
-    outputs = [(name, comp, [v.name for v in comp.variables if v.causality == OUTPUT])
-               for name, comp, _, _ in order]
+    outputs = [(name, comp, [v.name for v in comp.variables if v.causality == OUTPUT]) for name, comp, _, _ in order]
     rows = n // decimation + 1
     times = np.empty(rows)
     table = {f"{name}.{var}": np.empty(rows) for name, _, outs in outputs for var in outs}
@@ -153,8 +164,10 @@ def _check_event_targets(scenario: Scenario, components: dict) -> None:
         declared = {v.name: v for v in components[event.instance].variables}
         target = f"{event.instance}.{event.variable}"
         if event.variable not in declared:
-            raise FuzzyslipError(f"{scenario.source}: event at t = {event.time} targets unknown variable "
-                                 f"'{target}'{close_match_hint(event.variable, declared)}")
+            raise FuzzyslipError(
+                f"{scenario.source}: event at t = {event.time} targets unknown variable "
+                f"'{target}'{close_match_hint(event.variable, declared)}"
+            )
         v = declared[event.variable]
         check_event_target(event, v.type_name, v.causality, v.tunable, scenario.source)
 

@@ -1,5 +1,6 @@
 """The paper's quality indices of a logged run: the plant and trajectory channels of a log
 read back (:func:`fuzzyslip.cosim.log_reader.read_log`), fed to :mod:`fuzzyslip.paper.indices`."""
+
 from __future__ import annotations
 
 import json
@@ -25,6 +26,7 @@ def indices_and_metadata(path: Path | str) -> tuple[dict, dict]:
 
 def indices_and_log(path: Path | str) -> tuple[dict, LogData]:
     """The quality indices and the log's plant and trajectory channels, from one read of the file."""
+
     def metric_instances(meta):
         roles = json.loads(meta["fuzzyslip.scenario"]["roles"])
         return [roles[role] for role in ("plant", "trajectory") if role in roles]
@@ -43,10 +45,13 @@ def indices_of(data: LogData, path) -> dict:
     plant, trajectory = roles["plant"], roles["trajectory"]
     if plant not in data.times or trajectory not in data.times:
         raise FuzzyslipError(f"{path}: the log holds no messages of '{plant}' or '{trajectory}'")
-    times, at_plant, at_trajectory = np.intersect1d(data.times[plant], data.times[trajectory],
-                                                    assume_unique=True, return_indices=True)
+    times, at_plant, at_trajectory = np.intersect1d(
+        data.times[plant], data.times[trajectory], assume_unique=True, return_indices=True
+    )
     model = json.loads(data.metadata.get("fuzzyslip.fmus", {}).get(trajectory, "{}")).get("modelName")
-    reference = {ours: data.signals[f"{trajectory}.{theirs}"][at_trajectory]
-                 for ours, theirs in zip(REFERENCE_SIGNALS, reference_signals(model))}
+    reference = {
+        ours: data.signals[f"{trajectory}.{theirs}"][at_trajectory]
+        for ours, theirs in zip(REFERENCE_SIGNALS, reference_signals(model))
+    }
     pose = {k: data.signals[f"{plant}.{k}"][at_plant] for k in POSE_SIGNALS}
     return indices_from_signals(times, reference, pose, float(scenario["start_time"]))

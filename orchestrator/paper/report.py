@@ -4,6 +4,7 @@ Everything is computed from the logs (and the scenario text they carry), never f
 live run. Figures are drawn headless: matplotlib Figure objects saved to PNG, without pyplot,
 so that drawing a report never changes the backend of the program it runs in (a notebook's).
 """
+
 from __future__ import annotations
 
 import json
@@ -46,9 +47,9 @@ class Run:
     fuzzy: str | None
     indices: dict
     start_values: dict
-    stop_time: float            # the time the log covers: the scenario's, or less for an incomplete log
+    stop_time: float  # the time the log covers: the scenario's, or less for an incomplete log
     incomplete: str | None = None
-    plant_model: str = ""       # the plant FMU's modelName
+    plant_model: str = ""  # the plant FMU's modelName
 
     @property
     def title(self) -> str:
@@ -86,24 +87,41 @@ def load_run(path: Path, strict: bool = False) -> Run:
         scenario = {}
     case = paper_case_of_log(meta)
     # The effective start values (file plus overrides); logs of 0.1 carry the file's only.
-    start_values = json.loads(meta["start_values"]) if "start_values" in meta else {
-        name: spec.get("start", {}) for name, spec in scenario.get("instances", {}).items()}
+    start_values = (
+        json.loads(meta["start_values"])
+        if "start_values" in meta
+        else {name: spec.get("start", {}) for name, spec in scenario.get("instances", {}).items()}
+    )
     indices = indices_of(data, path)
     times = data.times[roles["plant"]]
     n = indices["samples"] + 1  # the indices' samples plus the start point: the channels' common length
     stop_time = float(meta["stop_time"]) if not data.incomplete else float(times[n - 1])
-    return Run(Path(path), Path(path).stem, case, times[:n], {k: v[:n] for k, v in data.signals.items()}, scenario,
-               roles["plant"], roles["trajectory"], _find_model(scenario, "KinematicController"),
-               _find_model(scenario, "AdaptiveFuzzyController"), indices, start_values, stop_time,
-               data.incomplete, json.loads(data.metadata.get("fuzzyslip.fmus", {}).get(roles["plant"], "{}"))
-               .get("modelName", ""))
+    return Run(
+        Path(path),
+        Path(path).stem,
+        case,
+        times[:n],
+        {k: v[:n] for k, v in data.signals.items()},
+        scenario,
+        roles["plant"],
+        roles["trajectory"],
+        _find_model(scenario, "KinematicController"),
+        _find_model(scenario, "AdaptiveFuzzyController"),
+        indices,
+        start_values,
+        stop_time,
+        data.incomplete,
+        json.loads(data.metadata.get("fuzzyslip.fmus", {}).get(roles["plant"], "{}")).get("modelName", ""),
+    )
 
 
 def errors(run: Run):
     """World errors at the logged points: e_x, e_y [m], e_phi [rad]."""
-    return (run.s(run.trajectory, "x_d") - run.s(run.plant, "x"),
-            run.s(run.trajectory, "y_d") - run.s(run.plant, "y"),
-            run.s(run.trajectory, "phi_d") - run.s(run.plant, "phi"))
+    return (
+        run.s(run.trajectory, "x_d") - run.s(run.plant, "x"),
+        run.s(run.trajectory, "y_d") - run.s(run.plant, "y"),
+        run.s(run.trajectory, "phi_d") - run.s(run.plant, "phi"),
+    )
 
 
 def _window(t, a, b):
@@ -142,40 +160,68 @@ def claim_checks(run: Run) -> list[tuple[str, str, str]]:
     learning = adapts(run)
     checks = []
     on_arc, off_arc = position[arc].max(), position[straight].max()
-    checks.append(("errors are largest on the arc", HOLDS if on_arc > off_arc else FAILS,
-                   f"max position error {on_arc * 1000:.1f} mm on the arc vs {off_arc * 1000:.1f} mm elsewhere"))
-    for name, values, unit, scale in (("e_x", e_x, "mm", 1000), ("e_y", e_y, "mm", 1000),
-                                      ("e_phi", e_phi, "mrad", 1000)):
+    checks.append(
+        (
+            "errors are largest on the arc",
+            HOLDS if on_arc > off_arc else FAILS,
+            f"max position error {on_arc * 1000:.1f} mm on the arc vs {off_arc * 1000:.1f} mm elsewhere",
+        )
+    )
+    for name, values, unit, scale in (
+        ("e_x", e_x, "mm", 1000),
+        ("e_y", e_y, "mm", 1000),
+        ("e_phi", e_phi, "mrad", 1000),
+    ):
         early = float(np.sqrt(np.mean(values[_window(t, 6.5, 9.0)] ** 2)))
         late = float(np.sqrt(np.mean(values[_window(t, 9.0, 12.0)] ** 2)))
         verdict = (HOLDS if _falls(early, late) else FAILS) if learning else NOT_APPLICABLE
-        checks.append((f"{name} falls on the arc as adaptation proceeds", verdict,
-                       f"RMS {early * scale:.1f} {unit} on 6.5-9 s, {late * scale:.1f} {unit} on 9-12 s"
-                       + ("" if learning else "; this run does not adapt")))
+        checks.append(
+            (
+                f"{name} falls on the arc as adaptation proceeds",
+                verdict,
+                f"RMS {early * scale:.1f} {unit} on 6.5-9 s, {late * scale:.1f} {unit} on 9-12 s"
+                + ("" if learning else "; this run does not adapt"),
+            )
+        )
     before, after = position[_window(t, 8.0, 12.0)].max(), position[_window(t, 12.0, 16.0)].max()
-    checks.append(("errors stay bounded through the 12 s disturbance",
-                   HOLDS if after < 2.0 * before + 0.005 else FAILS,
-                   f"max position error {before * 1000:.1f} mm on 8-12 s, {after * 1000:.1f} mm on 12-16 s"))
+    checks.append(
+        (
+            "errors stay bounded through the 12 s disturbance",
+            HOLDS if after < 2.0 * before + 0.005 else FAILS,
+            f"max position error {before * 1000:.1f} mm on 8-12 s, {after * 1000:.1f} mm on 12-16 s",
+        )
+    )
     if run.fuzzy is not None:
         tau_l, tau_r = run.s(run.fuzzy, "tau_left"), run.s(run.fuzzy, "tau_right")
         pre, post = _window(t, 11.0, 12.0), _window(t, 12.5, 13.5)
         left_pre, left_post = tau_l[pre].mean(), tau_l[post].mean()
         right_pre, right_post = abs(tau_r[pre]).mean(), abs(tau_r[post]).mean()
         rises = left_post > (1.0 + CHANGE_MARGIN) * left_pre if left_pre > 0 else left_post > left_pre
-        checks.append(("at the disturbance tau_left rises and |tau_right| falls",
-                       HOLDS if rises and _falls(right_pre, right_post) else FAILS,
-                       f"mean tau_left {left_pre:.3f} -> {left_post:.3f} N m, mean |tau_right| {right_pre:.3f} -> "
-                       f"{right_post:.3f} N m (11-12 s -> 12.5-13.5 s)"))
+        checks.append(
+            (
+                "at the disturbance tau_left rises and |tau_right| falls",
+                HOLDS if rises and _falls(right_pre, right_post) else FAILS,
+                f"mean tau_left {left_pre:.3f} -> {left_post:.3f} N m, mean |tau_right| {right_pre:.3f} -> "
+                f"{right_post:.3f} N m (11-12 s -> 12.5-13.5 s)",
+            )
+        )
         span = _window(t, 8.0, 20.0)
         fuzzy = np.abs(run.s(run.fuzzy, "tau_fuzzy_left")[span]) + np.abs(run.s(run.fuzzy, "tau_fuzzy_right")[span])
-        rest = (np.abs(run.s(run.fuzzy, "tau_p_left")[span]) + np.abs(run.s(run.fuzzy, "tau_p_right")[span])
-                + np.abs(run.s(run.fuzzy, "tau_robust_left")[span])
-                + np.abs(run.s(run.fuzzy, "tau_robust_right")[span]))
+        rest = (
+            np.abs(run.s(run.fuzzy, "tau_p_left")[span])
+            + np.abs(run.s(run.fuzzy, "tau_p_right")[span])
+            + np.abs(run.s(run.fuzzy, "tau_robust_left")[span])
+            + np.abs(run.s(run.fuzzy, "tau_robust_right")[span])
+        )
         claim = "the fuzzy part dominates the torque after adaptation"
         if learning:
-            checks.append((claim, HOLDS if fuzzy.mean() > rest.mean() else FAILS,
-                           f"mean |fuzzy| {fuzzy.mean():.3f} N m vs mean |P + robust| {rest.mean():.3f} N m "
-                           f"over 8-20 s"))
+            checks.append(
+                (
+                    claim,
+                    HOLDS if fuzzy.mean() > rest.mean() else FAILS,
+                    f"mean |fuzzy| {fuzzy.mean():.3f} N m vs mean |P + robust| {rest.mean():.3f} N m over 8-20 s",
+                )
+            )
         else:
             checks.append((claim, NOT_APPLICABLE, "this run has no fuzzy compensation"))
     return checks
@@ -251,8 +297,12 @@ def figure_torques(run: Run, out: Path) -> Path | None:
         return None
     t = run.times
     fig, ax = new_figure(2, 2, figsize=(11, 7), sharex=True)
-    parts = [("tau", "a) total torque"), ("tau_fuzzy", "b) fuzzy compensation"), ("tau_p", "c) P term"),
-             ("tau_robust", "d) robust term")]
+    parts = [
+        ("tau", "a) total torque"),
+        ("tau_fuzzy", "b) fuzzy compensation"),
+        ("tau_p", "c) P term"),
+        ("tau_robust", "d) robust term"),
+    ]
     for a, (prefix, title) in zip(ax.flat, parts):
         for side in ("left", "right"):
             _plot(a, t, run.s(run.fuzzy, f"{prefix}_{side}"), label=f"{prefix}_{side}")
@@ -279,11 +329,20 @@ def figure_errors(runs: list[Run], out: Path, name: str, title: str) -> Path:
         a.set(title=error, xlabel="t [s]", ylabel=f"{error} [{unit}]")
         _finish(a)
     a = ax[1, 1]
-    a.plot(runs[0].s(runs[0].trajectory, "x_d"), runs[0].s(runs[0].trajectory, "y_d"), color="black", lw=1,
-           label="desired path")
+    a.plot(
+        runs[0].s(runs[0].trajectory, "x_d"),
+        runs[0].s(runs[0].trajectory, "y_d"),
+        color="black",
+        lw=1,
+        label="desired path",
+    )
     for run in runs:
-        a.plot(run.s(run.plant, "x"), run.s(run.plant, "y"), "--",
-               label="actual path" + (f" ({run.title})" if len(runs) > 1 else ""))
+        a.plot(
+            run.s(run.plant, "x"),
+            run.s(run.plant, "y"),
+            "--",
+            label="actual path" + (f" ({run.title})" if len(runs) > 1 else ""),
+        )
     a.set(title="desired and actual path", xlabel="x [m]", ylabel="y [m]")
     _path_axes(a)
     _finish(a)
@@ -311,13 +370,14 @@ def figure_memberships(run: Run, out: Path) -> Path | None:
     grid: MembershipGrid = membership_settings(run).law().grid
     fig, ax = new_figure(1, 2, figsize=(11, 3.8))
     for a, centres, widths, signal, label in zip(
-            ax, grid.centres, grid.widths, ("v_meas", "omega_meas"), ("v_R [m/s]", "omega [rad/s]")):
+        ax, grid.centres, grid.widths, ("v_meas", "omega_meas"), ("v_R [m/s]", "omega [rad/s]")
+    ):
         visited = run.s(run.plant, signal)
         lo = min(min(centres) - 2 * max(widths), float(np.min(visited)))
         hi = max(max(centres) + 2 * max(widths), float(np.max(visited)))
         x = np.linspace(lo, hi, 400)
         for c, w in zip(centres, widths):
-            a.plot(x, np.exp(-((x - c) / w) ** 2), label=f"c = {c:g}")
+            a.plot(x, np.exp(-(((x - c) / w) ** 2)), label=f"c = {c:g}")
         a.set(xlabel=label, ylabel="membership", ylim=(0, 1.05))
         # the visited density on its own axis, so that no bar is cut off
         density = a.twinx()
@@ -343,8 +403,12 @@ def figure_adaptation(run: Run, out: Path) -> Path | None:
     return _save(fig, out, f"gamma_{run.label}.png")
 
 
-WHEELS = {1: ("FL", "tab:blue", "-"), 2: ("FR", "tab:red", "-"), 3: ("RL", "tab:blue", "--"),
-          4: ("RR", "tab:red", "--")}  # left blue, right red; front solid, rear dashed
+WHEELS = {
+    1: ("FL", "tab:blue", "-"),
+    2: ("FR", "tab:red", "-"),
+    3: ("RL", "tab:blue", "--"),
+    4: ("RR", "tab:red", "--"),
+}  # left blue, right red; front solid, rear dashed
 
 
 def figure_contact(run: Run, out: Path) -> Path | None:
@@ -369,18 +433,29 @@ def figure_contact(run: Run, out: Path) -> Path | None:
 
 # ---------------------------------------------------------------------------- report
 def indices_table(runs: list[Run]) -> str:
-    head = "| run | " + " | ".join(f"RMSE {n}" for n in ERROR_NAMES) + " | " + \
-        " | ".join(f"max {n}" for n in ERROR_NAMES) + " |"
+    head = (
+        "| run | "
+        + " | ".join(f"RMSE {n}" for n in ERROR_NAMES)
+        + " | "
+        + " | ".join(f"max {n}" for n in ERROR_NAMES)
+        + " |"
+    )
     lines = [head, "|" + "---|" * 7]
     shown = set()
     for run in runs:
         if run.paper_case in PAPER_TABLES and run.paper_case not in shown and _full_length(run):
             shown.add(run.paper_case)
             p = PAPER_TABLES[run.paper_case]
-            lines.append(f"| paper case {run.paper_case} | " + " | ".join(
-                f"{p[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES) + " |")
-        lines.append(f"| {run.title} | " + " | ".join(
-            f"{run.indices[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES) + " |")
+            lines.append(
+                f"| paper case {run.paper_case} | "
+                + " | ".join(f"{p[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES)
+                + " |"
+            )
+        lines.append(
+            f"| {run.title} | "
+            + " | ".join(f"{run.indices[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES)
+            + " |"
+        )
     return "\n".join(lines)
 
 
@@ -404,14 +479,21 @@ def _ratio_row(label: str, ratios: list[float]) -> str:
     return f"| {label} | " + " | ".join(f"{r:.2f}" for r in ratios) + f" | {min(ratios):.2f}-{max(ratios):.2f} |"
 
 
-RATIO_HEAD = ("| " + " | ".join(["{}"] + [f"{k} {n}" for k in ("RMSE", "max") for n in ERROR_NAMES] + ["range"])
-              + " |\n|" + "---|" * 8)
+RATIO_HEAD = (
+    "| "
+    + " | ".join(["{}"] + [f"{k} {n}" for k in ("RMSE", "max") for n in ERROR_NAMES] + ["range"])
+    + " |\n|"
+    + "---|" * 8
+)
 
 
 def paper_ratio_table(runs: list[Run]) -> str:
     """Ours / the paper's table, per index, for every full-length run of a paper case."""
-    rows = [_ratio_row(f"{r.label} / paper Table {r.paper_case}", _ratio_cells(r.indices, PAPER_TABLES[r.paper_case]))
-            for r in runs if r.paper_case in PAPER_TABLES and _full_length(r)]
+    rows = [
+        _ratio_row(f"{r.label} / paper Table {r.paper_case}", _ratio_cells(r.indices, PAPER_TABLES[r.paper_case]))
+        for r in runs
+        if r.paper_case in PAPER_TABLES and _full_length(r)
+    ]
     return "\n".join([RATIO_HEAD.format("ratio")] + rows) if rows else ""
 
 
@@ -456,12 +538,16 @@ def compared_pairs(runs: list[Run]) -> tuple[list[tuple[Run, Run]], list[str]]:
     for one in (r for r in runs if r.paper_case == 1):
         for two in (r for r in runs if r.paper_case == 2):
             if (one.times[0], one.times[-1]) != (two.times[0], two.times[-1]):
-                refused.append(f"- `{one.label}` and `{two.label}` are not compared: they cover t = "
-                               f"{one.times[0]:g}..{one.times[-1]:g} s and {two.times[0]:g}..{two.times[-1]:g} s")
+                refused.append(
+                    f"- `{one.label}` and `{two.label}` are not compared: they cover t = "
+                    f"{one.times[0]:g}..{one.times[-1]:g} s and {two.times[0]:g}..{two.times[-1]:g} s"
+                )
             elif one.start_values.get(one.trajectory) != two.start_values.get(two.trajectory):
-                refused.append(f"- `{one.label}` and `{two.label}` are not compared: they follow different "
-                               f"reference trajectories ({_settings_text(one.start_values.get(one.trajectory))} and "
-                               f"{_settings_text(two.start_values.get(two.trajectory))})")
+                refused.append(
+                    f"- `{one.label}` and `{two.label}` are not compared: they follow different "
+                    f"reference trajectories ({_settings_text(one.start_values.get(one.trajectory))} and "
+                    f"{_settings_text(two.start_values.get(two.trajectory))})"
+                )
             elif changed[id(one)] != changed[id(two)]:
                 continue  # variants of different settings: each is compared with its own counterpart
             else:
@@ -477,9 +563,12 @@ def case_comparison(runs: list[Run]) -> list[str]:
     for one, two in pairs:
         ratios = _ratio_cells(two.indices, one.indices)
         better = sum(1 for r in ratios if r > 1.0)
-        lines.append(f"- `{one.label}` is better than `{two.label}` on {better} of 6 indices; "
-                     f"`{two.label}` / `{one.label}`: {min(ratios):.2f}-{max(ratios):.2f} ("
-                     + ", ".join(f"{name} {r:.2f}" for name, r in zip(names, ratios)) + ")")
+        lines.append(
+            f"- `{one.label}` is better than `{two.label}` on {better} of 6 indices; "
+            f"`{two.label}` / `{one.label}`: {min(ratios):.2f}-{max(ratios):.2f} ("
+            + ", ".join(f"{name} {r:.2f}" for name, r in zip(names, ratios))
+            + ")"
+        )
     return lines + refused
 
 
@@ -514,32 +603,60 @@ def write_report(logs, out: Path, strict: bool = False, title: str | None = None
         caption = f"{one.title} and {two.title} on shared axes: tracking errors and paths"
         figures.append((figure_errors([one, two], out, f"cases_{one.label}_vs_{two.label}.png", caption), caption))
     title = title or "Report on " + ", ".join(r.label for r in runs)
-    lines = [f"# {title}", "", f"Generated by `fuzzyslip report` from {len(runs)} log(s): "
-             + ", ".join(f"`{r.path.name}`" for r in runs) + ". Every number below is computed from them.",
-             "", "## Quality indices", "", indices_table(runs),
-             "", "(e_x, e_y in m, e_phi in rad; " + ", ".join(f"{r.label}: {r.indices['samples']} samples"
-                                                          for r in runs) + ".)",
-             ""]
+    lines = [
+        f"# {title}",
+        "",
+        f"Generated by `fuzzyslip report` from {len(runs)} log(s): "
+        + ", ".join(f"`{r.path.name}`" for r in runs)
+        + ". Every number below is computed from them.",
+        "",
+        "## Quality indices",
+        "",
+        indices_table(runs),
+        "",
+        "(e_x, e_y in m, e_phi in rad; " + ", ".join(f"{r.label}: {r.indices['samples']} samples" for r in runs) + ".)",
+        "",
+    ]
     incomplete = [r for r in runs if r.incomplete]
     if incomplete:
-        lines += ["## Incomplete logs", "", "These logs do not cover their whole run; their indices, ratios and "
-                  "figures cover only the logged part, and they are compared with no run of another length.", ""]
+        lines += [
+            "## Incomplete logs",
+            "",
+            "These logs do not cover their whole run; their indices, ratios and "
+            "figures cover only the logged part, and they are compared with no run of another length.",
+            "",
+        ]
         lines += [f"- `{r.label}`: {r.incomplete}" for r in incomplete] + [""]
     comparison = case_comparison(runs)
     if comparison:
         lines += ["## Case 1 against case 2", ""] + comparison + [""]
     table = paper_ratio_table(runs)
     if table:
-        lines += ["## Against the paper's tables", "", "Ours divided by the paper's value (1.00: equal; below 1: "
-                  "smaller errors than the paper's).", "", table, ""]
+        lines += [
+            "## Against the paper's tables",
+            "",
+            "Ours divided by the paper's value (1.00: equal; below 1: smaller errors than the paper's).",
+            "",
+            table,
+            "",
+        ]
     table = variant_table(runs)
     if table:
-        lines += ["## Variants against their base run", "",
-                  "Each run divided by the first run of its case (below 1: the change reduces the error).", "",
-                  table, ""]
-    lines += ["## The paper's claims, measured", "",
-              f"A fall or rise counts beyond {CHANGE_MARGIN:.0%} of the earlier value; claims about adaptation "
-              "are n/a for a run that does not adapt.", ""]
+        lines += [
+            "## Variants against their base run",
+            "",
+            "Each run divided by the first run of its case (below 1: the change reduces the error).",
+            "",
+            table,
+            "",
+        ]
+    lines += [
+        "## The paper's claims, measured",
+        "",
+        f"A fall or rise counts beyond {CHANGE_MARGIN:.0%} of the earlier value; claims about adaptation "
+        "are n/a for a run that does not adapt.",
+        "",
+    ]
     for run in runs:
         lines.append(f"### {run.label}")
         lines.append("")
@@ -581,8 +698,10 @@ def update_document(report: Path, document: Path) -> Path:
         raise FuzzyslipError(f"{document}: document to update not found")
     text = document.read_text()
     if GENERATED_BEGIN not in text or GENERATED_END not in text:
-        raise FuzzyslipError(f"{document}: has no generated part (the markers {GENERATED_BEGIN!r} and "
-                             f"{GENERATED_END!r}); nothing was changed")
+        raise FuzzyslipError(
+            f"{document}: has no generated part (the markers {GENERATED_BEGIN!r} and "
+            f"{GENERATED_END!r}); nothing was changed"
+        )
     head, rest = text.split(GENERATED_BEGIN, 1)
     _, tail = rest.split(GENERATED_END, 1)
     document.write_text(f"{head}{GENERATED_BEGIN}\n\n{generated_part(report)}\n\n{GENERATED_END}{tail}")

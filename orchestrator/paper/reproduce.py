@@ -1,4 +1,5 @@
 """The reproduction of the paper's experiment: the runs of docs/reproduction.md."""
+
 from __future__ import annotations
 
 from pathlib import Path

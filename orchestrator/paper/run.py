@@ -6,6 +6,7 @@ the plant contract checked and its variable map applied to the plant-role instan
 (:mod:`fuzzyslip.models.contract`), the pose and reference signals the indices need always logged,
 the Foxglove pose channels of the plant and the trajectory, and the indices themselves.
 """
+
 from __future__ import annotations
 
 import sys
@@ -38,8 +39,9 @@ def fmu_paths(scenario: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, report=None, 
     """Instance -> FMU file; our models are built for FMI ``fmi_version`` into ``fmu_dir``
     (FMI 3.0: ``fmu_dir/fmi3``) if missing or stale."""
     folder = versioned_fmu_dir(fmu_dir, fmi_version)
-    return resolve_fmu_paths(scenario, lambda models: build_fmus(folder, models, report=report,
-                                                                 fmi_version=fmi_version))
+    return resolve_fmu_paths(
+        scenario, lambda models: build_fmus(folder, models, report=report, fmi_version=fmi_version)
+    )
 
 
 def plant_variable_maps(scenario: Scenario, paths: dict) -> dict:
@@ -48,8 +50,9 @@ def plant_variable_maps(scenario: Scenario, paths: dict) -> dict:
     plant = scenario.role("plant")
     if plant is None:
         return {}
-    report = require_plant(paths[plant], plant, scenario.instances[plant].variable_map,
-                           warn=lambda line: print(line, file=sys.stderr))
+    report = require_plant(
+        paths[plant], plant, scenario.instances[plant].variable_map, warn=lambda line: print(line, file=sys.stderr)
+    )
     return {plant: report.mapped}
 
 
@@ -74,14 +77,27 @@ def check_external_reference(scenario: Scenario) -> None:
             driven = {c.target_variable for c in scenario.connections if c.target == name}
             missing = [variable for variable in REFERENCE if variable not in driven]
             if missing:
-                raise FuzzyslipError(f"instance '{name}' ({CONTROLLER.name}): reference = external takes the "
-                                     f"reference from its inputs, but {', '.join(missing)} "
-                                     f"{'is' if len(missing) == 1 else 'are'} not connected")
+                raise FuzzyslipError(
+                    f"instance '{name}' ({CONTROLLER.name}): reference = external takes the "
+                    f"reference from its inputs, but {', '.join(missing)} "
+                    f"{'is' if len(missing) == 1 else 'are'} not connected"
+                )
 
 
-def run_fmi(scenario: Scenario, log_path: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
-            progress=None, report=None, argv=None, logging: bool = True, read_back: bool = True,
-            log_time: str = "wall", live: int | None = None, on_live=None, fmi_version: int = 2) -> FmiRunOutcome:
+def run_fmi(
+    scenario: Scenario,
+    log_path: Path | None = None,
+    fmu_dir: Path = DEFAULT_FMU_DIR,
+    progress=None,
+    report=None,
+    argv=None,
+    logging: bool = True,
+    read_back: bool = True,
+    log_time: str = "wall",
+    live: int | None = None,
+    on_live=None,
+    fmi_version: int = 2,
+) -> FmiRunOutcome:
     """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
 
     ``report(line)`` receives build messages; ``read_back=False`` writes the log but does not

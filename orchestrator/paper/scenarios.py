@@ -2,6 +2,7 @@
 with our catalogue (:mod:`fuzzyslip.models.catalogue`), the shipped files, plant swaps and
 ``[report].paper_case``, which of the paper's tables a run is compared with.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -43,8 +44,10 @@ def load_scenario(path: str | Path) -> Scenario:
     with our models and roles; raises :class:`FuzzyslipError` with a one-line message."""
     source = resolve_scenario_path(path)
     if source.suffix.lower() == ".fmu" and not source.is_dir():
-        raise FuzzyslipError(f"{source}: is an FMU, not a scenario: name it in a scenario's [instances] "
-                             f"(docs/scenarios.md) or swap it in as the plant with --plant")
+        raise FuzzyslipError(
+            f"{source}: is an FMU, not a scenario: name it in a scenario's [instances] "
+            f"(docs/scenarios.md) or swap it in as the plant with --plant"
+        )
     return _checked(load_any_scenario(source, CATALOGUE))
 
 
@@ -59,8 +62,9 @@ def _checked(scenario: Scenario) -> Scenario:
     """The paper layer's checks on top of the engine's: maps only on the plant, ``[report].paper_case``."""
     for spec in scenario.instances.values():
         if spec.variable_map and spec.role != "plant":
-            raise FuzzyslipError(f"{scenario.source}: [instances.{spec.name}].map applies to an FMU file with "
-                                 f"role plant")
+            raise FuzzyslipError(
+                f"{scenario.source}: [instances.{spec.name}].map applies to an FMU file with role plant"
+            )
     paper_case(scenario)
     return scenario
 

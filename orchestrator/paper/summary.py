@@ -5,6 +5,7 @@ paper_case`` (docs/cli.md). ``plant`` is ``{"instance", "model", "swapped"}`` (m
 for a system without a plant role; ``rmse``, ``max`` and ``samples`` are None for a system
 without plant and trajectory roles (no quality indices).
 """
+
 from __future__ import annotations
 
 import json
@@ -14,17 +15,45 @@ from .indices import PAPER_TABLES
 from .scenarios import paper_case, paper_case_of_log, plant_substituted, plant_swapped_in_log
 
 PAPER_SPAN = (0.0, 23.0)
-KEYS = ("scenario", "mode", "log", "samples", "start_time", "stop_time", "overrides", "plant", "rmse", "max",
-        "paper_case")
+KEYS = (
+    "scenario",
+    "mode",
+    "log",
+    "samples",
+    "start_time",
+    "stop_time",
+    "overrides",
+    "plant",
+    "rmse",
+    "max",
+    "paper_case",
+)
 
 
-def summary(scenario: str, mode: str, log, indices: dict | None, start_time: float, stop_time: float,
-            overrides, plant: dict | None, paper_case: int | None) -> dict:
-    return {"scenario": scenario, "mode": mode, "log": None if log is None else str(log),
-            "samples": None if indices is None else indices["samples"], "start_time": start_time,
-            "stop_time": stop_time, "overrides": {key: value for key, value in overrides}, "plant": plant,
-            "rmse": None if indices is None else indices["rmse"], "max": None if indices is None else indices["max"],
-            "paper_case": paper_case}
+def summary(
+    scenario: str,
+    mode: str,
+    log,
+    indices: dict | None,
+    start_time: float,
+    stop_time: float,
+    overrides,
+    plant: dict | None,
+    paper_case: int | None,
+) -> dict:
+    return {
+        "scenario": scenario,
+        "mode": mode,
+        "log": None if log is None else str(log),
+        "samples": None if indices is None else indices["samples"],
+        "start_time": start_time,
+        "stop_time": stop_time,
+        "overrides": {key: value for key, value in overrides},
+        "plant": plant,
+        "rmse": None if indices is None else indices["rmse"],
+        "max": None if indices is None else indices["max"],
+        "paper_case": paper_case,
+    }
 
 
 def mode_of(source, fmus: dict) -> str:
@@ -46,8 +75,17 @@ def summary_of_run(scenario, mode: str | None, log, indices, fmus: dict | None =
     if name is not None:
         model = (fmus or {}).get(name, {}).get("modelName") or scenario.instances[name].model
         plant = {"instance": name, "model": model, "swapped": plant_substituted(scenario)}
-    return summary(scenario.name, mode, log, indices, scenario.start_time, scenario.stop_time, scenario.overrides,
-                   plant, paper_case(scenario))
+    return summary(
+        scenario.name,
+        mode,
+        log,
+        indices,
+        scenario.start_time,
+        scenario.stop_time,
+        scenario.overrides,
+        plant,
+        paper_case(scenario),
+    )
 
 
 def summary_of_log(path, indices: dict | None, metadata: dict) -> dict:
@@ -58,11 +96,19 @@ def summary_of_log(path, indices: dict | None, metadata: dict) -> dict:
     plant = None
     if "plant" in roles:
         name = roles["plant"]
-        plant = {"instance": name, "model": fmus.get(name, {}).get("modelName"),
-                 "swapped": plant_swapped_in_log(meta)}
+        plant = {"instance": name, "model": fmus.get(name, {}).get("modelName"), "swapped": plant_swapped_in_log(meta)}
     case = paper_case_of_log(meta)
-    return summary(meta["name"], mode_of(meta.get("file", ""), fmus), path, indices, float(meta["start_time"]),
-                   float(meta["stop_time"]), json.loads(meta.get("overrides", "[]")), plant, case)
+    return summary(
+        meta["name"],
+        mode_of(meta.get("file", ""), fmus),
+        path,
+        indices,
+        float(meta["start_time"]),
+        float(meta["stop_time"]),
+        json.loads(meta.get("overrides", "[]")),
+        plant,
+        case,
+    )
 
 
 def paper_row_reason(info: dict) -> str | None:
@@ -71,8 +117,10 @@ def paper_row_reason(info: dict) -> str | None:
         return "not a paper case"
     reasons = []
     if (info["start_time"], info["stop_time"]) != PAPER_SPAN:
-        reasons.append(f"it covers t = {info['start_time']:g}..{info['stop_time']:g} s, the paper's run "
-                       f"{PAPER_SPAN[0]:g}..{PAPER_SPAN[1]:g} s")
+        reasons.append(
+            f"it covers t = {info['start_time']:g}..{info['stop_time']:g} s, the paper's run "
+            f"{PAPER_SPAN[0]:g}..{PAPER_SPAN[1]:g} s"
+        )
     if info["plant"] is not None and info["plant"]["swapped"]:
         reasons.append(f"its plant is swapped ({info['plant']['model']})")
     changed = [key for key in info["overrides"] if key not in ("stop_time",)]

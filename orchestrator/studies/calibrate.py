@@ -11,6 +11,7 @@ parameters, every evaluation in ``history.csv`` (written as it comes), the objec
 history as a figure, a table of fitted against target, each index's sensitivity to each
 parameter at the optimum, and each target scenario with the fitted values written in.
 """
+
 from __future__ import annotations
 
 import csv
@@ -56,7 +57,7 @@ class Target:
 class Calibration:
     source: Path
     name: str
-    parameters: dict          # "instance.variable" -> (low, high)
+    parameters: dict  # "instance.variable" -> (low, high)
     targets: tuple
     runner: str = "in-process"
     maxiter: int = 8
@@ -75,16 +76,22 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
     source = Path(source)
     check_keys(data, ("calibrate", "parameters", "targets"), "the calibration", source)
     settings = data.get("calibrate", {})
-    check_keys(settings, ("name", "runner", "maxiter", "popsize", "seed", "polish_evaluations", "stop_time"),
-          "[calibrate]", source)
+    check_keys(
+        settings,
+        ("name", "runner", "maxiter", "popsize", "seed", "polish_evaluations", "stop_time"),
+        "[calibrate]",
+        source,
+    )
     runner = settings.get("runner", "in-process")
     if runner not in ("fmi", "in-process"):
         raise FuzzyslipError(f"{source}: [calibrate].runner = {runner!r} must be fmi or in-process")
     for key in ("maxiter", "popsize", "polish_evaluations"):
         value = settings.get(key, 1)
         if not isinstance(value, int) or isinstance(value, bool) or value < (0 if key == "polish_evaluations" else 1):
-            raise FuzzyslipError(f"{source}: [calibrate].{key} must be a whole number >= "
-                                 f"{0 if key == 'polish_evaluations' else 1}, got {value!r}")
+            raise FuzzyslipError(
+                f"{source}: [calibrate].{key} must be a whole number >= "
+                f"{0 if key == 'polish_evaluations' else 1}, got {value!r}"
+            )
     parameters = {}
     for name, bounds in (data.get("parameters") or {}).items():
         where = f'{source}: [parameters]."{name}"'
@@ -100,8 +107,9 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
     targets = []
     for i, raw in enumerate(data.get("targets") or []):
         where = f"{source}: targets[{i}]"
-        check_keys(raw, ("scenario", "paper", "rmse", "max", "weights", "reference", "heading_weight"), f"targets[{i}]",
-              source)
+        check_keys(
+            raw, ("scenario", "paper", "rmse", "max", "weights", "reference", "heading_weight"), f"targets[{i}]", source
+        )
         if "scenario" not in raw:
             raise FuzzyslipError(f"{where} is missing the key 'scenario'")
         scenario = file_named_in(source, raw["scenario"])
@@ -119,8 +127,9 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
                 check_keys(raw[kind], ERROR_NAMES, f"targets[{i}].{kind}", source)
                 indices.setdefault(kind, {}).update({k: float(v) for k, v in raw[kind].items()})
         weights = raw.get("weights", {})
-        check_keys(weights, tuple(f"{kind}_{name}" for kind in KINDS for name in ERROR_NAMES), f"targets[{i}].weights",
-              source)
+        check_keys(
+            weights, tuple(f"{kind}_{name}" for kind in KINDS for name in ERROR_NAMES), f"targets[{i}].weights", source
+        )
         reference = file_named_in(source, raw["reference"]) if "reference" in raw else None
         trajectory = None
         if reference is not None:
@@ -129,14 +138,24 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
             trajectory = reference_trajectory(reference)  # a broken file is refused here, before any run
         if (reference is None) == (not indices):
             raise FuzzyslipError(f"{where}: give either indices (paper, rmse, max) or a reference trajectory")
-        targets.append(Target(scenario, indices, dict(weights), reference, float(raw.get("heading_weight", 1.0)),
-                              trajectory))
+        targets.append(
+            Target(scenario, indices, dict(weights), reference, float(raw.get("heading_weight", 1.0)), trajectory)
+        )
     if not targets:
         raise FuzzyslipError(f"{source}: the calibration has no [[targets]]")
     stop = settings.get("stop_time")
-    return Calibration(source, settings.get("name", source.stem), parameters, tuple(targets), runner,
-                       settings.get("maxiter", 8), settings.get("popsize", 6), settings.get("seed", 1),
-                       settings.get("polish_evaluations", 20), None if stop is None else float(stop))
+    return Calibration(
+        source,
+        settings.get("name", source.stem),
+        parameters,
+        tuple(targets),
+        runner,
+        settings.get("maxiter", 8),
+        settings.get("popsize", 6),
+        settings.get("seed", 1),
+        settings.get("polish_evaluations", 20),
+        None if stop is None else float(stop),
+    )
 
 
 def target_scenario(calibration: Calibration, target: Target, values: dict):
@@ -158,8 +177,9 @@ def reference_trajectory(path: Path) -> dict:
         rows = list(csv.DictReader(handle))
     missing = [c for c in ("t", "x", "y", "phi") if not rows or c not in rows[0]]
     if missing:
-        raise FuzzyslipError(f"{path}: a reference trajectory needs the columns t, x, y, phi (missing: "
-                             f"{', '.join(missing)})")
+        raise FuzzyslipError(
+            f"{path}: a reference trajectory needs the columns t, x, y, phi (missing: {', '.join(missing)})"
+        )
     try:
         return {c: np.array([float(r[c]) for r in rows]) for c in ("t", "x", "y", "phi")}
     except ValueError as exc:
@@ -194,8 +214,11 @@ def target_error(target: Target, indices: dict, pose: dict) -> float:
     if target.trajectory is not None:
         reference = target.trajectory
         at = {k: np.interp(reference["t"], pose["t"], pose[k]) for k in ("x", "y", "phi")}
-        squared = ((at["x"] - reference["x"]) ** 2 + (at["y"] - reference["y"]) ** 2
-                   + (target.heading_weight * (at["phi"] - reference["phi"])) ** 2)
+        squared = (
+            (at["x"] - reference["x"]) ** 2
+            + (at["y"] - reference["y"]) ** 2
+            + (target.heading_weight * (at["phi"] - reference["phi"])) ** 2
+        )
         return float(np.mean(squared))
     total, weight_sum = 0.0, 0.0
     for kind, names in target.indices.items():
@@ -234,16 +257,18 @@ class _History:
 
     def add(self, stage: str, row: dict) -> None:
         self.rows.append((stage, row))
-        self.writer.writerow([len(self.rows) - 1, stage, *map(repr, row["values"].values()), repr(row["objective"]),
-                              row["status"]])
+        self.writer.writerow(
+            [len(self.rows) - 1, stage, *map(repr, row["values"].values()), repr(row["objective"]), row["status"]]
+        )
         self.handle.flush()
 
     def close(self) -> None:
         self.handle.close()
 
 
-def run_calibration(calibration: Calibration, out: Path, workers: int | None = None, dask: str | None = None,
-                    progress=None) -> dict:
+def run_calibration(
+    calibration: Calibration, out: Path, workers: int | None = None, dask: str | None = None, progress=None
+) -> dict:
     """Fit the parameters; returns ``{"values", "objective", "indices", "sensitivity", "evaluations"}``
     and writes ``out/`` (docs/calibration.md)."""
     from scipy.optimize import differential_evolution, minimize
@@ -259,8 +284,12 @@ def run_calibration(calibration: Calibration, out: Path, workers: int | None = N
         rows = [None] * len(population)
         for index, row in pool.map_unordered(evaluate, [(calibration, list(x)) for x in population]):
             if isinstance(row, WorkerLost):  # the evaluation crashed its worker: the worst value, the fit goes on
-                row = {"values": dict(zip(names, map(float, population[index]))), "indices": [],
-                       "status": row.cause, "objective": FAILED_OBJECTIVE}
+                row = {
+                    "values": dict(zip(names, map(float, population[index]))),
+                    "indices": [],
+                    "status": row.cause,
+                    "objective": FAILED_OBJECTIVE,
+                }
             rows[index] = row
         for row in rows:
             history.add(stage, row)
@@ -274,22 +303,42 @@ def run_calibration(calibration: Calibration, out: Path, workers: int | None = N
 
     try:
         with pool:
-            differential_evolution(lambda x: 0.0, bounds, maxiter=calibration.maxiter, popsize=calibration.popsize,
-                                   seed=calibration.seed, polish=False, updating="deferred",
-                                   workers=population_map, tol=1e-3)
+            differential_evolution(
+                lambda x: 0.0,
+                bounds,
+                maxiter=calibration.maxiter,
+                popsize=calibration.popsize,
+                seed=calibration.seed,
+                polish=False,
+                updating="deferred",
+                workers=population_map,
+                tol=1e-3,
+            )
             best_stage, best = min(history.rows, key=lambda item: item[1]["objective"])
             if calibration.polish_evaluations:
+
                 def polish(x):
                     return evaluate_all("polish", [np.clip(x, *np.transpose(bounds))])[0]["objective"]
 
-                minimize(polish, list(best["values"].values()), method="Nelder-Mead", bounds=bounds,
-                         options={"maxfev": calibration.polish_evaluations, "xatol": 1e-3, "fatol": 1e-4})
+                minimize(
+                    polish,
+                    list(best["values"].values()),
+                    method="Nelder-Mead",
+                    bounds=bounds,
+                    options={"maxfev": calibration.polish_evaluations, "xatol": 1e-3, "fatol": 1e-4},
+                )
             best_stage, best = min(history.rows, key=lambda item: item[1]["objective"])
             sensitivity = _sensitivity(calibration, best, lambda xs: evaluate_all("sensitivity", xs))
     finally:
         history.close()
-    result = {"values": best["values"], "objective": best["objective"], "indices": best["indices"],
-              "sensitivity": sensitivity, "evaluations": len(history.rows), "status": best["status"]}
+    result = {
+        "values": best["values"],
+        "objective": best["objective"],
+        "indices": best["indices"],
+        "sensitivity": sensitivity,
+        "evaluations": len(history.rows),
+        "status": best["status"],
+    }
     _write_outputs(calibration, out, result, history.rows)
     return result
 
@@ -314,9 +363,14 @@ def _sensitivity(calibration: Calibration, best: dict, evaluate_all) -> dict:
                 per_target.append({})
                 continue
             change = math.log(1 + SENSITIVITY_STEP) - math.log(1 - SENSITIVITY_STEP)
-            per_target.append({f"{kind}_{e}": (math.log(up["indices"][t][kind][e])
-                                               - math.log(down["indices"][t][kind][e])) / change
-                               for kind in KINDS for e in ERROR_NAMES})
+            per_target.append(
+                {
+                    f"{kind}_{e}": (math.log(up["indices"][t][kind][e]) - math.log(down["indices"][t][kind][e]))
+                    / change
+                    for kind in KINDS
+                    for e in ERROR_NAMES
+                }
+            )
         result[name] = per_target
     return result
 
@@ -324,8 +378,11 @@ def _sensitivity(calibration: Calibration, best: dict, evaluate_all) -> dict:
 def calibrated_scenario_text(target: Target, values: dict, calibration: Calibration) -> str:
     """The target's scenario file with the fitted start values written into its instances."""
     text = target.scenario.read_text()
-    header = (f"# Calibrated by `fuzzyslip calibrate {calibration.source.name}`: "
-              + ", ".join(f"{name} = {value:.6g}" for name, value in values.items()) + "\n")
+    header = (
+        f"# Calibrated by `fuzzyslip calibrate {calibration.source.name}`: "
+        + ", ".join(f"{name} = {value:.6g}" for name, value in values.items())
+        + "\n"
+    )
     lines = text.splitlines()
     for name, value in values.items():
         instance, variable = name.split(".", 1)
@@ -336,7 +393,7 @@ def calibrated_scenario_text(target: Target, values: dict, calibration: Calibrat
         start_line = next((i for i in range(position, len(lines)) if lines[i].startswith("start = {")), None)
         entry = f"{variable} = {value!r}"
         if start_line is not None and (start_line == position or not lines[position].startswith("[")):
-            body = lines[start_line][len("start = {"):].rstrip().rstrip("}").strip()
+            body = lines[start_line][len("start = {") :].rstrip().rstrip("}").strip()
             lines[start_line] = "start = { " + (f"{body}, " if body else "") + entry + " }"
         else:
             lines.insert(position, "start = { " + entry + " }")
@@ -358,13 +415,22 @@ def _write_outputs(calibration: Calibration, out: Path, result: dict, rows: list
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "objective.png", dpi=110)
-    lines = [f"# Calibration {calibration.name}", "",
-             f"`fuzzyslip calibrate {calibration.source}`: {result['evaluations']} evaluations "
-             f"(differential evolution, then a Nelder-Mead polish, then the sensitivities); best objective "
-             f"{result['objective']:.4g}.", "", "## Fitted parameters", "", "| parameter | low | high | fitted |",
-             "|---|---|---|---|"]
-    lines += [f"| {name} | {low:g} | {high:g} | {result['values'][name]:.5g} |"
-              for name, (low, high) in calibration.parameters.items()]
+    lines = [
+        f"# Calibration {calibration.name}",
+        "",
+        f"`fuzzyslip calibrate {calibration.source}`: {result['evaluations']} evaluations "
+        f"(differential evolution, then a Nelder-Mead polish, then the sensitivities); best objective "
+        f"{result['objective']:.4g}.",
+        "",
+        "## Fitted parameters",
+        "",
+        "| parameter | low | high | fitted |",
+        "|---|---|---|---|",
+    ]
+    lines += [
+        f"| {name} | {low:g} | {high:g} | {result['values'][name]:.5g} |"
+        for name, (low, high) in calibration.parameters.items()
+    ]
     for t, target in enumerate(calibration.targets):
         written = out / f"{target.scenario.stem}_calibrated.toml"
         written.write_text(calibrated_scenario_text(target, result["values"], calibration))
@@ -376,12 +442,19 @@ def _write_outputs(calibration: Calibration, out: Path, result: dict, rows: list
                     if name in target.indices.get(kind, {}):
                         wanted, got = target.indices[kind][name], result["indices"][t][kind][name]
                         lines.append(f"| {kind.upper()} {name} | {wanted:.4g} | {got:.4g} | {got / wanted:.2f} |")
-        lines += ["", "Sensitivity d ln(index) / d ln(parameter) at the fit:", "",
-                  "| parameter | " + " | ".join(f"{k.upper()} {e}" for k in KINDS for e in ERROR_NAMES) + " |",
-                  "|---|" + "---|" * 6]
+        lines += [
+            "",
+            "Sensitivity d ln(index) / d ln(parameter) at the fit:",
+            "",
+            "| parameter | " + " | ".join(f"{k.upper()} {e}" for k in KINDS for e in ERROR_NAMES) + " |",
+            "|---|" + "---|" * 6,
+        ]
         for name, per_target in result["sensitivity"].items():
             cells = per_target[t]
-            lines.append(f"| {name} | " + " | ".join(f"{cells[f'{k}_{e}']:.2f}" if cells else "n/a"
-                                                       for k in KINDS for e in ERROR_NAMES) + " |")
+            lines.append(
+                f"| {name} | "
+                + " | ".join(f"{cells[f'{k}_{e}']:.2f}" if cells else "n/a" for k in KINDS for e in ERROR_NAMES)
+                + " |"
+            )
     lines += ["", "![objective](objective.png)", ""]
     (out / "calibration.md").write_text("\n".join(lines))

@@ -5,6 +5,7 @@ scenario as FMI co-simulation in its own process; the quality indices are read b
 each run's log, and one table, one overlay figure (paths and tracking errors) and a
 markdown summary are written.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -32,8 +33,9 @@ class PlantChoice:
     def parse(cls, text: str) -> PlantChoice:
         plant, *entries = [part.strip() for part in text.split(",")]
         if not plant.endswith(".fmu") and plant not in MODEL_NAMES:
-            raise FuzzyslipError(f"plant {text!r}: neither an FMU file (.fmu) nor one of our models "
-                                 f"({', '.join(MODEL_NAMES)})")
+            raise FuzzyslipError(
+                f"plant {text!r}: neither an FMU file (.fmu) nor one of our models ({', '.join(MODEL_NAMES)})"
+            )
         if plant.endswith(".fmu") and not Path(plant).is_file():
             raise FuzzyslipError(f"plant {text!r}: FMU file not found: {plant}")
         if entries and not plant.endswith(".fmu"):
@@ -62,12 +64,24 @@ def _run_one(task) -> dict:
     except FuzzyslipError as exc:
         return {"label": label, "plant": choice.text, "error": str(exc)}
     notes = read_log_metadata(result.log_path).get("fuzzyslip.substitution", {})
-    return {"label": label, "plant": choice.text, "log": str(result.log_path), "indices": result.indices,
-            "notes": list(notes.values())}
+    return {
+        "label": label,
+        "plant": choice.text,
+        "log": str(result.log_path),
+        "indices": result.indices,
+        "notes": list(notes.values()),
+    }
 
 
-def compare_plants(scenario_path: Path, plants: list[str], out: Path, fmu_dir: Path, stop_time=None,
-                   workers: int | None = None, report=print) -> tuple[Path, list]:
+def compare_plants(
+    scenario_path: Path,
+    plants: list[str],
+    out: Path,
+    fmu_dir: Path,
+    stop_time=None,
+    workers: int | None = None,
+    report=print,
+) -> tuple[Path, list]:
     """Run ``scenario_path`` with every plant, write the table, figure and ``summary.md``; returns
     the summary's path and one dict per plant (``label``, ``plant``, ``log``, ``indices``, ``notes``)."""
     base = load_scenario(scenario_path)  # checks the file before anything runs
@@ -78,24 +92,39 @@ def compare_plants(scenario_path: Path, plants: list[str], out: Path, fmu_dir: P
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     # our FMUs are built once here, not by the workers concurrently
-    build_fmus(fmu_dir, sorted({c.plant for c in choices if not c.plant.endswith(".fmu")}
-                               | {spec.model for spec in base.instances.values() if spec.model}))
+    build_fmus(
+        fmu_dir,
+        sorted(
+            {c.plant for c in choices if not c.plant.endswith(".fmu")}
+            | {spec.model for spec in base.instances.values() if spec.model}
+        ),
+    )
     overrides = {"stop_time": stop_time}
-    tasks = [(str(scenario_path), overrides, choice, label, str(out / f"{label}.mcap"), str(fmu_dir))
-             for choice, label in zip(choices, labels)]
+    tasks = [
+        (str(scenario_path), overrides, choice, label, str(out / f"{label}.mcap"), str(fmu_dir))
+        for choice, label in zip(choices, labels)
+    ]
     results = []
     for result in map_in_processes(_run_one, tasks, workers):
         results.append(result)
         if report:
-            report(f"{result['label']}: " + (f"error: {result['error']}" if "error" in result
-                                              else f"log {result['log']}"))
+            report(
+                f"{result['label']}: " + (f"error: {result['error']}" if "error" in result else f"log {result['log']}")
+            )
     table = comparison_table(results)
     if report:
         report(table)
     figure = overlay_figure([r for r in results if "log" in r], out)
-    lines = [f"# {base.name} with {len(results)} plants", "",
-             f"Scenario `{scenario_path}`" + (f", stopped at t = {stop_time} s" if stop_time else "")
-             + "; every index read back from each run's MCAP log (e_x, e_y in m, e_phi in rad).", "", table, ""]
+    lines = [
+        f"# {base.name} with {len(results)} plants",
+        "",
+        f"Scenario `{scenario_path}`"
+        + (f", stopped at t = {stop_time} s" if stop_time else "")
+        + "; every index read back from each run's MCAP log (e_x, e_y in m, e_phi in rad).",
+        "",
+        table,
+        "",
+    ]
     for result in results:
         for note in result.get("notes", []):
             lines.append(f"- {result['label']}: {note}")
@@ -106,8 +135,9 @@ def compare_plants(scenario_path: Path, plants: list[str], out: Path, fmu_dir: P
     summary = out / "summary.md"
     summary.write_text("\n".join(lines) + "\n")
     if any("error" in r for r in results):
-        raise FuzzyslipError(f"{summary}: {sum('error' in r for r in results)} of {len(results)} plants did not run "
-                             f"(see the summary)")
+        raise FuzzyslipError(
+            f"{summary}: {sum('error' in r for r in results)} of {len(results)} plants did not run (see the summary)"
+        )
     return summary, results
 
 
@@ -119,8 +149,9 @@ def comparison_table(results: list) -> str:
             rows.append(f"| {r['label']} | " + " | ".join(["failed"] * 6) + " |")
         else:
             i = r["indices"]
-            rows.append(f"| {r['label']} | " + " | ".join(f"{i[k][n]:.4g}" for k in ("rmse", "max")
-                                                        for n in ERROR_NAMES) + " |")
+            rows.append(
+                f"| {r['label']} | " + " | ".join(f"{i[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES) + " |"
+            )
     return "\n".join(rows)
 
 

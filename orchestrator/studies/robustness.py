@@ -2,6 +2,7 @@
 plant-parameter box a user would sweep, in process. (``fuzzyslip robustness`` without
 ``--box`` is the sweep of the shipped design ``scenarios/robustness.toml``, docs/sweeps.md.)
 """
+
 from __future__ import annotations
 
 import itertools
@@ -20,11 +21,17 @@ from ..paper.scenarios import load_scenario
 # The plant-parameter box (issue: a user sweeping tyre and load parameters): name, low, high.
 # "mass_scale" scales every mass and the yaw inertia together (the spin inertia follows the
 # wheel and belt masses); its centre is the geometric one, x1.
-BOX = (("peak_slip", 0.02, 0.5), ("peak_adhesion", 0.1, 1.2), ("lateral_friction_ratio", 0.0, 1.5),
-       ("rolling_resistance", 0.0, 0.2), ("mass_scale", 0.5, 2.0))
+BOX = (
+    ("peak_slip", 0.02, 0.5),
+    ("peak_adhesion", 0.1, 1.2),
+    ("lateral_friction_ratio", 0.0, 1.5),
+    ("rolling_resistance", 0.0, 0.2),
+    ("mass_scale", 0.5, 2.0),
+)
 SCALED_BY_MASS = ("mass_platform", "mass_wheel", "mass_belt", "yaw_inertia")
 # Tracking counts as kept while position errors stay below 0.5 m and the heading error below 1 rad.
 LOST_POSITION_M, LOST_HEADING_RAD = 0.5, 1.0
+
 
 def _finite(result) -> bool:
     return all(np.isfinite(v).all() for v in result.signals.values())
@@ -37,10 +44,11 @@ def _tracking_kept(indices: dict) -> bool:
 
 def box_points() -> list[dict]:
     """The 32 corners of :data:`BOX` and its centre, as ``{parameter: value}``."""
-    corners = [dict(zip((name for name, _, _ in BOX), values))
-               for values in itertools.product(*((low, high) for _, low, high in BOX))]
-    centre = {name: (low * high) ** 0.5 if name == "mass_scale" else (low + high) / 2.0
-              for name, low, high in BOX}
+    corners = [
+        dict(zip((name for name, _, _ in BOX), values))
+        for values in itertools.product(*((low, high) for _, low, high in BOX))
+    ]
+    centre = {name: (low * high) ** 0.5 if name == "mass_scale" else (low + high) / 2.0 for name, low, high in BOX}
     return corners + [centre]
 
 
@@ -49,8 +57,9 @@ def _box_run(task) -> dict:
     base = load_scenario(Path(scenarios) / f"paper_case{case}.toml")
     start = base.instances["plant"].start
     overrides = [("plant", name, value) for name, value in point.items() if name != "mass_scale"]
-    overrides += [("plant", name, start.get(name, getattr(PlantSettings, name)) * point["mass_scale"])
-                  for name in SCALED_BY_MASS]
+    overrides += [
+        ("plant", name, start.get(name, getattr(PlantSettings, name)) * point["mass_scale"]) for name in SCALED_BY_MASS
+    ]
     scenario = base.with_overrides(stop_time=stop_time, start_values=overrides)
     row = {"case": case, **point}
     try:
@@ -63,8 +72,13 @@ def _box_run(task) -> dict:
     return {**row, "outcome": "tracks" if _tracking_kept(indices) else "lost", "indices": indices}
 
 
-def parameter_box(scenarios: Path = Path("scenarios"), stop_time: float | None = None, workers: int | None = None,
-                  report=None, runs=None) -> list[dict]:
+def parameter_box(
+    scenarios: Path = Path("scenarios"),
+    stop_time: float | None = None,
+    workers: int | None = None,
+    report=None,
+    runs=None,
+) -> list[dict]:
     """Both paper cases at every :func:`box_points` point, in process, on ``workers`` processes
     (``runs``: other ``(case, point)`` pairs instead).
 
@@ -97,8 +111,13 @@ def format_box_row(row: dict) -> str:
 
 
 def box_header() -> list[str]:
-    head = "| case | " + " | ".join(name for name, _, _ in BOX) + " | outcome | " + \
-        " | ".join(f"RMSE {n}" for n in ERROR_NAMES) + " |"
+    head = (
+        "| case | "
+        + " | ".join(name for name, _, _ in BOX)
+        + " | outcome | "
+        + " | ".join(f"RMSE {n}" for n in ERROR_NAMES)
+        + " |"
+    )
     return [head, "|" + "---|" * (len(BOX) + 5)]
 
 

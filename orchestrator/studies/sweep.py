@@ -9,6 +9,7 @@ models or an FMU file), ``scenario`` (other scenario files) and ``events[i].valu
 status, the wall time, the log if kept) is appended to ``results.csv`` and flushed as soon as
 the run ends, so a killed study loses no finished run and ``--resume`` runs only the others.
 """
+
 from __future__ import annotations
 
 import csv
@@ -76,8 +77,13 @@ class Design:
         if self.mode == "zip":
             return [dict(zip(names, values)) for values in zip(*self.parameters.values())]
         rng = np.random.default_rng(self.seed)
-        return [{name: (spec.draw(rng) if isinstance(spec, Range) else spec[int(rng.integers(len(spec)))])
-                 for name, spec in self.parameters.items()} for _ in range(self.samples)]
+        return [
+            {
+                name: (spec.draw(rng) if isinstance(spec, Range) else spec[int(rng.integers(len(spec)))])
+                for name, spec in self.parameters.items()
+            }
+            for _ in range(self.samples)
+        ]
 
 
 def load_design(path: Path | str) -> Design:
@@ -90,8 +96,10 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
     """A :class:`Design` from the dict a design file holds (paths relative to ``source``'s folder)."""
     source = Path(source)
     if "sweep" not in data and ("run" in data or "instances" in data):
-        raise FuzzyslipError(f"{source}: is a scenario, not a design file (a design has a [sweep] table naming "
-                             f"its scenario; docs/sweeps.md)")
+        raise FuzzyslipError(
+            f"{source}: is a scenario, not a design file (a design has a [sweep] table naming "
+            f"its scenario; docs/sweeps.md)"
+        )
     check_keys(data, ("sweep", "parameters"), "the design", source)
     sweep = data.get("sweep")
     if sweep is None:
@@ -110,8 +118,10 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
     mode, runner = get("mode", str, "grid"), get("runner", str, "fmi")
     for key, value, allowed in (("mode", mode, MODES), ("runner", runner, RUNNERS)):
         if value not in allowed:
-            raise FuzzyslipError(f"{source}: [sweep].{key} = {value!r} must be one of {', '.join(allowed)}"
-                                 f"{close_match_hint(value, allowed)}")
+            raise FuzzyslipError(
+                f"{source}: [sweep].{key} = {value!r} must be one of {', '.join(allowed)}"
+                f"{close_match_hint(value, allowed)}"
+            )
     samples, seed = get("samples", int), get("seed", int)
     if mode == "random" and (samples is None or samples < 1):
         raise FuzzyslipError(f"{source}: [sweep].samples (>= 1) is needed in random mode")
@@ -125,8 +135,10 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
     for name, spec in raw.items():
         where = f'{source}: [parameters]."{name}"'
         if name not in ("plant", "scenario") and not _EVENT_KEY.match(name) and "." not in name:
-            raise FuzzyslipError(f"{where}: a parameter is 'instance.variable', 'plant', 'scenario' or "
-                                 f"'events[i].value' / 'events[i].time'")
+            raise FuzzyslipError(
+                f"{where}: a parameter is 'instance.variable', 'plant', 'scenario' or "
+                f"'events[i].value' / 'events[i].time'"
+            )
         if isinstance(spec, dict):
             check_keys(spec, ("low", "high", "scale"), f'[parameters]."{name}"', source)
             if mode != "random":
@@ -146,18 +158,30 @@ def design_from_dict(data: dict, source: Path | str = Path("design.toml")) -> De
                 spec = [v if not v.endswith((".fmu", ".toml")) else str(file_named_in(source, v)) for v in spec]
             parameters[name] = list(spec)
         else:
-            raise FuzzyslipError(f"{where}: must be a non-empty list of values" +
-                                 (" or a range {low, high}" if mode == "random" else ""))
+            raise FuzzyslipError(
+                f"{where}: must be a non-empty list of values" + (" or a range {low, high}" if mode == "random" else "")
+            )
     if mode == "zip" and len({len(v) for v in parameters.values()}) > 1:
         lengths = ", ".join(f"{name}: {len(v)}" for name, v in parameters.items())
         raise FuzzyslipError(f"{source}: zip mode needs lists of one length ({lengths})")
     stop_time, step = get("stop_time", (int, float)), get("step", (int, float))
-    design = Design(source, file_named_in(source, scenario), parameters, mode, runner,
-                    None if stop_time is None else float(stop_time), None if step is None else float(step),
-                    samples, seed, get("name", str, source.stem))
+    design = Design(
+        source,
+        file_named_in(source, scenario),
+        parameters,
+        mode,
+        runner,
+        None if stop_time is None else float(stop_time),
+        None if step is None else float(step),
+        samples,
+        seed,
+        get("name", str, source.stem),
+    )
     # every scenario must load: a mistake shows before the first run, not in every row
-    for where, path in [("[sweep].scenario", design.scenario),
-                        *(('[parameters].scenario', path) for path in parameters.get("scenario", ()))]:
+    for where, path in [
+        ("[sweep].scenario", design.scenario),
+        *(("[parameters].scenario", path) for path in parameters.get("scenario", ())),
+    ]:
         try:
             load_scenario(path)
         except FuzzyslipError as exc:
@@ -177,8 +201,9 @@ def point_scenario(design: Design, point: dict):
         if event:
             index, key = int(event.group(1)), event.group(2)
             if index >= len(events):
-                raise FuzzyslipError(f"{design.source}: [parameters].\"{name}\": {scenario.source} has "
-                                     f"{len(events)} events")
+                raise FuzzyslipError(
+                    f'{design.source}: [parameters]."{name}": {scenario.source} has {len(events)} events'
+                )
             events[index] = dataclasses.replace(events[index], **{key: float(value)})
         elif name not in ("plant", "scenario"):
             instance, variable = name.split(".", 1)
@@ -198,8 +223,13 @@ def prepared_point(design: Design, point: dict):
 
 def fmu_files(scenarios) -> list[Path]:
     """The FMU files (not our models) the instances of ``scenarios`` run, each once."""
-    files = {Path(spec.fmu) for scenario in scenarios if scenario is not None
-             for spec in scenario.instances.values() if spec.fmu is not None}
+    files = {
+        Path(spec.fmu)
+        for scenario in scenarios
+        if scenario is not None
+        for spec in scenario.instances.values()
+        if spec.fmu is not None
+    }
     return sorted(files)
 
 
@@ -217,9 +247,13 @@ def run_point(task) -> dict:
         if error is not None:
             raise FuzzyslipError(error)
         copies = local_copies(staged)
-        scenario = dataclasses.replace(scenario, instances={
-            name: spec if spec.fmu is None else dataclasses.replace(spec, fmu=copies[str(spec.fmu)])
-            for name, spec in scenario.instances.items()})
+        scenario = dataclasses.replace(
+            scenario,
+            instances={
+                name: spec if spec.fmu is None else dataclasses.replace(spec, fmu=copies[str(spec.fmu)])
+                for name, spec in scenario.instances.items()
+            },
+        )
         if design.runner == "in-process":
             indices = run_in_process(scenario).indices
         else:
@@ -268,8 +302,16 @@ def finished_runs(results: Path, header: list[str]) -> dict:
     return {int(row[0]): dict(zip(header, row)) for row in complete}
 
 
-def run_sweep(design: Design, out: Path, workers: int | None = None, dask: str | None = None,
-              resume: bool = False, keep_logs: bool = False, fmu_dir: Path | None = None, progress=None) -> list[dict]:
+def run_sweep(
+    design: Design,
+    out: Path,
+    workers: int | None = None,
+    dask: str | None = None,
+    resume: bool = False,
+    keep_logs: bool = False,
+    fmu_dir: Path | None = None,
+    progress=None,
+) -> list[dict]:
     """Run every point of ``design`` not yet in ``out/results.csv``; returns the rows of this call.
 
     ``workers`` / ``dask``: the executor (:func:`fuzzyslip.cosim.executors.executor`).
@@ -309,8 +351,10 @@ def run_sweep(design: Design, out: Path, workers: int | None = None, dask: str |
             return rows
         with chosen:  # open for the whole study: the staged files live in its workers
             staged = chosen.stage(fmu_files(scenario for scenario, _ in prepared.values()))
-            tasks = [(design, run, points[run], prepared[run], staged, str(fmu_dir),
-                      str(log_dir) if log_dir else None) for run in todo]
+            tasks = [
+                (design, run, points[run], prepared[run], staged, str(fmu_dir), str(log_dir) if log_dir else None)
+                for run in todo
+            ]
             for index, row in chosen.map_unordered(run_point, tasks):
                 if isinstance(row, WorkerLost):  # the point crashed its worker: a failed row, the study goes on
                     _, run, point, *_ = tasks[index]
@@ -345,9 +389,13 @@ def write_summary(design: Design, out: Path) -> Path:
     rows = sorted(read_results(out / "results.csv"), key=lambda r: int(r["run"]))
     ok = [r for r in rows if r["status"] == "ok"]
     varied = [name for name in design.parameters if len({r[name] for r in rows}) > 1]
-    lines = [f"# Sweep {design.name}", "",
-             f"Design `{design.source}`: scenario `{design.scenario}`, {design.mode}, runner {design.runner}; "
-             f"{len(rows)} runs, {len(ok)} ok, {len(rows) - len(ok)} failed (`results.csv`).", ""]
+    lines = [
+        f"# Sweep {design.name}",
+        "",
+        f"Design `{design.source}`: scenario `{design.scenario}`, {design.mode}, runner {design.runner}; "
+        f"{len(rows)} runs, {len(ok)} ok, {len(rows) - len(ok)} failed (`results.csv`).",
+        "",
+    ]
     figures = []
     if len(varied) == 1 and ok:
         name = varied[0]
@@ -385,12 +433,15 @@ def write_summary(design: Design, out: Path) -> Path:
         fig.tight_layout()
         figures.append("sweep_heatmaps.png")
         fig.savefig(out / figures[-1], dpi=110)
-    lines += ["| run | " + " | ".join(design.parameters) + " | " + " | ".join(INDEX_COLUMNS) + " | status |",
-              "|" + "---|" * (len(design.parameters) + len(INDEX_COLUMNS) + 2)]
+    lines += [
+        "| run | " + " | ".join(design.parameters) + " | " + " | ".join(INDEX_COLUMNS) + " | status |",
+        "|" + "---|" * (len(design.parameters) + len(INDEX_COLUMNS) + 2),
+    ]
     for r in rows:
         indices = " | ".join(f"{float(r[c]):.4g}" if r[c] else "" for c in INDEX_COLUMNS)
-        lines.append(f"| {r['run']} | " + " | ".join(r[name] for name in design.parameters) + f" | {indices} | "
-                     f"{r['status']} |")
+        lines.append(
+            f"| {r['run']} | " + " | ".join(r[name] for name in design.parameters) + f" | {indices} | {r['status']} |"
+        )
     lines += [""] + [f"![{figure}]({figure})" for figure in figures]
     summary = out / "summary.md"
     summary.write_text("\n".join(lines) + "\n")
