@@ -26,6 +26,8 @@ def run(
     fmi_version: int = 2,
     in_process: bool = False,
     live: int | None = None,
+    live_wait: float | None = None,
+    realtime: float | None = None,
     fmu_dir: str | Path | None = None,
 ) -> Result:
     """Run a scenario, as ``fuzzyslip run`` does, and return its :class:`Result`.
@@ -47,6 +49,10 @@ def run(
     live : int, optional
         Also serve the channels over the Foxglove WebSocket protocol on this port (0: a free
         one, printed on stderr) while the run goes.
+    live_wait : float, optional
+        With ``live``: start when the first client has subscribed, or after this many seconds.
+    realtime : float, optional
+        Pace the run to the wall clock, this many simulated seconds per second (1: real time).
     fmu_dir : str or Path, optional
         Where our model FMUs are built and found (default ``~/.cache/fuzzyslip/fmus`` or
         ``$FUZZYSLIP_FMU_DIR``).
@@ -68,7 +74,14 @@ def run(
     if in_process:
         given = [
             name
-            for name, value in (("native", native), ("log", log), ("live", live), ("fmi_version", fmi_version != 2))
+            for name, value in (
+                ("native", native),
+                ("log", log),
+                ("live", live),
+                ("live_wait", live_wait),
+                ("realtime", realtime),
+                ("fmi_version", fmi_version != 2),
+            )
             if value not in (None, False)
         ]
         if given:
@@ -91,6 +104,8 @@ def run(
         live=live,
         fmi_version=fmi_version,
         on_live=lambda url: print(f"live view: {url}", file=sys.stderr),
+        live_wait=live_wait,
+        realtime=realtime,
     )
     return _result_of(log_path, scenario)
 

@@ -76,7 +76,14 @@ def progress_line(line: str) -> None:
 
 
 def log_summary_line(result) -> str:
-    return f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)"
+    line = f"log: {result.log_path} ({result.steps} steps in {result.wall_time:.2f} s wall time)"
+    if result.realtime is not None:
+        pacing = result.realtime
+        line += (
+            f"; paced at {pacing['realtime_factor']:g}x real time: {pacing['overruns']} steps fell behind "
+            f"(worst lag {1000.0 * pacing['worst_lag_s']:.2f} ms)"
+        )
+    return line
 
 
 def choose_log_path(requested: Path | None, scenario_name: str, overwrite: bool, say) -> Path:

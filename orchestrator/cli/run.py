@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -27,8 +28,31 @@ from .common import (
 )
 
 
+# how long --live-wait waits for a client by default [s]
+LIVE_WAIT_S = 60.0
+
+
+def _live_and_pacing(args) -> dict:
+    """The live-view and pacing options of an FMI run (a scenario file or an SSP archive)."""
+    if args.realtime is not None and not (math.isfinite(args.realtime) and args.realtime > 0.0):
+        raise FuzzyslipError(f"--realtime {args.realtime:g}: the factor must be a number > 0 (1: real time)")
+    if args.live_wait is not None and not (math.isfinite(args.live_wait) and args.live_wait >= 0.0):
+        raise FuzzyslipError(f"--live-wait {args.live_wait:g}: the timeout must be a number of seconds >= 0")
+    live = args.live if args.live is not None or args.live_wait is None else LIVE_PORT  # --live-wait implies --live
+    return {
+        "live": live,
+        "live_wait": args.live_wait,
+        "realtime": args.realtime,
+        "on_live": lambda url: progress_line(
+            f"live view: {url} (Foxglove: Open connection, Foxglove WebSocket)"
+            + (f"; waiting up to {args.live_wait:g} s for a client" if args.live_wait is not None else "")
+        ),
+    }
+
+
 def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
     """``run`` of a scenario file or an SSP archive as FMI: header, log path, run, summary."""
+    options.update(_live_and_pacing(args))
     if args.log_precision is not None:
         scenario = scenario.with_logging(precision=args.log_precision)
     print_header(scenario, mode, say)
@@ -44,9 +68,12 @@ def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
         log_time=args.log_time,
         **options,
     )
+    info = summary_of_run(scenario, None, result.log_path, result.indices, result.fmus)
+    if result.realtime is not None:
+        info["realtime"] = result.realtime
     print_summary(
         args,
-        summary_of_run(scenario, None, result.log_path, result.indices, result.fmus),
+        info,
         say,
         result.notes,
         log_summary_line(result),
@@ -67,9 +94,11 @@ def cmd_run(args) -> int:
         if args.in_process:
             raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
         scenario = scenario.with_models(TWIN_OF)
-    if args.in_process and (args.live is not None or args.log is not None or args.log_precision is not None):
+    paced_or_live = (args.live, args.live_wait, args.realtime, args.log, args.log_precision)
+    if args.in_process and any(option is not None for option in paced_or_live):
         raise FuzzyslipError(
-            "--in-process writes no log and serves no live view (--log, --log-precision, --live need an FMI run)"
+            "--in-process writes no log, serves no live view and is not paced (--log, --log-precision, --live, "
+            "--live-wait, --realtime need an FMI run)"
         )
     if args.in_process and args.fmi_version != 2:
         raise FuzzyslipError("--fmi-version and --in-process exclude each other (an in-process run loads no FMUs)")
@@ -82,15 +111,7 @@ def cmd_run(args) -> int:
         print_summary(args, summary_of_run(scenario, "in-process", None, run_in_process(scenario).indices), say)
         return 0
     mode = "fmi" if args.fmi_version == 2 else f"fmi{args.fmi_version}"
-    return _run_fmi_and_print(
-        args,
-        scenario,
-        mode,
-        say,
-        live=args.live,
-        fmi_version=args.fmi_version,
-        on_live=lambda url: progress_line(f"live view: {url} (Foxglove: Open connection, Foxglove WebSocket)"),
-    )
+    return _run_fmi_and_print(args, scenario, mode, say, fmi_version=args.fmi_version)
 
 
 def _run_ssp(args) -> int:
@@ -99,10 +120,10 @@ def _run_ssp(args) -> int:
 
     from ..cosim.ssp import scenario_from_ssp
 
-    if args.in_process or args.plant or args.plant_map or args.native or args.live is not None or args.fmi_version != 2:
+    if args.in_process or args.plant or args.plant_map or args.native or args.fmi_version != 2:
         raise FuzzyslipError(
-            f"{args.scenario}: --in-process, --plant, --plant-map, --native, --live and "
-            f"--fmi-version apply to scenario files, not SSP archives (which carry their FMUs)"
+            f"{args.scenario}: --in-process, --plant, --plant-map, --native and --fmi-version apply to "
+            f"scenario files, not SSP archives (which carry their FMUs)"
         )
     folder = Path(tempfile.mkdtemp(prefix="fuzzyslip_ssp_"))
     try:
@@ -211,6 +232,24 @@ def add_commands(sub) -> None:
         metavar="PORT",
         help=f"also serve the channels live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
         f"(default {LIVE_PORT}) while the run goes",
+    )
+    run.add_argument(
+        "--live-wait",
+        type=float,
+        nargs="?",
+        const=LIVE_WAIT_S,
+        metavar="SECONDS",
+        help=f"start the run when the first live client has subscribed to a channel, or after SECONDS (default "
+        f"{LIVE_WAIT_S:g}) with a warning; implies --live",
+    )
+    run.add_argument(
+        "--realtime",
+        type=float,
+        nargs="?",
+        const=1.0,
+        metavar="FACTOR",
+        help="pace simulated time to the wall clock, FACTOR simulated seconds per second (default 1; 2: twice as "
+        "fast); the steps that fell behind and the worst lag are in the summary and the log",
     )
 
     export_ssp = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (docs/ssp.md)")

@@ -28,6 +28,7 @@ from .fmu_info import alias_names, variable_unit
 from .interfaces import Observer
 from .manipulators import EventManipulator
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
+from .pacing import RealTimePacer
 from .scenario import Scenario
 from .signal_codec import Signal
 from .system import build_system
@@ -93,11 +94,11 @@ class Observers:
         for observer in self.observers:
             observer.flush()
 
-    def close(self, status, message="", steps=0) -> None:
+    def close(self, status, message="", steps=0, details=None) -> None:
         errors = []
         for observer in self.observers:
             try:
-                observer.close(status, message, steps)
+                observer.close(status, message, steps, details)
             except Exception as exc:  # closing the others first; the first failure is then raised
                 errors.append(exc)
         if errors:
@@ -144,6 +145,7 @@ class RunOutcome:
     wall_time: float
     fmus: dict = field(default_factory=dict)  # instance -> {"path", "guid", "modelName", "generationTool"}
     notes: tuple = ()  # what a model substitution left out
+    realtime: dict | None = None  # paced runs: {"realtime_factor", "overruns", "worst_lag_s"}
 
 
 @dataclass(frozen=True)
@@ -175,6 +177,12 @@ class RunOptions:
         goes (0 picks a free port).
     on_live : callable or None
         ``on_live(url)`` is told where the live view is, before the first step.
+    live_wait : float or None
+        With ``live``: wait up to this many wall seconds for a client to subscribe to a
+        channel before the run starts (then it starts anyway, with a warning on stderr).
+    realtime : float or None
+        Pace the run to the wall clock, ``realtime`` simulated seconds per wall second (1: real
+        time); the steps that fell behind and the worst lag are in the outcome and the log.
     """
 
     log_path: Path | None = None
@@ -187,6 +195,8 @@ class RunOptions:
     log_time: str = "wall"
     live: int | None = None
     on_live: Callable[[str], None] | None = None
+    live_wait: float | None = None
+    realtime: float | None = None
 
 
 def variable_matcher(patterns, names=()):
@@ -235,12 +245,12 @@ def run_system(scenario: Scenario, paths: dict, options: RunOptions | None = Non
         system = build_system(scenario, extract_root, paths, options.variable_maps)
         fmus, notes = fmu_records(system), tuple(system.notes)
         try:
-            steps, wall = _execute(system, fmus, log_path if logged else None, options, extract_root)
+            steps, wall, pacing = _execute(system, fmus, log_path if logged else None, options, extract_root)
         finally:
             system.close()
     finally:
         shutil.rmtree(extract_root, ignore_errors=True)
-    return RunOutcome(scenario, log_path if logged else None, steps, wall, fmus, notes)
+    return RunOutcome(scenario, log_path if logged else None, steps, wall, fmus, notes, pacing)
 
 
 def fmu_records(system) -> dict:
@@ -283,7 +293,9 @@ def logged_signals(system, observed: dict, scenario: Scenario, exact=()) -> dict
     }
 
 
-def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions, extract_root: Path) -> tuple[int, float]:
+def _execute(
+    system, fmus: dict, log_path: Path | None, options: RunOptions, extract_root: Path
+) -> tuple[int, float, dict | None]:
     scenario = system.scenario
     progress, live, on_live, always_logged = options.progress, options.live, options.on_live, options.always_logged
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
@@ -295,6 +307,7 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions, ext
         logged_signals(system, observed, scenario, always_logged),
         options.poses or {},
         {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation) for name in observed},
+        t0,
     )
     observers: list[Observer] = []
     live_view = None
@@ -314,6 +327,13 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions, ext
             raise
     if live_view is not None and on_live is not None:
         on_live(live_view.url)
+    if live_view is not None and options.live_wait is not None and not live_view.wait_for_subscriber(options.live_wait):
+        print(
+            f"warning: no client subscribed to the live view within {options.live_wait:g} s; the run starts "
+            f"without one",
+            file=sys.stderr,
+        )
+    pacer = RealTimePacer(options.realtime, h) if options.realtime is not None else None
     logger = observers[0] if len(observers) == 1 else Observers(observers)
     instances = system.instances
     k = 0
@@ -374,6 +394,8 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions, ext
             logger.flush()
             last_flush = last_progress = wallclock.perf_counter()
             observing, step_all, multi_rate = bool(observed), algorithm.step_all, algorithm.multi_rate
+            if pacer is not None:
+                pacer.start()
             for k in range(n):
                 if guard.requested:
                     raise KeyboardInterrupt
@@ -389,6 +411,8 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions, ext
                 if observing and (k + 1) % decimation == 0:
                     observe(k + 1)
                 now = wallclock.perf_counter()
+                if pacer is not None:
+                    pacer.wait(k + 1, now)
                 if now - last_flush >= FLUSH_INTERVAL_S:
                     logger.flush()
                     last_flush = now
@@ -413,5 +437,5 @@ def _execute(system, fmus: dict, log_path: Path | None, options: RunOptions, ext
             raise
         finally:
             watchdog.stop()
-            logger.close(status, message, k)
-    return n, wallclock.perf_counter() - start
+            logger.close(status, message, k, pacer.record() if pacer is not None else None)
+    return n, wallclock.perf_counter() - start, pacer.record() if pacer is not None else None

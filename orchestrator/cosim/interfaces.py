@@ -28,9 +28,10 @@ class Observer(Protocol):
     def flush(self) -> None:
         """Make what was observed so far durable (a crash after it loses nothing before)."""
 
-    def close(self, status: str, message: str = "", steps: int = 0) -> None:
+    def close(self, status: str, message: str = "", steps: int = 0, details: dict | None = None) -> None:
         """The run ended: ``status`` is ``"completed"``, ``"stopped"``, ``"interrupted"`` or
-        ``"failed"``, ``message`` why, ``steps`` how many steps were done."""
+        ``"failed"``, ``message`` why, ``steps`` how many steps were done, ``details`` what else
+        the run reports (a paced run: its overruns)."""
 
 
 @runtime_checkable

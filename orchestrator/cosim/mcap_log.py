@@ -21,6 +21,7 @@ import math
 import platform
 import struct
 import sys
+import threading
 import time as wallclock
 import zipfile
 from importlib import metadata as pkg_metadata
@@ -115,11 +116,15 @@ class LogLayout:
     log_intervals : dict
         Instance name -> simulated time between two of its logged steps [s]; its pose is
         logged every ``pose_every[name]`` of them (every POSE_PERIOD_S, or every logged step
-        if they are further apart).
+        if they are further apart): on the grid ``start_time + j * pose_every * interval``.
+    start_time : float
+        The run's start [s], where every grid begins.
     """
 
-    def __init__(self, channels: dict, poses: dict, log_intervals: dict):
+    def __init__(self, channels: dict, poses: dict, log_intervals: dict, start_time: float = 0.0):
         self.codecs = {name: SignalCodec(name, signals) for name, signals in channels.items()}
+        self.start_time = start_time
+        self.log_intervals = dict(log_intervals)
         self.pose_every = {
             name: max(1, int(round(POSE_PERIOD_S / interval))) for name, interval in log_intervals.items()
         }
@@ -129,12 +134,25 @@ class LogLayout:
             if all(v in names for v in variables):
                 self.poses[inst] = [names.index(v) for v in variables]
 
+    def on_pose_grid(self, name: str):
+        """``t -> bool``: whether simulated time ``t`` (one of the instance's logged points) is on
+        its pose grid. Decided by the time, not by counting calls, so that the live view, which
+        sends only some steps, puts its poses at the log's pose times."""
+        t0, interval, every = self.start_time, self.log_intervals[name], self.pose_every[name]
+
+        def on_grid(t: float) -> bool:
+            return round((t - t0) / interval) % every == 0
+
+        return on_grid
+
 
 class FoxgloveChannels:
     """The layout's channels in one Foxglove SDK context, and the encoding of one step into them.
 
-    ``log[name](t, stamp_ns, values)`` writes instance ``name``'s message (and its pose);
-    one bound function per instance keeps the per-step path short.
+    ``log[name](t, stamp_ns, values)`` writes instance ``name``'s message and, on its pose grid,
+    its pose (the file log); ``signals[name]`` writes the message only and ``pose[name]`` the
+    pose only where the instance has one (the live view, which throttles the messages but
+    sends every pose). One bound function per instance keeps the per-step path short.
     """
 
     def __init__(self, layout: LogLayout, context):
@@ -143,7 +161,7 @@ class FoxgloveChannels:
         )
         self._poses = PoseEncoder()
         self._stamp, self._timestamp = None, b""
-        self.log = {}
+        self.log, self.signals, self.pose = {}, {}, {}
         for name, codec in layout.codecs.items():
             channel = foxglove.Channel(
                 f"/{name}",
@@ -152,6 +170,8 @@ class FoxgloveChannels:
                 schema=foxglove.Schema(name=codec.schema_name, encoding="protobuf", data=codec.schema_data),
                 metadata=codec.channel_metadata(),
             )
+            self.signals[name] = self._signals_only(codec.encode, channel.base.log)
+            self.log[name] = self.signals[name]
             if name in layout.poses:
                 pose = foxglove.Channel(
                     f"/{name}/pose",
@@ -160,11 +180,8 @@ class FoxgloveChannels:
                     schema=pose_schema,
                     metadata={"fuzzyslip.source": json.dumps([f"{name}.{v}" for v in _pose_variables(layout, name)])},
                 )
-                self.log[name] = self._with_pose(
-                    codec.encode, channel.base.log, pose.base.log, layout.poses[name], layout.pose_every[name]
-                )
-            else:
-                self.log[name] = self._signals_only(codec.encode, channel.base.log)
+                self.pose[name] = self._pose_on_grid(pose.base.log, layout.poses[name], layout.on_pose_grid(name))
+                self.log[name] = self._with_pose(codec.encode, channel.base.log, self.pose[name])
 
     @staticmethod
     def _signals_only(encode, log):
@@ -173,17 +190,22 @@ class FoxgloveChannels:
 
         return log_step
 
-    def _with_pose(self, encode, log, log_pose, index, every):
-        ix, iy, iphi = index
-        steps = [0]
-
+    @staticmethod
+    def _with_pose(encode, log, log_pose):
         def log_step(t, stamp_ns, values):
             log(encode(t, values), stamp_ns, None)
-            if steps[0] % every == 0:
+            log_pose(t, stamp_ns, values)
+
+        return log_step
+
+    def _pose_on_grid(self, log_pose, index, on_grid):
+        ix, iy, iphi = index
+
+        def log_step(t, stamp_ns, values):
+            if on_grid(t):
                 if stamp_ns != self._stamp:  # one timestamp encoding per step, shared by the poses
                     self._stamp, self._timestamp = stamp_ns, PoseEncoder.timestamp(stamp_ns)
                 log_pose(self._poses.encode(self._timestamp, values[ix], values[iy], values[iphi]), stamp_ns, None)
-            steps[0] += 1
 
         return log_step
 
@@ -313,31 +335,50 @@ class McapLogger:
         """Close the chunk in progress and push it to disk (the log is readable up to here)."""
         self._writer.flush()
 
-    def close(self, status: str, message: str = "", steps: int = 0) -> None:
-        """Record how the run ended and write the summary; safe to call once."""
+    def close(self, status: str, message: str = "", steps: int = 0, details: dict | None = None) -> None:
+        """Record how the run ended (and ``details``, e.g. a paced run's overruns) and write the
+        summary; safe to call once."""
         if self.closed:
             return
         self.closed = True
-        self._writer.write_metadata("fuzzyslip.result", {"status": status, "message": message, "steps": str(steps)})
+        record = {"status": status, "message": message, "steps": str(steps)}
+        record.update({key: str(value) for key, value in (details or {}).items()})
+        self._writer.write_metadata("fuzzyslip.result", record)
         self._writer.close()
+
+
+class _SubscriptionListener:
+    """The live server's listener: sets ``subscribed`` when a client subscribes to any channel."""
+
+    def __init__(self):
+        self.subscribed = threading.Event()
+
+    def on_subscribe(self, client, channel) -> None:
+        self.subscribed.set()
 
 
 class LiveView:
     """Observer serving the log's channels over the Foxglove WebSocket protocol while the run goes.
 
-    At most ``rate`` steps per second of wall time are sent (every instance's message of a
-    step together), so a connected client costs the run a few hundred messages a second
-    whatever the step; the file log still gets every step.
+    Every pose on the log's pose grid is sent (simulated time: a 3D panel moves smoothly and
+    shows the poses the log has); the signal messages are throttled to at most ``rate`` steps
+    per second of wall time (every instance's message of a step together), so a connected
+    client costs the run a few hundred messages a second whatever the step. A message sent is
+    the same bytes, at the same log time, as the file log's message of that point.
     """
 
     def __init__(self, layout: LogLayout, time_base: TimeBase, port: int, host: str = "127.0.0.1", rate: float = 30.0):
         self._context = foxglove.Context()
+        self._listener = _SubscriptionListener()
         try:
-            self.server = foxglove.start_server(name="fuzzyslip", host=host, port=port, context=self._context)
+            self.server = foxglove.start_server(
+                name="fuzzyslip", host=host, port=port, context=self._context, server_listener=self._listener
+            )
         except Exception as exc:  # the SDK reports a busy or forbidden port with its own error type
             raise FuzzyslipError(f"--live {port}: cannot serve the live view on {host}:{port} ({exc})") from None
         self.url = f"ws://{host}:{self.server.port}"
-        self._log = FoxgloveChannels(layout, self._context).log
+        channels = FoxgloveChannels(layout, self._context)
+        self._signals, self._pose = channels.signals, channels.pose
         self._time = time_base
         self._stamp = 0
         self._period = 1.0 / rate
@@ -345,20 +386,27 @@ class LiveView:
         self._step_time: float | None = None
         self._sending = False
 
+    def wait_for_subscriber(self, timeout: float) -> bool:
+        """Block until a client has subscribed to a channel (True) or ``timeout`` seconds passed (False)."""
+        return self._listener.subscribed.wait(timeout)
+
     def observe(self, t: float, name: str, values) -> None:
         if t != self._step_time:  # the first instance of a step decides for the whole step
-            self._step_time = t
+            self._step_time, self._stamp = t, self._time.stamp(t)
             now = wallclock.perf_counter()
             self._sending = now >= self._next
             if self._sending:
-                self._next, self._stamp = now + self._period, self._time.stamp(t)
+                self._next = now + self._period
         if self._sending:
-            self._log[name](t, self._stamp, values)
+            self._signals[name](t, self._stamp, values)
+        pose = self._pose.get(name)
+        if pose is not None:
+            pose(t, self._stamp, values)
 
     def flush(self) -> None:
         pass
 
-    def close(self, status: str, message: str = "", steps: int = 0) -> None:
+    def close(self, status: str, message: str = "", steps: int = 0, details: dict | None = None) -> None:
         self.server.stop()
 
 

@@ -97,6 +97,8 @@ def run_fmi(
     live: int | None = None,
     on_live=None,
     fmi_version: int = 2,
+    live_wait: float | None = None,
+    realtime: float | None = None,
 ) -> FmiRunOutcome:
     """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
 
@@ -109,7 +111,9 @@ def run_fmi(
     maps = plant_variable_maps(scenario, paths)
     poses = metric_outputs(scenario, maps, paths)
     always = [f"{instance}.{name}" for instance, names in poses.items() for name in names]
-    options = RunOptions(log_path, logging, maps, tuple(always), poses, progress, argv, log_time, live, on_live)
+    options = RunOptions(
+        log_path, logging, maps, tuple(always), poses, progress, argv, log_time, live, on_live, live_wait, realtime
+    )
     result = run_system(scenario, paths, options)
     has_roles = scenario.role("plant") and scenario.role("trajectory")
     indices = indices_from_log(result.log_path) if logging and read_back and has_roles else None

@@ -1,0 +1,50 @@
+"""Real-time pacing: a run's simulated time held to the wall clock (``run --realtime FACTOR``)."""
+
+from __future__ import annotations
+
+import time as wallclock
+
+# A step "falls behind" when the wall clock has passed its point on the schedule by more than
+# this, or by more than the step's own share of wall time if that is longer: sleeping has a
+# granularity of tens of microseconds, and a lag within one step is caught up by the next.
+_LAG_TOLERANCE_S = 0.001
+
+
+class RealTimePacer:
+    """Holds communication point ``k`` (simulated ``t0 + k h``) back until the wall clock reaches
+    ``start + k h / factor``; counts the points it reached late (overruns) and the worst lag.
+
+    Parameters
+    ----------
+    factor : float
+        Simulated seconds per wall second (1: real time, 2: twice as fast).
+    step : float
+        The run's communication step h [s].
+    """
+
+    def __init__(self, factor: float, step: float):
+        self.factor = factor
+        self._wall_step = step / factor
+        self._tolerance = max(_LAG_TOLERANCE_S, self._wall_step)
+        self.overruns = 0
+        self.worst_lag = 0.0
+        self._start = 0.0
+
+    def start(self) -> None:
+        """The wall time of communication point 0: now."""
+        self._start = wallclock.perf_counter()
+
+    def wait(self, k: int, now: float) -> None:
+        """Communication point ``k`` was reached at wall time ``now``: sleep until its time, or
+        record how late it is."""
+        lag = now - (self._start + k * self._wall_step)
+        if lag < 0.0:
+            wallclock.sleep(-lag)
+            return
+        self.worst_lag = max(self.worst_lag, lag)
+        if lag > self._tolerance:
+            self.overruns += 1
+
+    def record(self) -> dict:
+        """What the run's summary and the log's ``fuzzyslip.result`` record say of the pacing."""
+        return {"realtime_factor": self.factor, "overruns": self.overruns, "worst_lag_s": self.worst_lag}
