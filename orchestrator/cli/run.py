@@ -27,7 +27,6 @@ from .common import (
     progress_line,
 )
 
-
 # how long --live-wait waits for a client by default [s]
 LIVE_WAIT_S = 60.0
 

@@ -30,6 +30,7 @@ from pathlib import Path
 import foxglove
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import PoseInFrame
+from foxglove.websocket import ServerListener
 
 from .errors import FuzzyslipError
 from .signal_codec import SignalCodec, varint
@@ -347,8 +348,9 @@ class McapLogger:
         self._writer.close()
 
 
-class _SubscriptionListener:
-    """The live server's listener: sets ``subscribed`` when a client subscribes to any channel."""
+class _SubscriptionListener(ServerListener):
+    """The live server's listener: sets ``subscribed`` when a client subscribes to any channel
+    (the other callbacks keep the SDK's defaults)."""
 
     def __init__(self):
         self.subscribed = threading.Event()
