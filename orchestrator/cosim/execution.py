@@ -411,14 +411,14 @@ def _execute(
                 if observing and (k + 1) % decimation == 0:
                     observe(k + 1)
                 now = wallclock.perf_counter()
-                if pacer is not None:
-                    pacer.wait(k + 1, now)
                 if now - last_flush >= FLUSH_INTERVAL_S:
                     logger.flush()
                     last_flush = now
                     if progress is not None and now - last_progress >= 0.2:
                         progress(k + 1, n)
                         last_progress = now
+                if pacer is not None:  # after the flush: a paced run flushes in its idle time
+                    pacer.wait(k + 1, wallclock.perf_counter())
             k = n
             status = "completed"
             if progress is not None:
@@ -437,5 +437,7 @@ def _execute(
             raise
         finally:
             watchdog.stop()
-            logger.close(status, message, k, pacer.record() if pacer is not None else None)
-    return n, wallclock.perf_counter() - start, pacer.record() if pacer is not None else None
+            wall = wallclock.perf_counter() - start
+            details = {"wall_time_s": wall, **(pacer.record() if pacer is not None else {})}
+            logger.close(status, message, k, details)
+    return n, wall, pacer.record() if pacer is not None else None

@@ -5,9 +5,11 @@ from __future__ import annotations
 import time as wallclock
 
 # A step "falls behind" when the wall clock has passed its point on the schedule by more than
-# this, or by more than the step's own share of wall time if that is longer: sleeping has a
-# granularity of tens of microseconds, and a lag within one step is caught up by the next.
-_LAG_TOLERANCE_S = 0.001
+# this, or by more than the step's own share of wall time if that is longer. Measured on the
+# native paper case (docs/orchestrator.md, "Real time"): the MCAP writer stalls the loop by
+# 2-4 ms now and then (a chunk compressed), which the following steps catch up; a lag above
+# 5 ms is one a 100 Hz consumer of the live view would see.
+_LAG_TOLERANCE_S = 0.005
 
 
 class RealTimePacer:
