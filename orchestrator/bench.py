@@ -128,29 +128,55 @@ def libcosim_runner(ssp_folder: Path, stop_time: float, step: float):
     return run
 
 
+def fmu_floor_runner(folder: Path, native, fmu_dir: Path):
+    """The native case's FMUs alone in the minimal C host (no table written: the FMUs' calls,
+    the connections, loading and instantiating): the floor under any master's cost."""
+    import subprocess
+
+    from .cosim.fmu import safe_extract
+    from .models.native_host import build_host
+    from .models.wine import host_arguments
+
+    paths = fmu_paths(native, fmu_dir)
+    folders = {name: safe_extract(path, folder / "floor" / name) for name, path in paths.items()}
+    command = [str(build_host(folder / "floor")), *host_arguments(native, folders, native.stop_time, Path("-"))]
+
+    def run():
+        proc = subprocess.run(command, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise FuzzyslipError(f"bench: the C host failed on the native case: {proc.stderr.strip()}")
+
+    return run
+
+
 def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
-    """libcosim against our master on the native paper case exported as SSP (its event dropped:
-    SSP 1.0 has none, and both run the same system), timed alternately: ours with full MCAP
-    logging, ours without a log."""
+    """Our master on the native paper case exported as SSP (its event dropped: SSP 1.0 has none,
+    and every run has the same system), timed alternately against the FMUs' own calls in the
+    minimal C host and against OSP's libcosim: ours with full MCAP logging, ours without a log."""
     import dataclasses
 
     from .cosim.fmu import safe_extract
     from .cosim.ssp import export_ssp, scenario_from_ssp
     from .models.catalogue import CATALOGUE
 
-    native = scenario.with_models(TWIN_OF)
+    native = dataclasses.replace(scenario.with_models(TWIN_OF), events=())
     archive = export_ssp(native, folder / "native.ssp", fmu_paths(native, fmu_dir))
+    ours = dataclasses.replace(scenario_from_ssp(archive, folder / "ours", catalogue=CATALOGUE), events=())
+
+    def logged_run():
+        return run_fmi(ours, folder / "peer.mcap", fmu_dir, read_back=False)
+
+    floor, logged = _interleaved_times(fmu_floor_runner(folder, native, fmu_dir), logged_run, repeats)
+    result = {"fmu_floor_native_s": floor, "ratio_master_vs_fmu_floor": logged / floor}
     peer = libcosim_runner(safe_extract(archive, folder / "native_ssp"), native.stop_time, native.step)
     if peer is None:
-        return {}
-    ours = dataclasses.replace(scenario_from_ssp(archive, folder / "ours", catalogue=CATALOGUE), events=())
-    libcosim, logged = _interleaved_times(
-        peer, lambda: run_fmi(ours, folder / "peer.mcap", fmu_dir, read_back=False), repeats
-    )
+        return result
+    libcosim, logged = _interleaved_times(peer, logged_run, repeats)
     _, unlogged = _interleaved_times(
         peer, lambda: run_fmi(ours, folder / "peer_off.mcap", fmu_dir, logging=False), repeats
     )
     return {
+        **result,
         "libcosim_native_s": libcosim,
         "fmi_native_ssp_full_logging_s": logged,
         "fmi_native_ssp_logging_off_s": unlogged,
@@ -279,6 +305,11 @@ def format_benchmark(result: dict) -> str:
             "fmpy simulate_ssp per FMU-step",
             f"{result['simulate_ssp_us_per_fmu_step']:.1f} us on the same chain: "
             f"{result['ratio_simulate_ssp_vs_master']:.2f}x our master's cost",
+        ),
+        (
+            "ours / the FMUs' own calls, native SSP case",
+            f"{result['ratio_master_vs_fmu_floor'] * result['fmu_floor_native_s']:.2f} s with full logging / "
+            f"{result['fmu_floor_native_s']:.2f} s in the minimal C host = {result['ratio_master_vs_fmu_floor']:.2f}",
         ),
         (
             "libcosim / ours, native SSP case",

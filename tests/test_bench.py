@@ -32,6 +32,7 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
         "sweep_speedup_2_workers",
         "ratio_libcosim_vs_master_native",
         "ratio_libcosim_vs_master_native_no_log",
+        "ratio_master_vs_fmu_floor",
     ):
         assert key in result
     assert result["plant_pose_error_m"] is None  # --no-reference
@@ -46,6 +47,8 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
             "sweep_speedup_2_workers",
             "ratio_libcosim_vs_master_native",
             "libcosim_native_s",
+            "fmu_floor_native_s",
+            "ratio_master_vs_fmu_floor",
         )
     )
     assert proc.stderr.startswith("timing the in-process loop ...\n")  # progress, also with --json

@@ -12,6 +12,7 @@
  * and leaves with exit().
  *
  *   fmu_host UNZIPDIR[,UNZIPDIR...] STOP_TIME STEP OUT.csv [NAME=VALUE ...] [K.OUT->J.IN ...]
+ *   (OUT.csv "-": no table: the run's FMU calls and connections only)
  *
  * A pythonfmu FMU embeds CPython: run `fuzzyslip host-env` for the environment it needs
  * (docs/fmus.md).
@@ -356,10 +357,11 @@ int main(int argc, char **argv) {
 
     static unsigned int out_vr[MAX_FMUS][MAX_VARS];
     int nout[MAX_FMUS] = {0};
-    FILE *csv = fopen(argv[4], "w");
-    if (!csv) { fprintf(stderr, "error: cannot write %s\n", argv[4]); quit(1); }
-    fprintf(csv, "time");
-    for (int k = 0; k < nfmus; k++)
+    /* OUT.csv "-": no table, only the FMUs' calls and the connections (the floor of a master's cost) */
+    FILE *csv = strcmp(argv[4], "-") == 0 ? NULL : fopen(argv[4], "w");
+    if (!csv && strcmp(argv[4], "-") != 0) { fprintf(stderr, "error: cannot write %s\n", argv[4]); quit(1); }
+    if (csv) fprintf(csv, "time");
+    for (int k = 0; k < nfmus && csv; k++)
         for (int i = 0; i < fmus[k].nvars; i++) {
             Variable *v = &fmus[k].vars[i];
             if (strcmp(v->causality, "output") == 0 && is_real(v)) {
@@ -368,17 +370,19 @@ int main(int argc, char **argv) {
                 else fprintf(csv, ",%s", v->name);
             }
         }
-    fprintf(csv, "\n");
+    if (csv) fprintf(csv, "\n");
     double values[MAX_VARS];
     long steps = (long)(stop / h + 0.5);
     for (long n = 0; n <= steps; n++) {
         t = n * h;
-        fprintf(csv, "%.17g", t);
-        for (int k = 0; k < nfmus; k++) {
-            get_reals(&fmus[k], out_vr[k], nout[k], values);
-            for (int i = 0; i < nout[k]; i++) fprintf(csv, ",%.17g", values[i]);
+        if (csv) {
+            fprintf(csv, "%.17g", t);
+            for (int k = 0; k < nfmus; k++) {
+                get_reals(&fmus[k], out_vr[k], nout[k], values);
+                for (int i = 0; i < nout[k]; i++) fprintf(csv, ",%.17g", values[i]);
+            }
+            fprintf(csv, "\n");
         }
-        fprintf(csv, "\n");
         if (n < steps)
             for (int k = 0; k < nfmus; k++) {
                 Fmu *fmu = &fmus[k];
@@ -392,7 +396,7 @@ int main(int argc, char **argv) {
                 }
             }
     }
-    fclose(csv);
+    if (csv) fclose(csv);
     for (int k = 0; k < nfmus; k++) {
         Fmu *fmu = &fmus[k];
         if (fmu->version == 3) CALL2(fmu, fmi3Terminate, fmu->c);
