@@ -168,7 +168,7 @@ def edited_fmu(source: Path, target: Path, edit) -> Path:
         (
             "model-exchange",
             lambda x: x.replace("<CoSimulation", "<ModelExchange", 1),
-            "model exchange only; a co-simulation FMU is needed",
+            "FMI 3.0 Model Exchange is not supported",
         ),
     ],
 )

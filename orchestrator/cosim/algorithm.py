@@ -110,8 +110,15 @@ class Slot:
         else:
             self.set_real = set_real
         self.fmi3 = instance.fmi3
-        self.do_step = instance.raw_function("fmi2DoStep", "fmi3DoStep")
-        self.exit_initialization = instance.raw_function("fmi2ExitInitializationMode", "fmi3ExitInitializationMode")
+        # a Model Exchange instance steps through its solver (Python), a co-simulation one
+        # through its FMU's doStep (FMI 2.0: the raw C function)
+        self.python_step = instance.fmi3 or instance.model_exchange
+        self.do_step = None if self.python_step else instance.raw_function("fmi2DoStep", "fmi3DoStep")
+        self.exit_initialization = (
+            instance.exit_initialization
+            if instance.model_exchange
+            else instance.raw_function("fmi2ExitInitializationMode", "fmi3ExitInitializationMode")
+        )
         self.exit_initialization_name = instance.function_name("exitInitializationMode")
         # Real outputs read for connections (reader.values holds them after read_outputs())
         self.out_vrs: list[int] = []
@@ -180,16 +187,19 @@ class Slot:
                 )
 
         self.write_inputs = write_inputs if (n or others) else None
-        name, do_step, instance = self.name, unconverted(self.do_step), self.instance
+        name, instance = self.name, self.instance
         c_double = ctypes.c_double
 
-        if self.fmi3:  # its doStep has out-arguments (a request to terminate among them)
+        # FMI 3.0's doStep has out-arguments (a request to terminate among them); a Model
+        # Exchange instance integrates
+        if self.python_step:
 
             def step(t: float, h: float, watchdog=None) -> None:
                 if watchdog is not None:
                     watchdog.current = name
                 instance.do_step(t, h)
         else:
+            do_step = unconverted(self.do_step)
 
             def step(t: float, h: float, watchdog=None) -> None:
                 if watchdog is not None:

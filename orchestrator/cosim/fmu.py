@@ -21,6 +21,7 @@ from pathlib import Path, PurePosixPath
 import fmpy
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
+    FMU2Model,
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
@@ -31,6 +32,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from .errors import FuzzyslipError, RunStopped, close_match_hint
 from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature
+from .model_exchange import ModelExchangeStepper, SolverOptions
 
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
 # FMI 3.0 accessor suffix of each variable type (FMI 2.0 has Real, Integer, Boolean, String)
@@ -109,9 +111,20 @@ def safe_extract(fmu: Path, target: Path) -> Path:
 
 
 class FmuInstance:
-    """A loaded, extracted FMU with one co-simulation instance named ``name``."""
+    """A loaded, extracted FMU with one instance named ``name``: co-simulation, or Model
+    Exchange integrated by the engine (``interface = "me"``, :mod:`.model_exchange`).
 
-    def __init__(self, name: str, path: Path, extract_root: Path):
+    ``interface``: ``"cs"``, ``"me"`` or None (co-simulation where the FMU has it, else Model
+    Exchange); ``solver``: the Model Exchange solver's options."""
+
+    def __init__(
+        self,
+        name: str,
+        path: Path,
+        extract_root: Path,
+        interface: str | None = None,
+        solver: SolverOptions | None = None,
+    ):
         self.name, self.path = name, Path(path)
         md = load_model_description(self.path)
         if md.fmiVersion not in FMI_VERSIONS:
@@ -124,7 +137,23 @@ class FmuInstance:
             raise FuzzyslipError(f"{self.path}: {problem}; instance '{name}' cannot run it")
         self.model_description = md
         self.fmi3 = md.fmiVersion == "3.0"
-        identifier = md.coSimulation.modelIdentifier
+        offered = [kind for kind, part in (("cs", md.coSimulation), ("me", md.modelExchange)) if part is not None]
+        chosen = interface or offered[0]
+        if chosen not in offered:
+            other = {"cs": "co-simulation", "me": "Model Exchange"}[chosen]
+            raise FuzzyslipError(
+                f"{self.path}: instance '{name}' asks for interface = '{chosen}', but the FMU has "
+                f"no {other} interface (it offers {', '.join(offered)})"
+            )
+        self.model_exchange = chosen == "me"
+        if self.model_exchange and self.fmi3:
+            raise FuzzyslipError(
+                f"{self.path}: FMI 3.0 Model Exchange is not supported (FMI 2.0 Model Exchange and "
+                f"FMI 3.0 co-simulation are); instance '{name}' cannot run it"
+            )
+        self.solver_options = solver or SolverOptions()
+        self.stepper: ModelExchangeStepper | None = None
+        identifier = (md.modelExchange if self.model_exchange else md.coSimulation).modelIdentifier
         platform = fmpy.platform_tuple if self.fmi3 else fmpy.platform
         binary = PurePosixPath("binaries", platform, identifier + fmpy.sharedLibraryExtension)
         with zipfile.ZipFile(self.path) as archive:
@@ -143,7 +172,7 @@ class FmuInstance:
         self.unzip_dir = safe_extract(self.path, Path(extract_root) / name)
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages: collections.deque[tuple[int, str]] = collections.deque(maxlen=16)
-        slave = FMU3Slave if self.fmi3 else FMU2Slave
+        slave = FMU3Slave if self.fmi3 else FMU2Model if self.model_exchange else FMU2Slave
         token = md.instantiationToken if self.fmi3 else md.guid
         self.slave = slave(
             guid=token, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier, instanceName=name
@@ -216,9 +245,8 @@ class FmuInstance:
 
     def setup_experiment(self, start_time: float, stop_time: float | None) -> None:
         """FMI 2.0 ``setupExperiment``; FMI 3.0 keeps the times for ``enterInitializationMode``."""
-        if self.fmi3:
-            self._experiment = (start_time, stop_time)
-        else:
+        self._experiment = (start_time, stop_time)
+        if not self.fmi3:
             self.call("setupExperiment", None, start_time, stop_time, time=start_time)
 
     def enter_initialization(self) -> None:
@@ -229,8 +257,23 @@ class FmuInstance:
             self.call("enterInitializationMode", time=start)
         self.initialized = True
 
+    def exit_initialization(self, component=None) -> int:
+        """A Model Exchange instance's end of initialization: ``fmi2ExitInitializationMode``, the
+        event iteration, continuous-time mode and its solver (the algorithms' call; 0: ok)."""
+        start, stop = self._experiment
+        self.call("exitInitializationMode", time=start)
+        has_inputs = any(v.causality == "input" for v in self.model_description.modelVariables)
+        self.stepper = ModelExchangeStepper(
+            self, self.solver_options, start, stop if stop is not None else start + 1.0, has_inputs
+        )
+        self.stepper.start(start)
+        return 0
+
     def do_step(self, t: float, h: float) -> None:
         """One communication step; an FMI 3.0 FMU that asks to end the simulation stops the run."""
+        if self.stepper is not None:
+            self.stepper.step(t, h)
+            return
         if not self.fmi3:
             self.call("doStep", t, h, time=t)
             return
@@ -269,6 +312,8 @@ class FmuInstance:
 
     def set_state(self, state) -> None:
         self.call("setFMUState" if self.fmi3 else "setFMUstate", state)
+        if self.stepper is not None:  # the solver's history belongs to the state left
+            self.stepper.restart = True
 
     def free_state(self, state) -> None:
         self.call("freeFMUState" if self.fmi3 else "freeFMUstate", state)
@@ -286,6 +331,8 @@ class FmuInstance:
 
     def set_value(self, name: str, value, time: float | None = None) -> None:
         v = self.variable(name)
+        if self.stepper is not None:  # a value set between points: a discontinuity for the solver
+            self.stepper.restart = True
         vr = [v.valueReference]
         if self.fmi3:
             kind = "Int64" if v.type == "Enumeration" else v.type

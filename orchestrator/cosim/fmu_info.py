@@ -32,11 +32,11 @@ def is_real(variable) -> bool:
 
 def unsupported_feature(md) -> str | None:
     """What in an FMU's model description this engine does not run, in words, or None."""
-    if md.coSimulation is None:
+    if md.coSimulation is None and md.modelExchange is None:
         return (
             "scheduled execution only (not supported)"
             if getattr(md, "scheduledExecution", None)
-            else "model exchange only; a co-simulation FMU is needed"
+            else "neither co-simulation nor Model Exchange"
         )
     for v in md.modelVariables:
         if v.dimensions:

@@ -17,9 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import FuzzyslipError, close_match_hint
+from .model_exchange import SOLVERS, SolverOptions
 from .signal_codec import PRECISIONS as LOG_PRECISIONS
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+INTERFACES = ("cs", "me")
 DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
 EVENT_ACTIONS = ("set", "bias", "ramp")
 # value types of FMI 2.0 and 3.0 that take numbers (integers: their range)
@@ -66,7 +68,8 @@ class InstanceSpec:
 
     ``step``: the instance's own communication step (a whole multiple of the run's), or None
     to step at the run's step; ``variable_map``: :class:`MapEntry` items, the FMU's variables
-    under other names or units.
+    under other names or units; ``interface``: ``"cs"`` or ``"me"`` (Model Exchange, integrated
+    by the engine with ``solver``'s settings), None for co-simulation where the FMU has it.
     """
 
     name: str
@@ -76,6 +79,8 @@ class InstanceSpec:
     start: dict
     variable_map: tuple = ()
     step: float | None = None
+    interface: str | None = None  # "cs", "me", or None: co-simulation where the FMU has it
+    solver: SolverOptions | None = None  # a Model Exchange instance's solver settings
 
 
 @dataclass(frozen=True)
@@ -410,6 +415,34 @@ def _check_time_grid(start_time: float, stop_time: float, step: float, where: st
         )
 
 
+def _interface_and_solver(table: _Table, where: str) -> tuple:
+    """An instance's ``interface`` and, for Model Exchange, its solver keys, checked."""
+    interface = table.get("interface", str)
+    if interface is not None and interface not in INTERFACES:
+        raise FuzzyslipError(
+            f"{where}.interface = {interface!r} must be one of {', '.join(INTERFACES)} "
+            f"(co-simulation, Model Exchange){close_match_hint(interface, INTERFACES)}"
+        )
+    keys = {
+        key: table.get(key, kind)
+        for key, kind in (("solver", str), ("rtol", float), ("atol", float), ("max_step", float))
+    }
+    given = [key for key, value in keys.items() if value is not None]
+    if interface != "me":
+        if given:
+            raise FuzzyslipError(f'{where}.{given[0]} applies to a Model Exchange instance: add interface = "me"')
+        return interface, None
+    if keys["solver"] is not None and keys["solver"] not in SOLVERS:
+        raise FuzzyslipError(
+            f"{where}.solver = {keys['solver']!r} must be one of {', '.join(SOLVERS)}"
+            f"{close_match_hint(keys['solver'], SOLVERS)}"
+        )
+    for key in ("rtol", "atol", "max_step"):
+        if keys[key] is not None and keys[key] <= 0.0:
+            raise FuzzyslipError(f"{where}.{key} must be > 0, got {keys[key]}")
+    return interface, SolverOptions(keys["solver"] or SOLVERS[0], keys["rtol"], keys["atol"], keys["max_step"])
+
+
 def load_scenario(path: str | Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
     """Read and validate a scenario file whose model names and roles are ``catalogue``'s;
     raises :class:`FuzzyslipError` with a one-line message."""
@@ -456,13 +489,19 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
     instances = {}
     raw_instances = top.get("instances", dict, required=True)
     for inst_name, raw in raw_instances.items():
-        t = _Table(raw, f"[instances.{inst_name}]", source, ("model", "fmu", "role", "start", "map", "step"))
+        t = _Table(
+            raw,
+            f"[instances.{inst_name}]",
+            source,
+            ("model", "fmu", "role", "start", "map", "step", "interface", "solver", "rtol", "atol", "max_step"),
+        )
         model = t.get("model", str)
         fmu = t.get("fmu", str)
         role = t.get("role", str)
         start = t.get("start", dict, {})
         raw_map = t.get("map", dict, {})
         own_step = t.get("step", float)
+        interface, solver = _interface_and_solver(t, f"{source}: [instances.{inst_name}]")
         if (model is None) == (fmu is None):
             what = "'model' (a model name) or " if catalogue.models else ""
             raise FuzzyslipError(
@@ -496,7 +535,9 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
             for ours, theirs in raw_map.items()
         )
         fmu_path = (source.parent / fmu) if fmu is not None else None
-        instances[inst_name] = InstanceSpec(inst_name, model, fmu_path, role, dict(start), variable_map, own_step)
+        instances[inst_name] = InstanceSpec(
+            inst_name, model, fmu_path, role, dict(start), variable_map, own_step, interface, solver
+        )
     if not instances:
         raise FuzzyslipError(f"{source}: [instances] must define at least one instance")
 

@@ -95,7 +95,8 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
     notes = []
     try:
         for name in scenario.order:
-            instances[name] = FmuInstance(name, paths[name], extract_root)
+            spec = scenario.instances[name]
+            instances[name] = FmuInstance(name, paths[name], extract_root, spec.interface, spec.solver)
 
         def mapping(inst: str, var: str):
             return variable_maps.get(inst, {}).get(var)
