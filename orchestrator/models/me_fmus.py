@@ -16,7 +16,7 @@ from xml.etree import ElementTree as ET
 
 import fmpy
 
-from .model_description import publish_fmu, unit_definitions
+from .model_description import fmi2_root, publish_fmu, unit_definitions
 from .native import FMUS_DIR
 from .native_host import compile_c
 
@@ -118,15 +118,8 @@ class MeModel:
         )
 
     def model_description(self, guid: str) -> bytes:
-        root = ET.Element(
-            "fmiModelDescription",
-            fmiVersion="2.0",
-            modelName=self.name,
-            guid=guid,
-            description=self.description,
-            generationTool="fuzzyslip.models.me_fmus",
-            variableNamingConvention="structured",
-            numberOfEventIndicators=str(self.indicators),
+        root = fmi2_root(
+            self.name, guid, self.description, "fuzzyslip.models.me_fmus", numberOfEventIndicators=str(self.indicators)
         )
         ET.SubElement(
             root,

@@ -14,6 +14,22 @@ from ..cosim.errors import FuzzyslipError
 from ..cosim.units import UnitError, resolve_unit
 
 
+def fmi2_root(name: str, guid: str, description: str, tool: str, **attributes) -> ET.Element:
+    """The ``<fmiModelDescription>`` element of one of our FMI 2.0 FMUs (``attributes``: more of its own)."""
+    return ET.Element(
+        "fmiModelDescription",
+        fmiVersion="2.0",
+        modelName=name,
+        guid=guid,
+        description=description,
+        generationTool=tool,
+        variableNamingConvention="structured",
+        author="fuzzyslip",
+        license="MIT",
+        **attributes,
+    )
+
+
 def unit_definitions(units) -> ET.Element:
     """``<UnitDefinitions>`` for the named units: SI base-unit exponents, factor and offset."""
     definitions = ET.Element("UnitDefinitions")

@@ -26,7 +26,7 @@ import fuzzyslip_models
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
-from .model_description import publish_fmu, unit_definitions
+from .model_description import fmi2_root, publish_fmu, unit_definitions
 from .native_host import WIN64_COMPILER, compile_c, win64_compiler
 
 FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
@@ -191,17 +191,7 @@ def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> byte
     """The twin's modelDescription.xml for FMI ``fmi_version`` (2 or 3)."""
     if fmi_version == 3:
         return model_description_3(twin, guid)
-    root = ET.Element(
-        "fmiModelDescription",
-        fmiVersion="2.0",
-        modelName=twin.name,
-        guid=guid,
-        description=twin.description,
-        generationTool="fuzzyslip native_build",
-        variableNamingConvention="structured",
-        author="fuzzyslip",
-        license="MIT",
-    )
+    root = fmi2_root(twin.name, guid, twin.description, "fuzzyslip native_build")
     ET.SubElement(
         root,
         "CoSimulation",
