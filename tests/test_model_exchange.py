@@ -93,6 +93,12 @@ def test_van_der_pol_stiff_equals_fmpy(fmus, tmp_path):
     )
     assert abs(log.signals["vdp.x0"][-1] - fmpy["x0"][-1]) < 1e-4
     assert np.max(np.abs(log.signals["vdp.x0"] - fmpy["x0"])) < 1e-4
+    assert "vdp.x1" not in log.signals  # a state that is no output: logged on request
+    states = single(
+        tmp_path, fmus["VanDerPol"], "vdp", 2.0, 0.01, 'start = { mu = 1000.0 }\ninterface = "me"\nlog_states = true\n'
+    )
+    log = run(states, tmp_path / "states.mcap")
+    assert np.max(np.abs(log.signals["vdp.x1"] - fmpy["x1"])) < 1e-4 and log.units["vdp.x1"] == "1"
 
 
 def test_a_time_event_is_hit_exactly_and_inputs_hold_over_the_step(fmus, tmp_path):
@@ -161,3 +167,17 @@ def test_model_exchange_bad_input_and_failures_are_one_line(fmus, tmp_path):
     assert_one_line_error(proc, "instance 'vdp' (VanDerPol.fmu)", "CVODE solver failed", "derivatives are not finite")
     assert read_log(tmp_path / "bad.mcap").metadata["fuzzyslip.result"]["status"] == "failed"
     assert fmu
+
+
+def test_an_ssp_archive_keeps_the_model_exchange_interface(fmus, tmp_path):
+    from fuzzyslip.cosim import export_ssp, scenario_from_ssp
+
+    path = single(tmp_path, fmus["BouncingBall"], "ball", 1.0, 0.01, 'interface = "me"\n')
+    system = load_scenario(path)
+    archive = export_ssp(system, tmp_path / "ball.ssp", resolve_fmu_paths(system))
+    again = scenario_from_ssp(archive, tmp_path / "extracted")
+    assert again.instances["ball"].interface == "me"
+    proc = run_cli("run", archive, "--log", tmp_path / "ssp.mcap")
+    assert proc.returncode == 0, proc.stderr
+    direct = run(path, tmp_path / "direct.mcap")
+    assert np.array_equal(read_log(tmp_path / "ssp.mcap").signals["ball.h"], direct.signals["ball.h"])

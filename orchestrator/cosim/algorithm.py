@@ -362,10 +362,15 @@ def observed_outputs(system: System, selected=None) -> dict:
     """
     plan = {}
     for name, instance in system.instances.items():
+        md = instance.model_description
+        # a Model Exchange instance with log_states: its continuous states as well
+        states = {u.variable.derivative.name for u in md.derivatives} if instance.logs_states else set()
         outs = [
             v
-            for v in distinct_variables(instance.model_description)
-            if v.causality == "output" and is_float64(v) and (selected is None or selected(name, v.name))
+            for v in distinct_variables(md)
+            if (v.causality == "output" or v.name in states)
+            and is_float64(v)
+            and (selected is None or selected(name, v.name))
         ]
         if outs:
             plan[name] = outs

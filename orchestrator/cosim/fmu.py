@@ -32,7 +32,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from .errors import FuzzyslipError, RunStopped, close_match_hint
 from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature
-from .model_exchange import ModelExchangeStepper, SolverOptions
+from .model_exchange import ModelExchangeOptions, ModelExchangeStepper
 
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
 # FMI 3.0 accessor suffix of each variable type (FMI 2.0 has Real, Integer, Boolean, String)
@@ -123,7 +123,7 @@ class FmuInstance:
         path: Path,
         extract_root: Path,
         interface: str | None = None,
-        solver: SolverOptions | None = None,
+        solver: ModelExchangeOptions | None = None,
     ):
         self.name, self.path = name, Path(path)
         md = load_model_description(self.path)
@@ -151,7 +151,8 @@ class FmuInstance:
                 f"{self.path}: FMI 3.0 Model Exchange is not supported (FMI 2.0 Model Exchange and "
                 f"FMI 3.0 co-simulation are); instance '{name}' cannot run it"
             )
-        self.solver_options = solver or SolverOptions()
+        self.me_options = solver or ModelExchangeOptions()
+        self.logs_states = self.model_exchange and self.me_options.log_states
         self.stepper: ModelExchangeStepper | None = None
         identifier = (md.modelExchange if self.model_exchange else md.coSimulation).modelIdentifier
         platform = fmpy.platform_tuple if self.fmi3 else fmpy.platform
@@ -264,7 +265,7 @@ class FmuInstance:
         self.call("exitInitializationMode", time=start)
         has_inputs = any(v.causality == "input" for v in self.model_description.modelVariables)
         self.stepper = ModelExchangeStepper(
-            self, self.solver_options, start, stop if stop is not None else start + 1.0, has_inputs
+            self, self.me_options, start, stop if stop is not None else start + 1.0, has_inputs
         )
         self.stepper.start(start)
         return 0

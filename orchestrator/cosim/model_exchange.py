@@ -33,18 +33,20 @@ _TIME_EPS = 1e-12  # relative: how close to a point counts as at it
 
 
 @dataclass(frozen=True)
-class SolverOptions:
-    """``[instances.X]`` solver keys of a Model Exchange instance.
+class ModelExchangeOptions:
+    """``[instances.X]`` keys of a Model Exchange instance.
 
-    ``rtol``: CVODE's relative tolerance (default 1e-5, fmpy's); ``atol``: its absolute
-    tolerance (default ``rtol`` times each state's nominal value, fmpy's); ``max_step``: the
-    largest internal step [s] (default a 50th of the run, fmpy's).
+    ``solver``: ``"cvode"``; ``rtol``: CVODE's relative tolerance (default 1e-5, fmpy's);
+    ``atol``: its absolute tolerance (default ``rtol`` times each state's nominal value,
+    fmpy's); ``max_step``: the largest internal step [s] (default a 50th of the run, fmpy's);
+    ``log_states``: also log the continuous states that are not outputs.
     """
 
     solver: str = "cvode"
     rtol: float | None = None
     atol: float | None = None
     max_step: float | None = None
+    log_states: bool = False
 
 
 def _close(a: float, b: float) -> bool:
@@ -117,14 +119,16 @@ class ModelExchangeStepper:
     ----------
     instance : FmuInstance
         The instance (its ``slave`` is the FMU2Model), for messages and calls.
-    options : SolverOptions
+    options : ModelExchangeOptions
     start_time, stop_time : float
         The run, for the default largest internal step.
     restart_every_step : bool
         Restart the solver at every communication point (an instance with inputs).
     """
 
-    def __init__(self, instance, options: SolverOptions, start_time: float, stop_time: float, restart_every_step: bool):
+    def __init__(
+        self, instance, options: ModelExchangeOptions, start_time: float, stop_time: float, restart_every_step: bool
+    ):
         self.instance, self.options = instance, options
         self.fmu = instance.slave
         md = instance.model_description

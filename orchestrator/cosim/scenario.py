@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import FuzzyslipError, close_match_hint
-from .model_exchange import SOLVERS, SolverOptions
+from .model_exchange import SOLVERS, ModelExchangeOptions
 from .signal_codec import PRECISIONS as LOG_PRECISIONS
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -80,7 +80,7 @@ class InstanceSpec:
     variable_map: tuple = ()
     step: float | None = None
     interface: str | None = None  # "cs", "me", or None: co-simulation where the FMU has it
-    solver: SolverOptions | None = None  # a Model Exchange instance's solver settings
+    solver: ModelExchangeOptions | None = None  # a Model Exchange instance's settings
 
 
 @dataclass(frozen=True)
@@ -425,7 +425,7 @@ def _interface_and_solver(table: _Table, where: str) -> tuple:
         )
     keys = {
         key: table.get(key, kind)
-        for key, kind in (("solver", str), ("rtol", float), ("atol", float), ("max_step", float))
+        for key, kind in (("solver", str), ("rtol", float), ("atol", float), ("max_step", float), ("log_states", bool))
     }
     given = [key for key, value in keys.items() if value is not None]
     if interface != "me":
@@ -440,7 +440,9 @@ def _interface_and_solver(table: _Table, where: str) -> tuple:
     for key in ("rtol", "atol", "max_step"):
         if keys[key] is not None and keys[key] <= 0.0:
             raise FuzzyslipError(f"{where}.{key} must be > 0, got {keys[key]}")
-    return interface, SolverOptions(keys["solver"] or SOLVERS[0], keys["rtol"], keys["atol"], keys["max_step"])
+    return interface, ModelExchangeOptions(
+        keys["solver"] or SOLVERS[0], keys["rtol"], keys["atol"], keys["max_step"], bool(keys["log_states"])
+    )
 
 
 def load_scenario(path: str | Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
@@ -493,7 +495,20 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
             raw,
             f"[instances.{inst_name}]",
             source,
-            ("model", "fmu", "role", "start", "map", "step", "interface", "solver", "rtol", "atol", "max_step"),
+            (
+                "model",
+                "fmu",
+                "role",
+                "start",
+                "map",
+                "step",
+                "interface",
+                "solver",
+                "rtol",
+                "atol",
+                "max_step",
+                "log_states",
+            ),
         )
         model = t.get("model", str)
         fmu = t.get("fmu", str)

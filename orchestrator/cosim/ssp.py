@@ -44,6 +44,9 @@ FUZZYSLIP_NS = "https://fuzzyslip.invalid/ssp/1"
 ANNOTATION_TYPE = "org.fuzzyslip.scenario"
 SSV_PATH = "resources/start_values.ssv"
 
+# SSP 1.0 Component implementation attribute for each of our interfaces
+IMPLEMENTATIONS = {"cs": "CoSimulation", "me": "ModelExchange"}
+
 
 def _q(ns: str, tag: str) -> str:
     return f"{{{ns}}}{tag}"
@@ -104,29 +107,33 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
     elements = etree.SubElement(system, _q(SSD, "Elements"))
     units = set()
     for name in scenario.order:
-        component = etree.SubElement(
-            elements,
-            _q(SSD, "Component"),
-            name=name,
-            source=f"resources/{paths[name].name}",
-            type="application/x-fmu-sharedlibrary",
-        )
-        connectors = etree.SubElement(component, _q(SSD, "Connectors"))
+        attributes = {
+            "name": name,
+            "source": f"resources/{paths[name].name}",
+            "type": "application/x-fmu-sharedlibrary",
+        }
+        interface = scenario.instances[name].interface
+        if interface:  # SSP 1.0's choice of an FMU's interface (default "any": the tool picks)
+            attributes["implementation"] = IMPLEMENTATIONS[interface]
+        component = etree.SubElement(elements, _q(SSD, "Component"), attributes)
+        if used[name]:  # the schema wants at least one Connector in a Connectors element
+            connectors = etree.SubElement(component, _q(SSD, "Connectors"))
         for var_name, v in used[name].items():
             connector = etree.SubElement(connectors, _q(SSD, "Connector"), name=var_name, kind=v.causality)
             _type_element(connector, SSC, v)
             if ssp_type(v) == "Real" and v.unit:
                 units.add(v.unit)
-    connections = etree.SubElement(system, _q(SSD, "Connections"))
-    for c in scenario.connections:
-        etree.SubElement(
-            connections,
-            _q(SSD, "Connection"),
-            startElement=c.source,
-            startConnector=c.source_variable,
-            endElement=c.target,
-            endConnector=c.target_variable,
-        )
+    if scenario.connections:  # the schema wants at least one Connection in a Connections element
+        connections = etree.SubElement(system, _q(SSD, "Connections"))
+        for c in scenario.connections:
+            etree.SubElement(
+                connections,
+                _q(SSD, "Connection"),
+                startElement=c.source,
+                startConnector=c.source_variable,
+                endElement=c.target,
+                endConnector=c.target_variable,
+            )
     if units:
         unit_root = etree.SubElement(root, _q(SSD, "Units"))
         for unit in sorted(units):
@@ -250,8 +257,17 @@ def scenario_from_ssp(
                 f"and signal dictionaries are not supported)"
             )
         role = next((r for r, inst in roles.items() if inst == element.name), None)
+        written = root.find(f"{{{SSD}}}System/{{{SSD}}}Elements/{{{SSD}}}Component[@name='{element.name}']")
+        implementation = written.get("implementation") if written is not None else None
+        interface = next((kind for kind, word in IMPLEMENTATIONS.items() if word == implementation), None)
         instances[element.name] = InstanceSpec(
-            element.name, None, folder / element.source, role, starts[element.name], step=steps.get(element.name)
+            element.name,
+            None,
+            folder / element.source,
+            role,
+            starts[element.name],
+            step=steps.get(element.name),
+            interface=interface,
         )
     connections = []
     for c in system.connections:

@@ -179,8 +179,8 @@ def _c_name(name: str) -> str:
     return "".join(ch if ch.isalnum() else "_" for ch in name)
 
 
-def state(name, description, unit, start):
-    return MeVariable(name, "output", description, unit, start, state=True)
+def state(name, description, unit, start, causality="output"):
+    return MeVariable(name, causality, description, unit, start, state=True)
 
 
 def derivative(of: str, unit: str):
@@ -215,7 +215,7 @@ VAN_DER_POL = MeModel(
     (
         state("x0", "position", "1", 2.0),
         derivative("x0", "1"),
-        state("x1", "velocity", "1", 0.0),
+        state("x1", "velocity (a state that is no output: logged with log_states)", "1", 0.0, "local"),
         derivative("x1", "1"),
         MeVariable("mu", "parameter", "damping", "1", 1.0),
     ),
