@@ -155,7 +155,7 @@ FMU_CASES = {
         lambda tmp, fmus: plant_fmu_variant(
             tmp, fmus, "me.fmu", edit_xml=lambda x: x.replace("<CoSimulation", "<ModelExchange", 1)
         ),
-        "violates the plant contract: no co-simulation interface",
+        "its binary lacks fmi2CompletedIntegratorStep, which its Model Exchange interface needs",
     ),
     "other-platform": (
         lambda tmp, fmus: plant_fmu_variant(tmp, fmus, "win.fmu", drop="binaries/linux64"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import os
 
 # What went wrong, for scripts (``FuzzyslipError.category``), and the CLI's exit status for it.
 EXIT_CODES = {
@@ -54,8 +55,17 @@ class RunStopped(FuzzyslipError):
 
 
 def close_match_hint(word: str, candidates) -> str:
-    """``" (did you mean 'x'?)"`` for the closest candidate, or ``""``."""
+    """``" (did you mean 'x'?)"`` for the closest candidate, or ``""``. Equally close candidates
+    are told apart by the longer common start (``rol`` -> ``role``, not ``rtol``)."""
     candidates = list(candidates)
     same_letters = [c for c in candidates if c.lower() == word.lower()]
-    match = same_letters or difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
-    return f" (did you mean '{match[0]}'?)" if match else ""
+    if same_letters:
+        return f" (did you mean '{same_letters[0]}'?)"
+
+    def closeness(candidate: str) -> tuple:
+        ratio = difflib.SequenceMatcher(None, word, candidate).ratio()
+        return ratio, len(os.path.commonprefix([word, candidate]))
+
+    scored = [(closeness(c), c) for c in candidates]
+    close = [item for item in scored if item[0][0] >= 0.6]
+    return f" (did you mean '{max(close, key=lambda item: item[0])[1]}'?)" if close else ""

@@ -175,9 +175,18 @@ class FmuInstance:
         self.messages: collections.deque[tuple[int, str]] = collections.deque(maxlen=16)
         slave = FMU3Slave if self.fmi3 else FMU2Model if self.model_exchange else FMU2Slave
         token = md.instantiationToken if self.fmi3 else md.guid
-        self.slave = slave(
-            guid=token, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier, instanceName=name
-        )
+        try:
+            self.slave = slave(
+                guid=token, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier, instanceName=name
+            )
+        except (AttributeError, OSError) as exc:  # fmpy loads every function of the interface up front
+            missing = re.search(r"undefined symbol: (\w+)", str(exc))
+            what = f"lacks {missing.group(1)}" if missing else f"cannot be loaded ({exc})"
+            kind = "Model Exchange" if self.model_exchange else "co-simulation"
+            raise FuzzyslipError(
+                f"{self.path}: its binary {what}, which its {kind} interface needs; instance '{name}' cannot run it",
+                category="fmu",
+            ) from None
         self.instantiated = False
         self.initialized = False
         self.failed = False  # a call returned error or fatal
