@@ -181,3 +181,14 @@ def test_an_ssp_archive_keeps_the_model_exchange_interface(fmus, tmp_path):
     assert proc.returncode == 0, proc.stderr
     direct = run(path, tmp_path / "direct.mcap")
     assert np.array_equal(read_log(tmp_path / "ssp.mcap").signals["ball.h"], direct.signals["ball.h"])
+
+
+def test_an_fmu_that_asks_to_end_stops_the_run_cleanly(fmus, tmp_path):
+    path = single(tmp_path, fmus["TurningRamp"], "ramp", 3.0, 0.01, "start = { t_end = 2.005 }\n")
+    proc = run_cli("run", path, "--log", tmp_path / "ended.mcap")
+    assert proc.returncode == 4, proc.stderr
+    assert proc.stderr.startswith("stopped: instance 'ramp' (TurningRamp.fmu): the FMU asked to end the simulation")
+    assert "the run ends at t = 2, the last completed point" in proc.stderr and proc.stderr.count("\n") == 1
+    log = read_log(tmp_path / "ended.mcap")
+    assert log.metadata["fuzzyslip.result"]["status"] == "stopped" and log.times["ramp"][-1] == 2.0
+    assert abs(log.signals["ramp.x"][-1] - (2 * 1.2345 - 2.0)) < 1e-9

@@ -226,19 +226,21 @@ VAN_DER_POL = MeModel(
 
 TIME_EVENT = MeModel(
     "TurningRamp",
-    "x' = rate + u: rate is 1 until the time event at t_turn, then -1",
+    "x' = rate + u: rate is 1 until the time event at t_turn, then -1; at t_end the FMU asks to end the simulation",
     (
         state("x", "ramp", "1", 0.0),
         derivative("x", "1/s"),
         MeVariable("rate", "output", "slope of the ramp", "1/s", 1.0, discrete=True),
         MeVariable("t_turn", "parameter", "time of the turn", "s", 1.2345),
+        MeVariable("t_end", "parameter", "time at which the FMU asks to end the simulation", "s", 1e9),
         MeVariable("u", "input", "added to the slope (per second)", "1", 0.0),
     ),
     "m->r[VR_der_x_] = V(rate) + V(u);",
-    initialize="m->next_event = m->time < V(t_turn) ? V(t_turn) : INFINITY;",
+    initialize="m->next_event = fmin(V(t_turn) > m->time ? V(t_turn) : INFINITY, V(t_end));",
     event=(
-        "if (isfinite(m->next_event) && m->time >= m->next_event) { V(rate) = -1.0; m->next_event = INFINITY; } "
-        "return 0;"
+        "if (m->time >= V(t_end)) { m->terminate = 1; return 0; } "
+        "if (V(rate) > 0.0 && m->time >= V(t_turn)) V(rate) = -1.0; "
+        "m->next_event = fmin(V(rate) > 0.0 ? V(t_turn) : INFINITY, V(t_end)); return 0;"
     ),
 )
 
