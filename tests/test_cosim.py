@@ -165,11 +165,6 @@ def edited_fmu(source: Path, target: Path, edit) -> Path:
             ),
             "variable 'tick' is or depends on a clock (FMI 3.0 clocks are not supported)",
         ),
-        (
-            "model-exchange",
-            lambda x: x.replace("<CoSimulation", "<ModelExchange", 1),
-            "FMI 3.0 Model Exchange is not supported",
-        ),
     ],
 )
 def test_unsupported_fmi3_features_are_one_line_errors(tmp_path, other_fmus, what, edit, message):

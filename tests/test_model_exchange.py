@@ -11,17 +11,17 @@ from fmpy import simulate_fmu
 from fuzzyslip.cosim import RunOptions, load_scenario, read_log, resolve_fmu_paths, run_system
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.models.me_fmus import BOUNCING_BALL, TIME_EVENT, VAN_DER_POL, build_me_fmu
-from fuzzyslip.models.trivial_fmus import INTEGRATOR, build_trivial_fmu
 
 G = 9.81
 
 
-@pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("me_fmus")
-    built = {model.name: build_me_fmu(model, folder) for model in (BOUNCING_BALL, VAN_DER_POL, TIME_EVENT)}
-    built["Integrator"] = build_trivial_fmu(INTEGRATOR, folder)
-    return built
+@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
+def fmus(tmp_path_factory, request):
+    """The Model Exchange test FMUs of one FMI version."""
+    folder = tmp_path_factory.mktemp(f"me_fmus_{request.param}")
+    return {
+        model.name: build_me_fmu(model, folder, request.param) for model in (BOUNCING_BALL, VAN_DER_POL, TIME_EVENT)
+    }
 
 
 def scenario_file(folder, name, text):

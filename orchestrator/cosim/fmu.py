@@ -28,7 +28,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from .errors import FuzzyslipError, RunStopped, close_match_hint
 from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature
@@ -146,11 +146,6 @@ class FmuInstance:
                 f"no {other} interface (it offers {', '.join(offered)})"
             )
         self.model_exchange = chosen == "me"
-        if self.model_exchange and self.fmi3:
-            raise FuzzyslipError(
-                f"{self.path}: FMI 3.0 Model Exchange is not supported (FMI 2.0 Model Exchange and "
-                f"FMI 3.0 co-simulation are); instance '{name}' cannot run it"
-            )
         self.me_options = solver or ModelExchangeOptions()
         self.logs_states = self.model_exchange and self.me_options.log_states
         self.stepper: ModelExchangeStepper | None = None
@@ -173,7 +168,10 @@ class FmuInstance:
         self.unzip_dir = safe_extract(self.path, Path(extract_root) / name)
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages: collections.deque[tuple[int, str]] = collections.deque(maxlen=16)
-        slave = FMU3Slave if self.fmi3 else FMU2Model if self.model_exchange else FMU2Slave
+        if self.model_exchange:
+            slave = FMU3Model if self.fmi3 else FMU2Model
+        else:
+            slave = FMU3Slave if self.fmi3 else FMU2Slave
         token = md.instantiationToken if self.fmi3 else md.guid
         try:
             self.slave = slave(
@@ -243,7 +241,8 @@ class FmuInstance:
                 self.slave.instantiate(callbacks=_callbacks(), loggingOn=True)
         except Exception as exc:  # fmpy raises a bare Exception when instantiation returns NULL
             detail = self.last_message() or str(exc)
-            function = "fmi3InstantiateCoSimulation" if self.fmi3 else "fmi2Instantiate"
+            kind = "ModelExchange" if self.model_exchange else "CoSimulation"
+            function = f"fmi3Instantiate{kind}" if self.fmi3 else "fmi2Instantiate"
             raise FuzzyslipError(
                 f"instance '{self.name}' ({self.path.name}): {function} failed: {detail}", category="fmu"
             ) from None

@@ -1,4 +1,4 @@
-"""Model Exchange instances: an FMU that leaves the solver to the host, integrated by the engine
+"""Model Exchange instances (FMI 2.0 and 3.0): an FMU that leaves the solver to the host, integrated by the engine
 over each communication step with SUNDIALS CVODE as fmpy bundles it (``fmpy.sundials``).
 
 The standard's lifecycle (FMI 2.0 section 3.2.3): after ``fmi2ExitInitializationMode`` the event
@@ -113,7 +113,7 @@ def _cvode_solver():
 
 
 class ModelExchangeStepper:
-    """Steps one FMI 2.0 Model Exchange instance (fmpy's ``FMU2Model``) like a co-simulation one.
+    """Steps one Model Exchange instance (fmpy's ``FMU2Model`` or ``FMU3Model``) like a co-simulation one.
 
     Parameters
     ----------
@@ -137,6 +137,8 @@ class ModelExchangeStepper:
         self.restart_every_step = restart_every_step
         self.max_step = options.max_step or (stop_time - start_time) * MAX_STEP_FRACTION
         self.rtol = options.rtol or DEFAULT_RTOL
+        # the event iteration's call: FMI 2.0 fmi2NewDiscreteStates, FMI 3.0 fmi3UpdateDiscreteStates
+        self.update_discrete_states = "updateDiscreteStates" if instance.fmi3 else "newDiscreteStates"
         self.next_event: float | None = None
         self.restart = False  # a value was set since the last step: restart the solver
         self.step_start = start_time
@@ -153,7 +155,7 @@ class ModelExchangeStepper:
             nz=self.nz,
             get_x=self.fmu.getContinuousStates,
             set_x=self.fmu.setContinuousStates,
-            get_dx=self.fmu.getDerivatives,
+            get_dx=self.fmu.getContinuousStateDerivatives if self.instance.fmi3 else self.fmu.getDerivatives,
             get_z=self.fmu.getEventIndicators,
             get_nominals=self.fmu.getNominalsOfContinuousStates,
             set_time=self.fmu.setTime,
@@ -166,7 +168,7 @@ class ModelExchangeStepper:
     def _event_iteration(self, t: float, where: str) -> None:
         needed, terminate = True, False
         while needed and not terminate:
-            needed, terminate, _, _, defined, next_time = self.instance.call("newDiscreteStates", time=t)
+            needed, terminate, _, _, defined, next_time = self.instance.call(self.update_discrete_states, time=t)
         self.next_event = next_time if defined else None
         if terminate:
             raise self._stopped(t, self.step_start, f"asked to end the simulation in the event iteration of {where}")

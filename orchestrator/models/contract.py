@@ -196,19 +196,19 @@ def check_plant(path: Path | str, plant_map=(), warn=None) -> ContractReport:
     mapped = resolve_plant_map(md, plant_map, path, warn)
     lines, violations, missing_optional = [], [], []
     version_ok = md.fmiVersion in FMI_VERSIONS
-    # co-simulation, or FMI 2.0 Model Exchange, which the engine integrates (docs/orchestrator.md)
+    # co-simulation, or Model Exchange, which the engine integrates (docs/orchestrator.md)
     if md.coSimulation is not None:
         interface = "co-simulation: ok"
-    elif md.modelExchange is not None and md.fmiVersion == "2.0":
+    elif md.modelExchange is not None:
         interface = "Model Exchange only: ok (integrated by fuzzyslip with CVODE)"
     else:
         interface = None
     lines.append(f"  FMI version {md.fmiVersion}: {'ok' if version_ok else 'must be 2.0 or 3.0'}")
-    lines.append(f"  interface: {interface or 'neither co-simulation nor FMI 2.0 Model Exchange'}")
+    lines.append(f"  interface: {interface or 'neither co-simulation nor Model Exchange'}")
     if not version_ok:
         violations.append(f"FMI version {md.fmiVersion}, must be 2.0 or 3.0")
     if interface is None:
-        violations.append("no co-simulation and no FMI 2.0 Model Exchange interface")
+        violations.append("no co-simulation and no Model Exchange interface")
 
     def shown(req):
         if req.name not in mapped:

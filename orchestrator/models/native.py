@@ -33,6 +33,8 @@ FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside t
 SKELETON = FMUS_DIR / "native" / "component.c"
 # the FMI API over the skeleton, per FMI version, and the compiler flags that select it
 FMI_API = {2: FMUS_DIR / "native" / "fmi2.c", 3: FMUS_DIR / "native" / "fmi3.c"}
+# the FMI 3.0 functions no native FMU of ours offers, shared by the twins and the ME test models
+FMI3_NOT_OFFERED = FMUS_DIR / "native" / "fmi3_not_offered.h"
 FMI_FLAGS = {2: (), 3: ("-DFUZZYSLIP_FMI3",)}
 # binaries/<platform> folder names: FMI 2.0's and FMI 3.0's platform tuples
 PLATFORMS = {
@@ -112,7 +114,7 @@ NATIVE_SOURCES = tuple(
         {path for twin in NATIVE_TWINS.values() for path in twin.sources}
         | {SKELETON, *FMI_API.values()}
         | {twin.model_header for twin in NATIVE_TWINS.values() if twin.model_header}
-        | {SKELETON.with_suffix(".h")}
+        | {SKELETON.with_suffix(".h"), FMI3_NOT_OFFERED}
     )
 )
 GL_POINTS = 16  # Gauss-Legendre nodes of the trajectory quadrature (trajectory.py)
@@ -348,6 +350,8 @@ def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: i
                 fmu.write(dll, f"binaries/{platforms['windows']}/{name}.dll")
             for source in sources:
                 fmu.write(source, f"sources/{source.name}")
+            if fmi_version == 3:
+                fmu.write(FMI3_NOT_OFFERED, f"sources/{FMI3_NOT_OFFERED.name}")
             if twin.model_header is not None:
                 fmu.write(SKELETON.with_suffix(".h"), "sources/component.h")
                 fmu.write(twin.model_header, "sources/model.h")

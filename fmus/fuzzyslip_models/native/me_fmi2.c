@@ -18,18 +18,10 @@
 
 #include "fmi2Functions.h"
 #include "me_model.h"
+#include "me_core.h"
 
-enum { INSTANTIATED = 1, INITIALIZATION = 2, EVENT = 4, CONTINUOUS = 8, TERMINATED = 16, FAILED = 32 };
-static const char *MODE_NAMES[] = {"instantiated", "initialization", "event", "continuous-time", "terminated", "error"};
-
-static const char *mode_name(int mode) {
-    int i = 0;
-    while (mode > 1) { mode >>= 1; i++; }
-    return MODE_NAMES[i];
-}
-
-static fmi2Status fail(MeInstance *m, const char *fmt, const char *what, const char *detail) {
-    if (m->cb.logger) m->cb.logger(m->cb.componentEnvironment, m->name, fmi2Error, "logStatusError", fmt, what, detail);
+static fmi2Status fail(MeInstance *m, const char *what, const char *detail) {
+    if (m->cb.logger) m->cb.logger(m->cb.componentEnvironment, m->name, fmi2Error, "logStatusError", "%s: %s", what, detail);
     m->mode = FAILED;
     return fmi2Error;
 }
@@ -38,21 +30,11 @@ static fmi2Status fail(MeInstance *m, const char *fmt, const char *what, const c
     MeInstance *m = comp;                                                                         \
     if (m == NULL) return fmi2Error;                                                              \
     if (!(m->mode & (allowed)))                                                                   \
-        return fail(m, "%s is not allowed in mode '%s'", function, mode_name(m->mode))
+        return fail(m, function, mode_name(m->mode))
 
-#define ANY (INSTANTIATED | INITIALIZATION | EVENT | CONTINUOUS | TERMINATED | FAILED)
-#define RUNNING (INITIALIZATION | EVENT | CONTINUOUS)
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
-
-static void start_values(MeInstance *m) {
-    memcpy(m->r, START, sizeof m->r);
-    m->time = 0.0;
-    m->next_event = INFINITY;
-    m->terminate = 0;
-    m->mode = INSTANTIATED;
-}
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
@@ -95,9 +77,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     ENTER("fmi2ExitInitializationMode", INITIALIZATION);
-    model_initialize(m);
-    model_derivatives(m);
-    m->mode = EVENT;
+    exit_initialization(m);
     return fmi2OK;
 }
 
@@ -116,7 +96,7 @@ fmi2Status fmi2Reset(fmi2Component comp) {
 fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
     ENTER("fmi2GetReal", RUNNING | TERMINATED | FAILED);
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_REALS) return fail(m, "%s: no Real variable with value reference %s", "fmi2GetReal", "given");
+        if (vr[i] >= N_REALS) return fail(m, "fmi2GetReal", "no Real variable with this value reference");
         value[i] = m->r[vr[i]];
     }
     return fmi2OK;
@@ -124,14 +104,8 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
     ENTER("fmi2SetReal", INSTANTIATED | INITIALIZATION | EVENT | CONTINUOUS);
-    for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_REALS || !IS_SETTABLE[vr[i]])
-            return fail(m, "%s: value reference %s is not a settable Real", "fmi2SetReal", "given");
-        if (m->mode & (EVENT | CONTINUOUS) && !IS_TUNABLE[vr[i]])
-            return fail(m, "%s: a fixed parameter cannot change after %s", "fmi2SetReal", "initialization");
-        m->r[vr[i]] = value[i];
-    }
-    return fmi2OK;
+    const char *problem = set_reals(m, vr, n, value);
+    return problem ? fail(m, "fmi2SetReal", problem) : fmi2OK;
 }
 
 /* Only Reals in these models: any other type is a wrong value reference. */
@@ -139,7 +113,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     fmi2Status function(fmi2Component comp, const fmi2ValueReference vr[], size_t n, ctype v[]) {   \
         (void)vr; (void)v;                                                                        \
         ENTER(#function, ANY);                                                                    \
-        return n ? fail(m, "%s: the model has %s", #function, "no variable of this type") : fmi2OK; \
+        return n ? fail(m, #function, "the model has no variable of this type") : fmi2OK;           \
     }
 NO_VARIABLES(fmi2GetInteger, fmi2Integer)
 NO_VARIABLES(fmi2GetBoolean, fmi2Boolean)
@@ -151,7 +125,7 @@ NO_VARIABLES(fmi2SetString, const fmi2String)
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
     ENTER("fmi2GetFMUstate", ANY);
     MeInstance *copy = *state ? (MeInstance *)*state : malloc(sizeof *copy);
-    if (!copy) return fail(m, "%s: %s", "fmi2GetFMUstate", "out of memory");
+    if (!copy) return fail(m, "fmi2GetFMUstate", "out of memory");
     *copy = *m;
     *state = copy;
     return fmi2OK;
@@ -159,7 +133,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
     ENTER("fmi2SetFMUstate", ANY);
-    if (!state) return fail(m, "%s: %s", "fmi2SetFMUstate", "no state given");
+    if (!state) return fail(m, "fmi2SetFMUstate", "no state given");
     *m = *(MeInstance *)state;
     return fmi2OK;
 }
@@ -174,19 +148,19 @@ fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size) {
     (void)state; (void)size;
     ENTER("fmi2SerializedFMUstateSize", ANY);
-    return fail(m, "%s: %s", "fmi2SerializedFMUstateSize", "the model cannot serialize its state");
+    return fail(m, "fmi2SerializedFMUstateSize", "the model cannot serialize its state");
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
     (void)state; (void)bytes; (void)size;
     ENTER("fmi2SerializeFMUstate", ANY);
-    return fail(m, "%s: %s", "fmi2SerializeFMUstate", "the model cannot serialize its state");
+    return fail(m, "fmi2SerializeFMUstate", "the model cannot serialize its state");
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state) {
     (void)bytes; (void)size; (void)state;
     ENTER("fmi2DeSerializeFMUstate", ANY);
-    return fail(m, "%s: %s", "fmi2DeSerializeFMUstate", "the model cannot serialize its state");
+    return fail(m, "fmi2DeSerializeFMUstate", "the model cannot serialize its state");
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference u[], size_t nu,
@@ -194,7 +168,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
                                         fmi2Real dz[]) {
     (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
     ENTER("fmi2GetDirectionalDerivative", ANY);
-    return fail(m, "%s: %s", "fmi2GetDirectionalDerivative", "not provided");
+    return fail(m, "fmi2GetDirectionalDerivative", "not provided");
 }
 
 fmi2Status fmi2EnterEventMode(fmi2Component comp) {
@@ -205,8 +179,7 @@ fmi2Status fmi2EnterEventMode(fmi2Component comp) {
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info) {
     ENTER("fmi2NewDiscreteStates", EVENT);
-    int values_changed = model_event(m);
-    model_derivatives(m);
+    int values_changed = update_discrete_states(m);
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = m->terminate ? fmi2True : fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
@@ -233,39 +206,30 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean no_prior,
 
 fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time) {
     ENTER("fmi2SetTime", EVENT | CONTINUOUS);
-    m->time = time;
-    model_derivatives(m);
+    set_time(m, time);
     return fmi2OK;
 }
 
+/* the continuous-time calls: the core's work, its problem (if any) as the error's message */
+#define THROUGH_CORE(function, allowed, work)            \
+    ENTER(#function, allowed);                           \
+    const char *problem = work;                          \
+    return problem ? fail(m, #function, problem) : fmi2OK
+
 fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t nx) {
-    ENTER("fmi2SetContinuousStates", CONTINUOUS);
-    if (nx != N_STATES) return fail(m, "%s: %s states expected", "fmi2SetContinuousStates", STATES_TEXT);
-    for (size_t i = 0; i < nx; i++) m->r[STATES[i]] = x[i];
-    model_derivatives(m);
-    return fmi2OK;
+    THROUGH_CORE(fmi2SetContinuousStates, CONTINUOUS, set_states(m, x, nx));
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real dx[], size_t nx) {
-    ENTER("fmi2GetDerivatives", RUNNING | TERMINATED | FAILED);
-    if (nx != N_STATES) return fail(m, "%s: %s states expected", "fmi2GetDerivatives", STATES_TEXT);
-    model_derivatives(m);
-    for (size_t i = 0; i < nx; i++) dx[i] = m->r[DERIVATIVES[i]];
-    return fmi2OK;
+    THROUGH_CORE(fmi2GetDerivatives, RUNNING | TERMINATED | FAILED, get_derivatives(m, dx, nx));
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real z[], size_t nz) {
-    ENTER("fmi2GetEventIndicators", RUNNING | TERMINATED | FAILED);
-    if (nz != N_INDICATORS) return fail(m, "%s: %s indicators expected", "fmi2GetEventIndicators", INDICATORS_TEXT);
-    model_indicators(m, z);
-    return fmi2OK;
+    THROUGH_CORE(fmi2GetEventIndicators, RUNNING | TERMINATED | FAILED, get_indicators(m, z, nz));
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx) {
-    ENTER("fmi2GetContinuousStates", RUNNING | TERMINATED | FAILED);
-    if (nx != N_STATES) return fail(m, "%s: %s states expected", "fmi2GetContinuousStates", STATES_TEXT);
-    for (size_t i = 0; i < nx; i++) x[i] = m->r[STATES[i]];
-    return fmi2OK;
+    THROUGH_CORE(fmi2GetContinuousStates, RUNNING | TERMINATED | FAILED, get_states(m, x, nx));
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx) {
