@@ -444,7 +444,9 @@ def test_the_shipped_foxglove_layout_is_generated_and_plots_logged_signals(short
 def test_a_damaged_chunk_is_a_clear_error(short_log, tmp_path):
     """Bytes overwritten in the middle of a log whose summary is intact: one error line, exit 2."""
     data = bytearray(short_log.read_bytes())
-    middle = len(data) // 2
+    with open(short_log, "rb") as handle:  # inside the first chunk's compressed records, wherever the file puts it
+        chunk = make_reader(handle).get_summary().chunk_indexes[0]
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
     data[middle : middle + 64] = bytes(64)
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(bytes(data))
