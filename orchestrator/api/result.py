@@ -11,11 +11,27 @@ import numpy as np
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.log_reader import LogData
-from ..paper.indices import ERROR_NAMES, POSE_SIGNALS, reference_signals
+from ..paper.indices import (
+    ERROR_NAMES,
+    POSE_SIGNALS,
+    REFERENCE_SIGNALS,
+    on_common_times,
+    reference_signals,
+    tracking_errors,
+)
 from .scenario import Scenario
 
 # the torque outputs plot() shows, by instance: the controller's left and right torques
 TORQUES = ("tau_left", "tau_right")
+
+
+def import_pandas(needed_by: str):
+    """pandas (the optional extra), or a one-line error naming what needs it."""
+    try:
+        import pandas
+    except ImportError:
+        raise FuzzyslipError(f"{needed_by} needs pandas: pip install 'fuzzyslip[pandas]'") from None
+    return pandas
 
 
 @dataclass(frozen=True)
@@ -97,10 +113,7 @@ class Result:
         signal, indexed by time [s] (:attr:`times`; NaN where an instance logs at another
         step). Units and descriptions are in ``frame.attrs["units"]`` and
         ``frame.attrs["descriptions"]``. Needs pandas (``pip install fuzzyslip[pandas]``)."""
-        try:
-            import pandas as pd
-        except ImportError:
-            raise FuzzyslipError("Result.to_pandas needs pandas: pip install 'fuzzyslip[pandas]'") from None
+        pd = import_pandas("Result.to_pandas")
         columns = {}
         for variables in self.signals.values():
             for signal in variables.values():
@@ -119,16 +132,14 @@ class Result:
             raise FuzzyslipError("this run has no plant and trajectory roles: no tracking errors")
         plant, trajectory = self.signals[roles["plant"]], self.signals[roles["trajectory"]]
         model = json.loads(self.metadata.get("fuzzyslip.fmus", {}).get(roles["trajectory"], "{}")).get("modelName")
-        references = [trajectory[name] for name in reference_signals(model)]
-        poses = [plant[name] for name in POSE_SIGNALS]
-        # the times both logged (all of them, unless one runs at its own, slower step)
-        times, at_reference, at_pose = np.intersect1d(
-            references[0].times, poses[0].times, assume_unique=True, return_indices=True
+        theirs = reference_signals(model)
+        times, pose, reference = on_common_times(
+            plant[POSE_SIGNALS[0]].times,
+            {name: plant[name].values for name in POSE_SIGNALS},
+            trajectory[theirs[0]].times,
+            {ours: trajectory[name].values for ours, name in zip(REFERENCE_SIGNALS, theirs)},
         )
-        errors = {"time": times}
-        for name, reference, pose in zip(ERROR_NAMES, references, poses):
-            errors[name] = reference.values[at_reference] - pose.values[at_pose]
-        return errors
+        return {"time": times, **dict(zip(ERROR_NAMES, tracking_errors(reference, pose)))}
 
     def plot(self, axes=None):
         """Tracking errors (e_x, e_y, e_phi) and, where the run has them, the controller's

@@ -9,15 +9,8 @@ from ..cosim.errors import FuzzyslipError
 from ..cosim.scenario import Scenario as EngineScenario
 from ..models.build import DEFAULT_FMU_DIR
 from ..paper.indices import ERROR_NAMES
+from .result import import_pandas
 from .scenario import Scenario
-
-
-def _pandas():
-    try:
-        import pandas
-    except ImportError:
-        raise FuzzyslipError("this needs pandas: pip install 'fuzzyslip[pandas]'") from None
-    return pandas
 
 
 def sweep(
@@ -59,7 +52,7 @@ def sweep(
     folder = Path(out) if out is not None else Path("out") / chosen.name
     run_sweep(chosen, folder, workers, dask, resume, keep_logs, Path(fmu_dir) if fmu_dir else None)
     write_summary(chosen, folder)
-    return _pandas().read_csv(folder / "results.csv").sort_values("run", ignore_index=True)
+    return import_pandas("sweep").read_csv(folder / "results.csv").sort_values("run", ignore_index=True)
 
 
 @dataclass(frozen=True)
@@ -172,4 +165,4 @@ def compare_plants(
         }
         for r in results
     ]
-    return _pandas().DataFrame(rows)
+    return import_pandas("compare_plants").DataFrame(rows)

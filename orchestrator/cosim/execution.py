@@ -438,6 +438,6 @@ def _execute(
         finally:
             watchdog.stop()
             wall = wallclock.perf_counter() - start
-            details = {"wall_time_s": wall, **(pacer.record() if pacer is not None else {})}
-            logger.close(status, message, k, details)
-    return n, wall, pacer.record() if pacer is not None else None
+            pacing = pacer.record() if pacer is not None else None
+            logger.close(status, message, k, {"wall_time_s": wall, **(pacing or {})})
+    return n, wall, pacing

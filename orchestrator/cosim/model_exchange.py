@@ -143,7 +143,6 @@ class ModelExchangeStepper:
         self.restart = False  # a value was set since the last step: restart the solver
         self.step_start = start_time
         self.solver: Any = None  # fmpy's CVodeSolver (untyped), made by start()
-        self.states = np.zeros(max(self.nx, 1))
 
     def start(self, t0: float) -> None:
         """After exitInitializationMode: the event iteration, continuous-time mode, the solver."""

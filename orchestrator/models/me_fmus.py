@@ -16,7 +16,7 @@ from xml.etree import ElementTree as ET
 
 import fmpy
 
-from .model_description import fmi2_root, publish_fmu, unit_definitions
+from .model_description import description_root, publish_fmu, unit_definitions
 from .native import FMI3_NOT_OFFERED, FMUS_DIR
 from .native_host import compile_c
 
@@ -125,15 +125,7 @@ class MeModel:
     def model_description_3(self, token: str) -> bytes:
         """FMI 3.0: the same variables as Float64, the independent variable ``time`` after them,
         then one variable per event indicator (FMI 3.0 names them in the ModelStructure)."""
-        root = ET.Element(
-            "fmiModelDescription",
-            fmiVersion="3.0",
-            modelName=self.name,
-            instantiationToken=token,
-            description=self.description,
-            generationTool="fuzzyslip.models.me_fmus",
-            variableNamingConvention="structured",
-        )
+        root = description_root(3, self.name, token, self.description, "fuzzyslip.models.me_fmus")
         ET.SubElement(root, "ModelExchange", modelIdentifier=self.name, canGetAndSetFMUState="true")
         root.append(unit_definitions({v.unit for v in self.variables if v.unit} | {"s"}))  # "s": the time's
         ET.SubElement(
@@ -204,8 +196,13 @@ class MeModel:
         return "discrete" if v.discrete else "continuous"
 
     def model_description(self, guid: str) -> bytes:
-        root = fmi2_root(
-            self.name, guid, self.description, "fuzzyslip.models.me_fmus", numberOfEventIndicators=str(self.indicators)
+        root = description_root(
+            2,
+            self.name,
+            guid,
+            self.description,
+            "fuzzyslip.models.me_fmus",
+            numberOfEventIndicators=str(self.indicators),
         )
         ET.SubElement(
             root,

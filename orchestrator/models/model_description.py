@@ -14,13 +14,16 @@ from ..cosim.errors import FuzzyslipError
 from ..cosim.units import UnitError, resolve_unit
 
 
-def fmi2_root(name: str, guid: str, description: str, tool: str, **attributes) -> ET.Element:
-    """The ``<fmiModelDescription>`` element of one of our FMI 2.0 FMUs (``attributes``: more of its own)."""
+def description_root(fmi_version: int, name: str, token: str, description: str, tool: str, **attributes) -> ET.Element:
+    """The ``<fmiModelDescription>`` element of one of our FMUs of FMI ``fmi_version`` (2 or 3):
+    ``token`` is FMI 2.0's guid or FMI 3.0's instantiationToken; ``attributes``: more of its own."""
+    identity = (
+        {"fmiVersion": "3.0", "instantiationToken": token} if fmi_version == 3 else {"fmiVersion": "2.0", "guid": token}
+    )
     return ET.Element(
         "fmiModelDescription",
-        fmiVersion="2.0",
+        **identity,
         modelName=name,
-        guid=guid,
         description=description,
         generationTool=tool,
         variableNamingConvention="structured",

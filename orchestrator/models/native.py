@@ -26,7 +26,7 @@ import fuzzyslip_models
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
-from .model_description import fmi2_root, publish_fmu, unit_definitions
+from .model_description import description_root, publish_fmu, unit_definitions
 from .native_host import WIN64_COMPILER, compile_c, win64_compiler
 
 FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
@@ -193,7 +193,7 @@ def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> byte
     """The twin's modelDescription.xml for FMI ``fmi_version`` (2 or 3)."""
     if fmi_version == 3:
         return model_description_3(twin, guid)
-    root = fmi2_root(twin.name, guid, twin.description, "fuzzyslip native_build")
+    root = description_root(2, twin.name, guid, twin.description, "fuzzyslip native_build")
     ET.SubElement(
         root,
         "CoSimulation",
@@ -244,17 +244,7 @@ FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Stri
 def model_description_3(twin: NativeTwin, token: str) -> bytes:
     """The FMI 3.0 modelDescription.xml of a twin: the same variables (Real -> Float64,
     Integer -> Int32) plus the independent variable ``time`` after them."""
-    root = ET.Element(
-        "fmiModelDescription",
-        fmiVersion="3.0",
-        modelName=twin.name,
-        instantiationToken=token,
-        description=twin.description,
-        generationTool="fuzzyslip native_build",
-        variableNamingConvention="structured",
-        author="fuzzyslip",
-        license="MIT",
-    )
+    root = description_root(3, twin.name, token, twin.description, "fuzzyslip native_build")
     ET.SubElement(
         root,
         "CoSimulation",

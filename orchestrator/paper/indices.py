@@ -50,6 +50,22 @@ def quality_indices(e_x, e_y, e_phi) -> dict:
     }
 
 
+def on_common_times(pose_times, pose: dict, reference_times, reference: dict) -> tuple:
+    """``(times, pose, reference)`` at the times both the plant and the trajectory logged (all of
+    them, unless one of the two runs at its own, slower step)."""
+    times, at_pose, at_reference = np.intersect1d(pose_times, reference_times, assume_unique=True, return_indices=True)
+    return (
+        times,
+        {name: np.asarray(values)[at_pose] for name, values in pose.items()},
+        {name: np.asarray(values)[at_reference] for name, values in reference.items()},
+    )
+
+
+def tracking_errors(reference: dict, pose: dict) -> tuple:
+    """``(e_x, e_y, e_phi)``: the reference (x_d, y_d, phi_d) minus the pose (x, y, phi) [m, m, rad]."""
+    return tuple(np.asarray(reference[r]) - np.asarray(pose[p]) for r, p in zip(REFERENCE_SIGNALS, POSE_SIGNALS))
+
+
 def indices_from_signals(times, reference: dict, pose: dict, start_time: float) -> dict:
     """Indices from logged trajectory outputs (x_d, y_d, phi_d) and plant outputs (x, y, phi).
 
@@ -58,9 +74,10 @@ def indices_from_signals(times, reference: dict, pose: dict, start_time: float) 
     """
     keep = np.asarray(times) > start_time
     return quality_indices(
-        np.asarray(reference["x_d"])[keep] - np.asarray(pose["x"])[keep],
-        np.asarray(reference["y_d"])[keep] - np.asarray(pose["y"])[keep],
-        np.asarray(reference["phi_d"])[keep] - np.asarray(pose["phi"])[keep],
+        *tracking_errors(
+            {name: np.asarray(values)[keep] for name, values in reference.items()},
+            {name: np.asarray(values)[keep] for name, values in pose.items()},
+        )
     )
 
 

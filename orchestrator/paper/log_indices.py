@@ -6,11 +6,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from ..cosim.errors import FuzzyslipError
 from ..cosim.log_reader import LogData, read_log
-from .indices import POSE_SIGNALS, REFERENCE_SIGNALS, indices_from_signals, reference_signals
+from .indices import POSE_SIGNALS, REFERENCE_SIGNALS, indices_from_signals, on_common_times, reference_signals
 
 
 def indices_from_log(path: Path | str) -> dict:
@@ -45,13 +43,14 @@ def indices_of(data: LogData, path) -> dict:
     plant, trajectory = roles["plant"], roles["trajectory"]
     if plant not in data.times or trajectory not in data.times:
         raise FuzzyslipError(f"{path}: the log holds no messages of '{plant}' or '{trajectory}'")
-    times, at_plant, at_trajectory = np.intersect1d(
-        data.times[plant], data.times[trajectory], assume_unique=True, return_indices=True
-    )
     model = json.loads(data.metadata.get("fuzzyslip.fmus", {}).get(trajectory, "{}")).get("modelName")
-    reference = {
-        ours: data.signals[f"{trajectory}.{theirs}"][at_trajectory]
-        for ours, theirs in zip(REFERENCE_SIGNALS, reference_signals(model))
-    }
-    pose = {k: data.signals[f"{plant}.{k}"][at_plant] for k in POSE_SIGNALS}
+    times, pose, reference = on_common_times(
+        data.times[plant],
+        {k: data.signals[f"{plant}.{k}"] for k in POSE_SIGNALS},
+        data.times[trajectory],
+        {
+            ours: data.signals[f"{trajectory}.{theirs}"]
+            for ours, theirs in zip(REFERENCE_SIGNALS, reference_signals(model))
+        },
+    )
     return indices_from_signals(times, reference, pose, float(scenario["start_time"]))

@@ -17,13 +17,13 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from fuzzyslip_models.components import FuzzySettings
-from fuzzyslip_models.fuzzy import MembershipGrid  # noqa: E402
+from fuzzyslip_models.fuzzy import MembershipGrid
 
-from ..cosim.errors import FuzzyslipError  # noqa: E402
-from ..cosim.log_reader import incomplete_warning, read_log  # noqa: E402
-from .indices import ERROR_NAMES, PAPER_TABLES  # noqa: E402
-from .log_indices import indices_of  # noqa: E402
-from .scenarios import paper_case_of_log  # noqa: E402
+from ..cosim.errors import FuzzyslipError
+from ..cosim.log_reader import incomplete_warning, read_log
+from .indices import ERROR_NAMES, PAPER_TABLES, POSE_SIGNALS, REFERENCE_SIGNALS, tracking_errors
+from .log_indices import indices_of
+from .scenarios import paper_case_of_log
 
 # The paper path's phases [s] (controllers.md section 1).
 ARC = (6.0, 14.0)
@@ -117,10 +117,9 @@ def load_run(path: Path, strict: bool = False) -> Run:
 
 def errors(run: Run):
     """World errors at the logged points: e_x, e_y [m], e_phi [rad]."""
-    return (
-        run.s(run.trajectory, "x_d") - run.s(run.plant, "x"),
-        run.s(run.trajectory, "y_d") - run.s(run.plant, "y"),
-        run.s(run.trajectory, "phi_d") - run.s(run.plant, "phi"),
+    return tracking_errors(
+        {name: run.s(run.trajectory, name) for name in REFERENCE_SIGNALS},
+        {name: run.s(run.plant, name) for name in POSE_SIGNALS},
     )
 
 

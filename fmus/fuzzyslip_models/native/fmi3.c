@@ -78,17 +78,6 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi
     return NULL;
 }
 
-fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
-                                               fmi3Boolean visible, fmi3Boolean logging,
-                                               fmi3InstanceEnvironment environment, fmi3LogMessageCallback log,
-                                               fmi3ClockUpdateCallback clock_update,
-                                               fmi3LockPreemptionCallback lock, fmi3UnlockPreemptionCallback unlock) {
-    (void)name; (void)token; (void)resources; (void)visible; (void)logging; (void)clock_update; (void)lock;
-    (void)unlock;
-    if (log) log(environment, fmi3Error, "logStatusError", MODEL_IDENTIFIER ": co-simulation only");
-    return NULL;
-}
-
 void fmi3FreeInstance(fmi3Instance c) { free(c); }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance comp, fmi3Boolean tolerance_defined, fmi3Float64 tolerance,
@@ -291,4 +280,5 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance comp, const fmi3Byte b[], size_t
     return fmi3OK;
 }
 
+#define FMI3_ONLY_INTERFACE "co-simulation only" /* how fmi3_not_offered.h refuses scheduled execution */
 #include "fmi3_not_offered.h"

@@ -4,8 +4,20 @@
  * defines FMI3_OFFERS_MODEL_EXCHANGE, Model Exchange): each answers fmi3Error through the
  * includer's `static fmi3Status not_offered(fmi3Instance, const char *function)`. The
  * library exports every FMI 3.0 function, as the standard requires. Included once, by
- * fmi3.c (the co-simulation twins) or me_fmi3.c (the Model Exchange test models).
+ * fmi3.c (the co-simulation twins) or me_fmi3.c (the Model Exchange test models), which define
+ * FMI3_ONLY_INTERFACE, the words scheduled execution is refused with.
  */
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
+                                               fmi3Boolean visible, fmi3Boolean logging,
+                                               fmi3InstanceEnvironment environment, fmi3LogMessageCallback log,
+                                               fmi3ClockUpdateCallback clock_update,
+                                               fmi3LockPreemptionCallback lock, fmi3UnlockPreemptionCallback unlock) {
+    (void)name; (void)token; (void)resources; (void)visible; (void)logging; (void)clock_update; (void)lock;
+    (void)unlock;
+    if (log) log(environment, fmi3Error, "logStatusError", MODEL_IDENTIFIER ": " FMI3_ONLY_INTERFACE);
+    return NULL;
+}
 
 fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n, size_t sizes[], fmi3Binary v[],
                          size_t nv) {

@@ -69,17 +69,6 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     return NULL;
 }
 
-fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
-                                               fmi3Boolean visible, fmi3Boolean logging,
-                                               fmi3InstanceEnvironment environment, fmi3LogMessageCallback log,
-                                               fmi3ClockUpdateCallback clock_update,
-                                               fmi3LockPreemptionCallback lock, fmi3UnlockPreemptionCallback unlock) {
-    (void)name; (void)token; (void)resources; (void)visible; (void)logging; (void)clock_update; (void)lock;
-    (void)unlock;
-    if (log) log(environment, fmi3Error, "logStatusError", MODEL_IDENTIFIER ": model exchange only");
-    return NULL;
-}
-
 void fmi3FreeInstance(fmi3Instance c) { free(c); }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance comp, fmi3Boolean on, size_t n, const fmi3String categories[]) {
@@ -293,4 +282,5 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance comp, size_t *n) {
 }
 
 #define FMI3_OFFERS_MODEL_EXCHANGE
+#define FMI3_ONLY_INTERFACE "model exchange only" /* how fmi3_not_offered.h refuses scheduled execution */
 #include "fmi3_not_offered.h"
