@@ -53,7 +53,7 @@ SCENARIO_CASES = [
         "event-on-output",
         'variable = "plant.rolling_resistance"',
         'variable = "plant.x"',
-        "not a Real input or tunable parameter",
+        "not an input or tunable parameter",
     ),
     ("nan-parameter", "start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }", "start = { k_F = nan }", "k_F must be finite"),
     ("inf-parameter", "start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }", "start = { k_L = inf }", "k_L must be finite"),

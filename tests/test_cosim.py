@@ -150,11 +150,6 @@ def edited_fmu(source: Path, target: Path, edit) -> Path:
     "what, edit, message",
     [
         (
-            "array",
-            lambda x: x.replace('unit="m" />', 'unit="m"><Dimension start="3" /></Float64>', 1),
-            "variable 'x' is an array (FMI 3.0 arrays are not supported)",
-        ),
-        (
             "clock",
             lambda x: x.replace(
                 "<ModelVariables>",

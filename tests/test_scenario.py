@@ -67,11 +67,11 @@ def test_bad_scenarios(tmp_path, old, new, fragment):
         ('start = { shape = "paper" }', 'start = { shap = "paper" }', "has no variable 'shap' (did you mean 'shape'?)"),
         ('start = { shape = "paper" }', "start = { shape = 3 }", "shape is String, got 3"),
         ('start = { shape = "paper" }', "start = { x_d = 3.0 }", "only parameters and inputs take start values"),
-        ('variable = "plant.rolling_resistance"', 'variable = "plant.x"', "not a Real input or tunable parameter"),
+        ('variable = "plant.rolling_resistance"', 'variable = "plant.x"', "not an input or tunable parameter"),
         (
             'variable = "plant.rolling_resistance"',
             'variable = "plant.mass_platform"',
-            "not a Real input or tunable parameter",
+            "not an input or tunable parameter",
         ),
         (
             "start = { k_F = 10.0, k_L = 15.0, k_o = 5.0 }",

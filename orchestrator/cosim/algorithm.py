@@ -22,8 +22,8 @@ from abc import ABC, abstractmethod
 from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 
 from .errors import FuzzyslipError
-from .fmu import STATUS_LABELS
-from .fmu_info import distinct_variables, is_float64
+from .fmu import STATUS_LABELS, accessor_kind
+from .fmu_info import distinct_variables, is_float64, variable_shape
 from .system import System
 
 _WARNING = 1
@@ -93,6 +93,31 @@ class OutputReader:
             if not math.isfinite(sum(self.values)):
                 raise_non_finite(self.values, self.names, self.instance.name, time)
         return self.values
+
+
+class TypedReader:
+    """Reads the observed outputs that are not Float64 scalars (the other types, FMI 3.0 arrays)
+    with fmpy's typed getters, one call per accessor type and logged step (statuses checked);
+    :meth:`read` gives their values in the order of ``variables``, arrays flat (row-major)."""
+
+    def __init__(self, instance, variables):
+        self.instance, self.count = instance, len(variables)
+        groups: dict = {}
+        for index, v in enumerate(variables):
+            kind = accessor_kind(v, instance.fmi3)
+            groups.setdefault(kind, []).append((index, v.valueReference, math.prod(variable_shape(v)), bool(v.dimensions)))
+        # per accessor: its value references, their number of values, and where each variable's go
+        self.plan = [(kind, [vr for _, vr, _, _ in group], sum(n for _, _, n, _ in group), group) for kind, group in groups.items()]
+
+    def read(self, time) -> list:
+        out: list = [None] * self.count
+        for kind, vrs, total, group in self.plan:
+            values = self.instance.get_values(kind, vrs, total, time)
+            at = 0
+            for index, _, n, array in group:
+                out[index] = values[at : at + n] if array else values[at]
+                at += n
+        return out
 
 
 class Slot:
@@ -182,9 +207,10 @@ class Slot:
                 if status > _WARNING:
                     check(status, set_real_name, time)
             for link in others:
-                link.target.set_value(
-                    link.target_variable.name, link.source.get_value(link.source_variable.name, time), time
-                )
+                value = link.source.get_value(link.source_variable.name, time)
+                if link.factor != 1.0 or link.offset != 0.0:  # floats only (build_system checks)
+                    value = link.factor * value + link.offset
+                link.target.set_value(link.target_variable.name, value, time)
 
         self.write_inputs = write_inputs if (n or others) else None
         name, instance = self.name, self.instance
@@ -353,9 +379,11 @@ class Jacobi(Algorithm):
 ALGORITHMS: dict[str, type[GaussSeidel] | type[Jacobi]] = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
 
 
-def observed_outputs(system: System, selected=None) -> dict:
-    """Per instance: the Real output variables to observe (fmpy ScalarVariables), each once
-    whatever its aliases (:func:`distinct_variables`).
+def observed_outputs(system: System, selected=None, fast: bool = True) -> dict:
+    """Per instance: the output variables to observe (fmpy ScalarVariables), each once
+    whatever its aliases (:func:`distinct_variables`): with ``fast``, the Float64 scalars (read
+    into the master's buffers), else all the others (other types, arrays; :class:`TypedReader`).
+    Binary outputs are logged too (as bytes); clocks are not values.
 
     ``selected(instance, variable) -> bool`` filters them (default: all); instances left
     with none are not observed.
@@ -369,7 +397,8 @@ def observed_outputs(system: System, selected=None) -> dict:
             v
             for v in distinct_variables(md)
             if (v.causality == "output" or v.name in states)
-            and is_float64(v)
+            and is_float64(v) == fast
+            and v.type != "Clock"
             and (selected is None or selected(name, v.name))
         ]
         if outs:

@@ -22,9 +22,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .algorithm import ALGORITHMS, OutputReader, make_slots, observed_outputs
+from .algorithm import ALGORITHMS, OutputReader, TypedReader, make_slots, observed_outputs
 from .errors import FuzzyslipError, RunStopped
-from .fmu_info import alias_names, variable_unit
+from .fmu_info import alias_names, value_kind, variable_shape, variable_unit
 from .interfaces import Observer
 from .manipulators import EventManipulator
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
@@ -86,9 +86,9 @@ class Observers:
     def __init__(self, observers):
         self.observers = list(observers)
 
-    def observe(self, t, name, values) -> None:
+    def observe(self, t, name, values, typed=None) -> None:
         for observer in self.observers:
-            observer.observe(t, name, values)
+            observer.observe(t, name, values, typed)
 
     def flush(self) -> None:
         for observer in self.observers:
@@ -267,29 +267,36 @@ def fmu_records(system) -> dict:
     }
 
 
-def logged_signals(system, observed: dict, scenario: Scenario, exact=()) -> dict:
-    """Instance -> the :class:`Signal` (name, unit, description, precision, aliases) of each observed
-    ScalarVariable: float64 if ``[logging].precision`` is ``"double"``, if the output matches
-    ``[logging].exact`` or if it is one of the ``exact`` names (``"instance.variable"``);
-    float32 otherwise."""
+def logged_signals(system, observed: dict, scenario: Scenario, exact=(), typed=None) -> dict:
+    """Instance -> the :class:`Signal` (name, unit, description, precision, aliases, type, shape,
+    enumeration items) of each observed variable: the Float64 scalars ``observed`` first (float64 if
+    ``[logging].precision`` is ``"double"``, if the output matches ``[logging].exact`` or if it is one
+    of the ``exact`` names, ``"instance.variable"``; float32 otherwise), then the ``typed`` others
+    (each in its own type, exactly)."""
     spec = scenario.logging
     kept_exact = variable_matcher(spec.exact, exact)
+    typed = typed or {}
 
     def precision(instance: str, variable: str) -> str:
         return "double" if spec.precision == "double" or kept_exact(instance, variable) else "single"
 
+    def signal(name: str, v, fast: bool) -> Signal:
+        items = v.declaredType.items if v.type == "Enumeration" and v.declaredType is not None else ()
+        return Signal(
+            v.name,
+            variable_unit(v) or "",
+            v.description or "",
+            precision(name, v.name) if fast else "double",
+            alias_names(system.instances[name].model_description, v),
+            value_kind(v),
+            variable_shape(v),
+            tuple((int(item.value), item.name) for item in items),
+        )
+
     return {
-        name: [
-            Signal(
-                v.name,
-                variable_unit(v) or "",
-                v.description or "",
-                precision(name, v.name),
-                alias_names(system.instances[name].model_description, v),
-            )
-            for v in outs
-        ]
-        for name, outs in observed.items()
+        name: [signal(name, v, True) for v in observed.get(name, ())] + [signal(name, v, False) for v in typed.get(name, ())]
+        for name in system.instances
+        if name in observed or name in typed
     }
 
 
@@ -299,14 +306,18 @@ def _execute(
     scenario = system.scenario
     progress, live, on_live, always_logged = options.progress, options.live, options.on_live, options.always_logged
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
-    observed = {}
+    observed: dict = {}  # the Float64 scalars, read into the master's buffers
+    typed: dict = {}  # the other observed outputs, read by a TypedReader
     if log_path is not None or live is not None:
-        observed = observed_outputs(system, logging_selection(scenario, always_logged))
+        selection = logging_selection(scenario, always_logged)
+        observed = observed_outputs(system, selection)
+        typed = observed_outputs(system, selection, fast=False)
+    logged = [name for name in system.instances if name in observed or name in typed]
     time_base = TimeBase(options.log_time, t0)
     layout = LogLayout(
-        logged_signals(system, observed, scenario, always_logged),
+        logged_signals(system, observed, scenario, always_logged, typed),
         options.poses or {},
-        {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation) for name in observed},
+        {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation) for name in logged},
         t0,
     )
     observers: list[Observer] = []
@@ -365,35 +376,44 @@ def _execute(
             # an instance is logged at the logged points (every decimation-th) that are its own
             # communication points (multi-rate): every lcm(its ratio, decimation) steps
             period = {slot.name: math.lcm(slot.ratio, decimation) for slot in slots}
+            typed_readers = {name: TypedReader(instances[name], outs) for name, outs in typed.items()}
             if every_step:
-                views = [(slot.name, slot.observed_values, period[slot.name]) for slot in slots if slot.n_observed]
+                floats = {slot.name: slot.observed_values for slot in slots if slot.n_observed}
+                views = [(name, floats.get(name, ()), typed_readers.get(name), period[name]) for name in logged]
 
                 def observe(k1):
                     t = t0 + k1 * h
-                    for name, values, every in views:
+                    for name, values, others, every in views:
                         if k1 % every == 0:
-                            logger.observe(t, name, values)
+                            if others is None:
+                                logger.observe(t, name, values)
+                            else:
+                                logger.observe(t, name, values, others.read(t))
             else:
                 readers = [
                     (
                         name,
-                        OutputReader(instances[name], [v.name for v in outs], [v.valueReference for v in outs]),
+                        OutputReader(instances[name], [v.name for v in outs], [v.valueReference for v in outs])
+                        if (outs := observed.get(name))
+                        else None,
+                        typed_readers.get(name),
                         period[name],
                     )
-                    for name, outs in observed.items()
+                    for name in logged
                 ]
 
                 def observe(k1):
                     t = t0 + k1 * h
-                    for name, reader, every in readers:
+                    for name, reader, others, every in readers:
                         if k1 % every == 0:
-                            logger.observe(t, name, reader.read(t))
+                            values = reader.read(t) if reader is not None else ()
+                            logger.observe(t, name, values, None if others is None else others.read(t))
 
             events = EventManipulator(system.events, lambda inst, var: instances[inst].get_value(var))
             observe(0)
             logger.flush()
             last_flush = last_progress = wallclock.perf_counter()
-            observing, step_all, multi_rate = bool(observed), algorithm.step_all, algorithm.multi_rate
+            observing, step_all, multi_rate = bool(logged), algorithm.step_all, algorithm.multi_rate
             if pacer is not None:
                 pacer.start()
             for k in range(n):

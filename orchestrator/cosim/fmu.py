@@ -12,6 +12,7 @@ callback per instance.
 from __future__ import annotations
 
 import collections
+import math
 import os
 import re
 import zipfile
@@ -19,6 +20,7 @@ from ctypes import byref
 from pathlib import Path, PurePosixPath
 
 import fmpy
+import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Model,
@@ -31,12 +33,36 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from .errors import FuzzyslipError, RunStopped, close_match_hint
-from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature
+from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature, value_kind, variable_shape
 from .model_exchange import ModelExchangeOptions, ModelExchangeStepper
 
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
-# FMI 3.0 accessor suffix of each variable type (FMI 2.0 has Real, Integer, Boolean, String)
 _FMI3_INTEGERS = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+# the Python type each accessor's values are given as
+_CONVERT: dict = {
+    **dict.fromkeys(("Real", "Float32", "Float64"), float),
+    **dict.fromkeys(("Integer", *_FMI3_INTEGERS), int),
+    "Boolean": bool,
+    "String": str,
+    "Binary": bytes,
+}
+# the numpy type of each kind of value (value_kind) in arrays and logs; others are objects
+NUMPY_TYPES = {
+    "Float64": np.float64,
+    "Float32": np.float32,
+    **{kind: getattr(np, kind.lower()) for kind in _FMI3_INTEGERS},
+    "Enumeration": np.int64,
+    "Boolean": np.bool_,
+}
+
+
+def accessor_kind(variable, fmi3: bool) -> str:
+    """The suffix of the get/set functions of ``variable``'s type: FMI 3.0 ``Float64`` ...
+    (an Enumeration is an ``Int64``), FMI 2.0 ``Real``, ``Integer`` (also Enumerations),
+    ``Boolean``, ``String``."""
+    if variable.type == "Enumeration":
+        return "Int64" if fmi3 else "Integer"
+    return variable.type
 # pythonfmu reports a Python exception as "Fatal py exception encountered: [where] ...\nValueError('...')"
 _PYTHONFMU_EXCEPTION = re.compile(r"Fatal py exception encountered: \[(\w+)\][^\n]*\n(\w+)\((['\"])(.*)\3\)\s*$", re.S)
 _PYTHONFMU_BARE = re.compile(r"Fatal py exception encountered: \[(\w+)\][^\n]*\s(['\"])(.*)\2\s*$", re.S)
@@ -339,45 +365,34 @@ class FmuInstance:
         return self.variables[name]
 
     def set_value(self, name: str, value, time: float | None = None) -> None:
+        """Set variable ``name`` (an array: from a nested list or array of its shape)."""
         v = self.variable(name)
         if self.stepper is not None:  # a value set between points: a discontinuity for the solver
             self.stepper.restart = True
-        vr = [v.valueReference]
+        values = np.asarray(value, dtype=object).ravel().tolist() if variable_shape(v) else [value]
+        kind = accessor_kind(v, self.fmi3)
+        convert = _CONVERT[kind]
+        self.call(f"set{kind}", [v.valueReference], [convert(x) for x in values], time=time)
+
+    def get_values(self, kind: str, vrs: list, count: int, time: float | None = None) -> list:
+        """The values of the variables ``vrs`` of accessor ``kind`` (:func:`accessor_kind`), ``count``
+        in all (arrays flat, row-major), as Python values: strings decoded, booleans as bool."""
         if self.fmi3:
-            kind = "Int64" if v.type == "Enumeration" else v.type
-            convert = (
-                float
-                if kind.startswith("Float")
-                else int
-                if kind in _FMI3_INTEGERS
-                else bool
-                if kind == "Boolean"
-                else str
-            )
-            self.call(f"set{kind}", vr, [convert(value)], time=time)
-        elif v.type == "Real":
-            self.call("setReal", vr, [float(value)], time=time)
-        elif v.type in ("Integer", "Enumeration"):
-            self.call("setInteger", vr, [int(value)], time=time)
-        elif v.type == "Boolean":
-            self.call("setBoolean", vr, [bool(value)], time=time)
+            values = self.call(f"get{kind}", vrs, count, time=time)  # fmpy decodes FMI 3.0 strings itself
         else:
-            self.call("setString", vr, [str(value)], time=time)
+            values = self.call(f"get{kind}", vrs, time=time)
+            if kind == "String":
+                values = [x.decode("utf-8") for x in values]
+        return [bool(x) for x in values] if kind == "Boolean" else list(values)
 
     def get_value(self, name: str, time: float | None = None):
+        """Variable ``name``'s value; an array's as a numpy array of its shape."""
         v = self.variable(name)
-        vr = [v.valueReference]
-        if self.fmi3:
-            kind = "Int64" if v.type == "Enumeration" else v.type
-            value = self.call(f"get{kind}", vr, time=time)[0]  # fmpy decodes strings itself here
-            return bool(value) if kind == "Boolean" else value
-        if v.type == "Real":
-            return self.call("getReal", vr, time=time)[0]
-        if v.type in ("Integer", "Enumeration"):
-            return self.call("getInteger", vr, time=time)[0]
-        if v.type == "Boolean":
-            return bool(self.call("getBoolean", vr, time=time)[0])
-        return self.call("getString", vr, time=time)[0].decode("utf-8")
+        shape = variable_shape(v)
+        values = self.get_values(accessor_kind(v, self.fmi3), [v.valueReference], math.prod(shape), time)
+        if not shape:
+            return values[0]
+        return np.array(values, dtype=NUMPY_TYPES.get(value_kind(v), object)).reshape(shape)
 
     # -- teardown -----------------------------------------------------------------------
     def close(self) -> None:

@@ -21,8 +21,9 @@ def value_kind(variable) -> str:
 
 
 def is_float64(variable) -> bool:
-    """A 64-bit floating-point variable (FMI 2.0 Real, FMI 3.0 Float64): the fast path's kind."""
-    return value_kind(variable) == "Float64"
+    """A 64-bit floating-point scalar (FMI 2.0 Real, FMI 3.0 Float64 without dimensions): the
+    fast path's kind."""
+    return value_kind(variable) == "Float64" and not variable.dimensions
 
 
 def is_real(variable) -> bool:
@@ -39,11 +40,19 @@ def unsupported_feature(md) -> str | None:
             else "neither co-simulation nor Model Exchange"
         )
     for v in md.modelVariables:
-        if v.dimensions:
-            return f"variable '{v.name}' is an array (FMI 3.0 arrays are not supported)"
         if v.type == "Clock" or v.clocks:
             return f"variable '{v.name}' is or depends on a clock (FMI 3.0 clocks are not supported)"
     return None
+
+
+def variable_shape(variable) -> tuple:
+    """The dimensions of an FMI 3.0 array variable (empty for a scalar): each ``<Dimension>``'s
+    ``start``, or the start value of the structural parameter it names."""
+    shape = []
+    for dimension in variable.dimensions or ():
+        size = dimension.start if dimension.variable is None else dimension.variable.start
+        shape.append(int(size))
+    return tuple(shape)
 
 
 def variable_unit(variable) -> str | None:
@@ -106,12 +115,13 @@ def describe_fmu(path: Path | str) -> str:
         lines.append(md.description)
     rows = [("name", "causality", "variability", "type", "unit", "start", "description")]
     for v in md.modelVariables:
+        shape = variable_shape(v)
         rows.append(
             (
                 v.name,
                 v.causality or "",
                 v.variability or "",
-                v.type,
+                v.type + (f"[{','.join(map(str, shape))}]" if shape else ""),
                 v.unit or "",
                 "" if v.start is None else str(v.start),
                 v.description or "",

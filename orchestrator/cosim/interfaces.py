@@ -22,8 +22,10 @@ class Observer(Protocol):
     point; :meth:`close` exactly once, however the run ended, with how it ended.
     """
 
-    def observe(self, t: float, name: str, values: Sequence[float]) -> None:
-        """Instance ``name``'s observed outputs at simulated time ``t`` (in the layout's order)."""
+    def observe(self, t: float, name: str, values: Sequence[float], typed: Sequence | None = None) -> None:
+        """Instance ``name``'s observed outputs at simulated time ``t``, in the layout's order: its
+        Float64 scalars ``values`` and, for an instance that logs others (other types, arrays),
+        their values ``typed`` (arrays flat, row-major; None when it logs none)."""
 
     def flush(self) -> None:
         """Make what was observed so far durable (a crash after it loses nothing before)."""

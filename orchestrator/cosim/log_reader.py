@@ -27,6 +27,7 @@ from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
 
 from .errors import FuzzyslipError
+from .fmu import NUMPY_TYPES
 from .mcap_log import VARIABLE_MAP_RECORD
 from .signal_codec import TIME_FIELD, decode_fixed, decode_messages
 
@@ -45,7 +46,8 @@ class LogData:
 
     metadata: dict
     times: dict  # instance -> np.ndarray of simulated time [s]
-    signals: dict  # "instance.variable" -> np.ndarray
+    signals: dict  # "instance.variable" -> np.ndarray: (n,), or (n, *shape) for an array; numbers and
+    # booleans in their own numpy types, strings and bytes as object arrays
     complete: bool = True
     units: dict = field(default_factory=dict)  # "instance.variable" -> unit ("" if none)
     descriptions: dict = field(default_factory=dict)  # "instance.variable" -> description
@@ -240,6 +242,11 @@ def read_log(path: Path | str, instances=None) -> LogData:
         for field_name, values in columns.items():
             row = described.get(field_name, {"variable": field_name, "unit": "", "description": ""})
             key = f"{name}.{row['variable']}"
+            kind = NUMPY_TYPES.get(row.get("type", "Float64"))
+            if kind is not None and kind is not np.float64 and values.dtype != object:  # Int8 logged as sfixed32...
+                values = values.astype(kind)
+            if len(row.get("shape", ())) > 1:  # an FMI 3.0 matrix: its rows are logged one after another
+                values = values.reshape(len(values), *row["shape"])
             signals[key], units[key], descriptions[key] = values, row["unit"], row["description"]
     _add_mapped_signals(meta, signals, units)
     return LogData(meta, times, signals, complete, units, descriptions)

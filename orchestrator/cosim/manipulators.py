@@ -19,7 +19,8 @@ class EventManipulator:
     ----------
     events : sequence of Event
     read : callable ``(instance, variable) -> float``
-        Reads the current value (the base of ``bias`` and ``ramp``).
+        Reads the current value (the base of ``bias`` and ``ramp``, which write floating-point
+        variables; ``set`` writes any scalar type).
     """
 
     def __init__(self, events, read: Callable[[str, str], float]):
@@ -40,10 +41,11 @@ class EventManipulator:
         writes = []
         while self._pending and self._pending[0].time <= t + _TIME_TOLERANCE:
             event = self._pending.pop(0)
-            base = float(self._read(event.instance, event.variable))
-            if event.action == "set":
+            if event.action == "set":  # of any type: no base value read
                 writes.append((event.instance, event.variable, event.value))
-            elif event.action == "bias":
+                continue
+            base = float(self._read(event.instance, event.variable))
+            if event.action == "bias":
                 writes.append((event.instance, event.variable, base + event.value))
             else:
                 self._ramps.append((event, base))

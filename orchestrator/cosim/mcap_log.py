@@ -186,15 +186,15 @@ class FoxgloveChannels:
 
     @staticmethod
     def _signals_only(encode, log):
-        def log_step(t, stamp_ns, values):
-            log(encode(t, values), stamp_ns, None)
+        def log_step(t, stamp_ns, values, typed=None):
+            log(encode(t, values, typed), stamp_ns, None)
 
         return log_step
 
     @staticmethod
     def _with_pose(encode, log, log_pose):
-        def log_step(t, stamp_ns, values):
-            log(encode(t, values), stamp_ns, None)
+        def log_step(t, stamp_ns, values, typed=None):
+            log(encode(t, values, typed), stamp_ns, None)
             log_pose(t, stamp_ns, values)
 
         return log_step
@@ -202,7 +202,7 @@ class FoxgloveChannels:
     def _pose_on_grid(self, log_pose, index, on_grid):
         ix, iy, iphi = index
 
-        def log_step(t, stamp_ns, values):
+        def log_step(t, stamp_ns, values, typed=None):
             if on_grid(t):
                 if stamp_ns != self._stamp:  # one timestamp encoding per step, shared by the poses
                     self._stamp, self._timestamp = stamp_ns, PoseEncoder.timestamp(stamp_ns)
@@ -326,11 +326,12 @@ class McapLogger:
         write("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None else sys.argv))})
         self.closed = False
 
-    def observe(self, t: float, name: str, values) -> None:
-        """Log one instance's outputs at communication point ``t``."""
+    def observe(self, t: float, name: str, values, typed=None) -> None:
+        """Log one instance's outputs at communication point ``t``: its Float64 buffer ``values``
+        and its ``typed`` other outputs (:meth:`~fuzzyslip.cosim.signal_codec.SignalCodec.encode`)."""
         if t != self._t:
             self._t, self._stamp = t, self._time.stamp(t)
-        self._log[name](t, self._stamp, values)
+        self._log[name](t, self._stamp, values, typed)
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to disk (the log is readable up to here)."""
@@ -392,7 +393,7 @@ class LiveView:
         """Block until a client has subscribed to a channel (True) or ``timeout`` seconds passed (False)."""
         return self._listener.subscribed.wait(timeout)
 
-    def observe(self, t: float, name: str, values) -> None:
+    def observe(self, t: float, name: str, values, typed=None) -> None:
         if t != self._step_time:  # the first instance of a step decides for the whole step
             self._step_time, self._stamp = t, self._time.stamp(t)
             now = wallclock.perf_counter()
@@ -400,7 +401,7 @@ class LiveView:
             if self._sending:
                 self._next = now + self._period
         if self._sending:
-            self._signals[name](t, self._stamp, values)
+            self._signals[name](t, self._stamp, values, typed)
         pose = self._pose.get(name)
         if pose is not None:
             pose(t, self._stamp, values)

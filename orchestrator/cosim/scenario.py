@@ -140,7 +140,7 @@ class Event:
     instance: str
     variable: str
     action: str
-    value: float
+    value: float | int | bool | str
     duration: float = 0.0
 
 
@@ -337,10 +337,38 @@ class _Table:
         return value
 
 
-def check_start_value(name: str, kind: str, causality: str, value, where: str):
-    """``value`` as a start value of variable ``name`` (FMI type ``kind``), or why it cannot be one."""
+def _leaves(value) -> list:
+    """The scalars of a start value: itself, or the elements of a (nested) list."""
+    if isinstance(value, (list, tuple)):
+        return [leaf for item in value for leaf in _leaves(item)] if value else [value]
+    return [value]
+
+
+def _nested_shape(value) -> tuple | None:
+    """The shape of a nested list whose rows all have one length (a scalar: ()), else None."""
+    if not isinstance(value, (list, tuple)):
+        return ()
+    shapes = {_nested_shape(item) for item in value}
+    if len(shapes) > 1 or None in shapes:
+        return None
+    return (len(value), *(shapes.pop() if shapes else ()))
+
+
+def check_start_value(name: str, kind: str, causality: str, value, where: str, shape: tuple = ()):
+    """``value`` as a start value of variable ``name`` (FMI type ``kind``; ``shape``: an FMI 3.0
+    array's, whose start value is a nested list of that shape, or a flat list of its elements),
+    or why it cannot be one."""
     if causality not in ("parameter", "input"):
         raise FuzzyslipError(f"{where}: '{name}' is an {causality}; only parameters and inputs take start values")
+    if shape:
+        given = _nested_shape(value)
+        if given not in (shape, (math.prod(shape),)):
+            dims = "x".join(map(str, shape))
+            raise FuzzyslipError(
+                f"{where}: {name} is a {dims} array of {kind}, got {value!r} (a list of shape "
+                f"{'x'.join(map(str, given)) if given else 'none'})"
+            )
+        return [check_start_value(name, kind, causality, element, where) for element in _leaves(value)]
     integer = isinstance(value, int) and not isinstance(value, bool)
     if kind in FLOAT_TYPES and (integer or isinstance(value, float)):
         return float(value)
@@ -351,16 +379,33 @@ def check_start_value(name: str, kind: str, causality: str, value, where: str):
         return value
     if (kind == "Boolean" and isinstance(value, bool)) or (kind == "String" and isinstance(value, str)):
         return value
-    raise FuzzyslipError(f"{where}: {name} is {kind}, got {value!r}")
+    if kind == "Binary" and isinstance(value, str):
+        try:
+            return bytes.fromhex(value)
+        except ValueError:
+            raise FuzzyslipError(f"{where}: {name} is Binary, give its bytes in hex, got {value!r}") from None
+    raise FuzzyslipError(f"{where}: {name} is {kind}" + (" (a scalar)" if _leaves(value) != [value] else "") + f", got {value!r}")
 
 
-def check_event_target(event: Event, kind: str, causality: str, tunable: bool, where) -> None:
-    """Events write floating-point inputs and tunable floating-point parameters only."""
-    if kind not in FLOAT_TYPES or not (causality == "input" or (causality == "parameter" and tunable)):
-        raise FuzzyslipError(
-            f"{where}: event at t = {event.time} targets '{event.instance}.{event.variable}', "
-            f"which is not a Real input or tunable parameter"
-        )
+def check_event_target(event: Event, kind: str, causality: str, tunable: bool, where) -> Event:
+    """Events write inputs and tunable parameters: ``set`` any scalar type (a whole number for an
+    integer, ``true``/``false`` for a Boolean, a string for a String), ``bias`` and ``ramp``
+    floating-point ones only. Returns the event with its value in the variable's type."""
+    what = f"{where}: event at t = {event.time} targets '{event.instance}.{event.variable}'"
+    if not (causality == "input" or (causality == "parameter" and tunable)):
+        raise FuzzyslipError(f"{what}, which is not an input or tunable parameter")
+    if kind in FLOAT_TYPES:
+        if isinstance(event.value, (bool, str)):
+            raise FuzzyslipError(f"{what}, a {kind}: its value must be a number, got {event.value!r}")
+        return event
+    if event.action != "set":
+        raise FuzzyslipError(f"{what}, a {kind}: only 'set' events write variables that are not floating-point")
+    value = event.value
+    if kind in INTEGER_RANGES and isinstance(value, float) and value.is_integer():
+        value = int(value)
+    return dataclasses.replace(
+        event, value=check_start_value(event.variable, kind, causality, value, f"{what} ({kind})")
+    )
 
 
 def check_single_driver(connections, where: str) -> None:
@@ -535,12 +580,14 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
                 f"{', '.join(roles) or '(no roles here)'}{close_match_hint(role, roles)}"
             )
         for key, value in start.items():
-            if isinstance(value, float) and not math.isfinite(value):
-                raise FuzzyslipError(f"{source}: [instances.{inst_name}.start].{key} must be finite, got {value}")
-            if not isinstance(value, (bool, int, float, str)):
-                raise FuzzyslipError(
-                    f"{source}: [instances.{inst_name}.start].{key} must be a number, boolean or string, got {value!r}"
-                )
+            for element in _leaves(value):
+                if isinstance(element, float) and not math.isfinite(element):
+                    raise FuzzyslipError(f"{source}: [instances.{inst_name}.start].{key} must be finite, got {value}")
+                if not isinstance(element, (bool, int, float, str)):
+                    raise FuzzyslipError(
+                        f"{source}: [instances.{inst_name}.start].{key} must be a number, boolean or string "
+                        f"(or, for an array, a list of them), got {value!r}"
+                    )
         if role is None:
             role = catalogue.default_roles.get(model)
         if raw_map and fmu is None:
@@ -587,7 +634,9 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
         time = t.get("time", float, required=True)
         target = t.get("variable", str, required=True)
         action = t.get("action", str, "set")
-        value = t.get("value", float, required=True)
+        # a set event may write any scalar type (build_system checks it against the variable)
+        given = t.data.get("value")
+        value = given if action == "set" and isinstance(given, (bool, str)) else t.get("value", float, required=True)
         duration = t.get("duration", float, 0.0)
         if action not in EVENT_ACTIONS:
             raise FuzzyslipError(

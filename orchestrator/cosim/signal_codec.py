@@ -2,26 +2,33 @@
 
 Every logged instance gets one protobuf message type, ``fuzzyslip.<instance>``, whose
 fields are ``double t = 1`` (simulated time [s]) and one field per logged output in
-buffer order: a ``double`` for a signal logged exactly, a ``float`` for one logged in
-single precision (:data:`PRECISIONS`; which is which is the caller's choice, see
-docs/orchestrator.md). Foxglove and any protobuf library decode these messages from the
-schema (a serialized ``FileDescriptorSet``, as MCAP's protobuf profile prescribes).
+signal order, typed after the FMI variable (:data:`FIELD_TYPES`): a ``double`` for a 64-bit
+float logged exactly, a ``float`` for one logged in single precision (:data:`PRECISIONS`;
+which is which is the caller's choice, see docs/orchestrator.md) and for FMI 3.0 Float32,
+``sfixed32``/``fixed32``/``sfixed64``/``fixed64`` for the integer types and Enumerations,
+``bool``, ``string`` and ``bytes``; an FMI 3.0 array is a repeated field (packed for
+numbers and booleans) of its elements in row-major order, its shape in the channel
+metadata. Foxglove and any protobuf library decode these messages from the schema (a
+serialized ``FileDescriptorSet``, as MCAP's protobuf profile prescribes).
 
 Writing every field, zeros included, in field-number order gives each message the same
-bytes layout: a tag, then eight (double) or four (float) little-endian bytes, per field.
-The encoder is that layout as a byte template and the positions of the value bytes in
-it, so encoding a step is a fancy-indexed numpy copy from the FMU's output buffer (and,
-for single-precision fields, one conversion into a preallocated float32 array) and a
-``bytes()``: no per-value Python. The decoder reads a whole channel at once: the payloads
-gathered into an ``(n, size)`` byte matrix, the tags checked, the value columns viewed as
-float64 or float32. Messages of another layout (a tool that omits zero fields, say) are
-decoded by a protobuf parser instead (:func:`decode_messages`).
+bytes layout wherever no string or bytes field is logged: a tag (and for a packed array its
+length), then the value bytes, per field; strings and bytes follow after all the others. The
+encoder is that layout as a byte template and the positions of the value bytes in it, so
+encoding a step is a fancy-indexed numpy copy from the FMU's Float64 output buffer (and, for
+single-precision fields, one conversion into a preallocated float32 array), an assignment
+per other-typed output into a numpy view of its bytes, and a ``bytes()``: no per-value Python
+for the Float64 outputs. The decoder reads a whole channel at once: the payloads gathered
+into an ``(n, size)`` byte matrix, the tags checked, the value columns viewed as their types.
+Messages of another layout (a tool that omits zero fields, say, or any channel with strings)
+are decoded by a protobuf parser instead (:func:`decode_messages`).
 """
 
 from __future__ import annotations
 
 import json
 import keyword
+import math
 import re
 import struct
 from dataclasses import dataclass
@@ -34,24 +41,65 @@ from .errors import FuzzyslipError
 TIME_FIELD = "t"
 PRECISIONS = ("single", "double")
 _DOUBLE = struct.Struct("<d")
-_FIELD_TYPE = {
-    "double": descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
-    "single": descriptor_pb2.FieldDescriptorProto.TYPE_FLOAT,
+_PROTO = descriptor_pb2.FieldDescriptorProto
+# the protobuf field type of each kind of FMI value (FMI 2.0 Real and Integer are Float64 and Int32)
+FIELD_TYPES = {
+    "Float64": _PROTO.TYPE_DOUBLE,
+    "Float32": _PROTO.TYPE_FLOAT,
+    **dict.fromkeys(("Int8", "Int16", "Int32"), _PROTO.TYPE_SFIXED32),
+    **dict.fromkeys(("UInt8", "UInt16", "UInt32"), _PROTO.TYPE_FIXED32),
+    "Int64": _PROTO.TYPE_SFIXED64,
+    "Enumeration": _PROTO.TYPE_SFIXED64,
+    "UInt64": _PROTO.TYPE_FIXED64,
+    "Boolean": _PROTO.TYPE_BOOL,
+    "String": _PROTO.TYPE_STRING,
+    "Binary": _PROTO.TYPE_BYTES,
 }
-_PRECISION_OF_TYPE = {kind: precision for precision, kind in _FIELD_TYPE.items()}
-# protobuf wire type and value bytes of each precision
-_WIRE = {"double": (1, 8), "single": (5, 4)}
+# a fixed-width field type's wire type, bytes per value and numpy type
+_FIXED = {
+    _PROTO.TYPE_DOUBLE: (1, 8, "<f8"),
+    _PROTO.TYPE_FLOAT: (5, 4, "<f4"),
+    _PROTO.TYPE_SFIXED32: (5, 4, "<i4"),
+    _PROTO.TYPE_FIXED32: (5, 4, "<u4"),
+    _PROTO.TYPE_SFIXED64: (1, 8, "<i8"),
+    _PROTO.TYPE_FIXED64: (1, 8, "<u8"),
+    _PROTO.TYPE_BOOL: (0, 1, "u1"),  # a varint, always one byte (0 or 1)
+}
+_LENGTH_DELIMITED = 2
 
 
 @dataclass(frozen=True)
 class Signal:
-    """One logged variable: its name in the FMU, unit and description (from the modelDescription)."""
+    """One logged variable: its name in the FMU, unit and description (from the modelDescription),
+    the kind of its values (``type``, FMI 3.0 names: ``Float64``, ``Int32``, ``Boolean``,
+    ``String``, ``Enumeration``...), its shape (an FMI 3.0 array's dimensions; empty for a scalar)
+    and, for an Enumeration, its items as ``(value, name)`` pairs. ``precision`` applies to
+    Float64 signals only."""
 
     name: str
     unit: str = ""
     description: str = ""
     precision: str = "double"
     aliases: tuple = ()  # other names of the same variable (FMI 3.0 <Alias>, FMI 2.0 a shared value reference)
+    type: str = "Float64"
+    shape: tuple = ()
+    items: tuple = ()
+
+    @property
+    def fast(self) -> bool:
+        """A Float64 scalar: taken from the master's float64 output buffer."""
+        return self.type == "Float64" and not self.shape
+
+    @property
+    def field_type(self) -> int:
+        if self.type == "Float64" and self.precision == "single":
+            return _PROTO.TYPE_FLOAT
+        return FIELD_TYPES[self.type]
+
+    @property
+    def count(self) -> int:
+        """The number of values: an array's elements, else 1."""
+        return math.prod(self.shape)
 
 
 def varint(value: int) -> bytes:
@@ -64,8 +112,8 @@ def varint(value: int) -> bytes:
     return bytes(out)
 
 
-def _tag(number: int, precision: str) -> bytes:
-    return varint(number << 3 | _WIRE[precision][0])
+def _tag(number: int, wire: int) -> bytes:
+    return varint(number << 3 | wire)
 
 
 def identifier(name: str) -> str:
@@ -99,7 +147,8 @@ class SignalCodec:
     instance : str
         Instance name; the message type is ``fuzzyslip.<instance>``.
     signals : sequence of Signal
-        The logged outputs, in the order of the values passed to :meth:`encode`.
+        The logged outputs: the Float64 scalars (:attr:`Signal.fast`) in the order of the
+        float64 buffer passed to :meth:`encode`, the others in the order of its ``typed`` values.
     """
 
     PACKAGE = "fuzzyslip"
@@ -108,28 +157,51 @@ class SignalCodec:
         self.instance = instance
         self.signals = list(signals)
         for signal in self.signals:
+            if signal.type not in FIELD_TYPES:
+                raise ValueError(f"signal {signal.name}: type {signal.type!r} cannot be logged")
             if signal.precision not in PRECISIONS:
                 raise ValueError(f"signal {signal.name}: precision {signal.precision!r} is not one of {PRECISIONS}")
         self.fields = [TIME_FIELD] + field_names(s.name for s in self.signals)
-        self.precisions = ["double"] + [s.precision for s in self.signals]
+        self.field_types = [_PROTO.TYPE_DOUBLE] + [s.field_type for s in self.signals]
         self.schema_name = f"{self.PACKAGE}.{identifier(instance)}"
         self.schema_data = self._file_descriptor_set()
-        self.layout = FixedLayout(zip(range(1, len(self.fields) + 1), self.precisions))
+        # the fixed-width fields (time first) make the template; strings and bytes follow it
+        counts = [None] + [s.count if s.shape else None for s in self.signals]
+        fixed = [i for i, kind in enumerate(self.field_types) if kind in _FIXED]
+        self.layout = FixedLayout((i + 1, self.field_types[i], counts[i]) for i in fixed)
+        position = {field: k for k, field in enumerate(fixed)}  # field index -> layout position
         self._message = bytearray(self.layout.template)
         self._message_bytes = np.frombuffer(self._message, dtype=np.uint8)
         self._time_offset = self.layout.value_offsets[0]
-        # the exact signals: where each byte of theirs in the output buffer goes in the message
-        exact = [i for i, s in enumerate(self.signals) if s.precision == "double"]
+        fast = [i for i, s in enumerate(self.signals) if s.fast]
+        # the exact fast signals: where each byte of theirs in the output buffer goes in the message
+        exact = [k for k, i in enumerate(fast) if self.signals[i].precision == "double"]
         self._exact_source = (np.asarray(exact, dtype=np.intp)[:, None] * 8 + np.arange(8)).ravel()
-        self._exact_bytes = self.layout.field_bytes([1 + i for i in exact])
+        self._exact_bytes = self.layout.field_bytes([position[1 + fast[k]] for k in exact])
         # the single-precision ones: their buffer indices, a float32 array they are converted
         # into, and where its bytes go in the message
-        single = [i for i, s in enumerate(self.signals) if s.precision == "single"]
+        single = [k for k, i in enumerate(fast) if self.signals[i].precision == "single"]
         self._single_index = np.asarray(single, dtype=np.intp)
         self._single = np.zeros(len(single), dtype="<f4")
         self._single_as_bytes = self._single.view(np.uint8)
-        self._single_bytes = self.layout.field_bytes([1 + i for i in single])
-        self._all_exact = not single
+        self._single_bytes = self.layout.field_bytes([position[1 + fast[k]] for k in single])
+        self._all_exact = not single and len(exact) == len(fast)
+        # the other signals, in the order of the typed values: a numpy view of their value bytes
+        # in the message (fixed width), or the tag of their length-delimited field (strings, bytes)
+        self._typed_fixed: list[tuple[int, np.ndarray, bool]] = []
+        self._typed_variable: list[tuple[int, bytes, bool]] = []
+        typed = [i for i, s in enumerate(self.signals) if not s.fast]
+        for k, i in enumerate(typed):
+            signal, field = self.signals[i], 1 + i
+            if field in position:
+                _, width, dtype = _FIXED[self.field_types[field]]
+                view = np.frombuffer(
+                    self._message, dtype=dtype, count=signal.count, offset=self.layout.value_offsets[position[field]]
+                )
+                self._typed_fixed.append((k, view, bool(signal.shape)))
+            else:
+                self._typed_variable.append((k, _tag(field + 1, _LENGTH_DELIMITED), bool(signal.shape)))
+        self.has_typed = bool(typed)
         # the buffer last encoded and its views (viewed again only when another buffer comes)
         self._source: object = None
         self._source_values = np.empty(0)
@@ -139,43 +211,50 @@ class SignalCodec:
         fds = descriptor_pb2.FileDescriptorSet()
         proto = fds.file.add(name=f"{self.schema_name.replace('.', '/')}.proto", package=self.PACKAGE, syntax="proto3")
         message = proto.message_type.add(name=self.schema_name.split(".", 1)[1])
-        for number, (name, precision) in enumerate(zip(self.fields, self.precisions), 1):
+        repeated = [False] + [bool(s.shape) for s in self.signals]
+        for number, (name, kind, many) in enumerate(zip(self.fields, self.field_types, repeated), 1):
             message.field.add(
                 name=name,
                 number=number,
-                type=_FIELD_TYPE[precision],
-                label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL,
+                type=kind,
+                label=_PROTO.LABEL_REPEATED if many else _PROTO.LABEL_OPTIONAL,
                 json_name=name,
             )
         return fds.SerializeToString()
 
     def channel_metadata(self) -> dict:
-        """Channel metadata: per field the FMI variable, its unit, description, precision and
-        alias names (JSON)."""
+        """Channel metadata: per field the FMI variable, its unit, description, type, precision
+        (``exact`` for all but floats), shape, alias names and enumeration items (JSON)."""
         rows: list[dict] = [
             {
                 "field": TIME_FIELD,
                 "variable": TIME_FIELD,
                 "unit": "s",
                 "description": "simulated time",
+                "type": "Float64",
                 "precision": "double",
             }
         ]
-        rows += [
-            {
+        for f, s in zip(self.fields[1:], self.signals):
+            row = {
                 "field": f,
                 "variable": s.name,
                 "unit": s.unit,
                 "description": s.description,
-                "precision": s.precision,
+                "type": s.type,
+                "precision": "single" if s.field_type == _PROTO.TYPE_FLOAT else "double" if s.fast else "exact",
                 "aliases": list(s.aliases),
             }
-            for f, s in zip(self.fields[1:], self.signals)
-        ]
+            if s.shape:
+                row["shape"] = list(s.shape)
+            if s.items:
+                row["items"] = {str(value): name for value, name in s.items}
+            rows.append(row)
         return {"fuzzyslip.signals": json.dumps(rows)}
 
-    def encode(self, t: float, values) -> bytes:
-        """The message for simulated time ``t`` and the outputs ``values`` (a float64 buffer or sequence).
+    def encode(self, t: float, values, typed=None) -> bytes:
+        """The message for simulated time ``t``, the Float64 outputs ``values`` (a float64 buffer or
+        sequence) and the other outputs ``typed`` (their values in signal order, arrays flat).
 
         A buffer (the master's memoryview of an FMU's output array) is viewed once and then
         copied into the template with one fancy-indexed assignment per step (plus the
@@ -197,30 +276,47 @@ class SignalCodec:
             message[self._exact_bytes] = self._source_bytes[self._exact_source]
             self._single[:] = self._source_values[self._single_index]
             message[self._single_bytes] = self._single_as_bytes
-        return bytes(self._message)
+        if not self.has_typed:
+            return bytes(self._message)
+        for k, view, many in self._typed_fixed:
+            view[:] = typed[k] if many else (typed[k],)
+        if not self._typed_variable:
+            return bytes(self._message)
+        parts = [bytes(self._message)]
+        for k, tag, many in self._typed_variable:
+            for value in typed[k] if many else (typed[k],):
+                data = value.encode("utf-8") if isinstance(value, str) else bytes(value)
+                parts += (tag, varint(len(data)), data)
+        return b"".join(parts)
 
 
 class FixedLayout:
-    """The bytes of a message that writes every one of the given fields, in order.
+    """The bytes of a message that writes every one of the given fixed-width fields, in order.
 
-    ``fields``: ``(number, precision)`` pairs, precision ``"double"`` or ``"single"``.
+    ``fields``: ``(number, protobuf type, count)`` triples, count None for a scalar field and
+    the number of elements for a packed repeated one.
     """
 
     def __init__(self, fields):
         fields = list(fields)
-        self.precisions = [precision for _, precision in fields]
-        tags = [_tag(number, precision) for number, precision in fields]
-        widths = [_WIRE[precision][1] for precision in self.precisions]
-        self.template = b"".join(tag + bytes(width) for tag, width in zip(tags, widths))
+        self.types = [kind for _, kind, _ in fields]
+        self.counts = [count for _, _, count in fields]
+        self._widths = [_FIXED[kind][1] * (count or 1) for _, kind, count in fields]
+        prefixes = [
+            _tag(number, _FIXED[kind][0])
+            if count is None
+            else _tag(number, _LENGTH_DELIMITED) + varint(_FIXED[kind][1] * count)
+            for number, kind, count in fields
+        ]
+        self.template = b"".join(prefix + bytes(width) for prefix, width in zip(prefixes, self._widths))
         self.size = len(self.template)
         self.value_offsets, self.tag_spans = [], []
         offset = 0
-        for tag, width in zip(tags, widths):
-            self.tag_spans.append((offset, tag))
-            offset += len(tag)
+        for prefix, width in zip(prefixes, self._widths):
+            self.tag_spans.append((offset, prefix))
+            offset += len(prefix)
             self.value_offsets.append(offset)
             offset += width
-        self._widths = widths
 
     def field_bytes(self, positions) -> np.ndarray:
         """The positions in a message of the value bytes of the fields at ``positions``, field by field."""
@@ -228,7 +324,8 @@ class FixedLayout:
         return np.concatenate(spans) if spans else np.zeros(0, dtype=np.intp)
 
     def decode(self, payloads: np.ndarray) -> list[np.ndarray] | None:
-        """``(n, size)`` uint8 payloads -> one float64 column per field, or None if not this layout."""
+        """``(n, size)`` uint8 payloads -> one column per field (``(n,)``, or ``(n, count)`` for a
+        repeated field; floats as float64, the others in their own types), or None if not this layout."""
         expected = np.frombuffer(self.template, dtype=np.uint8)
         tag_columns = np.concatenate([np.arange(o, o + len(t)) for o, t in self.tag_spans])
         if not np.array_equal(
@@ -236,44 +333,85 @@ class FixedLayout:
         ):
             return None
         columns = []
-        for i, precision in enumerate(self.precisions):
+        for i, (kind, count) in enumerate(zip(self.types, self.counts)):
             raw = np.ascontiguousarray(payloads[:, self.field_bytes([i])])
-            columns.append(raw.view("<f8")[:, 0] if precision == "double" else raw.view("<f4")[:, 0].astype(float))
+            dtype = _FIXED[kind][2]
+            if kind == _PROTO.TYPE_BOOL:
+                if raw.size and raw.max() > 1:  # a longer varint: not this layout
+                    return None
+                values = raw.astype(bool)
+            else:
+                values = raw.view(dtype)
+                values = values.astype(float) if kind == _PROTO.TYPE_FLOAT else values
+            columns.append(values[:, 0] if count is None else values)
         return columns
 
 
-def schema_fields(schema_name: str, schema_data: bytes) -> list[tuple[str, int, int]] | None:
-    """``(name, number, type)`` of the message ``schema_name`` in a FileDescriptorSet, or None."""
+def schema_fields(schema_name: str, schema_data: bytes) -> list[tuple[str, int, int, bool]] | None:
+    """``(name, number, type, repeated)`` of the message ``schema_name`` in a FileDescriptorSet, or None."""
     fds = descriptor_pb2.FileDescriptorSet.FromString(schema_data)
     for proto in fds.file:
         for message in proto.message_type:
             full = f"{proto.package}.{message.name}" if proto.package else message.name
             if full == schema_name:
-                return [(f.name, f.number, f.type) for f in message.field]
+                return [(f.name, f.number, f.type, f.label == _PROTO.LABEL_REPEATED) for f in message.field]
     return None
 
 
 def decode_fixed(schema_name: str, schema_data: bytes, payloads: np.ndarray) -> dict | None:
-    """Whole-channel decode of fixed-layout messages: field name -> float64 column, or None.
+    """Whole-channel decode of fixed-layout messages: field name -> column, or None.
 
-    None when the schema has fields other than doubles and floats or a payload has another
-    layout; the caller then uses :func:`decode_messages`.
+    None when the schema has fields that are not fixed-width (strings, bytes, varints other
+    than booleans) or a payload has another layout; the caller then uses :func:`decode_messages`.
+    The element counts of repeated fields are read from the first payload.
     """
     fields = schema_fields(schema_name, schema_data)
-    if not fields or any(kind not in _PRECISION_OF_TYPE for _, _, kind in fields):
+    if not fields or any(kind not in _FIXED for _, _, kind, _ in fields) or payloads.ndim != 2 or not len(payloads):
         return None
     fields = sorted(fields, key=lambda f: f[1])
-    layout = FixedLayout((number, _PRECISION_OF_TYPE[kind]) for _, number, kind in fields)
-    if payloads.ndim != 2 or payloads.shape[1] != layout.size:
+    counts = _repeated_counts(fields, payloads[0].tobytes())
+    if counts is None:
+        return None
+    layout = FixedLayout((number, kind, count) for (_, number, kind, _), count in zip(fields, counts))
+    if payloads.shape[1] != layout.size:
         return None
     columns = layout.decode(payloads)
     if columns is None:
         return None
-    return dict(zip((name for name, _, _ in fields), columns))
+    return dict(zip((name for name, _, _, _ in fields), columns))
+
+
+def _repeated_counts(fields, payload: bytes) -> list | None:
+    """Per field, None for a scalar or the element count of a packed repeated field, as the
+    message ``payload`` writes them (every field in order), or None if it does not."""
+    counts, position = [], 0
+    for _, number, kind, repeated in fields:
+        wire, width, _ = _FIXED[kind]
+        tag = _tag(number, _LENGTH_DELIMITED if repeated else wire)
+        if payload[position : position + len(tag)] != tag:
+            return None
+        position += len(tag)
+        if not repeated:
+            counts.append(None)
+            position += width
+            continue
+        length, shift = 0, 0
+        while position < len(payload):
+            byte = payload[position]
+            length |= (byte & 0x7F) << shift
+            position, shift = position + 1, shift + 7
+            if byte < 0x80:
+                break
+        if length % width:
+            return None
+        counts.append(length // width)
+        position += length
+    return counts
 
 
 def decode_messages(schema, messages) -> dict:
-    """Decode protobuf messages one by one with mcap-protobuf-support: field -> float64 column."""
+    """Decode protobuf messages one by one with mcap-protobuf-support: field -> column (numbers
+    and booleans in numpy types, strings and bytes as object arrays; repeated fields ``(n, count)``)."""
     from mcap_protobuf.decoder import DecoderFactory
 
     decoder = DecoderFactory().decoder_for("protobuf", schema)
@@ -282,5 +420,16 @@ def decode_messages(schema, messages) -> dict:
     decoded = [decoder(data) for data in messages]
     if not decoded:
         return {}
-    names = [f.name for f in decoded[0].DESCRIPTOR.fields]
-    return {name: np.array([getattr(m, name) for m in decoded], dtype=float) for name in names}
+    columns = {}
+    for descriptor in decoded[0].DESCRIPTOR.fields:
+        name, kind = descriptor.name, descriptor.type
+        dtype = object if kind not in _FIXED else bool if kind == _PROTO.TYPE_BOOL else _FIXED[kind][2]
+        dtype = float if kind == _PROTO.TYPE_FLOAT else dtype
+        if descriptor.is_repeated:
+            rows = [list(getattr(m, name)) for m in decoded]
+            column = np.empty((len(rows), len(rows[0])), dtype=dtype)
+            column[:] = rows
+        else:
+            column = np.array([getattr(m, name) for m in decoded], dtype=dtype)
+        columns[name] = column
+    return columns

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .errors import FuzzyslipError
 from .fmu import FmuInstance
-from .fmu_info import value_kind, variable_unit
+from .fmu_info import is_real, value_kind, variable_shape, variable_unit
 from .scenario import Scenario, check_event_target, check_start_value
 
 
@@ -130,7 +130,7 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
                 if not offered(name, var, "start value"):
                     continue
                 variable = instances[name].variable(fmu_name(name, var), where)
-                value = check_start_value(var, variable.type, variable.causality, value, where)
+                value = check_start_value(var, variable.type, variable.causality, value, where, variable_shape(variable))
                 if mapping(name, var) is not None:
                     value = mapping(name, var).to_theirs(value)
                 checked.append((variable.name, value))
@@ -158,6 +158,11 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
                     )
             if value_kind(src) != value_kind(dst):
                 raise FuzzyslipError(f"{where}: types differ ({src.type} -> {dst.type})")
+            if variable_shape(src) != variable_shape(dst):
+                shapes = [("x".join(map(str, variable_shape(v))) or "scalar") for v in (src, dst)]
+                raise FuzzyslipError(f"{where}: shapes differ ({shapes[0]} -> {shapes[1]}); connect arrays of one shape")
+            if (c.factor != 1.0 or c.offset != 0.0) and not is_real(src):
+                raise FuzzyslipError(f"{where}: a linear transformation needs floating-point variables, not {src.type}")
             factor, offset = c.factor, c.offset
             through_map = False
             m = mapping(c.source, c.source_variable)
@@ -181,10 +186,11 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
             if m is not None:
                 value = event.value / m.factor if event.action == "bias" else m.to_theirs(event.value)
                 event = dataclasses.replace(event, variable=m.theirs, value=value)
-            events.append(event)
             where = f"{scenario.source}: event at t = {event.time}"
             v = instances[event.instance].variable(event.variable, where)
-            check_event_target(event, v.type, v.causality, v.variability == "tunable", scenario.source)
+            if variable_shape(v):
+                raise FuzzyslipError(f"{where}: '{event.instance}.{event.variable}' is an array; events write scalars")
+            events.append(check_event_target(event, v.type, v.causality, v.variability == "tunable", scenario.source))
         return System(scenario, instances, links, start_values, paths, tuple(events), notes, variable_maps)
     except BaseException:
         for instance in instances.values():

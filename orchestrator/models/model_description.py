@@ -4,10 +4,12 @@ every FMU we build passes before it is published (fmpy's ``validate_fmu``)."""
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from ..cosim.errors import FuzzyslipError
@@ -99,11 +101,26 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+_INITIAL_UNKNOWNS = re.compile(r"ModelStructure/InitialUnknowns does not contain .* Expected \{(.*)\} but was \{(.*)\}\.$")
+
+
+def _alias_false_positive(problem: str, fmu: Path) -> bool:
+    """Whether ``problem`` is fmpy's validator wanting FMI 3.0 ``<Alias>`` names among the initial
+    unknowns (which are listed by value reference: an alias has its variable's). fmpy 0.3 leaves
+    aliases out of the expected outputs but not out of the expected initial unknowns."""
+    match = _INITIAL_UNKNOWNS.match(problem)
+    if match is None:
+        return False
+    expected, actual = (set(filter(None, names.split(", "))) for names in match.groups())
+    aliases = {v.name for v in read_model_description(str(fmu), validate=False).modelVariables if v.alias}
+    return actual <= expected and expected - actual <= aliases
+
+
 def publish_fmu(built: Path, target: Path) -> Path:
     """Move the FMU ``built`` (in a temporary folder) to ``target``, atomically, once fmpy's
     ``validate_fmu`` (schema and model structure, FMI 2.0 and 3.0) finds nothing wrong with
     it; otherwise a build error naming the first rule broken (an earlier ``target`` stays)."""
-    problems = validate_fmu(str(built))
+    problems = [p for p in validate_fmu(str(built)) if not _alias_false_positive(p, built)]
     if problems:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
         raise FuzzyslipError(

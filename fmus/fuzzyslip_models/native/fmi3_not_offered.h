@@ -1,11 +1,12 @@
 /*
- * The FMI 3.0 functions our native FMUs do not offer (clocks, binaries, dependencies,
- * derivatives, configuration mode, intervals, model partitions, and, unless the includer
- * defines FMI3_OFFERS_MODEL_EXCHANGE, Model Exchange): each answers fmi3Error through the
- * includer's `static fmi3Status not_offered(fmi3Instance, const char *function)`. The
- * library exports every FMI 3.0 function, as the standard requires. Included once, by
- * fmi3.c (the co-simulation twins) or me_fmi3.c (the Model Exchange test models), which define
- * FMI3_ONLY_INTERFACE, the words scheduled execution is refused with.
+ * The FMI 3.0 functions our native FMUs do not offer (clocks, dependencies, derivatives,
+ * configuration mode, intervals, model partitions; unless the includer defines
+ * FMI3_OFFERS_BINARY, binaries; unless it defines FMI3_OFFERS_MODEL_EXCHANGE, Model Exchange):
+ * each answers fmi3Error through the includer's `static fmi3Status not_offered(fmi3Instance,
+ * const char *function)`. The library exports every FMI 3.0 function, as the standard requires.
+ * Included once, by fmi3.c (the co-simulation twins), me_fmi3.c (the Model Exchange test
+ * models) or typed_fmi3.c (the typed test models), which define FMI3_ONLY_INTERFACE, the words
+ * scheduled execution is refused with.
  */
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
@@ -19,6 +20,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
     return NULL;
 }
 
+#ifndef FMI3_OFFERS_BINARY
 fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n, size_t sizes[], fmi3Binary v[],
                          size_t nv) {
     (void)vr; (void)n; (void)sizes; (void)v; (void)nv;
@@ -29,6 +31,7 @@ fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n
     (void)vr; (void)n; (void)sizes; (void)v; (void)nv;
     return not_offered(c, "fmi3SetBinary");
 }
+#endif
 fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Clock v[]) {
     (void)vr; (void)n; (void)v;
     return not_offered(c, "fmi3GetClock");
