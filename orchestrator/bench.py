@@ -216,6 +216,9 @@ def run_benchmark(
         all_native = _median_time(
             lambda: run_fmi(scenario.with_models(TWIN_OF), tmp / "all_native.mcap", fmu_dir, read_back=False), repeats
         )
+        report("timing the same with the native plant as Model Exchange (CVODE) ...")
+        native_me = scenario.with_models(TWIN_OF).with_interface(scenario.role("plant"), "me")
+        plant_me = _median_time(lambda: run_fmi(native_me, tmp / "plant_me.mcap", fmu_dir, read_back=False), repeats)
         report("timing a chain of 4 trivial FMUs ...")
         chain = load_scenario(trivial_chain(tmp))
         chain_time = _median_time(lambda: run_fmi(chain, tmp / "chain.mcap", tmp, logging=False), repeats)
@@ -254,6 +257,7 @@ def run_benchmark(
         "rtf_native_plant_full_logging": simulated / native_on,
         "fmi_native_full_logging_s": all_native,
         "rtf_native_full_logging": simulated / all_native,
+        "plant_me_run_s": plant_me,
         "rtf_full_logging": simulated / fmi_on,
         "rtf_inprocess": simulated / inprocess,
         "ratio_fmi_vs_inprocess": fmi_off / inprocess,
@@ -293,6 +297,11 @@ def format_benchmark(result: dict) -> str:
         (
             "FMI, all four native twins, full logging",
             f"{result['fmi_native_full_logging_s']:.2f} s (real-time factor {result['rtf_native_full_logging']:.1f})",
+        ),
+        (
+            "the same, the plant as Model Exchange",
+            f"{result['plant_me_run_s']:.2f} s (CVODE over each step: "
+            f"{result['plant_me_run_s'] / result['fmi_native_full_logging_s']:.1f}x the plant's own ROS2)",
         ),
         (
             "indices read back from the log",

@@ -33,6 +33,7 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
         "ratio_libcosim_vs_master_native",
         "ratio_libcosim_vs_master_native_no_log",
         "ratio_master_vs_fmu_floor",
+        "plant_me_run_s",
     ):
         assert key in result
     assert result["plant_pose_error_m"] is None  # --no-reference
@@ -49,6 +50,7 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
             "libcosim_native_s",
             "fmu_floor_native_s",
             "ratio_master_vs_fmu_floor",
+            "plant_me_run_s",
         )
     )
     assert proc.stderr.startswith("timing the in-process loop ...\n")  # progress, also with --json

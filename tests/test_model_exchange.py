@@ -1,16 +1,19 @@
 """Model Exchange FMUs integrated by the engine (CVODE from fmpy.sundials), against fmpy's own
-Model Exchange runs of the same small C FMUs (fuzzyslip.models.me_fmus)."""
+Model Exchange runs of the same small C FMUs (fuzzyslip.models.me_fmus); NativePlant's own Model
+Exchange interface, in the paper case and against fmpy."""
 
+import json
 import math
 
 import numpy as np
 import pytest
-from conftest import assert_one_line_error, run_cli
+from conftest import SCENARIOS, assert_one_line_error, run_cli
 from fmpy import simulate_fmu
 
 from fuzzyslip.cosim import RunOptions, load_scenario, read_log, resolve_fmu_paths, run_system
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.models.me_fmus import BOUNCING_BALL, TIME_EVENT, VAN_DER_POL, build_me_fmu
+from fuzzyslip.models.native import NATIVE_TWINS
 
 G = 9.81
 
@@ -192,3 +195,110 @@ def test_an_fmu_that_asks_to_end_stops_the_run_cleanly(fmus, tmp_path):
     log = read_log(tmp_path / "ended.mcap")
     assert log.metadata["fuzzyslip.result"]["status"] == "stopped" and log.times["ramp"][-1] == 2.0
     assert abs(log.signals["ramp.x"][-1] - (2 * 1.2345 - 2.0)) < 1e-9
+
+
+# -- NativePlant's Model Exchange interface ------------------------------------------------
+PLANT_STATES = list(NATIVE_TWINS["NativePlant"].states)  # the C state vector X, in its order
+
+
+def test_native_plant_offers_model_exchange_beside_co_simulation(fmu_dir):
+    md = load_model_description(fmu_dir / "NativePlant.fmu")
+    assert md.coSimulation is not None and md.modelExchange is not None
+    assert md.coSimulation.modelIdentifier == md.modelExchange.modelIdentifier == "NativePlant"  # one binary
+    assert [d.variable.derivative.name for d in md.derivatives] == PLANT_STATES
+    assert PLANT_STATES[:3] == ["x", "y", "phi"] and len(PLANT_STATES) == 10
+    assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in PLANT_STATES]
+    units = {d.variable.derivative.name: d.variable.unit for d in md.derivatives}
+    assert units["x"] == "m/s" and units["v_x"] == "m/s2" and units["omega"] == "rad/s2"
+    for twin in ("NativeReferenceTrajectory", "NativeKinematicController", "NativeAdaptiveFuzzyController"):
+        assert load_model_description(fmu_dir / f"{twin}.fmu").modelExchange is None
+
+
+def paper_case_with_me_plant(folder):
+    """paper_case1 with ``interface = "me"`` on its plant (run with --native: NativePlant)."""
+    text = (SCENARIOS / "paper_case1.toml").read_text()
+    path = folder / "paper_case1_me.toml"
+    path.write_text(text.replace('model = "RobotPlant"\n', 'model = "RobotPlant"\ninterface = "me"\n'))
+    return path
+
+
+def test_the_paper_case_with_native_plant_as_model_exchange_is_within_1_percent(fmu_dir, tmp_path):
+    me = run_cli(
+        "run",
+        paper_case_with_me_plant(tmp_path),
+        "--native",
+        "--fmu-dir",
+        fmu_dir,
+        "--json",
+        "--log",
+        tmp_path / "me.mcap",
+    )
+    assert me.returncode == 0, me.stderr
+    cs = run_cli("run", "paper_case1", "--native", "--fmu-dir", fmu_dir, "--json", "--log", tmp_path / "cs.mcap")
+    assert cs.returncode == 0, cs.stderr
+    ours, theirs = json.loads(me.stdout), json.loads(cs.stdout)
+    assert ours["samples"] == theirs["samples"] == 23000
+    for kind in ("rmse", "max"):
+        for name, value in theirs[kind].items():
+            assert ours[kind][name] == pytest.approx(value, rel=0.01), (kind, name)
+            assert ours[kind][name] != value  # really another integration (CVODE, not the plant's ROS2)
+    log = read_log(tmp_path / "me.mcap")
+    assert json.loads(log.metadata["fuzzyslip.fmus"]["plant"])["modelName"] == "NativePlant" and log.incomplete is None
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_native_plant_as_model_exchange_equals_fmpys_model_exchange_run(tmp_path, version):
+    from fuzzyslip.models.native import build_native_fmu
+
+    fmu = build_native_fmu(NATIVE_TWINS["NativePlant"], tmp_path / f"v{version}", "me-test", fmi_version=version)
+    torques = {"tau_left": 2.0, "tau_right": 2.5}
+    extra = 'interface = "me"\nrtol = 1e-8\nstart = { tau_left = 2.0, tau_right = 2.5 }\n'
+    log = run(single(tmp_path, fmu, "plant", 1.0, 0.01, extra), tmp_path / "plant.mcap")
+    theirs = simulate_fmu(
+        fmu,
+        fmi_type="ModelExchange",
+        stop_time=1.0,
+        output_interval=0.01,
+        start_values=torques,
+        relative_tolerance=1e-8,
+        output=PLANT_STATES,
+    )
+    for name in PLANT_STATES:
+        ours = log.signals[f"plant.{name}"]
+        scale = max(np.max(np.abs(theirs[name])), 1.0)  # both CVODE at rtol 1e-8, their own absolute tolerances
+        assert np.max(np.abs(ours - theirs[name])) < 1e-5 * scale, name
+    assert log.signals["plant.x"][-1] > 0.5  # it drove
+
+
+def test_restoring_the_native_plants_state_restarts_the_solver_from_it(fmu_dir, tmp_path):
+    """get/set FMU state on a Model Exchange instance: after the state of t = 0.5 is restored,
+    stepping on again gives what the first pass gave from there (CVODE restarted on it)."""
+    from fuzzyslip.cosim.fmu import FmuInstance
+
+    plant = FmuInstance("plant", fmu_dir / "NativePlant.fmu", tmp_path, interface="me")
+    try:
+        plant.instantiate()
+        plant.setup_experiment(0.0, 1.0)
+        for name, value in (("tau_left", 2.0), ("tau_right", 2.5)):
+            plant.set_value(name, value)
+        plant.enter_initialization()
+        plant.exit_initialization()
+        h = 0.01
+
+        def drive(first, last):
+            poses = []
+            for k in range(first, last):
+                plant.do_step(k * h, h)
+                poses.append([plant.get_value(v) for v in ("x", "y", "phi", "omega_wheel_left")])
+            return np.array(poses)
+
+        drive(0, 50)
+        state = plant.get_state()
+        first = drive(50, 100)
+        plant.set_state(state)
+        assert plant.get_value("x") == pytest.approx(first[0, 0], abs=0.02) and plant.get_value("x") < first[-1, 0]
+        again = drive(50, 100)
+        np.testing.assert_allclose(again, first, rtol=1e-5, atol=1e-8)
+        plant.free_state(state)
+    finally:
+        plant.close()

@@ -24,6 +24,19 @@ PAPER_RUNS = {
     "case2": ("paper_case2.toml", ()),
     "case1_consistent": ("paper_case1.toml", (("fuzzy", "torque_mapping", "consistent"),)),
 }
+# the fmi2 functions Model Exchange adds (FMI 2.0 section 3.2), for a twin that offers it (NativePlant)
+MODEL_EXCHANGE_FUNCTIONS = (
+    "EnterEventMode",
+    "NewDiscreteStates",
+    "EnterContinuousTimeMode",
+    "CompletedIntegratorStep",
+    "SetTime",
+    "SetContinuousStates",
+    "GetDerivatives",
+    "GetEventIndicators",
+    "GetContinuousStates",
+    "GetNominalsOfContinuousStates",
+)
 # every fmi2 function of a co-simulation FMU that can get, set and serialize its state
 CO_SIMULATION_FUNCTIONS = (
     "GetTypesPlatform",
@@ -230,5 +243,6 @@ def test_win64_dll_exports_every_promised_function(fmu_dir, tmp_path, twin):
     dll = unzip / "binaries" / "win64" / f"{twin}.dll"
     table = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
     exported = set(table.split())
-    missing = [f"fmi2{name}" for name in CO_SIMULATION_FUNCTIONS if f"fmi2{name}" not in exported]
+    promised = CO_SIMULATION_FUNCTIONS + (MODEL_EXCHANGE_FUNCTIONS if NATIVE_TWINS[twin].states else ())
+    missing = [f"fmi2{name}" for name in promised if f"fmi2{name}" not in exported]
     assert not missing, missing

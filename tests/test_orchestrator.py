@@ -137,7 +137,7 @@ def test_runs_fmus_that_are_not_ours(tmp_path):
         ('"plant.x -> kinematic.x"', '"plant.x -> kinematic.x",\n    "plant.y -> kinematic.x"', "driven twice"),
         ('model = "RobotPlant"', 'fmu = "missing/Nope.fmu"', "file not found"),
         ('start = { shape = "paper" }', 'start = { shap = "paper" }', "did you mean 'shape'"),
-        ('variable = "plant.rolling_resistance"', 'variable = "plant.mass_platform"', "not a Real input or tunable"),
+        ('variable = "plant.rolling_resistance"', 'variable = "plant.mass_platform"', "not an input or tunable"),
     ],
 )
 def test_system_errors_are_one_line_with_close_matches(tmp_path, fmu_dir, old, new, fragment):

@@ -105,9 +105,14 @@ class TypedReader:
         groups: dict = {}
         for index, v in enumerate(variables):
             kind = accessor_kind(v, instance.fmi3)
-            groups.setdefault(kind, []).append((index, v.valueReference, math.prod(variable_shape(v)), bool(v.dimensions)))
+            groups.setdefault(kind, []).append(
+                (index, v.valueReference, math.prod(variable_shape(v)), bool(v.dimensions))
+            )
         # per accessor: its value references, their number of values, and where each variable's go
-        self.plan = [(kind, [vr for _, vr, _, _ in group], sum(n for _, _, n, _ in group), group) for kind, group in groups.items()]
+        self.plan = [
+            (kind, [vr for _, vr, _, _ in group], sum(n for _, _, n, _ in group), group)
+            for kind, group in groups.items()
+        ]
 
     def read(self, time) -> list:
         out: list = [None] * self.count

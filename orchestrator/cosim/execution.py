@@ -294,7 +294,8 @@ def logged_signals(system, observed: dict, scenario: Scenario, exact=(), typed=N
         )
 
     return {
-        name: [signal(name, v, True) for v in observed.get(name, ())] + [signal(name, v, False) for v in typed.get(name, ())]
+        name: [signal(name, v, True) for v in observed.get(name, ())]
+        + [signal(name, v, False) for v in typed.get(name, ())]
         for name in system.instances
         if name in observed or name in typed
     }

@@ -63,6 +63,8 @@ def accessor_kind(variable, fmi3: bool) -> str:
     if variable.type == "Enumeration":
         return "Int64" if fmi3 else "Integer"
     return variable.type
+
+
 # pythonfmu reports a Python exception as "Fatal py exception encountered: [where] ...\nValueError('...')"
 _PYTHONFMU_EXCEPTION = re.compile(r"Fatal py exception encountered: \[(\w+)\][^\n]*\n(\w+)\((['\"])(.*)\3\)\s*$", re.S)
 _PYTHONFMU_BARE = re.compile(r"Fatal py exception encountered: \[(\w+)\][^\n]*\s(['\"])(.*)\2\s*$", re.S)

@@ -45,14 +45,14 @@ class EventManipulator:
                 writes.append((event.instance, event.variable, event.value))
                 continue
             base = float(self._read(event.instance, event.variable))
-            if event.action == "bias":
-                writes.append((event.instance, event.variable, base + event.value))
+            if event.action == "bias":  # bias and ramp events are of floats (check_event_target)
+                writes.append((event.instance, event.variable, base + float(event.value)))
             else:
                 self._ramps.append((event, base))
         still_running = []
         for event, base in self._ramps:
             fraction = min(1.0, (t - event.time) / event.duration)
-            writes.append((event.instance, event.variable, base + fraction * (event.value - base)))
+            writes.append((event.instance, event.variable, base + fraction * (float(event.value) - base)))
             if fraction < 1.0:
                 still_running.append((event, base))
         self._ramps = still_running

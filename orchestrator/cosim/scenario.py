@@ -252,6 +252,18 @@ class Scenario:
         }
         return dataclasses.replace(self, instances=instances)
 
+    def with_interface(self, name: str, interface: str, solver: ModelExchangeOptions | None = None) -> Scenario:
+        """Copy in which instance ``name`` runs through ``interface`` (``"cs"`` or ``"me"``, with
+        ``solver``'s settings or the defaults)."""
+        if interface not in INTERFACES:
+            raise FuzzyslipError(f"interface {interface!r} must be one of {', '.join(INTERFACES)}")
+        if interface == "me":
+            solver = solver or ModelExchangeOptions()
+        spec = dataclasses.replace(
+            self.instances[name], interface=interface, solver=solver if interface == "me" else None
+        )
+        return dataclasses.replace(self, instances={**self.instances, name: spec})
+
     def with_logging(self, **changes) -> Scenario:
         """Copy with ``[logging]`` fields changed (how the run is logged, not what it computes:
         not recorded as an override)."""
@@ -349,9 +361,10 @@ def _nested_shape(value) -> tuple | None:
     if not isinstance(value, (list, tuple)):
         return ()
     shapes = {_nested_shape(item) for item in value}
-    if len(shapes) > 1 or None in shapes:
+    if len(shapes) > 1:
         return None
-    return (len(value), *(shapes.pop() if shapes else ()))
+    inner = shapes.pop() if shapes else ()
+    return None if inner is None else (len(value), *inner)
 
 
 def check_start_value(name: str, kind: str, causality: str, value, where: str, shape: tuple = ()):
@@ -384,7 +397,9 @@ def check_start_value(name: str, kind: str, causality: str, value, where: str, s
             return bytes.fromhex(value)
         except ValueError:
             raise FuzzyslipError(f"{where}: {name} is Binary, give its bytes in hex, got {value!r}") from None
-    raise FuzzyslipError(f"{where}: {name} is {kind}" + (" (a scalar)" if _leaves(value) != [value] else "") + f", got {value!r}")
+    raise FuzzyslipError(
+        f"{where}: {name} is {kind}" + (" (a scalar)" if _leaves(value) != [value] else "") + f", got {value!r}"
+    )
 
 
 def check_event_target(event: Event, kind: str, causality: str, tunable: bool, where) -> Event:

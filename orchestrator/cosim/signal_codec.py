@@ -384,7 +384,8 @@ def decode_fixed(schema_name: str, schema_data: bytes, payloads: np.ndarray) -> 
 def _repeated_counts(fields, payload: bytes) -> list | None:
     """Per field, None for a scalar or the element count of a packed repeated field, as the
     message ``payload`` writes them (every field in order), or None if it does not."""
-    counts, position = [], 0
+    counts: list[int | None] = []
+    position = 0
     for _, number, kind, repeated in fields:
         wire, width, _ = _FIXED[kind]
         tag = _tag(number, _LENGTH_DELIMITED if repeated else wire)

@@ -130,7 +130,9 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
                 if not offered(name, var, "start value"):
                     continue
                 variable = instances[name].variable(fmu_name(name, var), where)
-                value = check_start_value(var, variable.type, variable.causality, value, where, variable_shape(variable))
+                value = check_start_value(
+                    var, variable.type, variable.causality, value, where, variable_shape(variable)
+                )
                 if mapping(name, var) is not None:
                     value = mapping(name, var).to_theirs(value)
                 checked.append((variable.name, value))
@@ -160,7 +162,9 @@ def build_system(scenario: Scenario, extract_root: Path, paths: dict, variable_m
                 raise FuzzyslipError(f"{where}: types differ ({src.type} -> {dst.type})")
             if variable_shape(src) != variable_shape(dst):
                 shapes = [("x".join(map(str, variable_shape(v))) or "scalar") for v in (src, dst)]
-                raise FuzzyslipError(f"{where}: shapes differ ({shapes[0]} -> {shapes[1]}); connect arrays of one shape")
+                raise FuzzyslipError(
+                    f"{where}: shapes differ ({shapes[0]} -> {shapes[1]}); connect arrays of one shape"
+                )
             if (c.factor != 1.0 or c.offset != 0.0) and not is_real(src):
                 raise FuzzyslipError(f"{where}: a linear transformation needs floating-point variables, not {src.type}")
             factor, offset = c.factor, c.offset

@@ -101,7 +101,9 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-_INITIAL_UNKNOWNS = re.compile(r"ModelStructure/InitialUnknowns does not contain .* Expected \{(.*)\} but was \{(.*)\}\.$")
+_INITIAL_UNKNOWNS = re.compile(
+    r"ModelStructure/InitialUnknowns does not contain .* Expected \{(.*)\} but was \{(.*)\}\.$"
+)
 
 
 def _alias_false_positive(problem: str, fmu: Path) -> bool:

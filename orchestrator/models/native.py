@@ -59,6 +59,7 @@ class NativeTwin:
     model_header: Path | None
     description: str
     serializable: bool
+    states: tuple = ()  # Model Exchange too: the outputs that are its continuous states, in C order
 
     @property
     def variables(self) -> tuple:
@@ -77,8 +78,21 @@ NATIVE_TWINS = {
             "RobotPlant",
             (FMUS_DIR / "native" / "plant.c",),
             FMUS_DIR / "native" / "plant.h",
-            "Full slip model (spec plant.md sections 1-5) in C: no Python needed at run time.",
+            "Full slip model (spec plant.md sections 1-5) in C: no Python needed at run time; "
+            "co-simulation (its own error-controlled ROS2 integrator) and Model Exchange.",
             True,
+            (
+                "x",
+                "y",
+                "phi",
+                "v_x",
+                "v_y",
+                "omega",
+                "omega_wheel_left",
+                "omega_wheel_right",
+                "theta_left",
+                "theta_right",
+            ),
         ),
         NativeTwin(
             "NativeReferenceTrajectory",
@@ -194,6 +208,18 @@ def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> byte
     if fmi_version == 3:
         return model_description_3(twin, guid)
     root = description_root(2, twin.name, guid, twin.description, "fuzzyslip native_build")
+    states = continuous_states(twin)
+    if states:
+        ET.SubElement(
+            root,
+            "ModelExchange",
+            modelIdentifier=twin.name,
+            needsExecutionTool="false",
+            completedIntegratorStepNotNeeded="true",
+            canGetAndSetFMUstate="true",
+            canSerializeFMUstate="true" if twin.serializable else "false",
+            canNotUseMemoryManagementFunctions="true",
+        )
     ET.SubElement(
         root,
         "CoSimulation",
@@ -205,7 +231,8 @@ def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> byte
         canNotUseMemoryManagementFunctions="true",
     )
     variables = twin.variables
-    root.append(unit_definitions({v.unit for v in variables if v.type_name == "Real" and v.unit}))
+    units = {v.unit for v in variables if v.type_name == "Real" and v.unit} | {d.unit for d in states}
+    root.append(unit_definitions(units))
     ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="23.0", stepSize="0.001")
     model_variables = ET.SubElement(root, "ModelVariables")
     outputs = []
@@ -228,13 +255,75 @@ def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> byte
         ET.SubElement(sv, v.type_name, attributes)
         if v.causality == OUTPUT:
             outputs.append(i + 1)
+    derivatives = []
+    for k, d in enumerate(states):  # after the model's variables: value references NVARS + k
+        sv = ET.SubElement(
+            model_variables,
+            "ScalarVariable",
+            name=d.name,
+            valueReference=str(len(variables) + k),
+            description=d.description,
+            causality="local",
+            variability="continuous",
+        )
+        ET.SubElement(sv, "Real", derivative=str(d.state_index + 1), unit=d.unit)
+        derivatives.append(len(variables) + k + 1)
+    _declare_enumerations(root, twin)
     structure = ET.SubElement(root, "ModelStructure")
-    for tag in ("Outputs", "InitialUnknowns"):
-        node = ET.SubElement(structure, tag)
-        for index in outputs:
-            ET.SubElement(node, "Unknown", index=str(index))
+    for tag, indices in (
+        ("Outputs", outputs),
+        ("Derivatives", derivatives),
+        ("InitialUnknowns", outputs + derivatives),
+    ):
+        if indices:
+            node = ET.SubElement(structure, tag)
+            for index in indices:
+                ET.SubElement(node, "Unknown", index=str(index))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _declare_enumerations(root: ET.Element, twin) -> None:
+    """FMI 2.0: the Integer variables a model names in ``enumerations`` (variable -> {value: item})
+    become Enumerations of a declared type each (the C code sees integers, as fmi2GetInteger does)."""
+    enumerations = getattr(twin, "enumerations", None) or {}
+    if not enumerations:
+        return
+    types = ET.Element("TypeDefinitions")
+    root.insert(list(root).index(root.find("DefaultExperiment")), types)
+    for sv in root.find("ModelVariables"):
+        items = enumerations.get(sv.get("name"))
+        if items is None:
+            continue
+        name = f"{twin.name}.{sv.get('name')}"
+        enum = ET.SubElement(ET.SubElement(types, "SimpleType", name=name), "Enumeration")
+        for value, item in sorted(items.items()):
+            ET.SubElement(enum, "Item", name=item, value=str(value))
+        integer = sv.find("Integer")
+        integer.tag = "Enumeration"
+        integer.set("declaredType", name)
+
+
+@dataclass(frozen=True)
+class StateDerivative:
+    """The derivative variable of continuous state ``state`` (a twin's output, the
+    ``state_index``-th of its variables, 0-based: its FMI 2.0 index less one, its value reference)."""
+
+    name: str
+    description: str
+    unit: str
+    state_index: int
+
+
+def continuous_states(twin) -> list[StateDerivative]:
+    """The derivative variables of a twin that offers Model Exchange (none for the others)."""
+    names = [v.name for v in twin.variables]
+    derivatives = []
+    for state in getattr(twin, "states", ()):
+        variable = twin.variables[names.index(state)]
+        unit = variable.unit + "2" if variable.unit.endswith("/s") else f"{variable.unit}/s"
+        derivatives.append(StateDerivative(f"der({state})", f"time derivative of {state}", unit, names.index(state)))
+    return derivatives
 
 
 # our components' FMI 2.0 types in FMI 3.0
@@ -245,6 +334,17 @@ def model_description_3(twin: NativeTwin, token: str) -> bytes:
     """The FMI 3.0 modelDescription.xml of a twin: the same variables (Real -> Float64,
     Integer -> Int32) plus the independent variable ``time`` after them."""
     root = description_root(3, twin.name, token, twin.description, "fuzzyslip native_build")
+    states = continuous_states(twin)
+    if states:
+        ET.SubElement(
+            root,
+            "ModelExchange",
+            modelIdentifier=twin.name,
+            needsExecutionTool="false",
+            needsCompletedIntegratorStep="false",
+            canGetAndSetFMUState="true",
+            canSerializeFMUState="true" if twin.serializable else "false",
+        )
     ET.SubElement(
         root,
         "CoSimulation",
@@ -257,7 +357,8 @@ def model_description_3(twin: NativeTwin, token: str) -> bytes:
         providesIntermediateUpdate="false",
     )
     variables = twin.variables
-    root.append(unit_definitions({"s"} | {v.unit for v in variables if v.type_name == "Real" and v.unit}))
+    units = {"s"} | {v.unit for v in variables if v.type_name == "Real" and v.unit} | {d.unit for d in states}
+    root.append(unit_definitions(units))
     ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="23.0", stepSize="0.001")
     model_variables = ET.SubElement(root, "ModelVariables")
     outputs = []
@@ -289,9 +390,28 @@ def model_description_3(twin: NativeTwin, token: str) -> bytes:
         unit="s",
         description="simulation time",
     )
+    derivatives = []
+    for k, d in enumerate(states):  # after time: value references NVARS + 1 + k
+        vr = len(variables) + 1 + k
+        ET.SubElement(
+            model_variables,
+            "Float64",
+            name=d.name,
+            valueReference=str(vr),
+            description=d.description,
+            causality="local",
+            variability="continuous",
+            unit=d.unit,
+            derivative=str(d.state_index),
+        )
+        derivatives.append(vr)
     structure = ET.SubElement(root, "ModelStructure")
-    for tag in ("Output", "InitialUnknown"):
-        for vr in outputs:
+    for tag, references in (
+        ("Output", outputs),
+        ("ContinuousStateDerivative", derivatives),
+        ("InitialUnknown", outputs + derivatives),
+    ):
+        for vr in references:
             ET.SubElement(structure, tag, valueReference=str(vr))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

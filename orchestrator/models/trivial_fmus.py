@@ -36,6 +36,7 @@ class TrivialModel:
     sources: tuple = field(default=(), compare=False)
     model_header: Path | None = field(default=None, compare=False)
     serializable: bool = True
+    enumerations: dict = field(default_factory=dict)  # FMI 2.0: Integer variable -> {value: item name}
 
     @property
     def origin(self) -> str:
@@ -104,8 +105,40 @@ TYPED_SINK = TrivialModel(
 )
 
 
+_EVERY_TYPE_OUTPUTS = (
+    "int n = c->v.state.n; R(real_out) = R(real_in) + 0.5 * n; "
+    "c->v.integer[VR_integer_out] = c->v.integer[VR_integer_in] - n; B(boolean_out) = B(boolean_in) != (n % 2 == 1); "
+    'snprintf(S(string_out), STRING_SIZE, "%s #%d", S(string_in), n); '
+    "c->v.integer[VR_level_out] = 1 + (c->v.integer[VR_level_in] - 1 + n) % 3;"
+)
+
+EVERY_FMI2_TYPE = TrivialModel(
+    "EveryType2",
+    "an input and an output of every FMI 2.0 type: each output is its input changed by the number of steps n",
+    (
+        inp("real_in", "a Real input", "m", 2.25),
+        out("real_out", "real_in + 0.5 n", "m"),
+        inp("integer_in", "an Integer input", "", -2_000_000_000),
+        out("integer_out", "integer_in - n", "", 0),
+        inp("boolean_in", "a Boolean input", "", True),
+        out("boolean_out", "boolean_in, flipped at odd n", "", False),
+        inp("string_in", "a String input", "", "in"),
+        out("string_out", "string_in and n", "", ""),
+        inp("level_in", "an Enumeration input", "", 2),
+        out("level_out", "the level n steps after level_in (1, 2, 3, 1, ...)", "", 0),
+    ),
+    "c->v.state.n = 0; " + _EVERY_TYPE_OUTPUTS,
+    "c->v.state.n++; " + _EVERY_TYPE_OUTPUTS,
+    enumerations={"level_in": {1: "low", 2: "middle", 3: "high"}, "level_out": {1: "low", 2: "middle", 3: "high"}},
+)
+
+
 def build_trivial_fmu(model: TrivialModel, out_dir: Path, fmi_version: int = 2) -> Path:
     """Compile ``model`` as an FMI ``fmi_version`` co-simulation FMU ``out_dir/<name>.fmu``."""
+    if model.enumerations and fmi_version != 2:
+        raise ValueError(
+            f"{model.name}: Enumerations of trivial models are FMI 2.0 (FMI 3.0: fuzzyslip.models.typed_fmus)"
+        )
     out_dir = Path(out_dir)
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_trivial_") as tmp:
         tmp = Path(tmp)

@@ -122,11 +122,7 @@ class TypedModel:
             f"#define N_VARIABLES {len(rows)}",
             "static const Values START = {",
             *(f"    .{s} = {{{', '.join(_c_value(s, x) for x in starts[s])}}}," for s in STORES if starts[s]),
-            *(
-                [f"    .String = {{{', '.join(_c_string(x) for x in starts['String'])}}},"]
-                if starts["String"]
-                else []
-            ),
+            *([f"    .String = {{{', '.join(_c_string(x) for x in starts['String'])}}},"] if starts["String"] else []),
             *(
                 [
                     f"    .Binary = {{{', '.join('{' + ', '.join(map(str, x)) + '}' for x in starts['Binary'])}}},",
@@ -268,9 +264,13 @@ def _feedthrough_variables() -> tuple:
         variables.append(TypedVariable(f"{kind}_input", kind, "input", f"a {kind} input", start, unit))
         aliases = {"Float64": ("Float64_output_alias",), "Int32": ("Int32_output_copy",)}.get(kind, ())
         variables.append(
-            TypedVariable(f"{kind}_output", kind, "output", f"the {kind} input changed by the steps", unit=unit, aliases=aliases)
+            TypedVariable(
+                f"{kind}_output", kind, "output", f"the {kind} input changed by the steps", unit=unit, aliases=aliases
+            )
         )
-    variables.append(TypedVariable("Int32_array_output", "Int32", "output", "k times the Int32 input plus n", shape=(3,)))
+    variables.append(
+        TypedVariable("Int32_array_output", "Int32", "output", "k times the Int32 input plus n", shape=(3,))
+    )
     return tuple(variables)
 
 
@@ -288,7 +288,8 @@ FEEDTHROUGH = TypedModel(
     "V_Enumeration_output = 1 + (V_Enumeration_input - 1 + n) % 3; "
     "size_t size = SIZEOF_Binary_input + (size_t)(n % 4); "
     "memcpy(V_Binary_output, V_Binary_input, SIZEOF_Binary_input); "
-    "for (size_t i = SIZEOF_Binary_input; i < size; i++) V_Binary_output[i] = (fmi3Byte)n; SIZEOF_Binary_output = size; "
+    "for (size_t i = SIZEOF_Binary_input; i < size; i++) V_Binary_output[i] = (fmi3Byte)n; "
+    "SIZEOF_Binary_output = size; "
     "for (int i = 0; i < SIZE_Int32_array_output; i++) "
     "A_Int32_array_output[i] = (fmi3Int32)((i + 1) * (fmi3Int64)V_Int32_input / 1000 + n);",
     enumeration={1: "low", 2: "middle", 3: "high"},

@@ -55,9 +55,11 @@ void start_values(Instance *c) {
 }
 
 void reset_instance(Instance *c) {
+    int model_exchange = c->v.model_exchange; /* the interface it was instantiated for stays */
     memset(&c->v, 0, sizeof c->v);
     start_values(c);
     c->v.mode = MODE_INSTANTIATED;
+    c->v.model_exchange = model_exchange;
 }
 
 static const char *mode_name(int mode) {
@@ -66,6 +68,8 @@ static const char *mode_name(int mode) {
     case MODE_INITIALIZATION: return "initialization mode";
     case MODE_STEP: return FMI_MAJOR[0] == '3' ? "step mode" : "step complete";
     case MODE_TERMINATED: return "terminated";
+    case MODE_EVENT: return "event mode";
+    case MODE_CONTINUOUS: return "continuous-time mode";
     default: return "error";
     }
 }
@@ -73,7 +77,7 @@ static const char *mode_name(int mode) {
 int in_mode(Instance *c, const char *function, int allowed) {
     if (c->v.mode & allowed) return 1;
     char names[128] = "";
-    for (int mode = MODE_INSTANTIATED; mode <= MODE_ERROR; mode <<= 1)
+    for (int mode = MODE_INSTANTIATED; mode <= MODE_CONTINUOUS; mode <<= 1)
         if (allowed & mode)
             snprintf(names + strlen(names), sizeof names - strlen(names), "%s%s", names[0] ? ", " : "",
                      mode_name(mode));
@@ -185,3 +189,42 @@ Values *deserialize(Instance *c, const unsigned char *bytes, size_t n) {
     if (copy) memcpy(copy, bytes + HEADER, sizeof(Values));
     return copy;
 }
+
+#ifdef MODEL_STATES
+static int state_count(Instance *c, const char *function, size_t n) {
+    if (n == MODEL_STATES) return 1;
+    log_error(c, "%s: %zu states given, %s has %d", function, n, MODEL_IDENTIFIER, MODEL_STATES);
+    return 0;
+}
+
+int states_of(Instance *c, const char *function, double x[], size_t n) {
+    if (!state_count(c, function, n)) return 0;
+    model_get_states(c, x);
+    return 1;
+}
+
+int set_states(Instance *c, const char *function, const double x[], size_t n) {
+    if (!state_count(c, function, n)) return 0;
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(x[i])) {
+            log_error(c, "%s: state %zu = %g at t = %.17g: states must be finite", function, i, x[i], c->v.time);
+            return 0;
+        }
+    model_set_states(c, x);
+    return 1;
+}
+
+int derivatives_of(Instance *c, const char *function, double dx[], size_t n) {
+    if (!state_count(c, function, n)) return 0;
+    if (!c->v.configured && !configure_parameters(c)) return 0; /* a tunable parameter changed */
+    model_get_derivatives(c, dx);
+    return 1;
+}
+
+int derivative_value(Instance *c, const char *function, unsigned vr, double *value) {
+    double dx[MODEL_STATES];
+    if (!derivatives_of(c, function, dx, MODEL_STATES)) return 0;
+    *value = dx[vr - VR_FIRST_DERIVATIVE];
+    return 1;
+}
+#endif

@@ -40,17 +40,23 @@ typedef fmi2CallbackFunctions Host;
 
 #define STRING_SIZE 256
 
-/* The modes of the FMI state machine our co-simulation twins go through (bit flags, so that a
- * function's allowed modes are one mask). MODE_STEP is FMI 2.0's "step complete", FMI 3.0's
- * "step mode". */
+/* The modes of the FMI state machine our twins go through (bit flags, so that a function's
+ * allowed modes are one mask). MODE_STEP is FMI 2.0's "step complete", FMI 3.0's "step mode"
+ * (co-simulation); MODE_EVENT and MODE_CONTINUOUS are Model Exchange's event and
+ * continuous-time modes (a model whose header defines MODEL_STATES). */
 enum {
     MODE_INSTANTIATED = 1,
     MODE_INITIALIZATION = 2,
     MODE_STEP = 4,
     MODE_TERMINATED = 8,
     MODE_ERROR = 16,
+    MODE_EVENT = 32,
+    MODE_CONTINUOUS = 64,
 };
-#define MODE_ANY (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED | MODE_ERROR)
+#define MODE_ANY                                                                                     \
+    (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED | MODE_ERROR | MODE_EVENT | \
+     MODE_CONTINUOUS)
+#define MODE_RUNNING (MODE_STEP | MODE_EVENT | MODE_CONTINUOUS) /* after initialization, before terminate */
 
 typedef struct {
     double real[NVARS];
@@ -62,6 +68,7 @@ typedef struct {
     double start_time;
     double time; /* the instance's current time (FMI 3.0's independent variable): the next step's start */
     int mode;    /* MODE_*: where the instance is in the FMI state machine */
+    int model_exchange; /* instantiated for Model Exchange: the host integrates the states */
 } Values;
 
 typedef struct {
@@ -105,6 +112,28 @@ int restore_state(Instance *c, const void *state);
 size_t serialized_size(void);
 int serialize(Instance *c, const Values *state, unsigned char *bytes, size_t n);
 Values *deserialize(Instance *c, const unsigned char *bytes, size_t n);
+
+#ifdef MODEL_STATES
+/* Model Exchange, for a model with MODEL_STATES continuous states (its header defines it and the
+ * model file the three model_* functions below): the derivatives are variables after the
+ * model's own (and after FMI 3.0's time), in the states' order. */
+#if defined(FUZZYSLIP_FMI3)
+#define VR_FIRST_DERIVATIVE (NVARS + 1)
+#else
+#define VR_FIRST_DERIVATIVE NVARS
+#endif
+#define IS_DERIVATIVE(vr) ((vr) >= VR_FIRST_DERIVATIVE && (vr) < VR_FIRST_DERIVATIVE + MODEL_STATES)
+void model_get_states(Instance *c, double x[]);
+void model_set_states(Instance *c, const double x[]); /* the outputs follow the states */
+void model_get_derivatives(Instance *c, double dx[]);  /* at the instance's states and inputs */
+/* The checks and work the two FMI versions share (component.c); 1 if all is well, else 0 after
+ * logging what is wrong. `n` is the host's number of states. */
+int states_of(Instance *c, const char *function, double x[], size_t n);
+int set_states(Instance *c, const char *function, const double x[], size_t n);
+int derivatives_of(Instance *c, const char *function, double dx[], size_t n);
+/* the value of derivative variable `vr` (IS_DERIVATIVE) */
+int derivative_value(Instance *c, const char *function, unsigned vr, double *value);
+#endif
 
 /* Implemented by each model file; return 0 after log_error on failure. */
 int model_configure(Instance *c);

@@ -1,6 +1,6 @@
 /*
- * FMI 2.0 co-simulation API of the native twins (see component.h). Every status is
- * explicit: a call in a state that does not allow it, a bad value reference, a type
+ * FMI 2.0 API of the native twins (see component.h): co-simulation, and Model Exchange for a
+ * model with continuous states (MODEL_STATES; NativePlant). Every status is explicit: a call in a state that does not allow it, a bad value reference, a type
  * mismatch, an invalid parameter, a non-finite input or a step that does not start at the
  * instance's time is fmi2Error with a message naming it, and leaves the instance in the
  * error state (getters, FMU states, fmi2Reset and fmi2FreeInstance still work).
@@ -18,10 +18,11 @@ static fmi2Status error(Instance *c) {
     return fmi2Error;
 }
 
-/* Each function's allowed modes (FMI 2.0 section 4.2.4; our twins have no step in progress) */
+/* Each function's allowed modes (FMI 2.0 sections 3.2.3 and 4.2.4; our twins have no step in
+ * progress) */
 #define M_ANY MODE_ANY
-#define M_GET (MODE_INITIALIZATION | MODE_STEP | MODE_TERMINATED | MODE_ERROR)
-#define M_SET (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP)
+#define M_GET (MODE_INITIALIZATION | MODE_RUNNING | MODE_TERMINATED | MODE_ERROR)
+#define M_SET (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_RUNNING)
 #define ENTER(function, allowed)                                   \
     Instance *c = comp;                                            \
     if (c == NULL) return fmi2Error;                               \
@@ -33,16 +34,24 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     (void)resources; (void)visible; (void)logging;
-    if (type != fmi2CoSimulation || guid == NULL || strcmp(guid, GUID) != 0) {
+#ifdef MODEL_STATES
+    int offered = type == fmi2CoSimulation || type == fmi2ModelExchange;
+#define INTERFACES "co-simulation or Model Exchange"
+#else
+    int offered = type == fmi2CoSimulation;
+#define INTERFACES "co-simulation only"
+#endif
+    if (!offered || guid == NULL || strcmp(guid, GUID) != 0) {
         if (cb && cb->logger)
             cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
-                       "%s: co-simulation only, and the GUID must be %s", MODEL_IDENTIFIER, GUID);
+                       "%s: " INTERFACES ", and the GUID must be %s", MODEL_IDENTIFIER, GUID);
         return NULL;
     }
     Instance *c = calloc(1, sizeof *c);
     if (!c) return NULL;
     if (cb) c->cb = *cb;
     snprintf(c->name, sizeof c->name, "%s", name ? name : MODEL_IDENTIFIER);
+    c->v.model_exchange = type == fmi2ModelExchange;
     reset_instance(c);
     return c;
 }
@@ -77,12 +86,12 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     ENTER("fmi2ExitInitializationMode", MODE_INITIALIZATION);
     if (!c->v.configured && !configure_parameters(c)) return error(c);
     model_after_exchange(c);
-    c->v.mode = MODE_STEP;
+    c->v.mode = c->v.model_exchange ? MODE_EVENT : MODE_STEP;
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component comp) {
-    ENTER("fmi2Terminate", MODE_STEP);
+    ENTER("fmi2Terminate", MODE_RUNNING);
     c->v.mode = MODE_TERMINATED;
     return fmi2OK;
 }
@@ -109,11 +118,21 @@ fmi2Status fmi2CancelStep(fmi2Component comp) {
 }
 
 /* fmi2Get/SetReal and fmi2Get/SetInteger: the same checks on different arrays (a Real input
- * must also be finite) */
-#define NUMERIC_ACCESS(Type, array, is_type, check_value)                                                  \
+ * must also be finite; a Model Exchange model's derivatives are Reals too) */
+#ifdef MODEL_STATES
+#define GET_DERIVATIVE                                                                                      \
+    if (IS_DERIVATIVE(vr[i])) {                                                                             \
+        if (!derivative_value(c, "fmi2GetReal", vr[i], &v[i])) return error(c);                            \
+        continue;                                                                                           \
+    }
+#else
+#define GET_DERIVATIVE
+#endif
+#define NUMERIC_ACCESS(Type, array, is_type, check_value, special_get)                                     \
     fmi2Status fmi2Get##Type(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2##Type v[]) { \
         ENTER("fmi2Get" #Type, M_GET);                                                                     \
         for (size_t i = 0; i < n; i++) {                                                                    \
+            special_get                                                                                     \
             if (!valid_reference(c, vr[i], is_type, #Type, 0)) return error(c);                             \
             v[i] = c->v.array[vr[i]];                                                                       \
         }                                                                                                   \
@@ -132,8 +151,8 @@ fmi2Status fmi2CancelStep(fmi2Component comp) {
         return fmi2OK;                                                                                      \
     }
 
-NUMERIC_ACCESS(Real, real, IS_REAL, finite_input(c, "fmi2SetReal", vr[i], v[i]))
-NUMERIC_ACCESS(Integer, integer, IS_INTEGER, 1)
+NUMERIC_ACCESS(Real, real, IS_REAL, finite_input(c, "fmi2SetReal", vr[i], v[i]), GET_DERIVATIVE)
+NUMERIC_ACCESS(Integer, integer, IS_INTEGER, 1, )
 
 fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
     ENTER("fmi2GetBoolean", M_GET);
@@ -255,3 +274,74 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind k, fmi2
     return fmi2OK;
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) { (void)c; (void)k; (void)v; return fmi2Discard; }
+
+#ifdef MODEL_STATES
+/* Model Exchange (FMI 2.0 section 3.2): no event indicators, no time events; the host
+ * integrates the states over continuous-time mode. */
+fmi2Status fmi2EnterEventMode(fmi2Component comp) {
+    ENTER("fmi2EnterEventMode", MODE_CONTINUOUS);
+    c->v.mode = MODE_EVENT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info) {
+    ENTER("fmi2NewDiscreteStates", MODE_EVENT);
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp) {
+    ENTER("fmi2EnterContinuousTimeMode", MODE_EVENT);
+    c->v.mode = MODE_CONTINUOUS;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean no_set_prior, fmi2Boolean *enter_event,
+                                       fmi2Boolean *terminate) {
+    (void)no_set_prior;
+    ENTER("fmi2CompletedIntegratorStep", MODE_CONTINUOUS);
+    *enter_event = fmi2False;
+    *terminate = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real t) {
+    ENTER("fmi2SetTime", MODE_EVENT | MODE_CONTINUOUS);
+    c->v.time = t;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t n) {
+    ENTER("fmi2SetContinuousStates", MODE_CONTINUOUS);
+    return set_states(c, "fmi2SetContinuousStates", x, n) ? fmi2OK : error(c);
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real dx[], size_t n) {
+    ENTER("fmi2GetDerivatives", M_GET);
+    return derivatives_of(c, "fmi2GetDerivatives", dx, n) ? fmi2OK : error(c);
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real z[], size_t n) {
+    (void)z;
+    ENTER("fmi2GetEventIndicators", M_GET);
+    if (n == 0) return fmi2OK;
+    log_error(c, "fmi2GetEventIndicators: %zu indicators asked for, %s has none", n, MODEL_IDENTIFIER);
+    return error(c);
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t n) {
+    ENTER("fmi2GetContinuousStates", M_GET);
+    return states_of(c, "fmi2GetContinuousStates", x, n) ? fmi2OK : error(c);
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real nominals[], size_t n) {
+    ENTER("fmi2GetNominalsOfContinuousStates", M_GET);
+    for (size_t i = 0; i < n; i++) nominals[i] = 1.0;
+    return fmi2OK;
+}
+#endif

@@ -27,7 +27,7 @@ static fmi3Status error(Instance *c) {
 /* Each function's allowed modes (FMI 3.0 section 4.2.4, without event mode) */
 #define M_ANY MODE_ANY
 #define M_GET MODE_ANY /* FMI 3.0 also allows getting in the instantiated state */
-#define M_SET (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP)
+#define M_SET (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_RUNNING)
 #define ENTER(function, allowed)                                   \
     Instance *c = comp;                                            \
     if (c == NULL) return fmi3Error;                               \
@@ -48,13 +48,9 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance comp, fmi3Boolean on, size_t n, cons
     return fmi3OK;
 }
 
-fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources, fmi3Boolean visible,
-                                         fmi3Boolean logging, fmi3Boolean event_mode_used,
-                                         fmi3Boolean early_return_allowed, const fmi3ValueReference required[],
-                                         size_t n_required, fmi3InstanceEnvironment environment,
-                                         fmi3LogMessageCallback log, fmi3IntermediateUpdateCallback update) {
-    (void)resources; (void)visible; (void)logging; (void)early_return_allowed; (void)required; (void)n_required;
-    (void)update;
+/* A new instance (NULL after logging why, for a wrong token or event mode asked for). */
+static Instance *new_instance(fmi3String name, fmi3String token, int event_mode_used, int model_exchange,
+                              fmi3InstanceEnvironment environment, fmi3LogMessageCallback log) {
     if (token == NULL || strcmp(token, GUID) != 0 || event_mode_used) {
         if (log) log(environment, fmi3Error, "logStatusError",
                      event_mode_used ? MODEL_IDENTIFIER ": event mode is not supported"
@@ -66,16 +62,32 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     c->cb.log = log;
     c->cb.environment = environment;
     snprintf(c->name, sizeof c->name, "%s", name ? name : MODEL_IDENTIFIER);
+    c->v.model_exchange = model_exchange;
     reset_instance(c);
     return c;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources, fmi3Boolean visible,
+                                         fmi3Boolean logging, fmi3Boolean event_mode_used,
+                                         fmi3Boolean early_return_allowed, const fmi3ValueReference required[],
+                                         size_t n_required, fmi3InstanceEnvironment environment,
+                                         fmi3LogMessageCallback log, fmi3IntermediateUpdateCallback update) {
+    (void)resources; (void)visible; (void)logging; (void)early_return_allowed; (void)required; (void)n_required;
+    (void)update;
+    return new_instance(name, token, event_mode_used, 0, environment, log);
 }
 
 fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String resources, fmi3Boolean visible,
                                           fmi3Boolean logging, fmi3InstanceEnvironment environment,
                                           fmi3LogMessageCallback log) {
-    (void)name; (void)token; (void)resources; (void)visible; (void)logging;
+    (void)resources; (void)visible; (void)logging;
+#ifdef MODEL_STATES
+    return new_instance(name, token, 0, 1, environment, log);
+#else
+    (void)name; (void)token;
     if (log) log(environment, fmi3Error, "logStatusError", MODEL_IDENTIFIER ": co-simulation only");
     return NULL;
+#endif
 }
 
 void fmi3FreeInstance(fmi3Instance c) { free(c); }
@@ -96,14 +108,23 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance comp) {
     ENTER("fmi3ExitInitializationMode", MODE_INITIALIZATION);
     if (!c->v.configured && !configure_parameters(c)) return error(c);
     model_after_exchange(c);
-    c->v.mode = MODE_STEP; /* no event mode: straight into step mode */
+    /* co-simulation has no event mode: straight into step mode; Model Exchange into event mode */
+    c->v.mode = c->v.model_exchange ? MODE_EVENT : MODE_STEP;
     return fmi3OK;
 }
 
-fmi3Status fmi3EnterEventMode(fmi3Instance c) { return not_offered(c, "fmi3EnterEventMode"); }
+fmi3Status fmi3EnterEventMode(fmi3Instance comp) {
+#ifdef MODEL_STATES
+    ENTER("fmi3EnterEventMode", MODE_CONTINUOUS); /* a co-simulation instance is never in it */
+    c->v.mode = MODE_EVENT;
+    return fmi3OK;
+#else
+    return not_offered(comp, "fmi3EnterEventMode");
+#endif
+}
 
 fmi3Status fmi3Terminate(fmi3Instance comp) {
-    ENTER("fmi3Terminate", MODE_STEP);
+    ENTER("fmi3Terminate", MODE_RUNNING);
     c->v.mode = MODE_TERMINATED;
     return fmi3OK;
 }
@@ -167,7 +188,16 @@ fmi3Status fmi3EnterStepMode(fmi3Instance c) { return not_offered(c, "fmi3EnterS
         return fmi3OK;                                                                                       \
     }
 
-SCALAR_ACCESS(Float64, fmi3Float64, real, IS_REAL, if (vr[i] == VR_TIME) { v[i] = c->v.time; continue; },
+#ifdef MODEL_STATES
+#define GET_DERIVATIVE                                                                                      \
+    if (IS_DERIVATIVE(vr[i])) {                                                                             \
+        if (!derivative_value(c, "fmi3GetFloat64", vr[i], &v[i])) return error(c);                         \
+        continue;                                                                                           \
+    }
+#else
+#define GET_DERIVATIVE
+#endif
+SCALAR_ACCESS(Float64, fmi3Float64, real, IS_REAL, if (vr[i] == VR_TIME) { v[i] = c->v.time; continue; } GET_DERIVATIVE,
               finite_input(c, "fmi3SetFloat64", vr[i], v[i]))
 SCALAR_ACCESS(Int32, fmi3Int32, integer, IS_INTEGER, , 1)
 
@@ -280,5 +310,81 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance comp, const fmi3Byte b[], size_t
     return fmi3OK;
 }
 
+#ifdef MODEL_STATES
+/* Model Exchange (FMI 3.0 section 3): no event indicators, no time events; the host integrates
+ * the states over continuous-time mode. */
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance comp, fmi3Boolean *needed, fmi3Boolean *terminate,
+                                    fmi3Boolean *nominals_changed, fmi3Boolean *values_changed,
+                                    fmi3Boolean *next_time_defined, fmi3Float64 *next_time) {
+    ENTER("fmi3UpdateDiscreteStates", MODE_EVENT);
+    *needed = *terminate = *nominals_changed = *values_changed = *next_time_defined = fmi3False;
+    *next_time = 0.0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance comp) {
+    ENTER("fmi3EnterContinuousTimeMode", MODE_EVENT);
+    c->v.mode = MODE_CONTINUOUS;
+    return fmi3OK;
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance comp, fmi3Boolean no_set_prior, fmi3Boolean *enter_event,
+                                       fmi3Boolean *terminate) {
+    (void)no_set_prior;
+    ENTER("fmi3CompletedIntegratorStep", MODE_CONTINUOUS);
+    *enter_event = *terminate = fmi3False;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetTime(fmi3Instance comp, fmi3Float64 t) {
+    ENTER("fmi3SetTime", MODE_EVENT | MODE_CONTINUOUS);
+    c->v.time = t;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance comp, const fmi3Float64 x[], size_t n) {
+    ENTER("fmi3SetContinuousStates", MODE_CONTINUOUS);
+    return set_states(c, "fmi3SetContinuousStates", x, n) ? fmi3OK : error(c);
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance comp, fmi3Float64 dx[], size_t n) {
+    ENTER("fmi3GetContinuousStateDerivatives", M_GET);
+    return derivatives_of(c, "fmi3GetContinuousStateDerivatives", dx, n) ? fmi3OK : error(c);
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance comp, fmi3Float64 z[], size_t n) {
+    (void)z;
+    ENTER("fmi3GetEventIndicators", M_GET);
+    if (n == 0) return fmi3OK;
+    log_error(c, "fmi3GetEventIndicators: %zu indicators asked for, %s has none", n, MODEL_IDENTIFIER);
+    return error(c);
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance comp, fmi3Float64 x[], size_t n) {
+    ENTER("fmi3GetContinuousStates", M_GET);
+    return states_of(c, "fmi3GetContinuousStates", x, n) ? fmi3OK : error(c);
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance comp, fmi3Float64 nominals[], size_t n) {
+    ENTER("fmi3GetNominalsOfContinuousStates", M_GET);
+    for (size_t i = 0; i < n; i++) nominals[i] = 1.0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance comp, size_t *n) {
+    ENTER("fmi3GetNumberOfEventIndicators", M_ANY);
+    *n = 0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance comp, size_t *n) {
+    ENTER("fmi3GetNumberOfContinuousStates", M_ANY);
+    *n = MODEL_STATES;
+    return fmi3OK;
+}
+#define FMI3_OFFERS_MODEL_EXCHANGE
+#define FMI3_ONLY_INTERFACE "co-simulation or Model Exchange only"
+#else
 #define FMI3_ONLY_INTERFACE "co-simulation only" /* how fmi3_not_offered.h refuses scheduled execution */
+#endif
 #include "fmi3_not_offered.h"

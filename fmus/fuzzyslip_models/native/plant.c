@@ -365,3 +365,17 @@ int model_step(Instance *c, double t, double h) {
     publish(c);
     return 1;
 }
+
+/* Model Exchange: the host integrates X; inputs and tunable parameters act on the derivatives
+ * at once. */
+void model_get_states(Instance *c, double x[]) { memcpy(x, c->v.state.X, sizeof c->v.state.X); }
+
+void model_set_states(Instance *c, const double x[]) {
+    memcpy(c->v.state.X, x, sizeof c->v.state.X);
+    publish(c);
+}
+
+void model_get_derivatives(Instance *c, double dx[]) {
+    double tl = R(tau_left) + R(tau_dist_left), tr = R(tau_right) + R(tau_dist_right);
+    derivatives(&c->v.state.model, c->v.state.X, tl, tr, dx);
+}

@@ -1,6 +1,7 @@
 /* NativePlant's state: the model constants, the state vector and the integrator's state. */
 #define NX 10
 #define NS 5
+#define MODEL_STATES NX /* Model Exchange: X is the continuous state (model_get_states) */
 
 typedef struct {
     double m, r, w, wx[4], wy[4], n0[4], cx[4], cy[4], omega_eps, i_s, two_mu_lam, lam2, floor_v, ky,
