@@ -45,13 +45,16 @@ def test_every_variable_has_description_and_real_ones_a_unit(fmu_dir, model):
     declared = {u.name for u in md.unitDefinitions}
     assert md.coSimulation.canGetAndSetFMUstate
     assert float(md.defaultExperiment.stopTime) == 23.0 and float(md.defaultExperiment.stepSize) == 0.001
-    assert len(md.initialUnknowns) == len(md.outputs) > 0
+    # a model that offers Model Exchange too (NativePlant) adds its state derivatives, after its variables
+    derivatives = [d.variable.name for d in md.derivatives]
+    assert bool(derivatives) == (md.modelExchange is not None)
+    assert len(md.initialUnknowns) == len(md.outputs) + len(derivatives) and md.outputs
     for v in md.modelVariables:
         assert v.description, v.name
         if v.type == "Real":
             assert v.unit in declared, v.name
     names = [v.name for v in md.modelVariables]
-    assert names == [v.name for v in model_variables(model)]
+    assert names == [v.name for v in model_variables(model)] + derivatives
 
 
 def test_build_is_incremental(fmu_dir):

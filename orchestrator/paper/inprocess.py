@@ -120,7 +120,7 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> OracleRu
     """
     components = _make_components(scenario, COMPONENTS if registry is None else registry)
     wiring = _resolve_connections(scenario, components)
-    _check_event_targets(scenario, components)
+    checked_events = _check_event_targets(scenario, components)
     ratios = {name: scenario.step_ratio(name) for name in scenario.order}
     order = [(name, components[name], wiring[name], ratios[name]) for name in scenario.order]
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
@@ -137,7 +137,7 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> OracleRu
         for comp, var, column in columns:
             column[row] = getattr(comp, var)
 
-    events = EventManipulator(scenario.events, lambda inst, var: components[inst].get(var))
+    events = EventManipulator(checked_events, lambda inst, var: components[inst].get(var))
     current = "initialization"
     try:
         for name, component, _, _ in order:
@@ -159,7 +159,9 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> OracleRu
     return OracleRun(scenario, times, table, scenario_indices(scenario, times, table, ratios))
 
 
-def _check_event_targets(scenario: Scenario, components: dict) -> None:
+def _check_event_targets(scenario: Scenario, components: dict) -> list:
+    """The scenario's events, each checked against its target and its value in the target's type."""
+    checked = []
     for event in scenario.events:
         declared = {v.name: v for v in components[event.instance].variables}
         target = f"{event.instance}.{event.variable}"
@@ -169,7 +171,8 @@ def _check_event_targets(scenario: Scenario, components: dict) -> None:
                 f"'{target}'{close_match_hint(event.variable, declared)}"
             )
         v = declared[event.variable]
-        check_event_target(event, v.type_name, v.causality, v.tunable, scenario.source)
+        checked.append(check_event_target(event, v.type_name, v.causality, v.tunable, scenario.source))
+    return checked
 
 
 def scenario_indices(scenario: Scenario, times, signals: dict, ratios: dict) -> dict | None:
