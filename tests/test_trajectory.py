@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fuzzyslip_models.components import ReferenceTrajectory
-from fuzzyslip_models.trajectory import TrajectoryParams, desired_wheel_speeds, make_path
+from fuzzyslip_models.trajectory import KNOT_SPACING, TrajectoryParams, desired_wheel_speeds, make_path
 
 CHECKS = [  # controllers.md section 1
     (2.5, 0.375, 0.0, 0.0),
@@ -41,6 +41,23 @@ def test_position_is_the_integral_of_eq4():
     x = np.trapezoid(v * np.cos(phi), t)
     y = np.trapezoid(v * np.sin(phi), t)
     assert path.position(23.0) == pytest.approx((x, y), abs=1e-8)
+
+
+@pytest.mark.parametrize("shape", ["paper", "straight", "circle", "figure_eight"])
+def test_the_tabulated_increments_equal_the_quadrature_to_rounding(shape):
+    """Between knots the position comes from each interval's Chebyshev table: at every 1 ms
+    sample (and between samples) it equals the Gauss-Legendre quadrature from the knot."""
+    path = make_path(TrajectoryParams(shape=shape))
+    times = np.concatenate([np.arange(23001) * 0.001, np.linspace(0.0, 23.0, 4001) + 1.234e-4])
+    worst = 0.0
+    for t in times.tolist():
+        x, y = path.position(t)
+        k = int(t / KNOT_SPACING)
+        dx, dy = path._xy_increments(path._knots_t[k], np.array([t]))
+        xa, ya = path._knots_xy[k]
+        worst = max(worst, abs(x - (xa + dx[0])), abs(y - (ya + dy[0])))
+    assert worst < 1e-14
+    assert len(path._tables) == int(times.max() / KNOT_SPACING) + 1  # one table per 50 ms interval, made once
 
 
 def test_heading_rate_is_omega():

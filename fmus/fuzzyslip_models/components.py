@@ -7,6 +7,7 @@ users in docs/fmus.md, docs/plants.md and docs/orchestrator.md.
 
 from __future__ import annotations
 
+import math
 from dataclasses import MISSING, dataclass, fields
 
 import numpy as np
@@ -160,6 +161,13 @@ WHEEL_OUTPUTS = tuple(
 )
 
 
+# the per-wheel output names by quantity, wheels in order (for _publish_wheels)
+_WHEEL_OUTPUT_NAMES = tuple(
+    tuple(f"{quantity}_{k}" for k in range(1, 5))
+    for quantity in ("slip_long", "slip_lat", "normal_force", "force_long", "force_lat")
+)
+
+
 class _PlantBase(Component):
     """Shared plant lifecycle: ROS2 integration over held torques, outputs at step end."""
 
@@ -200,13 +208,9 @@ class _PlantBase(Component):
 
     def _publish_wheels(self, slip_long, slip_lat, normal_force, force_long, force_lat) -> None:
         """Per-wheel outputs from 4-tuples in wheel order (1 FL, 2 FR, 3 RL, 4 RR)."""
-        for i in range(4):
-            k = i + 1
-            setattr(self, f"slip_long_{k}", slip_long[i])
-            setattr(self, f"slip_lat_{k}", slip_lat[i])
-            setattr(self, f"normal_force_{k}", normal_force[i])
-            setattr(self, f"force_long_{k}", force_long[i])
-            setattr(self, f"force_lat_{k}", force_lat[i])
+        for names, values in zip(_WHEEL_OUTPUT_NAMES, (slip_long, slip_lat, normal_force, force_long, force_lat)):
+            for name, value in zip(names, values):
+                setattr(self, name, value)
 
     def _publish_common(self, x, y, phi, v_x, v_y, om, spin_left, spin_right, th_left, th_right):
         p = self.params
@@ -233,7 +237,7 @@ class RobotPlant(_PlantBase):
     state_size = 10
 
     def _publish(self, torque_left, torque_right) -> None:
-        X = self._state
+        X = self._state.tolist()  # outputs as Python floats: numpy scalars slow every consumer's arithmetic
         self._publish_common(*X)
         c = self._model.contact(X[3], X[4], X[5], X[6], X[7])
         self.a_x, self.a_y = c.a_x, c.a_y
@@ -251,7 +255,7 @@ class ReducedPlant(_PlantBase):
     state_size = 9
 
     def _publish(self, torque_left, torque_right) -> None:
-        x, y, phi, v, om, spin_left, spin_right, th_left, th_right = self._state
+        x, y, phi, v, om, spin_left, spin_right, th_left, th_right = self._state.tolist()
         self._publish_common(x, y, phi, v, 0.0, om, spin_left, spin_right, th_left, th_right)
         slip_l, slip_r, t_l, t_r, ax, ay = self._model.side_terms(v, om, spin_left, spin_right)
         self.a_x, self.a_y = ax, ay
@@ -269,7 +273,7 @@ class IdealPlant(_PlantBase):
     state_size = 9
 
     def _publish(self, torque_left, torque_right) -> None:
-        x, y, phi, v, om, spin_left, spin_right, th_left, th_right = self._state
+        x, y, phi, v, om, spin_left, spin_right, th_left, th_right = self._state.tolist()
         self._publish_common(x, y, phi, v, 0.0, om, spin_left, spin_right, th_left, th_right)
         d = self._model.derivatives(self._state, torque_left, torque_right)
         self.a_x, self.a_y = d[3], v * om
@@ -583,9 +587,14 @@ class AdaptiveFuzzyController(Component):
         result, basis = self._evaluate()
         self._law.adapt(basis, result.s, h)
         g = self._law.gamma_hat
-        self.gamma_norm = float(np.linalg.norm(g))
-        self.gamma_norm_v = float(np.linalg.norm(g[:, 0]))
-        self.gamma_norm_omega = float(np.linalg.norm(g[:, 1]))
+        self.gamma_norm, self.gamma_norm_v, self.gamma_norm_omega = (_norm(g), _norm(g[:, 0]), _norm(g[:, 1]))
+
+
+def _norm(a: np.ndarray) -> float:
+    """``np.linalg.norm(a)`` (Frobenius, 2-norm of a vector) without its checks: the same
+    ``sqrt(x . x)`` of the flattened array, the same bits."""
+    x = a.ravel(order="K")
+    return math.sqrt(x.dot(x))
 
 
 COMPONENTS = {

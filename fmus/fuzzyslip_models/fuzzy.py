@@ -43,14 +43,19 @@ class MembershipGrid:
         """Normalised fuzzy basis functions p_j(x) (eq. 13), rules in row-major grid order.
 
         Computed in the log domain so that inputs far outside every membership still give
-        a well-defined partition of unity instead of 0/0.
+        a well-defined partition of unity instead of 0/0. Plain floats: a grid has a few dozen
+        rules at most, where numpy's per-call cost was most of the controller's time.
         """
-        exponent = np.zeros(1)
+        exponents = [0.0]
         for xi, c, w in zip(x, self.centres, self.widths):
-            e = -(((xi - np.asarray(c)) / np.asarray(w)) ** 2)
-            exponent = (exponent[:, None] + e[None, :]).ravel()
-        weights = np.exp(exponent - exponent.max())
-        return weights / weights.sum()
+            memberships = [-(((xi - cj) / wj) ** 2) for cj, wj in zip(c, w)]
+            exponents = [a + b for a in exponents for b in memberships]
+        top = max(exponents)
+        weights = [math.exp(e - top) for e in exponents]
+        total = 0.0
+        for weight in weights:
+            total += weight
+        return np.array([weight / total for weight in weights])
 
     def rule_centres(self) -> list[tuple]:
         return list(product(*self.centres))

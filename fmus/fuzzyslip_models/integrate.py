@@ -42,39 +42,64 @@ class ToleranceError(ArithmeticError):
     """The integrator could not meet its tolerance within ``max_substeps`` substeps."""
 
 
-def stiff_jacobian(
-    f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, f0: np.ndarray, stiff: Sequence[int]
-) -> np.ndarray:
-    """Forward-difference columns ``df/dy[:, stiff]`` (shape ``n x len(stiff)``)."""
-    columns = np.empty((y.size, len(stiff)))
-    for j, i in enumerate(stiff):
+def _floats(values) -> list:
+    """A right-hand side's or state's values as a list of Python floats."""
+    return values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values]
+
+
+def stiff_jacobian(f: Callable, y: list, f0: list, stiff: Sequence[int]) -> list:
+    """Forward-difference columns ``df/dy[:, stiff]``: ``len(y)`` rows of ``len(stiff)`` floats."""
+    columns = []
+    for i in stiff:
         delta = _FD_STEP * max(1.0, abs(y[i]))
-        shifted = y.copy()
+        shifted = list(y)
         shifted[i] += delta
-        columns[:, j] = (f(shifted) - f0) / delta
-    return columns
+        columns.append([(a - b) / delta for a, b in zip(_floats(f(shifted)), f0)])
+    return [list(row) for row in zip(*columns)]
 
 
-def gauss_jordan_inverse(a: np.ndarray) -> np.ndarray:
-    """Inverse by Gauss-Jordan elimination with partial pivoting, the algorithm of the C twin.
+def gauss_jordan_inverse(a) -> list:
+    """Inverse (rows of floats) by Gauss-Jordan elimination with partial pivoting, the algorithm
+    of the C twin.
 
     Used instead of LAPACK so that NativePlant's ``invert5`` computes the same bits: every
-    element goes through the same single multiply and subtract (a row whose factor is 0 is
-    left as it is either way). Raises ``ZeroDivisionError`` for a singular matrix.
+    element goes through the same single multiply and subtract, a row whose factor is 0 left
+    as it is. Raises ``ZeroDivisionError`` for a singular matrix.
     """
-    n = a.shape[0]
-    m = np.hstack([a, np.eye(n)])
+    n = len(a)
+    m = [[float(x) for x in row] + [1.0 if i == j else 0.0 for j in range(n)] for i, row in enumerate(a)]
     for col in range(n):
-        pivot = col + int(np.argmax(np.abs(m[col:, col])))
-        if m[pivot, col] == 0.0:
+        pivot = col
+        for i in range(col + 1, n):  # the first of the largest, as the C twin
+            if abs(m[i][col]) > abs(m[pivot][col]):
+                pivot = i
+        if m[pivot][col] == 0.0:
             raise ZeroDivisionError("singular iteration matrix")
         if pivot != col:
-            m[[col, pivot]] = m[[pivot, col]]
-        m[col] = m[col] / m[col, col]
-        factors = m[:, col].copy()
-        factors[col] = 0.0
-        m -= factors[:, None] * m[col]
-    return m[:, n:].copy()
+            m[col], m[pivot] = m[pivot], m[col]
+        d = m[col][col]
+        m[col] = [x / d for x in m[col]]
+        row = m[col]
+        for i in range(n):
+            factor = m[i][col]
+            if i != col and factor != 0.0:
+                m[i] = [x - factor * y for x, y in zip(m[i], row)]
+    return [r[n:] for r in m]
+
+
+def _row_products(matrix, vector) -> list:
+    """``matrix @ vector`` with each row's products summed in index order from 0 (as numpy's row
+    sums of small arrays and the C twin do: the same bits)."""
+    if len(vector) == 5:  # the full plant's five stiff states: written out, twice as fast as the loop
+        v0, v1, v2, v3, v4 = vector
+        return [((((0.0 + a0 * v0) + a1 * v1) + a2 * v2) + a3 * v3) + a4 * v4 for a0, a1, a2, a3, a4 in matrix]
+    out = []
+    for row in matrix:
+        total = 0.0
+        for a, b in zip(row, vector):
+            total += a * b
+        out.append(total)
+    return out
 
 
 class Ros2:
@@ -110,70 +135,89 @@ class Ros2:
         atol: float = math.inf,
         max_substeps: int = 1000,
     ):
-        self.stiff = np.asarray(stiff)
-        contiguous = list(stiff) == list(range(stiff[0], stiff[0] + len(stiff)))
-        self._stiff_index = slice(stiff[0], stiff[0] + len(stiff)) if contiguous else self.stiff
+        self.stiff = tuple(int(i) for i in stiff)
         self.jacobian_interval = jacobian_interval
         self.rtol, self.atol, self.max_substeps = rtol, atol, max_substeps
         self.settings = (jacobian_interval, rtol, atol, max_substeps)
         self._age = 0
-        self._jacobian = None
-        self._w_h = None
-        self._w_inv = self._coupling = None
+        self._jacobian: list | None = None
+        self._w_h: float | None = None
+        self._w_inv: list = []
+        self._coupling: list = []
+        self._others: list = []  # the states that are not stiff
         self._proposal = math.inf
         self.rejected = 0
 
     # -- one substep ------------------------------------------------------------------
-    def _prepare(self, f, y, f0, h, fresh: bool) -> None:
+    # Plain floats in lists, not numpy: on ten states numpy's per-call cost was most of the
+    # integrator's time. Every operation is the one the numpy version (and the C twin) did,
+    # in the same order, so the results are the same bits.
+    def _prepare(self, f, y: list, f0: list, h: float, fresh: bool) -> None:
         if fresh or self._jacobian is None or self._age % self.jacobian_interval == 0:
             self._jacobian = stiff_jacobian(f, y, f0, self.stiff)
             self._age = 0
             self._w_h = None
         if h != self._w_h:
             gh = GAMMA * h
-            self._w_inv = gauss_jordan_inverse(np.eye(self.stiff.size) - gh * self._jacobian[self.stiff])
-            self._coupling = gh * self._jacobian
+            jacobian = self._jacobian
+            w = [
+                [(1.0 if a == b else 0.0) - gh * jacobian[i][b] for b in range(len(self.stiff))]
+                for a, i in enumerate(self.stiff)
+            ]
+            self._w_inv = gauss_jordan_inverse(w)
+            # the coupling of the other states to the stiff ones (the stiff rows' would be
+            # overwritten by the stiff block's solution)
+            self._others = [i for i in range(len(jacobian)) if i not in self.stiff]
+            self._coupling = [[gh * x for x in jacobian[i]] for i in self._others]
             self._w_h = h
 
-    def _solve(self, rhs: np.ndarray) -> np.ndarray:
-        # W = I - gh*J with J nonzero only in the stiff columns: block back-substitution.
-        # Row sums in index order (not BLAS, whose order and fused multiply-adds vary), so
-        # that the C twin (NativePlant) rounds alike and both give the same bits.
-        stiff = self._stiff_index
-        k_stiff = (self._w_inv * rhs[stiff]).sum(axis=1)
-        k = rhs + (self._coupling * k_stiff).sum(axis=1)
-        k[stiff] = k_stiff
+    def _solve(self, rhs: list) -> list:
+        # W = I - gh*J with J nonzero only in the stiff columns: block back-substitution,
+        # each sum in index order (the C twin rounds alike)
+        k_stiff = _row_products(self._w_inv, [rhs[i] for i in self.stiff])
+        k = list(rhs)
+        for i, value in zip(self._others, _row_products(self._coupling, k_stiff)):
+            k[i] += value
+        for i, value in zip(self.stiff, k_stiff):
+            k[i] = value
         return k
 
-    def _trial(self, f, y, h, fresh: bool) -> tuple[np.ndarray, float]:
+    def _trial(self, f, y: list, h: float, fresh: bool) -> tuple[list, float]:
         """One ROS2 substep: the new state and its scaled RMS error estimate."""
-        f0 = f(y)
+        f0 = _floats(f(y))
         try:
             self._prepare(f, y, f0, h, fresh)
         except ZeroDivisionError:  # singular W: reject the substep (shorter ones are regular)
             return y, math.inf
         k1 = self._solve(f0)
-        k2 = self._solve(f(y + h * k1) - 2.0 * k1)
-        y_new = y + h * (1.5 * k1 + 0.5 * k2)
-        if not math.isfinite(float(y_new.sum())):
+        f1 = _floats(f([a + h * b for a, b in zip(y, k1)]))
+        k2 = self._solve([a - 2.0 * b for a, b in zip(f1, k1)])
+        y_new = [a + h * (1.5 * b + 0.5 * c) for a, b, c in zip(y, k1, k2)]
+        total = 0.0
+        for value in y_new:
+            total += value
+        if not math.isfinite(total):
             return y_new, math.inf
         if self.atol == math.inf:
             return y_new, 0.0
-        scaled = (k1 + k2) * (0.5 * h)
-        stiff = self._stiff_index  # the filter matters for the stiff states only
-        scaled[stiff] = (self._w_inv * scaled[stiff]).sum(axis=1)
-        scaled /= self.atol + self.rtol * np.maximum(np.abs(y), np.abs(y_new))
+        half_h = 0.5 * h
+        scaled = [(a + b) * half_h for a, b in zip(k1, k2)]
+        # the filter matters for the stiff states only
+        for i, value in zip(self.stiff, _row_products(self._w_inv, [scaled[i] for i in self.stiff])):
+            scaled[i] = value
+        atol, rtol = self.atol, self.rtol
         squares = 0.0
-        for value in scaled.tolist():  # in index order, as the C twin: the same accept decisions
-            squares += value * value
-        error = math.sqrt(squares / scaled.size)
+        for e, a, b in zip(scaled, y, y_new):  # in index order, as the C twin: the same accept decisions
+            e /= atol + rtol * max(abs(a), abs(b))
+            squares += e * e
+        error = math.sqrt(squares / len(scaled))
         return y_new, error if math.isfinite(error) else math.inf
 
     def step(self, f: Callable[[np.ndarray], np.ndarray], y: np.ndarray, h: float) -> np.ndarray:
         """Return ``y`` advanced by one ROS2 substep of ``h`` (no error control)."""
-        y_new, _ = self._trial(f, y, h, fresh=False)
+        y_new, _ = self._trial(f, _floats(y), h, fresh=False)
         self._age += 1
-        return y_new
+        return np.array(y_new)
 
     # -- one communication step --------------------------------------------------------
     def advance(
@@ -187,6 +231,7 @@ class Ros2:
             When a substep at the floor ``h / max_substeps`` still misses the tolerance,
             or the step would need more than ``max_substeps`` substeps.
         """
+        y = _floats(y)
         floor = h / self.max_substeps
         remaining, taken, fresh = h, 0, False
         while remaining > 0.0:
@@ -215,7 +260,7 @@ class Ros2:
                 fresh = True
                 remaining = planned - sub * j
                 break
-        return y
+        return np.array(y)
 
     def _failure(self, t: float, h: float, taken: int) -> ToleranceError:
         return ToleranceError(

@@ -147,7 +147,17 @@ class SlipModel:
         self.cy = tuple(-s * m * p.cog_height / (2.0 * p.track_width) for s in WHEEL_Y_SIGN)
         self.omega_eps = p.slip_velocity_floor / p.wheel_radius
         self.i_s = p.side_spin_inertia
+        # the contact model's constants (plant.md section 3)
+        self._two_mu_lam = 2.0 * p.peak_adhesion * p.peak_slip
+        self._lam2 = p.peak_slip**2
+        self._floor = p.slip_velocity_floor
+        self._ky = p.lateral_friction_ratio
+        self._r = p.wheel_radius
         self._distributions = {}
+        # the last velocity state's contact: the outputs after a step and the next step's first
+        # derivative are taken at the same state, so each step computes it once for both
+        self._last_velocities: tuple | None = None
+        self._last_contact: tuple = ()
 
     def contact(self, vx, vy, om, spin_left, spin_right) -> ContactState:
         """Slips, loads (with exact load-transfer solve) and forces at a velocity state."""
@@ -155,18 +165,22 @@ class SlipModel:
         return ContactState(sx, sy, loads, fx, fy, ax, ay)
 
     def _contact(self, vx, vy, om, spin_left, spin_right):
+        velocities = (vx, vy, om, spin_left, spin_right)
+        if velocities == self._last_velocities:
+            return self._last_contact
+        self._last_contact = self._contact_at(vx, vy, om, spin_left, spin_right)
+        self._last_velocities = velocities
+        return self._last_contact
+
+    def _contact_at(self, vx, vy, om, spin_left, spin_right):
         # Scalar code on purpose: this runs ~7 times per step and numpy's per-call
         # overhead on 4-element arrays would dominate.
-        p = self.p
-        two_mu_lam = 2.0 * p.peak_adhesion * p.peak_slip
-        lam2 = p.peak_slip**2
-        floor = p.slip_velocity_floor
-        ky = p.lateral_friction_ratio
-        r = p.wheel_radius
+        two_mu_lam, lam2, floor, ky = self._two_mu_lam, self._lam2, self._floor, self._ky
+        rim_left, rim_right = self._r * spin_left, self._r * spin_right
         sx, sy, gx, gy = [], [], [], []
-        for i, rim in enumerate((r * spin_left, r * spin_right, r * spin_left, r * spin_right)):
-            vxi = vx - om * self.wy[i]
-            vyi = vy + om * self.wx[i]
+        for rim, wxi, wyi in zip((rim_left, rim_right, rim_left, rim_right), self.wx, self.wy):
+            vxi = vx - om * wyi
+            vyi = vy + om * wxi
             ref = max(abs(rim), math.sqrt(vxi * vxi + vyi * vyi), floor)
             sxi = (rim - vxi) / ref
             syi = -vyi / ref
@@ -217,7 +231,12 @@ class SlipModel:
             det = a11 * a22 - a12 * a21
             ax = (b1 * a22 - a12 * b2) / det
             ay = (a11 * b2 - a21 * b1) / det
-            loads = tuple(n0[i] + cx[i] * ax + cy[i] * ay if active[i] else 0.0 for i in range(4))
+            loads = (
+                n0[0] + cx[0] * ax + cy[0] * ay if active[0] else 0.0,
+                n0[1] + cx[1] * ax + cy[1] * ay if active[1] else 0.0,
+                n0[2] + cx[2] * ax + cy[2] * ay if active[2] else 0.0,
+                n0[3] + cx[3] * ax + cy[3] * ay if active[3] else 0.0,
+            )
             if min(loads) >= 0.0:
                 return ax, ay, loads
             active = tuple(active[i] and loads[i] > 0.0 for i in range(4))

@@ -3,8 +3,14 @@
 Every analytic shape is a *velocity profile*: a speed profile (smooth accelerate /
 cruise / brake) and a yaw-rate profile made of constant-rate segments with cosine
 ramps. Heading has a closed form; the position integrates eq. 4 with Gauss-Legendre
-quadrature between cached knots, so it is exact to rounding. The paper path is one
-such profile; straight line, circle and figure eight are others. A sampled CSV path is
+quadrature between cached knots, so it is exact to rounding. Between two knots the
+increment from the first is tabulated once, as a Chebyshev series of :data:`TABLE_POINTS`
+terms fitted to the quadrature at as many Chebyshev points: a sample costs a short sum
+instead of a quadrature, and equals the quadrature to rounding (the series' truncation
+error on 50 ms of a path that turns at most at the ramps' rate is far below it; measured:
+a few units in the last place of the position, under 1e-14 m, with 10 to 20 terms alike;
+``tests/test_trajectory.py`` compares them). The paper path is one such
+profile; straight line, circle and figure eight are others. A sampled CSV path is
 interpolated with cubic splines instead.
 """
 
@@ -21,6 +27,12 @@ from .component import ParameterError, require, require_finite
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(16)
 KNOT_SPACING = 0.05
+TABLE_POINTS = 12
+# the Chebyshev points of the first kind on [-1, 1], and the matrix that turns a function's
+# values there into the coefficients of its interpolating series (the first one halved)
+_CHEBYSHEV_POINTS = np.cos(np.pi * (np.arange(TABLE_POINTS) + 0.5) / TABLE_POINTS)
+_TO_COEFFICIENTS = (2.0 / TABLE_POINTS) * np.cos(np.outer(np.arange(TABLE_POINTS), np.arccos(_CHEBYSHEV_POINTS)))
+_TO_COEFFICIENTS[0] /= 2.0
 
 
 # Each function takes a float (a sample: math, cheap) or an array (quadrature nodes: numpy).
@@ -104,6 +116,7 @@ class VelocityProfilePath:
         self.x0, self.y0, self.phi0 = x0, y0, phi0
         self._knots_t = [0.0]
         self._knots_xy = [(x0, y0)]
+        self._tables: dict = {}  # knot interval -> its increments' Chebyshev series
 
     def v(self, t):
         """Speed at ``t`` (a float or an array of times)."""
@@ -117,12 +130,30 @@ class VelocityProfilePath:
         t = t if isinstance(t, float) else np.asarray(t, dtype=float)
         return self.phi0 + sum((seg.angle_at(t) for seg in self.segments), _zero_like(t))
 
-    def _xy_increment(self, a: float, b: float) -> tuple[float, float]:
-        tau = 0.5 * (b - a) * _GL_NODES + 0.5 * (a + b)
-        w = 0.5 * (b - a) * _GL_WEIGHTS
+    def _xy_increments(self, a: float, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The position's increments from ``a`` to each time in ``ends`` (Gauss-Legendre, one
+        quadrature per end, all at once)."""
+        half = 0.5 * (ends - a)[:, None]
+        tau = half * _GL_NODES + 0.5 * (a + ends)[:, None]
+        w = half * _GL_WEIGHTS
         speed = self.v(tau)
         heading = self.phi(tau)
-        return float(w @ (speed * np.cos(heading))), float(w @ (speed * np.sin(heading)))
+        return (w * (speed * np.cos(heading))).sum(axis=1), (w * (speed * np.sin(heading))).sum(axis=1)
+
+    def _increment_table(self, k: int) -> tuple[float, float, tuple, tuple]:
+        """Knot interval ``k``'s start, its width's inverse and the Chebyshev coefficients of the
+        increments of x and y from its start knot, from the quadrature at the Chebyshev points."""
+        if k not in self._tables:
+            a = self._knots_t[k]
+            b = a + KNOT_SPACING
+            dx, dy = self._xy_increments(a, 0.5 * (b - a) * _CHEBYSHEV_POINTS + 0.5 * (a + b))
+            self._tables[k] = (
+                a + 0.5 * KNOT_SPACING,
+                2.0 / KNOT_SPACING,
+                tuple((_TO_COEFFICIENTS @ dx).tolist()),
+                tuple((_TO_COEFFICIENTS @ dy).tolist()),
+            )
+        return self._tables[k]
 
     def position(self, t: float) -> tuple[float, float]:
         """(x_d, y_d) at time t >= 0."""
@@ -132,22 +163,32 @@ class VelocityProfilePath:
         while len(self._knots_t) <= k:
             a = self._knots_t[-1]
             b = len(self._knots_t) * KNOT_SPACING
-            dx, dy = self._xy_increment(a, b)
+            dx, dy = self._xy_increments(a, np.array([b]))
             xa, ya = self._knots_xy[-1]
             self._knots_t.append(b)
-            self._knots_xy.append((xa + dx, ya + dy))
+            self._knots_xy.append((xa + float(dx[0]), ya + float(dy[0])))
         a = self._knots_t[k]
         xa, ya = self._knots_xy[k]
         if t == a:
             return xa, ya
-        dx, dy = self._xy_increment(a, t)
-        return xa + dx, ya + dy
+        middle, scale, cx, cy = self._increment_table(k)
+        u = (t - middle) * scale
+        return xa + _chebyshev(cx, u), ya + _chebyshev(cy, u)
 
     def sample(self, t: float) -> tuple[float, float, float, float, float]:
         """(x_d, y_d, phi_d, v_d, omega_d) at t."""
         t = float(t)
         x, y = self.position(t)
         return x, y, self.phi(t), self.v(t), self.omega(t)
+
+
+def _chebyshev(coefficients: tuple, u: float) -> float:
+    """The Chebyshev series ``sum c_k T_k(u)`` at ``u`` in [-1, 1] (Clenshaw's recurrence)."""
+    b1 = b2 = 0.0
+    two_u = 2.0 * u
+    for c in coefficients[:0:-1]:
+        b1, b2 = two_u * b1 - b2 + c, b1
+    return u * b1 - b2 + coefficients[0]
 
 
 class SampledPath:

@@ -11,6 +11,7 @@ Kept deliberately simple: it is the reference the FMI run must match.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 
@@ -129,13 +130,19 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> OracleRu
     outputs = [(name, comp, [v.name for v in comp.variables if v.causality == OUTPUT]) for name, comp, _, _ in order]
     rows = n // decimation + 1
     times = np.empty(rows)
-    table = {f"{name}.{var}": np.empty(rows) for name, _, outs in outputs for var in outs}
-    columns = [(comp, var, table[f"{name}.{var}"]) for name, comp, outs in outputs for var in outs]
+    # every output of a point in one row: one attrgetter per component and one row assignment
+    keys = [f"{name}.{var}" for name, _, outs in outputs for var in outs]
+    block = np.empty((rows, len(keys)))
+    getters = [
+        (comp, attrgetter(*outs) if len(outs) > 1 else _one(attrgetter(*outs))) for _, comp, outs in outputs if outs
+    ]
 
     def record(row: int, t: float) -> None:
         times[row] = t
-        for comp, var, column in columns:
-            column[row] = getattr(comp, var)
+        values: list = []
+        for comp, get in getters:
+            values += get(comp)
+        block[row] = values
 
     events = EventManipulator(checked_events, lambda inst, var: components[inst].get(var))
     current = "initialization"
@@ -156,7 +163,13 @@ def run_in_process(scenario: Scenario, registry: dict | None = None) -> OracleRu
                 record((k + 1) // decimation, t0 + (k + 1) * h)
     except (ParameterError, ToleranceError) as exc:
         raise FuzzyslipError(f"{current}: {exc}") from None
+    table = {key: np.ascontiguousarray(block[:, j]) for j, key in enumerate(keys)}
     return OracleRun(scenario, times, table, scenario_indices(scenario, times, table, ratios))
+
+
+def _one(get):
+    """An attrgetter of one name as one of several: its value in a tuple."""
+    return lambda component: (get(component),)
 
 
 def _check_event_targets(scenario: Scenario, components: dict) -> list:
