@@ -5,7 +5,8 @@ folder, imports it under another name, and runs the same scenario on both cores 
 (``run_in_process`` with each core's components), ``--repeats`` times each; reports the
 median times, ``ratio_inprocess_vs_0_3`` (0.3's time / today's: > 1, today is faster),
 today's ``rtf_inprocess`` and the largest difference between the two runs' signals, relative
-to each signal's range (the speed-ups must not change the results: below 1e-12):
+to each signal's range, and that of the poses and of the six quality indices (the speed-ups
+must not change the results; docs/performance.md says where round-off shows):
 
     .venv/bin/python benchmarks/inprocess_vs_0_3.py [SCENARIO] [--repeats N] [--json]
 """
@@ -74,6 +75,18 @@ def main(argv=None) -> int:
         float(np.max(np.abs(runs["today"].signals[key] - values))) / max(1.0, float(np.max(np.abs(values))))
         for key, values in runs["0.3"].signals.items()
     )
+    # the poses and the quality indices: what the contact forces' sensitivity does not reach
+    plant = scenario.role("plant")
+    pose = max(
+        float(np.max(np.abs(runs["today"].signals[f"{plant}.{k}"] - runs["0.3"].signals[f"{plant}.{k}"])))
+        / max(1.0, float(np.max(np.abs(runs["0.3"].signals[f"{plant}.{k}"]))))
+        for k in ("x", "y", "phi")
+    )
+    indices = max(
+        abs(runs["today"].indices[kind][name] / value - 1.0)
+        for kind in ("rmse", "max")
+        for name, value in runs["0.3"].indices[kind].items()
+    )
     simulated = scenario.stop_time - scenario.start_time
     result = {
         "scenario": scenario.name,
@@ -84,6 +97,8 @@ def main(argv=None) -> int:
         "rtf_inprocess": simulated / new,
         "rtf_inprocess_0_3": simulated / old,
         "largest_relative_difference": worst,
+        "pose_relative_difference": pose,
+        "indices_relative_difference": indices,
     }
     if args.json:
         print(json.dumps(result))
@@ -91,7 +106,7 @@ def main(argv=None) -> int:
         print(
             f"{scenario.name}: 0.3's core {old:.2f} s, today's {new:.2f} s (median of {args.repeats}): "
             f"ratio_inprocess_vs_0_3 = {old / new:.2f}, rtf_inprocess = {simulated / new:.2f}; "
-            f"largest difference {worst:.1e} of a signal's range"
+            f"largest difference {worst:.1e} of a signal's range (poses {pose:.1e}, indices {indices:.1e})"
         )
     return 0
 
