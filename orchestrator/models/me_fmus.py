@@ -7,18 +7,13 @@ tests with fmpy's own ``simulate_fmu``, which integrates Model Exchange with CVO
 
 from __future__ import annotations
 
-import tempfile
 import uuid
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-import fmpy
-
-from .model_description import description_root, publish_fmu, unit_definitions
+from .model_description import build_test_fmu, description_root, unit_definitions
 from .native import FMI3_NOT_OFFERED, FMUS_DIR
-from .native_host import compile_c
 
 SKELETONS = {2: FMUS_DIR / "native" / "me_fmi2.c", 3: FMUS_DIR / "native" / "me_fmi3.c"}
 CORE = FMUS_DIR / "native" / "me_core.h"  # what both skeletons share
@@ -329,31 +324,15 @@ ME_MODELS = (BOUNCING_BALL, VAN_DER_POL, TIME_EVENT)
 def build_me_fmu(model: MeModel, out_dir: Path, fmi_version: int = 2) -> Path:
     """Compile ``model`` as an FMI ``fmi_version`` Model Exchange FMU ``out_dir/<name>.fmu``
     (fmpy validates it)."""
-    out_dir = Path(out_dir)
-    skeleton = SKELETONS[fmi_version]
     guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"fuzzyslip-me:{model.name}:{model.description}:{fmi_version}"))
-    with tempfile.TemporaryDirectory(prefix="fuzzyslip_me_") as tmp:
-        tmp = Path(tmp)
-        (tmp / "me_model.h").write_text(model.header(guid, fmi_version))
-        source = tmp / f"{model.name}.c"
-        source.write_text(model.source())
-        library = compile_c(
-            (skeleton, source),
-            tmp / f"{model.name}.so",
-            model.name,
-            flags=("-Wextra", "-shared", "-fPIC", "-I", str(tmp), "-I", str(skeleton.parent)),
-            libraries=("-lm",),
-        )
-        built = tmp / f"{model.name}.fmu"
-        description = model.model_description_3(guid) if fmi_version == 3 else model.model_description(guid)
-        platform = fmpy.platform_tuple if fmi_version == 3 else fmpy.platform
-        with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED) as fmu:
-            fmu.writestr("modelDescription.xml", description)
-            fmu.write(library, f"binaries/{platform}/{model.name}.so")
-            fmu.write(skeleton, f"sources/{skeleton.name}")
-            fmu.write(CORE, f"sources/{CORE.name}")
-            if fmi_version == 3:
-                fmu.write(FMI3_NOT_OFFERED, f"sources/{FMI3_NOT_OFFERED.name}")
-            fmu.write(source, f"sources/{source.name}")
-            fmu.write(tmp / "me_model.h", "sources/me_model.h")
-        return publish_fmu(built, out_dir / f"{model.name}.fmu")
+    description = model.model_description_3(guid) if fmi_version == 3 else model.model_description(guid)
+    return build_test_fmu(
+        model.name,
+        SKELETONS[fmi_version],
+        ("me_model.h", model.header(guid, fmi_version)),
+        model.source(),
+        description,
+        fmi_version,
+        out_dir,
+        (CORE, FMI3_NOT_OFFERED) if fmi_version == 3 else (CORE,),
+    )

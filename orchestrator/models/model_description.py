@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import re
 import shutil
+import tempfile
+import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
@@ -116,6 +118,46 @@ def _alias_false_positive(problem: str, fmu: Path) -> bool:
     expected, actual = (set(filter(None, names.split(", "))) for names in match.groups())
     aliases = {v.name for v in read_model_description(str(fmu), validate=False).modelVariables if v.alias}
     return actual <= expected and expected - actual <= aliases
+
+
+def build_test_fmu(
+    name: str,
+    skeleton: Path,
+    header: tuple,
+    source: str,
+    description: bytes,
+    fmi_version: int,
+    out_dir: Path,
+    shipped=(),
+) -> Path:
+    """Compile one of the engine's small test FMUs (a skeleton, a generated header ``(file name,
+    text)`` and the model's C ``source``) with gcc, package it with ``description`` and its
+    sources (and the ``shipped`` files the skeleton includes), and publish it as
+    ``out_dir/<name>.fmu`` (:func:`publish_fmu`: fmpy validates it)."""
+    import fmpy
+
+    from .native_host import compile_c
+
+    with tempfile.TemporaryDirectory(prefix="fuzzyslip_test_fmu_") as tmp:
+        tmp = Path(tmp)
+        (tmp / header[0]).write_text(header[1])
+        model_source = tmp / f"{name}.c"
+        model_source.write_text(source)
+        library = compile_c(
+            (skeleton, model_source),
+            tmp / f"{name}.so",
+            name,
+            flags=("-Wextra", "-shared", "-fPIC", "-I", str(tmp), "-I", str(skeleton.parent)),
+            libraries=("-lm",),
+        )
+        built = tmp / f"{name}.fmu"
+        platform = fmpy.platform_tuple if fmi_version == 3 else fmpy.platform
+        with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", description)
+            fmu.write(library, f"binaries/{platform}/{name}.so")
+            for path in (skeleton, *shipped, model_source, tmp / header[0]):
+                fmu.write(path, f"sources/{path.name}")
+        return publish_fmu(built, Path(out_dir) / f"{name}.fmu")
 
 
 def publish_fmu(built: Path, target: Path) -> Path:

@@ -9,18 +9,13 @@ Enumeration) is :data:`fuzzyslip.models.trivial_fmus.EVERY_FMI2_TYPE`.
 from __future__ import annotations
 
 import math
-import tempfile
 import uuid
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-import fmpy
-
-from .model_description import description_root, publish_fmu, unit_definitions
+from .model_description import build_test_fmu, description_root, unit_definitions
 from .native import FMI3_NOT_OFFERED, FMUS_DIR
-from .native_host import compile_c
 
 SKELETON = FMUS_DIR / "native" / "typed_fmi3.c"
 # the skeleton's value stores: one C array per FMI 3.0 type (Enumerations live in Int64)
@@ -323,22 +318,13 @@ TYPED_MODELS = (FEEDTHROUGH, STATE_SPACE)
 def build_typed_fmu(model: TypedModel, out_dir: Path) -> Path:
     """Compile ``model`` as an FMI 3.0 co-simulation FMU ``out_dir/<name>.fmu`` (fmpy validates it)."""
     token = str(uuid.uuid5(uuid.NAMESPACE_URL, f"fuzzyslip-typed:{model.name}:{model.description}"))
-    with tempfile.TemporaryDirectory(prefix="fuzzyslip_typed_") as tmp:
-        tmp = Path(tmp)
-        (tmp / "typed_model.h").write_text(model.header(token))
-        source = tmp / f"{model.name}.c"
-        source.write_text(model.source())
-        library = compile_c(
-            (SKELETON, source),
-            tmp / f"{model.name}.so",
-            model.name,
-            flags=("-Wextra", "-shared", "-fPIC", "-I", str(tmp), "-I", str(SKELETON.parent)),
-            libraries=("-lm",),
-        )
-        built = tmp / f"{model.name}.fmu"
-        with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED) as fmu:
-            fmu.writestr("modelDescription.xml", model.model_description(token))
-            fmu.write(library, f"binaries/{fmpy.platform_tuple}/{model.name}.so")
-            for path in (SKELETON, FMI3_NOT_OFFERED, source, tmp / "typed_model.h"):
-                fmu.write(path, f"sources/{path.name}")
-        return publish_fmu(built, Path(out_dir) / f"{model.name}.fmu")
+    return build_test_fmu(
+        model.name,
+        SKELETON,
+        ("typed_model.h", model.header(token)),
+        model.source(),
+        model.model_description(token),
+        3,
+        out_dir,
+        (FMI3_NOT_OFFERED,),
+    )

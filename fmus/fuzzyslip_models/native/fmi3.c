@@ -387,4 +387,5 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance comp, size_t *n) {
 #else
 #define FMI3_ONLY_INTERFACE "co-simulation only" /* how fmi3_not_offered.h refuses scheduled execution */
 #endif
+#define FMI3_OFFERS_SERIALIZATION
 #include "fmi3_not_offered.h"

@@ -1,7 +1,8 @@
 /*
  * The FMI 3.0 functions our native FMUs do not offer (clocks, dependencies, derivatives,
  * configuration mode, intervals, model partitions; unless the includer defines
- * FMI3_OFFERS_BINARY, binaries; unless it defines FMI3_OFFERS_MODEL_EXCHANGE, Model Exchange):
+ * FMI3_OFFERS_SERIALIZATION, serialized FMU states; unless it defines FMI3_OFFERS_BINARY,
+ * binaries; unless it defines FMI3_OFFERS_MODEL_EXCHANGE, Model Exchange):
  * each answers fmi3Error through the includer's `static fmi3Status not_offered(fmi3Instance,
  * const char *function)`. The library exports every FMI 3.0 function, as the standard requires.
  * Included once, by fmi3.c (the co-simulation twins), me_fmi3.c (the Model Exchange test
@@ -19,6 +20,21 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
     if (log) log(environment, fmi3Error, "logStatusError", MODEL_IDENTIFIER ": " FMI3_ONLY_INTERFACE);
     return NULL;
 }
+
+#ifndef FMI3_OFFERS_SERIALIZATION
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size) {
+    (void)s; (void)size;
+    return not_offered(c, "fmi3SerializedFMUStateSize");
+}
+fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte b[], size_t n) {
+    (void)s; (void)b; (void)n;
+    return not_offered(c, "fmi3SerializeFMUState");
+}
+fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte b[], size_t n, fmi3FMUState *s) {
+    (void)b; (void)n; (void)s;
+    return not_offered(c, "fmi3DeserializeFMUState");
+}
+#endif
 
 #ifndef FMI3_OFFERS_BINARY
 fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n, size_t sizes[], fmi3Binary v[],

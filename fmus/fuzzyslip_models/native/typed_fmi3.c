@@ -333,18 +333,6 @@ fmi3Status fmi3FreeFMUState(fmi3Instance comp, fmi3FMUState *state) {
     return fmi3OK;
 }
 
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size) {
-    (void)s; (void)size;
-    return not_offered(c, "fmi3SerializedFMUStateSize");
-}
-fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte b[], size_t n) {
-    (void)s; (void)b; (void)n;
-    return not_offered(c, "fmi3SerializeFMUState");
-}
-fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte b[], size_t n, fmi3FMUState *s) {
-    (void)b; (void)n; (void)s;
-    return not_offered(c, "fmi3DeserializeFMUState");
-}
 
 #define FMI3_OFFERS_BINARY
 #define FMI3_ONLY_INTERFACE "co-simulation only" /* how fmi3_not_offered.h refuses scheduled execution */
