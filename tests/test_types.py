@@ -225,3 +225,34 @@ def test_bad_typed_input_is_one_line_naming_the_variable(tmp_path, fmus, body, f
     proc = run_cli("run", path, "--log", tmp_path / "bad.mcap")
     assert_one_line_error(proc, *fragments)
     assert not (tmp_path / "bad.mcap").exists()  # nothing ran
+
+
+def test_typed_scalars_round_trip_through_ssp_and_arrays_are_refused_by_name(tmp_path, fmus):
+    body = """connections = ["every.integer_out -> feed.Int32_input", "every.boolean_out -> feed.Boolean_input",
+  "every.string_out -> feed.String_input", "every.level_out -> feed.Enumeration_input"]
+[instances.every]
+fmu = "{every2}"
+start = {{ level_in = 3, string_in = "ssp" }}
+[instances.feed]
+fmu = "{feed}"
+start = {{ UInt8_input = 7, Int64_input = -5, Boolean_input = false }}"""
+    path = scenario(tmp_path, fmus, body, "typed_ssp")
+    archive = tmp_path / "typed.ssp"
+    assert run_cli("export-ssp", path, archive).returncode == 0
+    _, direct = run_logged(tmp_path, path)
+    log = tmp_path / "from_ssp.mcap"
+    assert run_cli("run", archive, "--log", log).returncode == 0
+    through_ssp = read_log(log)
+    assert set(through_ssp.signals) == set(direct.signals)
+    for key, values in direct.signals.items():
+        assert through_ssp.signals[key].dtype == values.dtype, key
+        np.testing.assert_array_equal(through_ssp.signals[key], values, err_msg=key)
+    arrays = scenario(
+        tmp_path,
+        fmus,
+        'connections = ["ss1.x -> ss2.w"]\n[instances.ss1]\nfmu = "{ss}"\n[instances.ss2]\nfmu = "{ss}"',
+        "arrays",
+    )
+    assert_one_line_error(run_cli("export-ssp", arrays, tmp_path / "a.ssp"), "'ss1.x' is an FMI 3.0 array", "SSP 1.0")
+    wide = scenario(tmp_path, fmus, '[instances.feed]\nfmu = "{feed}"\nstart = {{ UInt64_input = 5000000000 }}', "wide")
+    assert_one_line_error(run_cli("export-ssp", wide, tmp_path / "w.ssp"), "UInt64_input = 5000000000", "32-bit")

@@ -66,10 +66,13 @@ def _type_element(parent, ns, variable, value=None):
 
 
 def ssp_type(variable) -> str:
-    """SSP 1.0's type for an FMI 2.0 or 3.0 variable (``Float64`` -> ``Real``, ``UInt8`` -> ``Integer``)."""
+    """SSP 1.0's type for an FMI 2.0 or 3.0 variable (``Float64`` -> ``Real``, ``UInt8`` -> ``Integer``).
+
+    An Enumeration is written as an ``Integer``: SSP 1.0's ``Enumeration`` names an enumeration
+    the SSD would have to declare again, and its values are the FMU's integers either way."""
     if variable.type in FLOAT_TYPES:
         return "Real"
-    if variable.type in INTEGER_RANGES and variable.type != "Enumeration":
+    if variable.type in INTEGER_RANGES:
         return "Integer"
     return variable.type
 
@@ -95,6 +98,13 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
     for name, spec in scenario.instances.items():
         for var in spec.start:
             used[name][var] = variable(name, var, f"[instances.{name}.start]")
+    for name, connectors in used.items():
+        for var, v in connectors.items():
+            if v.dimensions:  # SSP 1.0's connectors and parameter values are scalars
+                raise FuzzyslipError(
+                    f"{scenario.source}: '{name}.{var}' is an FMI 3.0 array, which SSP 1.0 cannot connect or "
+                    f"parameterize; run the scenario file itself"
+                )
 
     root = etree.Element(
         _q(SSD, "SystemStructureDescription"), nsmap={"ssd": SSD, "ssc": SSC}, version="1.0", name=scenario.name
@@ -169,6 +179,13 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
     parameters = etree.SubElement(ssv, _q(SSV, "Parameters"))
     for name, spec in scenario.instances.items():
         for var, value in spec.start.items():
+            kind = ssp_type(variables[name][var])
+            low, high = INTEGER_RANGES["Integer"]  # SSP 1.0's Integer is a 32-bit xs:int
+            if kind == "Binary" or (kind == "Integer" and not low <= value <= high):
+                raise FuzzyslipError(
+                    f"{scenario.source}: [instances.{name}.start].{var} = {value!r} has no SSP 1.0 parameter "
+                    f"value (its Integer is 32-bit, it has no Binary values); run the scenario file itself"
+                )
             parameter = etree.SubElement(parameters, _q(SSV, "Parameter"), name=f"{name}.{var}")
             _type_element(parameter, SSV, variables[name][var], value)
     validate_tree(ssv, "SystemStructureParameterValues.xsd")
