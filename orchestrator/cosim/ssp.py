@@ -98,8 +98,8 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
     for name, spec in scenario.instances.items():
         for var in spec.start:
             used[name][var] = variable(name, var, f"[instances.{name}.start]")
-    for name, connectors in used.items():
-        for var, v in connectors.items():
+    for name, used_variables in used.items():
+        for var, v in used_variables.items():
             if v.dimensions:  # SSP 1.0's connectors and parameter values are scalars
                 raise FuzzyslipError(
                     f"{scenario.source}: '{name}.{var}' is an FMI 3.0 array, which SSP 1.0 cannot connect or "
