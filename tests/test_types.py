@@ -256,3 +256,19 @@ start = {{ UInt8_input = 7, Int64_input = -5, Boolean_input = false }}"""
     assert_one_line_error(run_cli("export-ssp", arrays, tmp_path / "a.ssp"), "'ss1.x' is an FMI 3.0 array", "SSP 1.0")
     wide = scenario(tmp_path, fmus, '[instances.feed]\nfmu = "{feed}"\nstart = {{ UInt64_input = 5000000000 }}', "wide")
     assert_one_line_error(run_cli("export-ssp", wide, tmp_path / "w.ssp"), "UInt64_input = 5000000000", "32-bit")
+
+
+def test_the_python_api_reads_typed_and_array_signals(tmp_path, fmus):
+    """read_log's Result: every type in its dtype, arrays (n, *shape), to_pandas a column per element."""
+    import fuzzyslip
+
+    log, _ = run_logged(
+        tmp_path, scenario(tmp_path, fmus, '[instances.ss]\nfmu = "{ss}"\n[instances.feed]\nfmu = "{feed}"')
+    )
+    result = fuzzyslip.read_log(log)
+    assert result.signals["ss"]["x"].values.shape == (STEPS + 1, 2)
+    assert result.signals["feed"]["UInt64_output"].values.dtype == np.uint64
+    frame = result.to_pandas()
+    assert {"ss.x[1]", "ss.x[2]", "feed.Int32_array_output[3]", "feed.String_output"} <= set(frame.columns)
+    np.testing.assert_array_equal(frame["ss.x[2]"].to_numpy(), result.signals["ss"]["x"].values[:, 1])
+    assert frame["feed.String_output"].iloc[1] == "in #1"

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.log_reader import LogData
+from ..cosim.log_reader import LogData, element_columns
 from ..paper.indices import (
     ERROR_NAMES,
     POSE_SIGNALS,
@@ -110,14 +110,16 @@ class Result:
 
     def to_pandas(self):
         """The signals as a :class:`pandas.DataFrame`: one column ``"instance.variable"`` per
-        signal, indexed by time [s] (:attr:`times`; NaN where an instance logs at another
-        step). Units and descriptions are in ``frame.attrs["units"]`` and
-        ``frame.attrs["descriptions"]``. Needs pandas (``pip install fuzzyslip[pandas]``)."""
+        signal (an FMI 3.0 array: one per element, ``"instance.x[1]"``), indexed by time [s]
+        (:attr:`times`; NaN where an instance logs at another step). Units and descriptions are
+        in ``frame.attrs["units"]`` and ``frame.attrs["descriptions"]`` (by signal). Needs
+        pandas (``pip install fuzzyslip[pandas]``)."""
         pd = import_pandas("Result.to_pandas")
         columns = {}
         for variables in self.signals.values():
             for signal in variables.values():
-                columns[signal.name] = pd.Series(signal.values, index=signal.times)
+                for column, values in element_columns(signal.name, signal.values):
+                    columns[column] = pd.Series(values, index=signal.times)
         frame = pd.DataFrame(columns, index=pd.Index(self.times, name="time"))
         every = [s for variables in self.signals.values() for s in variables.values()]
         frame.attrs["units"] = {s.name: s.unit for s in every}

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FuzzyslipError
-from .log_reader import LogData, read_log
+from .log_reader import LogData, element_columns, read_log
 
 
 def export_csv(log: Path | str, out: Path | str | None = None, data: LogData | None = None) -> Path:
@@ -26,13 +26,7 @@ def export_csv(log: Path | str, out: Path | str | None = None, data: LogData | N
     names = list(data.times)
     rows = min(len(t) for t in data.times.values())
     time = data.times[names[0]][:rows]
-    columns = []
-    for key, values in data.signals.items():
-        if values.ndim == 1:
-            columns.append((key, values))
-            continue
-        for index in np.ndindex(*values.shape[1:]):
-            columns.append((f"{key}[{','.join(str(i + 1) for i in index)}]", values[(slice(None), *index)]))
+    columns = [column for key, values in data.signals.items() for column in element_columns(key, values)]
     out = Path(out) if out is not None else Path(log).with_suffix(".csv")
     cells = [_cell_format(values) for _, values in columns]
     with open(out, "w", newline="") as handle:

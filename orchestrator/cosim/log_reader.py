@@ -252,6 +252,17 @@ def read_log(path: Path | str, instances=None) -> LogData:
     return LogData(meta, times, signals, complete, units, descriptions)
 
 
+def element_columns(name: str, values: np.ndarray) -> list:
+    """``(column name, 1-D column)`` pairs of a logged signal: itself, or for an FMI 3.0 array
+    (``(n, *shape)``) one per element, named with FMI's 1-based indices (``x[1]``, ``A[1,2]``)."""
+    if values.ndim == 1:
+        return [(name, values)]
+    return [
+        (f"{name}[{','.join(str(i + 1) for i in index)}]", values[(slice(None), *index)])
+        for index in np.ndindex(*values.shape[1:])
+    ]
+
+
 def _check_file(path: Path) -> None:
     if not path.exists():
         raise FuzzyslipError(f"{path}: log file not found")
