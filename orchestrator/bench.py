@@ -213,11 +213,10 @@ def run_benchmark(
             lambda: run_fmi(with_plant(scenario, "NativePlant"), tmp / "native.mcap", fmu_dir, read_back=False), repeats
         )
         report("timing the FMI run with all four native C twins and full logging ...")
-        all_native = _median_time(
-            lambda: run_fmi(scenario.with_models(TWIN_OF), tmp / "all_native.mcap", fmu_dir, read_back=False), repeats
-        )
+        native = scenario.with_models(TWIN_OF)
+        all_native = _median_time(lambda: run_fmi(native, tmp / "all_native.mcap", fmu_dir, read_back=False), repeats)
         report("timing the same with the native plant as Model Exchange (CVODE) ...")
-        native_me = scenario.with_models(TWIN_OF).with_interface(scenario.role("plant"), "me")
+        native_me = native.with_interface(scenario.role("plant"), "me")
         plant_me = _median_time(lambda: run_fmi(native_me, tmp / "plant_me.mcap", fmu_dir, read_back=False), repeats)
         report("timing a chain of 4 trivial FMUs ...")
         chain = load_scenario(trivial_chain(tmp))

@@ -257,11 +257,8 @@ class Scenario:
         ``solver``'s settings or the defaults)."""
         if interface not in INTERFACES:
             raise FuzzyslipError(f"interface {interface!r} must be one of {', '.join(INTERFACES)}")
-        if interface == "me":
-            solver = solver or ModelExchangeOptions()
-        spec = dataclasses.replace(
-            self.instances[name], interface=interface, solver=solver if interface == "me" else None
-        )
+        solver = (solver or ModelExchangeOptions()) if interface == "me" else None
+        spec = dataclasses.replace(self.instances[name], interface=interface, solver=solver)
         return dataclasses.replace(self, instances={**self.instances, name: spec})
 
     def with_logging(self, **changes) -> Scenario:

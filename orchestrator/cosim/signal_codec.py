@@ -185,7 +185,7 @@ class SignalCodec:
         self._single = np.zeros(len(single), dtype="<f4")
         self._single_as_bytes = self._single.view(np.uint8)
         self._single_bytes = self.layout.field_bytes([position[1 + fast[k]] for k in single])
-        self._all_exact = not single and len(exact) == len(fast)
+        self._all_exact = not single
         # the other signals, in the order of the typed values: a numpy view of their value bytes
         # in the message (fixed width), or the tag of their length-delimited field (strings, bytes)
         self._typed_fixed: list[tuple[int, np.ndarray, bool]] = []
@@ -194,7 +194,7 @@ class SignalCodec:
         for k, i in enumerate(typed):
             signal, field = self.signals[i], 1 + i
             if field in position:
-                _, width, dtype = _FIXED[self.field_types[field]]
+                dtype = _FIXED[self.field_types[field]][2]
                 view = np.frombuffer(
                     self._message, dtype=dtype, count=signal.count, offset=self.layout.value_offsets[position[field]]
                 )

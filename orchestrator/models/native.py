@@ -320,9 +320,10 @@ def continuous_states(twin) -> list[StateDerivative]:
     names = [v.name for v in twin.variables]
     derivatives = []
     for state in getattr(twin, "states", ()):
-        variable = twin.variables[names.index(state)]
-        unit = variable.unit + "2" if variable.unit.endswith("/s") else f"{variable.unit}/s"
-        derivatives.append(StateDerivative(f"der({state})", f"time derivative of {state}", unit, names.index(state)))
+        index = names.index(state)
+        unit = twin.variables[index].unit
+        unit = unit + "2" if unit.endswith("/s") else f"{unit}/s"
+        derivatives.append(StateDerivative(f"der({state})", f"time derivative of {state}", unit, index))
     return derivatives
 
 

@@ -129,7 +129,7 @@ EVERY_FMI2_TYPE = TrivialModel(
     ),
     "c->v.state.n = 0; " + _EVERY_TYPE_OUTPUTS,
     "c->v.state.n++; " + _EVERY_TYPE_OUTPUTS,
-    enumerations={"level_in": {1: "low", 2: "middle", 3: "high"}, "level_out": {1: "low", 2: "middle", 3: "high"}},
+    enumerations=dict.fromkeys(("level_in", "level_out"), {1: "low", 2: "middle", 3: "high"}),
 )
 
 

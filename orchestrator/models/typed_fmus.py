@@ -78,7 +78,7 @@ class TypedModel:
         offsets = dict.fromkeys((*STORES, "String", "Binary"), 0)
         rows, macros = [], []
         starts: dict = {store: [] for store in offsets}
-        for vr, v in [(0, TIME), *((vr, v) for v, vr in zip(self.variables, self.value_references().values()))]:
+        for vr, v in enumerate((TIME, *self.variables)):  # value references as value_references() gives them
             n, store = self.count(v), v.store
             c_name = _c_name(v.name)
             offset = offsets[store]
