@@ -167,7 +167,25 @@ def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
         return run_fmi(ours, folder / "peer.mcap", fmu_dir, read_back=False)
 
     floor, logged = _interleaved_times(fmu_floor_runner(folder, native, fmu_dir), logged_run, repeats)
-    result = {"fmu_floor_native_s": floor, "ratio_master_vs_fmu_floor": logged / floor}
+
+    # the same run stepped by the Python loop instead of the compiled one (docs/performance.md)
+    def python_loop_run():
+        return run_fmi(ours, folder / "peer_python.mcap", fmu_dir, read_back=False, compiled=False)
+
+    compiled, python_loop = _interleaved_times(logged_run, python_loop_run, repeats)
+    compiled_off, python_loop_off = _interleaved_times(
+        lambda: run_fmi(ours, folder / "peer_off.mcap", fmu_dir, logging=False),
+        lambda: run_fmi(ours, folder / "peer_off.mcap", fmu_dir, logging=False, compiled=False),
+        repeats,
+    )
+    result = {
+        "fmu_floor_native_s": floor,
+        "ratio_master_vs_fmu_floor": logged / floor,
+        "python_loop_native_ssp_full_logging_s": python_loop,
+        "ratio_python_loop_vs_compiled": python_loop / compiled,
+        "python_loop_native_ssp_logging_off_s": python_loop_off,
+        "ratio_python_loop_vs_compiled_no_log": python_loop_off / compiled_off,
+    }
     peer = libcosim_runner(safe_extract(archive, folder / "native_ssp"), native.stop_time, native.step)
     if peer is None:
         return result
@@ -318,6 +336,11 @@ def format_benchmark(result: dict) -> str:
             "ours / the FMUs' own calls, native SSP case",
             f"{result['ratio_master_vs_fmu_floor'] * result['fmu_floor_native_s']:.2f} s with full logging / "
             f"{result['fmu_floor_native_s']:.2f} s in the minimal C host = {result['ratio_master_vs_fmu_floor']:.2f}",
+        ),
+        (
+            "Python loop / compiled loop, native SSP case",
+            f"{result['ratio_python_loop_vs_compiled']:.2f} with full logging, "
+            f"{result['ratio_python_loop_vs_compiled_no_log']:.2f} without a log",
         ),
         (
             "libcosim / ours, native SSP case",

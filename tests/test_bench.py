@@ -33,6 +33,8 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
         "ratio_libcosim_vs_master_native",
         "ratio_libcosim_vs_master_native_no_log",
         "ratio_master_vs_fmu_floor",
+        "ratio_python_loop_vs_compiled",
+        "ratio_python_loop_vs_compiled_no_log",
         "plant_me_run_s",
     ):
         assert key in result
@@ -50,6 +52,7 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
             "libcosim_native_s",
             "fmu_floor_native_s",
             "ratio_master_vs_fmu_floor",
+            "ratio_python_loop_vs_compiled",
             "plant_me_run_s",
         )
     )

@@ -15,13 +15,14 @@ from conftest import REPO
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from fuzzyslip.cosim.c_build import compile_c
 from fuzzyslip.cosim.fmu import safe_extract
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.models.build import build_fmus
 from fuzzyslip.models.catalogue import model_variables
 from fuzzyslip.models.controller import CONTROLLER
 from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
-from fuzzyslip.models.native_host import compile_c, python_environment
+from fuzzyslip.models.native_host import python_environment
 from fuzzyslip.paper.scenarios import load_scenario
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS

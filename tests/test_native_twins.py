@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from conftest import SCENARIOS, run_cli
 
+from fuzzyslip.cosim.c_build import WIN64_COMPILER
 from fuzzyslip.cosim.fmu import FmuInstance, safe_extract
 from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
-from fuzzyslip.models.native_host import WIN64_COMPILER
 from fuzzyslip.paper.inprocess import run_in_process
 from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.scenarios import load_scenario

@@ -8,10 +8,10 @@ import shutil
 
 import pytest
 
+from fuzzyslip.cosim.c_build import WIN64_COMPILER
 from fuzzyslip.models.build import build_fmus
 from fuzzyslip.models.catalogue import model_variables
 from fuzzyslip.models.native import TWIN_OF
-from fuzzyslip.models.native_host import WIN64_COMPILER
 from fuzzyslip.models.wine import compare_windows_to_linux, wine_command
 from fuzzyslip.paper.scenarios import load_scenario
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import fnmatch
 import math
 import os
+import queue
 import shutil
 import signal
 import sys
@@ -23,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .algorithm import ALGORITHMS, OutputReader, TypedReader, make_slots, observed_outputs
+from .compiled import BLOCK_STEPS, RAN, CompiledLoop, first_point_at, stepper_library, unsupported
 from .errors import FuzzyslipError, RunStopped
 from .fmu_info import alias_names, value_kind, variable_shape, variable_unit
 from .interfaces import Observer
@@ -57,6 +59,9 @@ class StepWatchdog(threading.Thread):
         self.current = ""
         self.time = 0.0
         self.step: int | None = None  # the step in progress; None before the first
+        # what says where the run is: this watchdog's own fields (the Python loop writes them)
+        # or the compiled loop's progress, which its C code writes
+        self.source: StepWatchdog | CompiledLoop = self
         self._stop_event = threading.Event()
 
     def stop(self) -> None:
@@ -65,14 +70,15 @@ class StepWatchdog(threading.Thread):
     def run(self) -> None:
         seen, since = None, 0.0
         while not self._stop_event.wait(min(0.05, self.timeout / 4)):
-            step, now = self.step, wallclock.monotonic()
+            source = self.source
+            step, now = source.step, wallclock.monotonic()
             if step is None:
                 continue
             if step != seen:
                 seen, since = step, now
             elif now - since > self.timeout:
                 message = (
-                    f"instance '{self.current}' did not finish the step from t = {self.time:g} within "
+                    f"instance '{source.current}' did not finish the step from t = {source.time:g} within "
                     f"the step timeout of {self.timeout:g} s (scenario [run].step_timeout)"
                 )
                 self.on_expiry(message)
@@ -90,6 +96,10 @@ class Observers:
         for observer in self.observers:
             observer.observe(t, name, values, typed)
 
+    def observe_block(self, block) -> None:
+        for observer in self.observers:
+            observer.observe_block(block)
+
     def flush(self) -> None:
         for observer in self.observers:
             observer.flush()
@@ -103,6 +113,48 @@ class Observers:
                 errors.append(exc)
         if errors:
             raise errors[0]
+
+
+class ObserverThread(threading.Thread):
+    """Gives the compiled loop's blocks to the observers on a thread of their own, so that the log
+    is encoded and written while the next block steps (the C loop runs without the interpreter
+    lock); flushes them at least every FLUSH_INTERVAL_S. At most two blocks wait: a log slower
+    than the run holds the run back. A failure of an observer is raised to the run at the next
+    :meth:`submit` or at :meth:`finish`."""
+
+    def __init__(self, observers):
+        super().__init__(daemon=True, name="fuzzyslip-observers")
+        self.observers = observers
+        self._blocks: queue.Queue = queue.Queue(maxsize=2)
+        self._failure: BaseException | None = None
+
+    def run(self) -> None:
+        last_flush = wallclock.perf_counter()
+        while (block := self._blocks.get()) is not None:
+            if self._failure is not None:
+                continue  # after a failure the rest is dropped; the run raises it
+            try:
+                self.observers.observe_block(block)
+                now = wallclock.perf_counter()
+                if now - last_flush >= FLUSH_INTERVAL_S:
+                    self.observers.flush()
+                    last_flush = now
+            except BaseException as exc:  # raised again on the run's thread
+                self._failure = exc
+
+    def _raise_failure(self) -> None:
+        if self._failure is not None:
+            raise self._failure
+
+    def submit(self, block) -> None:
+        self._raise_failure()
+        self._blocks.put(block)
+
+    def finish(self) -> None:
+        """Wait until every block submitted is observed; raise an observer's failure."""
+        self._blocks.put(None)
+        self.join()
+        self._raise_failure()
 
 
 class InterruptGuard:
@@ -146,6 +198,7 @@ class RunOutcome:
     fmus: dict = field(default_factory=dict)  # instance -> {"path", "guid", "modelName", "generationTool"}
     notes: tuple = ()  # what a model substitution left out
     realtime: dict | None = None  # paced runs: {"realtime_factor", "overruns", "worst_lag_s"}
+    loop: str = ""  # the stepping loop that ran: "compiled", or "python (why not the compiled one)"
 
 
 @dataclass(frozen=True)
@@ -183,6 +236,9 @@ class RunOptions:
     realtime : float or None
         Pace the run to the wall clock, ``realtime`` simulated seconds per wall second (1: real
         time); the steps that fell behind and the worst lag are in the outcome and the log.
+    compiled : bool
+        Step in C (:mod:`~fuzzyslip.cosim.compiled`) where the system allows it; False: always the
+        Python loop (the same values and log messages, slower).
     """
 
     log_path: Path | None = None
@@ -197,6 +253,7 @@ class RunOptions:
     on_live: Callable[[str], None] | None = None
     live_wait: float | None = None
     realtime: float | None = None
+    compiled: bool = True
 
 
 def variable_matcher(patterns, names=()):
@@ -245,12 +302,12 @@ def run_system(scenario: Scenario, paths: dict, options: RunOptions | None = Non
         system = build_system(scenario, extract_root, paths, options.variable_maps)
         fmus, notes = fmu_records(system), tuple(system.notes)
         try:
-            steps, wall, pacing = _execute(system, fmus, log_path if logged else None, options, extract_root)
+            steps, wall, pacing, loop = _execute(system, fmus, log_path if logged else None, options, extract_root)
         finally:
             system.close()
     finally:
         shutil.rmtree(extract_root, ignore_errors=True)
-    return RunOutcome(scenario, log_path if logged else None, steps, wall, fmus, notes, pacing)
+    return RunOutcome(scenario, log_path if logged else None, steps, wall, fmus, notes, pacing, loop)
 
 
 def fmu_records(system) -> dict:
@@ -303,7 +360,7 @@ def logged_signals(system, observed: dict, scenario: Scenario, exact=(), typed=N
 
 def _execute(
     system, fmus: dict, log_path: Path | None, options: RunOptions, extract_root: Path
-) -> tuple[int, float, dict | None]:
+) -> tuple[int, float, dict | None, str]:
     scenario = system.scenario
     progress, live, on_live, always_logged = options.progress, options.live, options.on_live, options.always_logged
     t0, h, n = scenario.start_time, scenario.step, scenario.steps
@@ -350,10 +407,20 @@ def _execute(
     instances = system.instances
     k = 0
     status, message = "failed", ""
+    loop_used = ""  # which stepping loop ran: "compiled", or "python (why)"
     start = wallclock.perf_counter()
 
+    loop: CompiledLoop | None = None
+    writer: ObserverThread | None = None
+
     def expire(text):
-        logger.close("failed", text, k)
+        steps = k
+        if loop is not None:  # the points the hung block completed are logged too
+            steps = loop.failed_step
+            if writer is not None:
+                writer.submit(loop.recorded())
+                writer.finish()
+        logger.close("failed", text, steps)
         shutil.rmtree(extract_root, ignore_errors=True)
 
     watchdog = StepWatchdog(scenario.step_timeout, expire)
@@ -369,14 +436,25 @@ def _execute(
             for inst in instances.values():
                 inst.enter_initialization()
             decimation = scenario.logging.decimation
-            # logging every step: the algorithm's own reads after each step carry the observed outputs
-            every_step = decimation == 1
+            # the compiled loop where it can run (a paced run waits anyway; other types are read
+            # by fmpy's typed getters, in Python): it records the observed outputs at its points
+            steps_in_c = stepper_library() if options.compiled and pacer is None and not typed else None
+            # logging every step (or in C): the algorithm's own reads after each step carry the
+            # observed outputs
+            every_step = decimation == 1 or steps_in_c is not None
             slots = make_slots(system, observed if every_step else None)
             algorithm = ALGORITHMS[scenario.algorithm](slots)
             algorithm.exchange_and_exit_initialization(t0)
             # an instance is logged at the logged points (every decimation-th) that are its own
             # communication points (multi-rate): every lcm(its ratio, decimation) steps
             period = {slot.name: math.lcm(slot.ratio, decimation) for slot in slots}
+            why_python = "not asked for" if not options.compiled else unsupported(slots)
+            if steps_in_c is None and why_python is None:
+                why_python = "a paced run" if pacer is not None else "other types logged" if typed else "no C compiler"
+            if why_python is None:
+                logged_periods = {name: period[name] for name in logged}
+                loop = CompiledLoop(steps_in_c, slots, scenario.algorithm == "jacobi", t0, h, logged_periods)
+            loop_used = "compiled" if loop is not None else f"python ({why_python})"
             typed_readers = {name: TypedReader(instances[name], outs) for name, outs in typed.items()}
             if every_step:
                 floats = {slot.name: slot.observed_values for slot in slots if slot.n_observed}
@@ -417,7 +495,36 @@ def _execute(
             observing, step_all, multi_rate = bool(logged), algorithm.step_all, algorithm.multi_rate
             if pacer is not None:
                 pacer.start()
-            for k in range(n):
+            if loop is not None:
+                writer = ObserverThread(logger) if observing else None
+                if writer is not None:
+                    writer.start()
+                watchdog.source = loop
+                try:
+                    while k < n:
+                        if guard.requested:
+                            raise KeyboardInterrupt
+                        t = t0 + k * h
+                        if t >= events.next_time:
+                            for inst, var, value in events.writes_at(t):
+                                instances[inst].set_value(var, value, time=t)
+                        end = min(n, k + BLOCK_STEPS, first_point_at(events.next_time, k, t0, h))
+                        outcome, block = loop.run(k, end)
+                        if writer is not None:
+                            writer.submit(block)
+                        if outcome != RAN:
+                            k = loop.failed_step
+                            loop.raise_failure(outcome)
+                        k = end
+                        now = wallclock.perf_counter()
+                        if progress is not None and now - last_progress >= 0.2:
+                            progress(k, n)
+                            last_progress = now
+                finally:
+                    watchdog.source = watchdog
+                    if writer is not None:  # every block stepped is observed before the log closes
+                        writer.finish()
+            for k in range(k, n):  # noqa: B020 (the Python loop goes on where the compiled one ended)
                 if guard.requested:
                     raise KeyboardInterrupt
                 t = t0 + k * h
@@ -460,5 +567,6 @@ def _execute(
             watchdog.stop()
             wall = wallclock.perf_counter() - start
             pacing = pacer.record() if pacer is not None else None
-            logger.close(status, message, k, {"wall_time_s": wall, **(pacing or {})})
-    return n, wall, pacing
+            details = {"wall_time_s": wall, **({"loop": loop_used} if loop_used else {}), **(pacing or {})}
+            logger.close(status, message, k, details)
+    return n, wall, pacing, loop_used

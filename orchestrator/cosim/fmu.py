@@ -316,14 +316,18 @@ class FmuInstance:
             return
         _, terminate, early, last = self.call("doStep", t, h, time=t)
         if terminate:
-            detail = self.last_message()
-            # the others have not all stepped to t + h: t is the last point the whole system completed
-            raise RunStopped(
-                f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to end the simulation "
-                f"in the step from t = {t:g}; the run ends at t = {t:g}, the last completed point"
-                + (f" ({detail})" if detail else ""),
-                t,
-            )
+            raise self.termination_requested(t)
+
+    def termination_requested(self, t: float) -> RunStopped:
+        """The end of the run at ``t`` after an FMI 3.0 step from ``t`` set ``terminateSimulation``."""
+        detail = self.last_message()
+        # the others have not all stepped to t + h: t is the last point the whole system completed
+        return RunStopped(
+            f"instance '{self.name}' ({self.path.name}): fmi3DoStep asked to end the simulation "
+            f"in the step from t = {t:g}; the run ends at t = {t:g}, the last completed point"
+            + (f" ({detail})" if detail else ""),
+            t,
+        )
 
     def stopped(self, function: str, t: float) -> RunStopped:
         """The end of the run at ``t`` after a step from ``t`` answered discard: the FMU could not

@@ -27,6 +27,12 @@ class Observer(Protocol):
         Float64 scalars ``values`` and, for an instance that logs others (other types, arrays),
         their values ``typed`` (arrays flat, row-major; None when it logs none)."""
 
+    def observe_block(self, block) -> None:
+        """Many points at once (the compiled loop's blocks, on a thread of their own), equal to
+        :meth:`observe` of each in turn: ``block`` is a list, in the instances' logging order, of
+        ``(name, points, times, rows)``: the instance, its logged points ``k`` (a range), their
+        simulated times and an ``(n, m)`` array of its Float64 outputs, a row per point."""
+
     def flush(self) -> None:
         """Make what was observed so far durable (a crash after it loses nothing before)."""
 

@@ -18,16 +18,20 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 import platform
 import struct
 import sys
 import threading
 import time as wallclock
 import zipfile
+from collections import deque
 from importlib import metadata as pkg_metadata
+from itertools import repeat
 from pathlib import Path
 
 import foxglove
+import numpy as np
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import PoseInFrame
 from foxglove.websocket import ServerListener
@@ -146,14 +150,20 @@ class LogLayout:
 
         return on_grid
 
+    def pose_grid_mask(self, name: str, times) -> np.ndarray:
+        """:meth:`on_pose_grid` of many times at once (numpy rounds half to even, as ``round`` does)."""
+        t0, interval, every = self.start_time, self.log_intervals[name], self.pose_every[name]
+        return np.rint((np.asarray(times) - t0) / interval) % every == 0
+
 
 class FoxgloveChannels:
-    """The layout's channels in one Foxglove SDK context, and the encoding of one step into them.
+    """The layout's channels in one Foxglove SDK context, and what writes one step into them.
 
-    ``log[name](t, stamp_ns, values)`` writes instance ``name``'s message and, on its pose grid,
-    its pose (the file log); ``signals[name]`` writes the message only and ``pose[name]`` the
-    pose only where the instance has one (the live view, which throttles the messages but
-    sends every pose). One bound function per instance keeps the per-step path short.
+    ``encode[name](t, values, typed)`` is instance ``name``'s message for a step
+    (:meth:`~fuzzyslip.cosim.signal_codec.SignalCodec.encode`), ``message[name](payload,
+    stamp_ns, None)`` writes it to its channel and, for an instance with a pose,
+    ``pose[name](t, stamp_ns, values)`` writes its pose if ``t`` is on its pose grid. One bound
+    function per instance keeps the per-step path short.
     """
 
     def __init__(self, layout: LogLayout, context):
@@ -162,7 +172,9 @@ class FoxgloveChannels:
         )
         self._poses = PoseEncoder()
         self._stamp, self._timestamp = None, b""
-        self.log, self.signals, self.pose = {}, {}, {}
+        self.layout = layout
+        self.encode, self.message, self.pose, self.codecs = {}, {}, {}, {}
+        self._pose_log: dict = {}
         for name, codec in layout.codecs.items():
             channel = foxglove.Channel(
                 f"/{name}",
@@ -171,8 +183,8 @@ class FoxgloveChannels:
                 schema=foxglove.Schema(name=codec.schema_name, encoding="protobuf", data=codec.schema_data),
                 metadata=codec.channel_metadata(),
             )
-            self.signals[name] = self._signals_only(codec.encode, channel.base.log)
-            self.log[name] = self.signals[name]
+            self.encode[name], self.message[name] = codec.encode, channel.base.log
+            self.codecs[name] = codec
             if name in layout.poses:
                 pose = foxglove.Channel(
                     f"/{name}/pose",
@@ -182,33 +194,78 @@ class FoxgloveChannels:
                     metadata={"fuzzyslip.source": json.dumps([f"{name}.{v}" for v in _pose_variables(layout, name)])},
                 )
                 self.pose[name] = self._pose_on_grid(pose.base.log, layout.poses[name], layout.on_pose_grid(name))
-                self.log[name] = self._with_pose(codec.encode, channel.base.log, self.pose[name])
-
-    @staticmethod
-    def _signals_only(encode, log):
-        def log_step(t, stamp_ns, values, typed=None):
-            log(encode(t, values, typed), stamp_ns, None)
-
-        return log_step
-
-    @staticmethod
-    def _with_pose(encode, log, log_pose):
-        def log_step(t, stamp_ns, values, typed=None):
-            log(encode(t, values, typed), stamp_ns, None)
-            log_pose(t, stamp_ns, values)
-
-        return log_step
+                self._pose_log[name] = pose.base.log
 
     def _pose_on_grid(self, log_pose, index, on_grid):
         ix, iy, iphi = index
 
-        def log_step(t, stamp_ns, values, typed=None):
+        def log_step(t, stamp_ns, values):
             if on_grid(t):
                 if stamp_ns != self._stamp:  # one timestamp encoding per step, shared by the poses
                     self._stamp, self._timestamp = stamp_ns, PoseEncoder.timestamp(stamp_ns)
                 log_pose(self._poses.encode(self._timestamp, values[ix], values[iy], values[iphi]), stamp_ns, None)
 
         return log_step
+
+    def write_block(self, block, time_base: TimeBase) -> None:
+        """Write a block of points (:meth:`~fuzzyslip.cosim.interfaces.Observer.observe_block`):
+        the messages, in the order, that :meth:`encode`, ``message`` and ``pose`` write step by
+        step; each instance's messages encoded at once and the log times computed at once."""
+        if not all(points == block[0][1] for _, points, _, _ in block):  # multi-rate: point by point
+            rows = {name: rows for name, _, _, rows in block}
+            for t, name, i in block_rows(block):
+                stamp = time_base.stamp(t)
+                self.message[name](self.encode[name](t, rows[name][i]), stamp, None)
+                if name in self.pose:
+                    self.pose[name](t, stamp, rows[name][i])
+            return
+        # every point writes, per instance in order, its message, then its pose if it has one on
+        # this point: a (points, writes per point) table of the calls, flattened, without the
+        # poses off the grid, and called from C (map), not from a Python loop per message
+        times = block[0][2]
+        stamps = time_base.stamps(times)
+        functions, payloads, written = [], [], []
+        timestamps: dict = {}  # a pose timestamp encoded once per point
+        for name, _, _, rows in block:
+            functions.append(self.message[name])
+            payloads.append(self.codecs[name].encode_rows(times, rows))
+            written.append(np.ones(len(times), dtype=bool))
+            if name in self._pose_log:
+                on_grid = self.layout.pose_grid_mask(name, times)
+                functions.append(self._pose_log[name])
+                payloads.append(self._poses_of_block(name, stamps, rows, on_grid, timestamps))
+                written.append(on_grid)
+        table = np.empty((len(times), len(payloads)), dtype=object)
+        for column, values in enumerate(payloads):
+            table[:, column] = values
+        mask = np.column_stack(written).ravel()
+        calls = np.broadcast_to(np.array(functions, dtype=object), table.shape).ravel()[mask]
+        stamp_of_call = np.repeat(np.asarray(stamps, dtype=np.int64), len(payloads))[mask].tolist()
+        deque(map(operator.call, calls, table.ravel()[mask], stamp_of_call, repeat(None)), maxlen=0)
+
+    def _poses_of_block(self, name: str, stamps, rows, on_grid, timestamps: dict) -> list:
+        """The pose messages of a block's points on the pose grid (None at the others)."""
+        ix, iy, iphi = self.layout.poses[name]
+        poses: list = [None] * len(stamps)
+        for i in np.flatnonzero(on_grid).tolist():
+            stamp = stamps[i]
+            if stamp not in timestamps:
+                timestamps[stamp] = PoseEncoder.timestamp(stamp)
+            poses[i] = self._poses.encode(timestamps[stamp], rows[i, ix], rows[i, iy], rows[i, iphi])
+        return poses
+
+
+def block_rows(block):
+    """The rows of an observed block (:meth:`~fuzzyslip.cosim.interfaces.Observer.observe_block`)
+    as ``(t, name, index)``, in the order the step-by-step observation gives them: by point,
+    instances in the block's order within a point."""
+    if all(points == block[0][1] for _, points, _, _ in block):  # every instance logged at every point
+        names = [name for name, _, _, _ in block]
+        return [(t, name, i) for i, t in enumerate(block[0][2]) for name in names]
+    order = sorted(
+        (point, position, i) for position, (_, points, _, _) in enumerate(block) for i, point in enumerate(points)
+    )
+    return [(block[position][2][i], block[position][0], i) for _, position, i in order]
 
 
 def _pose_variables(layout: LogLayout, inst: str) -> list[str]:
@@ -232,6 +289,11 @@ class TimeBase:
 
     def stamp(self, t: float) -> int:
         return self.origin_ns + int(round((t - self.start_time) * 1e9))
+
+    def stamps(self, times) -> list[int]:
+        """:meth:`stamp` of many times at once (numpy rounds half to even, as ``round`` does)."""
+        offsets = np.rint((np.asarray(times, dtype=float) - self.start_time) * 1e9).astype(np.int64)
+        return (offsets + self.origin_ns).tolist()
 
     def record(self) -> dict:
         return {"time_base": self.kind, "start_log_time_ns": str(self.origin_ns), "encoding": "protobuf"}
@@ -270,7 +332,7 @@ class McapLogger:
         self._context = foxglove.Context()
         # compression on the logging thread: measured faster than the SDK's zstd worker threads here
         options = MCAPWriteOptions(
-            compression=MCAPCompression.Zstd, chunk_size=CHUNK_SIZE, profile=PROFILE, compression_threads=0
+            compression=MCAPCompression.Lz4, chunk_size=CHUNK_SIZE, profile=PROFILE, compression_threads=0
         )
         try:
             self._writer = foxglove.open_mcap(
@@ -279,7 +341,8 @@ class McapLogger:
         except Exception as exc:  # the SDK raises its own error types for I/O failures
             raise FuzzyslipError(f"{self.path}: cannot write the log ({exc})") from None
         self._time = time_base
-        self._log = FoxgloveChannels(layout, self._context).log
+        self._channels = channels = FoxgloveChannels(layout, self._context)
+        self._encode, self._message, self._pose = channels.encode, channels.message, channels.pose
         self._t: float | None = None
         self._stamp = 0
         write = self._writer.write_metadata
@@ -331,7 +394,16 @@ class McapLogger:
         and its ``typed`` other outputs (:meth:`~fuzzyslip.cosim.signal_codec.SignalCodec.encode`)."""
         if t != self._t:
             self._t, self._stamp = t, self._time.stamp(t)
-        self._log[name](t, self._stamp, values, typed)
+        self._message[name](self._encode[name](t, values, typed), self._stamp, None)
+        pose = self._pose.get(name)
+        if pose is not None:
+            pose(t, self._stamp, values)
+
+    def observe_block(self, block) -> None:
+        """Log a block of points (:meth:`~fuzzyslip.cosim.interfaces.Observer.observe_block`): the
+        messages :meth:`observe` would write, encoded a block at a time."""
+        self._channels.write_block(block, self._time)
+        self._t = None  # the next observe computes its stamp again
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to disk (the log is readable up to here)."""
@@ -381,7 +453,7 @@ class LiveView:
             raise FuzzyslipError(f"--live {port}: cannot serve the live view on {host}:{port} ({exc})") from None
         self.url = f"ws://{host}:{self.server.port}"
         channels = FoxgloveChannels(layout, self._context)
-        self._signals, self._pose = channels.signals, channels.pose
+        self._encode, self._message, self._pose = channels.encode, channels.message, channels.pose
         self._time = time_base
         self._stamp = 0
         self._period = 1.0 / rate
@@ -401,10 +473,16 @@ class LiveView:
             if self._sending:
                 self._next = now + self._period
         if self._sending:
-            self._signals[name](t, self._stamp, values, typed)
+            self._message[name](self._encode[name](t, values, typed), self._stamp, None)
         pose = self._pose.get(name)
         if pose is not None:
             pose(t, self._stamp, values)
+
+    def observe_block(self, block) -> None:
+        """A block of points, each observed in turn (throttled as :meth:`observe` is)."""
+        rows = {name: rows for name, _, _, rows in block}
+        for t, name, i in block_rows(block):
+            self.observe(t, name, rows[name][i])
 
     def flush(self) -> None:
         pass

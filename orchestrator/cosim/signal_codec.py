@@ -173,6 +173,7 @@ class SignalCodec:
         self._message = bytearray(self.layout.template)
         self._message_bytes = np.frombuffer(self._message, dtype=np.uint8)
         self._time_offset = self.layout.value_offsets[0]
+        self._time_bytes = self.layout.field_bytes([0])
         fast = [i for i, s in enumerate(self.signals) if s.fast]
         # the exact fast signals: where each byte of theirs in the output buffer goes in the message
         exact = [k for k, i in enumerate(fast) if self.signals[i].precision == "double"]
@@ -288,6 +289,29 @@ class SignalCodec:
                 data = value.encode("utf-8") if isinstance(value, str) else bytes(value)
                 parts += (tag, varint(len(data)), data)
         return b"".join(parts)
+
+    def encode_rows(self, times, rows: np.ndarray) -> list[bytes]:
+        """The messages of many points at once: simulated times ``times`` and an ``(n, m)``
+        float64 array of the Float64 outputs, a row per point (an instance that logs only
+        Float64 scalars); the same bytes as :meth:`encode` of each row."""
+        if self.has_typed:
+            raise ValueError(f"instance {self.instance}: encode_rows takes Float64 scalars only")
+        n = len(rows)
+        if not n:
+            return []
+        messages = np.empty((n, self.layout.size), dtype=np.uint8)
+        messages[:] = np.frombuffer(self.layout.template, dtype=np.uint8)
+        messages[:, self._time_bytes] = np.asarray(times, dtype="<f8").view(np.uint8).reshape(n, 8)
+        source = np.ascontiguousarray(rows, dtype="<f8")
+        source_bytes = source.view(np.uint8).reshape(n, -1)
+        if self._all_exact:
+            messages[:, self._exact_bytes] = source_bytes
+        else:
+            messages[:, self._exact_bytes] = source_bytes[:, self._exact_source]
+            single = np.ascontiguousarray(source[:, self._single_index], dtype="<f4")
+            messages[:, self._single_bytes] = single.view(np.uint8).reshape(n, -1)
+        data, size = messages.tobytes(), self.layout.size
+        return [data[i : i + size] for i in range(0, n * size, size)]
 
 
 class FixedLayout:

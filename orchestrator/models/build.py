@@ -82,7 +82,7 @@ SHIM_INNER_NAME = "pythonfmu_export.so"
 
 def build_status_shim(folder: Path) -> Path | None:
     """Compile the status shim (fmus/fuzzyslip_models/shim/status_shim.c), or None without a C compiler."""
-    from .native_host import c_compiler, compile_c
+    from ..cosim.c_build import c_compiler, compile_c
 
     if c_compiler() is None or not SHIM_SOURCE.exists():
         return None

@@ -24,8 +24,8 @@ from pathlib import Path
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER, Variable
 from fuzzyslip_models.components import COMPONENTS
 
+from ..cosim.c_build import compile_c
 from .native import FMI_FLAGS, FMUS_DIR, NATIVE_TWINS, SKELETON, generate_header
-from .native_host import compile_c
 
 NAME = "FuzzySlipController"
 COMPOSITION = FMUS_DIR / "native" / "compose.c"

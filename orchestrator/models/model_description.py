@@ -136,7 +136,7 @@ def build_test_fmu(
     ``out_dir/<name>.fmu`` (:func:`publish_fmu`: fmpy validates it)."""
     import fmpy
 
-    from .native_host import compile_c
+    from ..cosim.c_build import compile_c
 
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_test_fmu_") as tmp:
         tmp = Path(tmp)

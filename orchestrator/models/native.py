@@ -26,8 +26,8 @@ import fuzzyslip_models
 from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
 from fuzzyslip_models.components import COMPONENTS
 
+from ..cosim.c_build import WIN64_COMPILER, compile_c, win64_compiler
 from .model_description import description_root, publish_fmu, unit_definitions
-from .native_host import WIN64_COMPILER, compile_c, win64_compiler
 
 FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
 SKELETON = FMUS_DIR / "native" / "component.c"

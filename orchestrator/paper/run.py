@@ -99,6 +99,7 @@ def run_fmi(
     fmi_version: int = 2,
     live_wait: float | None = None,
     realtime: float | None = None,
+    compiled: bool = True,
 ) -> FmiRunOutcome:
     """Run ``scenario`` as an FMI co-simulation, log it to MCAP, return the indices read from the log.
 
@@ -112,7 +113,19 @@ def run_fmi(
     poses = metric_outputs(scenario, maps, paths)
     always = [f"{instance}.{name}" for instance, names in poses.items() for name in names]
     options = RunOptions(
-        log_path, logging, maps, tuple(always), poses, progress, argv, log_time, live, on_live, live_wait, realtime
+        log_path,
+        logging,
+        maps,
+        tuple(always),
+        poses,
+        progress,
+        argv,
+        log_time,
+        live,
+        on_live,
+        live_wait,
+        realtime,
+        compiled,
     )
     result = run_system(scenario, paths, options)
     has_roles = scenario.role("plant") and scenario.role("trajectory")
