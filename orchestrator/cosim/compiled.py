@@ -245,12 +245,14 @@ class CompiledLoop:
         """The points the last (or the running) :meth:`run` completed as a block for
         :meth:`~fuzzyslip.cosim.interfaces.Observer.observe_block`: per recording slot, in the
         order of ``periods``, ``(name, points, times, rows)``."""
-        block = []
+        block, times = [], {}
         for name in self.periods:
             entry = self._table[self._position[name]]
             first = (self._block_start // entry.period + 1) * entry.period
             points = range(first, first + entry.rows * entry.period, entry.period)
-            block.append((name, points, [self.t0 + k * self.h for k in points], self._records[name][: len(points)]))
+            if points not in times:  # t0 + k h as the Python loop computes it (the same float operations)
+                times[points] = (self.t0 + np.arange(first, points.stop, entry.period) * self.h).tolist()
+            block.append((name, points, times[points], self._records[name][: len(points)]))
         return block
 
     @property

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
@@ -74,8 +75,27 @@ def open_archive(path: Path, member: str, kind: str) -> zipfile.ZipFile:
 
 
 def load_model_description(path: Path | str):
-    """fmpy's ModelDescription of ``path``, or a :class:`FuzzyslipError` saying what is wrong."""
+    """fmpy's ModelDescription of ``path``, or a :class:`FuzzyslipError` saying what is wrong.
+
+    Parsed once per file version (path, size, modification time) in a process: a study's runs
+    and a run's checks read the same FMUs again and again. The object is shared: read it only.
+    """
     path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError:
+        stat = None
+    if stat is None or not path.is_file():
+        return _parse_model_description(path)  # the errors say what is wrong
+    return _cached_model_description(path.resolve(), stat.st_size, stat.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_model_description(path: Path, size: int, mtime_ns: int):
+    return _parse_model_description(path)
+
+
+def _parse_model_description(path: Path):
     with open_archive(path, "modelDescription.xml", "FMU") as archive:
         version = _fmi_version(archive)
     if version is not None and version not in FMI_VERSIONS:

@@ -16,6 +16,7 @@ start (``time_base="wall"``, so Foxglove shows a real date) or the simulated tim
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import operator
@@ -52,6 +53,12 @@ POSE_PERIOD_S = 0.01
 
 
 def package_versions() -> dict:
+    """The versions of Python and of the packages a run depends on (the log's metadata)."""
+    return dict(_package_versions())
+
+
+@functools.cache
+def _package_versions() -> dict:  # they do not change while a process runs
     versions = {"python": platform.python_version()}
     for name in ("fuzzyslip", "fmpy", "pythonfmu", "mcap", "foxglove-sdk", "numpy", "scipy"):
         try:

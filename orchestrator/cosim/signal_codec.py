@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from google.protobuf import descriptor_pb2
+from numpy.lib.recfunctions import unstructured_to_structured
 
 from .errors import FuzzyslipError
 
@@ -173,7 +174,6 @@ class SignalCodec:
         self._message = bytearray(self.layout.template)
         self._message_bytes = np.frombuffer(self._message, dtype=np.uint8)
         self._time_offset = self.layout.value_offsets[0]
-        self._time_bytes = self.layout.field_bytes([0])
         fast = [i for i, s in enumerate(self.signals) if s.fast]
         # the exact fast signals: where each byte of theirs in the output buffer goes in the message
         exact = [k for k, i in enumerate(fast) if self.signals[i].precision == "double"]
@@ -187,6 +187,19 @@ class SignalCodec:
         self._single_as_bytes = self._single.view(np.uint8)
         self._single_bytes = self.layout.field_bytes([position[1 + fast[k]] for k in single])
         self._all_exact = not single
+        # a message as a numpy record of the time and the fast signals' values at their offsets
+        # (the tags between them untouched): encode_rows fills a column per field
+        self._fast_names = [f"v{k}" for k in range(len(fast))]
+        formats = ["<f8" if self.signals[i].precision == "double" else "<f4" for i in fast]
+        self._row_dtype = np.dtype(
+            {
+                "names": ["t", *self._fast_names],
+                "formats": ["<f8", *formats],
+                "offsets": [self._time_offset] + [self.layout.value_offsets[position[1 + i]] for i in fast],
+                "itemsize": self.layout.size,
+            }
+        )
+        self._fast_dtype = np.dtype(list(zip(self._fast_names, formats)))
         # the other signals, in the order of the typed values: a numpy view of their value bytes
         # in the message (fixed width), or the tag of their length-delimited field (strings, bytes)
         self._typed_fixed: list[tuple[int, np.ndarray, bool]] = []
@@ -299,17 +312,11 @@ class SignalCodec:
         n = len(rows)
         if not n:
             return []
-        messages = np.empty((n, self.layout.size), dtype=np.uint8)
-        messages[:] = np.frombuffer(self.layout.template, dtype=np.uint8)
-        messages[:, self._time_bytes] = np.asarray(times, dtype="<f8").view(np.uint8).reshape(n, 8)
-        source = np.ascontiguousarray(rows, dtype="<f8")
-        source_bytes = source.view(np.uint8).reshape(n, -1)
-        if self._all_exact:
-            messages[:, self._exact_bytes] = source_bytes
-        else:
-            messages[:, self._exact_bytes] = source_bytes[:, self._exact_source]
-            single = np.ascontiguousarray(source[:, self._single_index], dtype="<f4")
-            messages[:, self._single_bytes] = single.view(np.uint8).reshape(n, -1)
+        messages = np.empty(n, dtype=self._row_dtype)
+        messages.view(np.uint8).reshape(n, self.layout.size)[:] = np.frombuffer(self.layout.template, dtype=np.uint8)
+        messages["t"] = times
+        if self._fast_names:  # a float32 field rounds as encode's conversion does
+            messages[self._fast_names] = unstructured_to_structured(rows, dtype=self._fast_dtype)
         data, size = messages.tobytes(), self.layout.size
         return [data[i : i + size] for i in range(0, n * size, size)]
 
