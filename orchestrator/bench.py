@@ -193,6 +193,10 @@ def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
     _, unlogged = _interleaved_times(
         peer, lambda: run_fmi(ours, folder / "peer_off.mcap", fmu_dir, logging=False), repeats
     )
+    lz4 = ours.with_logging(compression="lz4")
+    _, logged_lz4 = _interleaved_times(
+        peer, lambda: run_fmi(lz4, folder / "peer_lz4.mcap", fmu_dir, read_back=False), repeats
+    )
     return {
         **result,
         "libcosim_native_s": libcosim,
@@ -200,6 +204,8 @@ def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
         "fmi_native_ssp_logging_off_s": unlogged,
         "ratio_libcosim_vs_master_native": libcosim / logged,
         "ratio_libcosim_vs_master_native_no_log": libcosim / unlogged,
+        "fmi_native_ssp_full_logging_lz4_s": logged_lz4,
+        "ratio_libcosim_vs_master_native_lz4": libcosim / logged_lz4,
     }
 
 
@@ -348,7 +354,9 @@ def format_benchmark(result: dict) -> str:
             if "libcosim_native_s" not in result
             else f"{result['libcosim_native_s']:.2f} s / {result['fmi_native_ssp_full_logging_s']:.2f} s "
             f"with full logging = {result['ratio_libcosim_vs_master_native']:.2f} (> 1: we are faster); without a log "
-            f"{result['fmi_native_ssp_logging_off_s']:.2f} s = {result['ratio_libcosim_vs_master_native_no_log']:.2f}",
+            f"{result['fmi_native_ssp_logging_off_s']:.2f} s = {result['ratio_libcosim_vs_master_native_no_log']:.2f}; "
+            f"with an lz4 log {result['fmi_native_ssp_full_logging_lz4_s']:.2f} s = "
+            f"{result['ratio_libcosim_vs_master_native_lz4']:.2f}",
         ),
         (
             "sweep of 16 short runs, 2 workers vs 1",

@@ -32,6 +32,7 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
         "sweep_speedup_2_workers",
         "ratio_libcosim_vs_master_native",
         "ratio_libcosim_vs_master_native_no_log",
+        "ratio_libcosim_vs_master_native_lz4",
         "ratio_master_vs_fmu_floor",
         "ratio_python_loop_vs_compiled",
         "ratio_python_loop_vs_compiled_no_log",

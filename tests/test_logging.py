@@ -191,6 +191,42 @@ def test_run_log_precision_option(tmp_path, fmu_dir):
     assert_one_line_error(refused, "--log-precision")
 
 
+def test_the_log_compression_is_chosen_per_run_and_every_kind_reads_back_alike(tmp_path, fmu_dir):
+    logs = {}
+    for compression in ("zstd", "lz4", "none"):
+        logs[compression] = tmp_path / f"{compression}.mcap"
+        proc = run_cli(
+            "run",
+            SCENARIOS / "paper_case1.toml",
+            "--native",
+            "--stop-time",
+            "0.5",
+            "--fmu-dir",
+            fmu_dir,
+            "--log-compression",
+            compression,
+            "--log",
+            logs[compression],
+        )
+        assert proc.returncode == 0, proc.stderr
+        with open(logs[compression], "rb") as handle:
+            chunks = make_reader(handle).get_summary().chunk_indexes
+        assert {chunk.compression for chunk in chunks} == {"" if compression == "none" else compression}
+    reference = read_log(logs["zstd"]).signals
+    for compression in ("lz4", "none"):
+        signals = read_log(logs[compression]).signals
+        assert signals.keys() == reference.keys()
+        for name, values in reference.items():
+            np.testing.assert_array_equal(signals[name], values, err_msg=name)
+    sizes = {compression: path.stat().st_size for compression, path in logs.items()}
+    assert sizes["zstd"] < sizes["lz4"] < sizes["none"]
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SCENARIOS / "paper_case1.toml").read_text() + '\n[logging]\ncompression = "gzip"\n')
+    refused = run_cli("run", bad, "--native", "--fmu-dir", fmu_dir, "--log", tmp_path / "bad.mcap")
+    assert_one_line_error(refused, "[logging].compression must be one of zstd, lz4, none, got 'gzip'")
+    assert not (tmp_path / "bad.mcap").exists()
+
+
 @pytest.mark.parametrize("single", [(), (1, 4, 7, 20, 25)], ids=["double", "mixed"])
 def test_fixed_layout_and_canonical_protobuf_decode_alike(single):
     names = ["x", "der(x)", "t", "a.b[1]", "class", "x"] + [f"s{i}" for i in range(20)]  # tags of 1 and 2 bytes

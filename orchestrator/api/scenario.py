@@ -170,6 +170,7 @@ class Scenario(EngineScenario):
             "variables": list(self.logging.variables),
             "precision": self.logging.precision,
             "exact": list(self.logging.exact),
+            "compression": self.logging.compression,
         }
         if self.report:
             data["report"] = dict(self.report)

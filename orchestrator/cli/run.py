@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.mcap_log import LIVE_PORT, TIME_BASES
-from ..cosim.scenario import LOG_PRECISIONS, MapEntry
+from ..cosim.scenario import LOG_COMPRESSIONS, LOG_PRECISIONS, MapEntry
 from ..models.build import DEFAULT_FMU_DIR, FMI_VERSIONS
 from ..models.native import TWIN_OF
 from ..paper.inprocess import run_in_process
@@ -54,6 +54,8 @@ def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
     options.update(_live_and_pacing(args))
     if args.log_precision is not None:
         scenario = scenario.with_logging(precision=args.log_precision)
+    if args.log_compression is not None:
+        scenario = scenario.with_logging(compression=args.log_compression)
     print_header(scenario, mode, say)
     log = choose_log_path(args.log, scenario.name, args.overwrite, say)
     args.log_in_progress = log
@@ -93,11 +95,11 @@ def cmd_run(args) -> int:
         if args.in_process:
             raise FuzzyslipError("--native and --in-process exclude each other (the native twins are FMUs)")
         scenario = scenario.with_models(TWIN_OF)
-    paced_or_live = (args.live, args.live_wait, args.realtime, args.log, args.log_precision)
+    paced_or_live = (args.live, args.live_wait, args.realtime, args.log, args.log_precision, args.log_compression)
     if args.in_process and any(option is not None for option in paced_or_live):
         raise FuzzyslipError(
-            "--in-process writes no log, serves no live view and is not paced (--log, --log-precision, --live, "
-            "--live-wait, --realtime need an FMI run)"
+            "--in-process writes no log, serves no live view and is not paced (--log, --log-precision, "
+            "--log-compression, --live, --live-wait, --realtime need an FMI run)"
         )
     if args.in_process and args.fmi_version != 2:
         raise FuzzyslipError("--fmi-version and --in-process exclude each other (an in-process run loads no FMUs)")
@@ -222,6 +224,12 @@ def add_commands(sub) -> None:
         help="store the signals as float64 (double) or float32 (single: about 0.7 of the size; "
         "the poses the indices use stay float64); default: the scenario's [logging].precision, "
         "else double",
+    )
+    run.add_argument(
+        "--log-compression",
+        choices=LOG_COMPRESSIONS,
+        help="compress the log's chunks with zstd (the smallest file), lz4 (faster to write, about 1.2 "
+        "times the size) or not at all; default: the scenario's [logging].compression, else zstd",
     )
     run.add_argument(
         "--live",

@@ -50,6 +50,8 @@ POSE_FRAME = "world"
 # The pose channels feed Foxglove's 3D view, for which 100 poses per simulated second are
 # plenty; the signal channels keep every logged step (plots, readers).
 POSE_PERIOD_S = 0.01
+# [logging].compression -> the SDK's chunk compression
+COMPRESSIONS = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
 
 
 def package_versions() -> dict:
@@ -339,7 +341,10 @@ class McapLogger:
         self._context = foxglove.Context()
         # compression on the logging thread: measured faster than the SDK's zstd worker threads here
         options = MCAPWriteOptions(
-            compression=MCAPCompression.Lz4, chunk_size=CHUNK_SIZE, profile=PROFILE, compression_threads=0
+            compression=COMPRESSIONS[scenario.logging.compression],
+            chunk_size=CHUNK_SIZE,
+            profile=PROFILE,
+            compression_threads=0,
         )
         try:
             self._writer = foxglove.open_mcap(

@@ -20,6 +20,9 @@ from .errors import FuzzyslipError, close_match_hint
 from .model_exchange import SOLVERS, ModelExchangeOptions
 from .signal_codec import PRECISIONS as LOG_PRECISIONS
 
+# the MCAP chunk compressions the Foxglove SDK writes (docs/orchestrator.md, "What it costs")
+LOG_COMPRESSIONS = ("zstd", "lz4", "none")
+
 ALGORITHMS = ("gauss-seidel", "jacobi")
 INTERFACES = ("cs", "me")
 DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
@@ -148,12 +151,14 @@ class Event:
 class LoggingSpec:
     """``[logging]``: every ``decimation``-th step, the outputs matching ``variables`` (all if
     empty), stored in ``precision`` (``"double"``: float64, ``"single"``: float32) except the
-    outputs matching ``exact``, always float64."""
+    outputs matching ``exact``, always float64; the file's chunks compressed with
+    ``compression`` (``"zstd"``: smallest, ``"lz4"``: faster to write, ``"none"``)."""
 
     decimation: int = 1
     variables: tuple = ()
     precision: str = "double"
     exact: tuple = ()
+    compression: str = "zstd"
 
 
 @dataclass(frozen=True)
@@ -671,7 +676,10 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
         events.append(Event(time, inst, var, action, value, duration))
 
     log_table = _Table(
-        top.get("logging", dict, {}), "[logging]", source, ("decimation", "variables", "precision", "exact")
+        top.get("logging", dict, {}),
+        "[logging]",
+        source,
+        ("decimation", "variables", "precision", "exact", "compression"),
     )
     decimation = log_table.get("decimation", int, 1)
     patterns = {}
@@ -690,7 +698,12 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
         raise FuzzyslipError(
             f"{source}: [logging].precision must be one of {', '.join(LOG_PRECISIONS)}, got '{precision}'"
         )
-    logging = LoggingSpec(decimation, patterns["variables"], precision, patterns["exact"])
+    compression = log_table.get("compression", str, "zstd")
+    if compression not in LOG_COMPRESSIONS:
+        raise FuzzyslipError(
+            f"{source}: [logging].compression must be one of {', '.join(LOG_COMPRESSIONS)}, got '{compression}'"
+        )
+    logging = LoggingSpec(decimation, patterns["variables"], precision, patterns["exact"], compression)
 
     report = dict(_Table(top.get("report", dict, {}), "[report]", source, catalogue.report_keys).data)
 
