@@ -205,6 +205,8 @@ def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
         "ratio_libcosim_vs_master_native": libcosim / logged,
         "ratio_libcosim_vs_master_native_no_log": libcosim / unlogged,
         "fmi_native_ssp_full_logging_lz4_s": logged_lz4,
+        "log_bytes_native_zstd": (folder / "peer.mcap").stat().st_size,
+        "log_bytes_native_lz4": (folder / "peer_lz4.mcap").stat().st_size,
         "ratio_libcosim_vs_master_native_lz4": libcosim / logged_lz4,
     }
 

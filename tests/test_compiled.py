@@ -14,6 +14,7 @@ from mcap.reader import make_reader
 from fuzzyslip.cosim.compiled import first_point_at, stepper_library
 from fuzzyslip.cosim.errors import FuzzyslipError, RunStopped
 from fuzzyslip.cosim.execution import RunOptions, run_system
+from fuzzyslip.cosim.fmu_info import load_model_description, runs_python
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.scenario import load_scenario as load_engine_scenario
 from fuzzyslip.models.native import TWIN_OF
@@ -161,3 +162,11 @@ def test_a_failing_step_raises_the_same_error_and_logs_the_same_points_in_both_l
     assert messages(logs[True]) == messages(logs[False])
     assert read_log(logs[True]).times["faulty"][-1] == pytest.approx(0.5, abs=1e-12)
     assert loop_of(logs[True]) == "compiled"
+
+
+def test_the_fmus_that_run_python_are_told_apart(fmu_dir):
+    # a run with one of them writes its log on the stepping thread (the FMU takes the interpreter lock)
+    for model in ("RobotPlant", "ReferenceTrajectory"):
+        assert runs_python(load_model_description(fmu_dir / f"{model}.fmu"))
+    for model in TWIN_OF.values():
+        assert not runs_python(load_model_description(fmu_dir / f"{model}.fmu"))

@@ -26,7 +26,7 @@ from pathlib import Path
 from .algorithm import ALGORITHMS, OutputReader, TypedReader, make_slots, observed_outputs
 from .compiled import BLOCK_STEPS, RAN, CompiledLoop, first_point_at, stepper_library, unsupported
 from .errors import FuzzyslipError, RunStopped
-from .fmu_info import alias_names, value_kind, variable_shape, variable_unit
+from .fmu_info import alias_names, runs_python, value_kind, variable_shape, variable_unit
 from .interfaces import Observer
 from .manipulators import EventManipulator
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
@@ -113,6 +113,28 @@ class Observers:
                 errors.append(exc)
         if errors:
             raise errors[0]
+
+
+class BlockObserver:
+    """Gives the compiled loop's blocks to the observers on the stepping thread, between blocks,
+    flushing them at least every FLUSH_INTERVAL_S: for systems with an FMU that runs Python in
+    this interpreter (:func:`~fuzzyslip.cosim.fmu_info.runs_python`), whose every FMI call
+    takes the interpreter lock that an observer thread would hold while the log is written
+    (docs/orchestrator.md, "The hot loop"). The same interface as :class:`ObserverThread`."""
+
+    def __init__(self, observers):
+        self.observers = observers
+        self._last_flush = wallclock.perf_counter()
+
+    def submit(self, block) -> None:
+        self.observers.observe_block(block)
+        now = wallclock.perf_counter()
+        if now - self._last_flush >= FLUSH_INTERVAL_S:
+            self.observers.flush()
+            self._last_flush = now
+
+    def finish(self) -> None:
+        pass
 
 
 class ObserverThread(threading.Thread):
@@ -411,7 +433,7 @@ def _execute(
     start = wallclock.perf_counter()
 
     loop: CompiledLoop | None = None
-    writer: ObserverThread | None = None
+    writer: ObserverThread | BlockObserver | None = None
 
     def expire(text):
         steps = k
@@ -496,8 +518,10 @@ def _execute(
             if pacer is not None:
                 pacer.start()
             if loop is not None:
-                writer = ObserverThread(logger) if observing else None
-                if writer is not None:
+                if observing and any(runs_python(inst.model_description) for inst in instances.values()):
+                    writer = BlockObserver(logger)
+                elif observing:
+                    writer = ObserverThread(logger)
                     writer.start()
                 watchdog.source = loop
                 try:

@@ -61,6 +61,13 @@ def variable_unit(variable) -> str | None:
     return variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
 
 
+def runs_python(md) -> bool:
+    """Whether the FMU runs Python code in the importing process's interpreter: the FMUs that
+    pythonfmu and pythonfmu3 export (their ``generationTool``), whose every FMI call takes the
+    interpreter lock. (An FMU that embeds Python otherwise cannot be told from its files.)"""
+    return (md.generationTool or "").lower().startswith("pythonfmu")
+
+
 def open_archive(path: Path, member: str, kind: str) -> zipfile.ZipFile:
     """The zip archive at ``path`` (an FMU or SSP, named by ``kind``) that holds ``member``."""
     if not path.exists():
