@@ -71,4 +71,6 @@ def test_wheel_installs_builds_and_runs_outside_the_checkout(tmp_path):
     )
     assert run.returncode == 0, run.stderr
     assert (empty / "out" / "paper_case1.mcap").exists()
+    # the compiled stepping loop's source ships in the wheel and builds into the cache
+    assert list((fmus / "stepper").glob("stepper-*"))
     assert sorted(p.name for p in empty.iterdir()) == ["out"]  # nothing built in the current folder
