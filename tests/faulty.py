@@ -9,7 +9,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 
 
 class Faulty(Fmi2Slave):
-    description = "fault injection: mode raise | discard | nan | hang | none from fail_time on"
+    description = "fault injection: mode raise | discard | nan | hang | none from fail_time on; hang_on_set: u hangs"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -21,6 +21,14 @@ class Faulty(Fmi2Slave):
         self.register_variable(Real("fail_time", causality=Fmi2Causality.parameter,
                                     variability=Fmi2Variability.fixed, description="time of the fault"))
         self.register_variable(Real("y", causality=Fmi2Causality.output, description="signal"))
+        self.u = 0.0
+        self.register_variable(Real("u", causality=Fmi2Causality.input, description="an input (an event's target)",
+                                    setter=self._set_u))
+
+    def _set_u(self, value):
+        if self.mode == "hang_on_set":
+            time.sleep(3600)
+        self.u = value
 
     def do_step(self, t, h):
         if t + 1e-12 >= self.fail_time:
@@ -46,7 +54,12 @@ def build_faulty(folder: Path) -> Path:
     return Path(FmuBuilder.build_FMU(script, dest=folder))
 
 
-def faulty_scenario(folder: Path, mode: str, fail_time=0.5, stop=2.0, timeout=None) -> Path:
+def faulty_scenario(folder: Path, mode: str, fail_time=0.5, stop=2.0, timeout=None, event_time=None) -> Path:
+    event = (
+        ""
+        if event_time is None
+        else f'[[events]]\ntime = {event_time}\nvariable = "faulty.u"\naction = "set"\nvalue = 1.0\n'
+    )
     text = f'''
 name = "faulty_{mode}"
 [run]
@@ -56,7 +69,7 @@ step = 0.001
 [instances.faulty]
 fmu = "Faulty.fmu"
 start = {{ mode = "{mode}", fail_time = {fail_time} }}
-'''
+{event}'''
     path = folder / f"faulty_{mode}.toml"
     path.write_text(text)
     return path

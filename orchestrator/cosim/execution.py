@@ -437,11 +437,12 @@ def _execute(
 
     def expire(text):
         steps = k
-        if loop is not None:  # the points the hung block completed are logged too
+        if loop is not None and loop.step_in_progress is not None:  # hung in a block: its points too
             steps = loop.failed_step
             if writer is not None:
                 writer.submit(loop.recorded())
-                writer.finish()
+        if writer is not None:  # every block submitted is written before the log closes
+            writer.finish()
         logger.close("failed", text, steps)
         shutil.rmtree(extract_root, ignore_errors=True)
 
@@ -529,9 +530,12 @@ def _execute(
                         if guard.requested:
                             raise KeyboardInterrupt
                         t = t0 + k * h
-                        if t >= events.next_time:
+                        if t >= events.next_time:  # the event's FMI calls watched as the Python loop's are
+                            watchdog.source, watchdog.time, watchdog.step = watchdog, t, k
                             for inst, var, value in events.writes_at(t):
+                                watchdog.current = inst
                                 instances[inst].set_value(var, value, time=t)
+                            watchdog.source = loop
                         end = min(n, k + BLOCK_STEPS, first_point_at(events.next_time, k, t0, h))
                         outcome, block = loop.run(k, end)
                         if writer is not None:
@@ -555,6 +559,7 @@ def _execute(
                 watchdog.time, watchdog.step = t, k
                 if t >= events.next_time:
                     for inst, var, value in events.writes_at(t):
+                        watchdog.current = inst
                         instances[inst].set_value(var, value, time=t)
                 if multi_rate:
                     algorithm.step(k, t, h, watchdog)
