@@ -148,16 +148,7 @@ def test_hanging_fmu_is_stopped_by_the_step_timeout(faulty_dir, tmp_path):
 
 
 def test_an_event_write_that_hangs_is_stopped_by_the_step_timeout(faulty_dir, tmp_path):
-    scenario = faulty_scenario(faulty_dir, "hang_on_set", timeout=1.0, event_time=0.25)
-    log = tmp_path / "hang_on_set.mcap"
-    proc = subprocess.run(
-        [sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        env=dict(os.environ, TMPDIR=str(tmp_path)),
-        timeout=120,
-    )
+    proc, log = run_faulty(faulty_dir, tmp_path, "hang_on_set", timeout=1.0, event_time=0.25)
     assert proc.returncode == 3, proc.stderr
     assert "instance 'faulty' did not finish the step from t = 0.25 within the step timeout of 1 s" in proc.stderr
     assert_log_holds_steps_until(log, 0.25)  # every point before the event's, written before the event
