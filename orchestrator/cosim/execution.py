@@ -552,30 +552,31 @@ def _execute(
                     watchdog.source = watchdog
                     if writer is not None:  # every block stepped is observed before the log closes
                         writer.finish()
-            for k in range(k, n):  # noqa: B020 (the Python loop goes on where the compiled one ended)
-                if guard.requested:
-                    raise KeyboardInterrupt
-                t = t0 + k * h
-                watchdog.time, watchdog.step = t, k
-                if t >= events.next_time:
-                    for inst, var, value in events.writes_at(t):
-                        watchdog.current = inst
-                        instances[inst].set_value(var, value, time=t)
-                if multi_rate:
-                    algorithm.step(k, t, h, watchdog)
-                else:
-                    step_all(t, h, watchdog)
-                if observing and (k + 1) % decimation == 0:
-                    observe(k + 1)
-                now = wallclock.perf_counter()
-                if now - last_flush >= FLUSH_INTERVAL_S:
-                    logger.flush()
-                    last_flush = now
-                    if progress is not None and now - last_progress >= 0.2:
-                        progress(k + 1, n)
-                        last_progress = now
-                if pacer is not None:  # after the flush: a paced run flushes in its idle time
-                    pacer.wait(k + 1, wallclock.perf_counter())
+            else:
+                for k in range(n):
+                    if guard.requested:
+                        raise KeyboardInterrupt
+                    t = t0 + k * h
+                    watchdog.time, watchdog.step = t, k
+                    if t >= events.next_time:
+                        for inst, var, value in events.writes_at(t):
+                            watchdog.current = inst
+                            instances[inst].set_value(var, value, time=t)
+                    if multi_rate:
+                        algorithm.step(k, t, h, watchdog)
+                    else:
+                        step_all(t, h, watchdog)
+                    if observing and (k + 1) % decimation == 0:
+                        observe(k + 1)
+                    now = wallclock.perf_counter()
+                    if now - last_flush >= FLUSH_INTERVAL_S:
+                        logger.flush()
+                        last_flush = now
+                        if progress is not None and now - last_progress >= 0.2:
+                            progress(k + 1, n)
+                            last_progress = now
+                    if pacer is not None:  # after the flush: a paced run flushes in its idle time
+                        pacer.wait(k + 1, wallclock.perf_counter())
             k = n
             status = "completed"
             if progress is not None:
