@@ -50,6 +50,8 @@ POSE_FRAME = "world"
 # The pose channels feed Foxglove's 3D view, for which 100 poses per simulated second are
 # plenty; the signal channels keep every logged step (plots, readers).
 POSE_PERIOD_S = 0.01
+# --live-wait: the run starts once a client's subscriptions have been quiet this long (wall s)
+SUBSCRIPTIONS_SETTLE_S = 0.1
 # [logging].compression -> the SDK's chunk compression
 COMPRESSIONS = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
 
@@ -434,13 +436,15 @@ class McapLogger:
 
 
 class _SubscriptionListener(ServerListener):
-    """The live server's listener: sets ``subscribed`` when a client subscribes to any channel
-    (the other callbacks keep the SDK's defaults)."""
+    """The live server's listener: sets ``subscribed`` when a client subscribes to any channel and
+    keeps the time of the latest subscription (the other callbacks keep the SDK's defaults)."""
 
     def __init__(self):
         self.subscribed = threading.Event()
+        self.last_subscription = 0.0
 
     def on_subscribe(self, client, channel) -> None:
+        self.last_subscription = wallclock.monotonic()
         self.subscribed.set()
 
 
@@ -474,8 +478,17 @@ class LiveView:
         self._sending = False
 
     def wait_for_subscriber(self, timeout: float) -> bool:
-        """Block until a client has subscribed to a channel (True) or ``timeout`` seconds passed (False)."""
-        return self._listener.subscribed.wait(timeout)
+        """Block until a client has subscribed to a channel (True) or ``timeout`` seconds passed (False).
+
+        A client that subscribes to several channels does so in one request, which the SDK
+        reports one channel at a time: after the first, the run waits until no subscription
+        has come for SUBSCRIPTIONS_SETTLE_S, so that every channel of the request sees t0.
+        """
+        if not self._listener.subscribed.wait(timeout):
+            return False
+        while (quiet := wallclock.monotonic() - self._listener.last_subscription) < SUBSCRIPTIONS_SETTLE_S:
+            wallclock.sleep(SUBSCRIPTIONS_SETTLE_S - quiet)
+        return True
 
     def observe(self, t: float, name: str, values, typed=None) -> None:
         if t != self._step_time:  # the first instance of a step decides for the whole step
