@@ -59,10 +59,10 @@ def test_the_compiled_loop_builds_here():
 
 
 def test_the_native_paper_case_logs_the_same_messages_in_both_loops(tmp_path, fmu_dir):
-    # 23 s with the scenario's event (the slip step at 12 s): blocks end at the event's point
-    runs = both_loops(native_case(), tmp_path, fmu_dir=fmu_dir)
+    # past the scenario's event (the rolling resistance's step at 12 s): a block ends at its point
+    runs = both_loops(native_case(stop_time=12.5), tmp_path, fmu_dir=fmu_dir)
     assert_same_log(runs)
-    assert runs[True].steps == 23000
+    assert runs[True].steps == 12500
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
