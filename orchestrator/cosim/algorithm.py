@@ -246,6 +246,12 @@ class Slot:
             self.write_inputs(time)
 
 
+def is_float_link(link) -> bool:
+    """A connection of 64-bit floats at both ends (FMI 2.0 Real, FMI 3.0 Float64): the fast path's;
+    the others go through fmpy's typed helpers."""
+    return is_float64(link.source_variable) and is_float64(link.target_variable)
+
+
 def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
     """The instances in stepping order with their buffers.
 
@@ -261,7 +267,7 @@ def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
         slots[name].n_observed = len(slots[name].out_vrs)
     for link in system.links:
         src, dst = slots[link.source.name], slots[link.target.name]
-        if not (is_float64(link.source_variable) and is_float64(link.target_variable)):
+        if not is_float_link(link):
             dst.other_links.append(link)
             continue
         index = src.add_output(link.source_variable)

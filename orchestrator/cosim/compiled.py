@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .algorithm import Slot, raise_non_finite, raise_status
+from .algorithm import Slot, is_float_link, raise_non_finite, raise_status
 from .c_build import c_compiler, compile_c
 
 SOURCE = Path(__file__).with_name("stepper.c")
@@ -123,13 +123,14 @@ def stepper_library():
     return steps
 
 
-def unsupported(slots: list[Slot]) -> str | None:
-    """Why the compiled loop cannot run these slots (None: it can)."""
-    for slot in slots:
-        if slot.instance.model_exchange:
-            return f"instance '{slot.name}' is integrated by the master (Model Exchange)"
-        if slot.other_links:
-            return f"instance '{slot.name}' has inputs connected that are not 64-bit floats"
+def unsupported(system) -> str | None:
+    """Why the compiled loop cannot run ``system`` (None: it can)."""
+    for name, instance in system.instances.items():
+        if instance.model_exchange:
+            return f"instance '{name}' is integrated by the master (Model Exchange)"
+    for link in system.links:
+        if not is_float_link(link):
+            return f"instance '{link.target.name}' has inputs connected that are not 64-bit floats"
     return None
 
 

@@ -146,21 +146,16 @@ class ObserverThread(threading.Thread):
 
     def __init__(self, observers):
         super().__init__(daemon=True, name="fuzzyslip-observers")
-        self.observers = observers
+        self._observe = BlockObserver(observers).submit  # on this thread: observe, flush when due
         self._blocks: queue.Queue = queue.Queue(maxsize=2)
         self._failure: BaseException | None = None
 
     def run(self) -> None:
-        last_flush = wallclock.perf_counter()
         while (block := self._blocks.get()) is not None:
             if self._failure is not None:
                 continue  # after a failure the rest is dropped; the run raises it
             try:
-                self.observers.observe_block(block)
-                now = wallclock.perf_counter()
-                if now - last_flush >= FLUSH_INTERVAL_S:
-                    self.observers.flush()
-                    last_flush = now
+                self._observe(block)
             except BaseException as exc:  # raised again on the run's thread
                 self._failure = exc
 
@@ -380,6 +375,21 @@ def logged_signals(system, observed: dict, scenario: Scenario, exact=(), typed=N
     }
 
 
+def python_loop_reason(system, options: RunOptions, paced: bool, logs_other_types: bool) -> str | None:
+    """Why ``system`` steps in the Python loop rather than the compiled one (None: it does not): a
+    paced run waits between steps anyway, outputs of other types are read by fmpy's typed getters."""
+    if not options.compiled:
+        return "not asked for"
+    if paced:
+        return "a paced run"
+    if logs_other_types:
+        return "other types logged"
+    why = unsupported(system)
+    if why is None and stepper_library() is None:
+        return "no C compiler"
+    return why
+
+
 def _execute(
     system, fmus: dict, log_path: Path | None, options: RunOptions, extract_root: Path
 ) -> tuple[int, float, dict | None, str]:
@@ -459,24 +469,19 @@ def _execute(
             for inst in instances.values():
                 inst.enter_initialization()
             decimation = scenario.logging.decimation
-            # the compiled loop where it can run (a paced run waits anyway; other types are read
-            # by fmpy's typed getters, in Python): it records the observed outputs at its points
-            steps_in_c = stepper_library() if options.compiled and pacer is None and not typed else None
-            # logging every step (or in C): the algorithm's own reads after each step carry the
-            # observed outputs
-            every_step = decimation == 1 or steps_in_c is not None
+            why_python = python_loop_reason(system, options, pacer is not None, bool(typed))
+            # logging every step (or in C, which records the observed outputs at its points): the
+            # algorithm's own reads after each step carry the observed outputs
+            every_step = decimation == 1 or why_python is None
             slots = make_slots(system, observed if every_step else None)
             algorithm = ALGORITHMS[scenario.algorithm](slots)
             algorithm.exchange_and_exit_initialization(t0)
             # an instance is logged at the logged points (every decimation-th) that are its own
             # communication points (multi-rate): every lcm(its ratio, decimation) steps
             period = {slot.name: math.lcm(slot.ratio, decimation) for slot in slots}
-            why_python = "not asked for" if not options.compiled else unsupported(slots)
-            if steps_in_c is None and why_python is None:
-                why_python = "a paced run" if pacer is not None else "other types logged" if typed else "no C compiler"
             if why_python is None:
                 logged_periods = {name: period[name] for name in logged}
-                loop = CompiledLoop(steps_in_c, slots, scenario.algorithm == "jacobi", t0, h, logged_periods)
+                loop = CompiledLoop(stepper_library(), slots, scenario.algorithm == "jacobi", t0, h, logged_periods)
             loop_used = "compiled" if loop is not None else f"python ({why_python})"
             typed_readers = {name: TypedReader(instances[name], outs) for name, outs in typed.items()}
             if every_step:

@@ -28,7 +28,8 @@ class Observer(Protocol):
         their values ``typed`` (arrays flat, row-major; None when it logs none)."""
 
     def observe_block(self, block) -> None:
-        """Many points at once (the compiled loop's blocks, on a thread of their own), equal to
+        """Many points at once (the compiled loop's blocks, on a thread of their own for systems
+        of C FMUs, else on the stepping thread between blocks), equal to
         :meth:`observe` of each in turn: ``block`` is a list, in the instances' logging order, of
         ``(name, points, times, rows)``: the instance, its logged points ``k`` (a range), their
         simulated times and an ``(n, m)`` array of its Float64 outputs, a row per point."""

@@ -184,7 +184,7 @@ class FoxgloveChannels:
         self._poses = PoseEncoder()
         self._stamp, self._timestamp = None, b""
         self.layout = layout
-        self.encode, self.message, self.pose, self.codecs = {}, {}, {}, {}
+        self.encode, self.message, self.pose = {}, {}, {}
         self._pose_log: dict = {}
         for name, codec in layout.codecs.items():
             channel = foxglove.Channel(
@@ -195,7 +195,6 @@ class FoxgloveChannels:
                 metadata=codec.channel_metadata(),
             )
             self.encode[name], self.message[name] = codec.encode, channel.base.log
-            self.codecs[name] = codec
             if name in layout.poses:
                 pose = foxglove.Channel(
                     f"/{name}/pose",
@@ -222,7 +221,7 @@ class FoxgloveChannels:
         """Write a block of points (:meth:`~fuzzyslip.cosim.interfaces.Observer.observe_block`):
         the messages, in the order, that :meth:`encode`, ``message`` and ``pose`` write step by
         step; each instance's messages encoded at once and the log times computed at once."""
-        if not all(points == block[0][1] for _, points, _, _ in block):  # multi-rate: point by point
+        if not shares_points(block):  # multi-rate: point by point
             rows = {name: rows for name, _, _, rows in block}
             for t, name, i in block_rows(block):
                 stamp = time_base.stamp(t)
@@ -239,7 +238,7 @@ class FoxgloveChannels:
         timestamps: dict = {}  # a pose timestamp encoded once per point
         for name, _, _, rows in block:
             functions.append(self.message[name])
-            payloads.append(self.codecs[name].encode_rows(times, rows))
+            payloads.append(self.layout.codecs[name].encode_rows(times, rows))
             written.append(np.ones(len(times), dtype=bool))
             if name in self._pose_log:
                 on_grid = self.layout.pose_grid_mask(name, times)
@@ -266,11 +265,16 @@ class FoxgloveChannels:
         return poses
 
 
+def shares_points(block) -> bool:
+    """Whether every instance of an observed block is logged at the same points (no multi-rate)."""
+    return all(points == block[0][1] for _, points, _, _ in block)
+
+
 def block_rows(block):
     """The rows of an observed block (:meth:`~fuzzyslip.cosim.interfaces.Observer.observe_block`)
     as ``(t, name, index)``, in the order the step-by-step observation gives them: by point,
     instances in the block's order within a point."""
-    if all(points == block[0][1] for _, points, _, _ in block):  # every instance logged at every point
+    if shares_points(block):
         names = [name for name, _, _, _ in block]
         return [(t, name, i) for i, t in enumerate(block[0][2]) for name in names]
     order = sorted(

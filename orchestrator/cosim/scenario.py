@@ -350,6 +350,15 @@ class _Table:
             raise FuzzyslipError(f"{self.source}: {self.where}.{key} must be a finite number, got {value!r}")
         return value
 
+    def choice(self, key, choices: tuple, default: str) -> str:
+        """The string at ``key``, one of ``choices`` (``default`` if the key is absent)."""
+        value = self.get(key, str, default)
+        if value not in choices:
+            raise FuzzyslipError(
+                f"{self.source}: {self.where}.{key} must be one of {', '.join(choices)}, got '{value}'"
+            )
+        return value
+
 
 def _leaves(value) -> list:
     """The scalars of a start value: itself, or the elements of a (nested) list."""
@@ -693,16 +702,8 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
                 )
     if decimation < 1:
         raise FuzzyslipError(f"{source}: [logging].decimation must be >= 1, got {decimation}")
-    precision = log_table.get("precision", str, "double")
-    if precision not in LOG_PRECISIONS:
-        raise FuzzyslipError(
-            f"{source}: [logging].precision must be one of {', '.join(LOG_PRECISIONS)}, got '{precision}'"
-        )
-    compression = log_table.get("compression", str, "zstd")
-    if compression not in LOG_COMPRESSIONS:
-        raise FuzzyslipError(
-            f"{source}: [logging].compression must be one of {', '.join(LOG_COMPRESSIONS)}, got '{compression}'"
-        )
+    precision = log_table.choice("precision", LOG_PRECISIONS, "double")
+    compression = log_table.choice("compression", LOG_COMPRESSIONS, "zstd")
     logging = LoggingSpec(decimation, patterns["variables"], precision, patterns["exact"], compression)
 
     report = dict(_Table(top.get("report", dict, {}), "[report]", source, catalogue.report_keys).data)
