@@ -11,7 +11,6 @@ the ranges and the log sizes (docs/performance.md, "Peers"):
 """
 
 import argparse
-import dataclasses
 import json
 import statistics
 import sys
@@ -19,14 +18,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from fuzzyslip.bench import libcosim_runner
+from fuzzyslip.bench import libcosim_runner, native_peer_case
 from fuzzyslip.cosim.fmu import safe_extract
 from fuzzyslip.cosim.scenario import LOG_COMPRESSIONS
-from fuzzyslip.cosim.ssp import export_ssp, scenario_from_ssp
 from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
-from fuzzyslip.models.catalogue import CATALOGUE
-from fuzzyslip.models.native import TWIN_OF
-from fuzzyslip.paper.run import fmu_paths, run_fmi
+from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.scenarios import load_scenario
 
 
@@ -36,11 +32,9 @@ def main(argv=None) -> int:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     build_fmus(DEFAULT_FMU_DIR)
-    native = dataclasses.replace(load_scenario(Path("paper_case1")).with_models(TWIN_OF), events=())
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_peers_") as tmp:
         folder = Path(tmp)
-        archive = export_ssp(native, folder / "native.ssp", fmu_paths(native, DEFAULT_FMU_DIR))
-        ours = dataclasses.replace(scenario_from_ssp(archive, folder / "ours", catalogue=CATALOGUE), events=())
+        native, archive, ours = native_peer_case(folder, load_scenario(Path("paper_case1")), DEFAULT_FMU_DIR)
         libcosim = libcosim_runner(safe_extract(archive, folder / "ssp"), native.stop_time, native.step)
         if libcosim is None:
             print("libcosimpy is not installed (pip install 'fuzzyslip[test]')", file=sys.stderr)

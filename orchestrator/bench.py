@@ -149,19 +149,28 @@ def fmu_floor_runner(folder: Path, native, fmu_dir: Path):
     return run
 
 
-def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
-    """Our master on the native paper case exported as SSP (its event dropped: SSP 1.0 has none,
-    and every run has the same system), timed alternately against the FMUs' own calls in the
-    minimal C host and against OSP's libcosim: ours with full MCAP logging, ours without a log."""
+def native_peer_case(folder: Path, scenario, fmu_dir: Path):
+    """The peers' system: ``scenario`` on the native twins without its events (SSP 1.0 has none,
+    and every master runs the same system), exported with ``export-ssp`` into ``folder``. Returns
+    the native scenario, the archive and our scenario read back from the archive."""
     import dataclasses
 
-    from .cosim.fmu import safe_extract
     from .cosim.ssp import export_ssp, scenario_from_ssp
     from .models.catalogue import CATALOGUE
 
     native = dataclasses.replace(scenario.with_models(TWIN_OF), events=())
     archive = export_ssp(native, folder / "native.ssp", fmu_paths(native, fmu_dir))
     ours = dataclasses.replace(scenario_from_ssp(archive, folder / "ours", catalogue=CATALOGUE), events=())
+    return native, archive, ours
+
+
+def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
+    """Our master on the native paper case exported as SSP (:func:`native_peer_case`), timed
+    alternately against the FMUs' own calls in the minimal C host and against OSP's libcosim:
+    ours with full MCAP logging, ours without a log."""
+    from .cosim.fmu import safe_extract
+
+    native, archive, ours = native_peer_case(folder, scenario, fmu_dir)
 
     def logged_run():
         return run_fmi(ours, folder / "peer.mcap", fmu_dir, read_back=False)
