@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.execution import default_log_path, numbered_log_path
-from ..cosim.log_reader import read_log as read_log_data
 from ..models.build import DEFAULT_FMU_DIR, FMI_VERSIONS
 from ..models.catalogue import model_variables
 from ..paper.inprocess import run_in_process
-from ..paper.log_indices import indices_of
 from ..paper.run import run_fmi
 from .result import Result, result_of_log, result_of_oracle
 from .scenario import Scenario, as_scenario
@@ -107,18 +104,12 @@ def run(
         live_wait=live_wait,
         realtime=realtime,
     )
-    return _result_of(log_path, scenario)
+    return result_of_log(log_path, scenario)
 
 
 def read_log(path: str | Path) -> Result:
     """A log written by a run (``fuzzyslip run``, :func:`run`) as the :class:`Result` of that run:
-    its indices (where it has plant and trajectory roles), signals and metadata. An incomplete
-    log (a run killed or stopped early) is read as far as it goes, ``complete`` False."""
-    return _result_of(Path(path), None)
-
-
-def _result_of(path: Path, scenario: Scenario | None) -> Result:
-    data = read_log_data(path)
-    roles = json.loads(data.metadata["fuzzyslip.scenario"].get("roles", "{}"))
-    has_roles = {"plant", "trajectory"} <= set(roles) and all(roles[r] in data.times for r in ("plant", "trajectory"))
-    return result_of_log(path, data, indices_of(data, path) if has_roles else None, scenario)
+    its indices (where it has plant and trajectory roles), signals and metadata, each read from
+    the file when first asked for (memory follows what is asked, not the run's length). An
+    incomplete log (a run killed or stopped early) is read as far as it goes, ``complete`` False."""
+    return result_of_log(Path(path))

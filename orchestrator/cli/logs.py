@@ -3,20 +3,21 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from ..cosim.csv_export import export_csv
-from ..cosim.log_reader import incomplete_warning, read_log
-from ..paper.log_indices import indices_and_log
+from ..cosim.log_reader import incomplete_warning
+from ..paper.log_indices import log_indices
 from ..paper.scenarios import load_scenario
 from ..paper.summary import summary_of_log
 from .common import overrides_text, print_results, progress_line
 
 
 def cmd_metrics(args) -> int:
-    indices, data = indices_and_log(args.log)
-    incomplete_warning(args.log, data, f"indices over {indices['samples']} samples", args.strict)
-    info = summary_of_log(args.log, indices, data.metadata)
+    read = log_indices(args.log)
+    incomplete_warning(args.log, read, f"indices over {read.indices['samples']} samples", args.strict)
+    info = summary_of_log(args.log, read.indices, read.metadata)
     if args.json:
         print(json.dumps(info))
         return 0
@@ -29,10 +30,10 @@ def cmd_metrics(args) -> int:
 
 
 def cmd_export_csv(args) -> int:
-    data = read_log(args.log)
-    rows = min((len(t) for t in data.times.values()), default=0)
-    incomplete_warning(args.log, data, f"exporting the {rows} rows logged", args.strict)
-    out = export_csv(args.log, args.out, data)
+    def warn(reason: str, rows: int) -> None:
+        print(f"warning: {args.log} is incomplete ({reason}); exported the {rows} rows logged", file=sys.stderr)
+
+    out = export_csv(args.log, args.out, strict=args.strict, warn=warn)
     print(f"wrote {out}")
     return 0
 

@@ -1,48 +1,125 @@
-"""``fuzzyslip export-csv``: the logged signals of an MCAP log as one CSV table."""
+"""``fuzzyslip export-csv``: the logged signals of an MCAP log as one CSV table, chunk by chunk."""
 
 from __future__ import annotations
 
 import csv
+import json
+import os
 from pathlib import Path
 
 import numpy as np
 
 from .errors import FuzzyslipError
-from .log_reader import LogData, element_columns, read_log
+from .log_file import VARIABLE_MAP_RECORD, LogFile
+from .log_reader import element_columns, incompleteness
+from .signal_codec import TIME_FIELD
+
+ROWS_PER_WRITE = 2000
 
 
-def export_csv(log: Path | str, out: Path | str | None = None, data: LogData | None = None) -> Path:
+def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = False, warn=None) -> Path:
     """Write ``time`` plus every ``instance.variable`` column; returns the CSV path.
 
     All instances are logged at the same communication points, so one table holds them
-    (cut to the shortest channel where a log ends early). ``data``: the log already read.
-    An array variable has a column per element (``x[1]``, ``A[1,2]``: FMI's 1-based indices);
-    floats are written to the last bit (``repr``), integers exactly, booleans as 1 and 0, strings
-    as they are and bytes in hex.
+    (cut to the shortest channel where a log ends early). An array variable has a column per
+    element (``x[1]``, ``A[1,2]``: FMI's 1-based indices); floats are written to the last bit
+    (``repr``), integers exactly, booleans as 1 and 0, strings as they are and bytes in hex.
+
+    The log is read batch by batch and the table written as it goes, into a temporary file
+    beside ``out`` that takes its name at the end: memory stays that of a batch, and an error
+    leaves no half table. An incomplete or damaged log is exported as far as it is intact, and
+    ``warn(reason, rows)`` told why; with ``strict`` it is refused (exit 3) and nothing is written.
     """
-    data = data if data is not None else read_log(log)
-    if not data.times:
-        raise FuzzyslipError(f"{log}: the log holds no messages to export")
-    names = list(data.times)
-    rows = min(len(t) for t in data.times.values())
-    time = data.times[names[0]][:rows]
-    columns = [column for key, values in data.signals.items() for column in element_columns(key, values)]
+    source = LogFile(log)
+    if "fuzzyslip.scenario" not in source.metadata:
+        raise FuzzyslipError(f"{log}: not a fuzzyslip log (no fuzzyslip.scenario metadata)")
     out = Path(out) if out is not None else Path(log).with_suffix(".csv")
-    cells = [_cell_format(values) for _, values in columns]
-    with open(out, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["time"] + [key for key, _ in columns])
-        for i in range(rows):
-            writer.writerow([repr(float(time[i]))] + [cell(values[i]) for cell, (_, values) in zip(cells, columns)])
+    names = _columns(source)
+    partial = out.with_name(f".{out.name}.partial")
+    held: dict[str, dict[str, list]] = {}  # per instance, the rows not yet written
+    last: dict[str, np.ndarray] = {}
+    rows = 0
+    try:
+        with open(partial, "w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["time"] + [column for _, _, column, _ in names])
+            for batch in source.batches({name: None for name in source.channels}):
+                for instance, columns in batch.items():
+                    if len(columns[TIME_FIELD]):
+                        last[instance] = columns[TIME_FIELD][-1:]
+                        pending = held.setdefault(instance, {})
+                        for key, values in columns.items():
+                            pending.setdefault(key, []).append(values)
+                rows += _write_rows(writer, names, held)
+        if not last:
+            raise FuzzyslipError(f"{log}: the log holds no messages to export")
+        reason = incompleteness(source.metadata, source.complete, source.losses, last)
+        if reason is not None and strict:
+            raise FuzzyslipError(f"{log} is incomplete ({reason}) and --strict is given", category="incomplete")
+        os.replace(partial, out)
+    finally:
+        partial.unlink(missing_ok=True)
+    if reason is not None and warn is not None:
+        warn(reason, rows)
     return out
 
 
-def _cell_format(values: np.ndarray):
-    """How one column's values are written."""
+def _columns(log: LogFile) -> list[tuple[str, str, str, tuple]]:
+    """``(instance, field, column name, element index)`` of every CSV column, in the order of
+    :func:`~fuzzyslip.cosim.log_reader.read_log`'s signals (the instances logged through a variable
+    map: their signals under the scenario's names last, ``index`` then holding the map)."""
+    columns = []
+    mapped = []
+    for instance, info in log.channels.items():
+        for field in info.fields:
+            if field == TIME_FIELD:
+                continue
+            row = info.row(field)
+            shape = tuple(row.get("shape", ()))
+            template = np.zeros((1, *shape))
+            for column, _ in element_columns(f"{instance}.{row['variable']}", template):
+                columns.append((instance, field, column, shape))
+    taken = {column for _, _, column, _ in columns}
+    for instance, text in log.metadata.get(VARIABLE_MAP_RECORD, {}).items():
+        for ours in json.loads(text):
+            found = log.source(instance, ours)
+            if found is not None and f"{instance}.{ours}" not in taken:
+                mapped.append((instance, found[0], f"{instance}.{ours}", ("map", found[1], found[2])))
+    return columns + mapped
+
+
+def _write_rows(writer, names, held: dict) -> int:
+    """Write the rows every instance has, keep the rest; returns the rows written."""
+    if not held or any(not pending for pending in held.values()):
+        return 0
+    joined = {instance: {k: np.concatenate(v) for k, v in pending.items()} for instance, pending in held.items()}
+    rows = min(len(columns[TIME_FIELD]) for columns in joined.values())
+    if len(joined) < len({instance for instance, _, _, _ in names}):
+        return 0  # an instance has no message yet: wait for it
+    first = next(iter(joined))
+    for begin in range(0, rows, ROWS_PER_WRITE):  # the cells of a few thousand rows at a time
+        end = min(begin + ROWS_PER_WRITE, rows)
+        cells = [_cells(joined[first][TIME_FIELD][begin:end])]
+        for instance, field, column, index in names:
+            values = joined[instance][field][begin:end]
+            if index and index[0] == "map":
+                values = index[1] * values + index[2]
+            elif index:  # an array: its element
+                element = column[column.rindex("[") + 1 : -1].split(",")
+                values = values.reshape(len(values), *index)[(slice(None), *(int(i) - 1 for i in element))]
+            cells.append(_cells(values))
+        writer.writerows(zip(*cells))
+    for instance, columns in joined.items():
+        held[instance] = {k: [v[rows:]] for k, v in columns.items()}
+    return rows
+
+
+def _cells(values: np.ndarray) -> list:
+    """One column's values as CSV cells."""
     if values.dtype == bool:
-        return lambda value: "1" if value else "0"
+        return ["1" if value else "0" for value in values.tolist()]
     if np.issubdtype(values.dtype, np.integer):
-        return lambda value: str(int(value))
+        return list(map(str, values.tolist()))
     if np.issubdtype(values.dtype, np.floating):
-        return lambda value: repr(float(value))
-    return lambda value: value.hex() if isinstance(value, bytes) else str(value)
+        return list(map(float.__repr__, values.astype(float).tolist()))
+    return [value.hex() if isinstance(value, bytes) else str(value) for value in values.tolist()]

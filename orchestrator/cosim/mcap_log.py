@@ -38,11 +38,11 @@ from foxglove.messages import PoseInFrame
 from foxglove.websocket import ServerListener
 
 from .errors import FuzzyslipError
+from .log_file import VARIABLE_MAP_RECORD
 from .signal_codec import SignalCodec, varint
 
 PROFILE = "fuzzyslip"
 CHUNK_SIZE = 512 * 1024
-VARIABLE_MAP_RECORD = "fuzzyslip.variable_map"
 LOG_RECORD = "fuzzyslip.log"
 TIME_BASES = ("wall", "sim")
 LIVE_PORT = 8765  # the Foxglove WebSocket default

@@ -465,3 +465,113 @@ def decode_messages(schema, messages) -> dict:
             column = np.array([getattr(m, name) for m in decoded], dtype=dtype)
         columns[name] = column
     return columns
+
+
+class DecodeFailure(Exception):
+    """Messages that do not decode with their channel's schema (damaged bytes, another writer's
+    mistake); the message says what failed."""
+
+
+class ChannelDecoder:
+    """The decoder of one channel's messages, batch by batch: field -> column.
+
+    Messages in the fixed layout of :class:`SignalCodec` are decoded with numpy from the payload
+    positions in a batch's buffer (only the fields asked for are gathered, after every tag of the
+    layout has been checked); any other protobuf message through :func:`decode_messages`; the JSON
+    messages of fuzzyslip 0.1 through ``json``.
+
+    Parameters
+    ----------
+    encoding : str
+        The channel's message encoding (``protobuf`` or ``json``).
+    schema : mcap.records.Schema or None
+        Its schema (a FileDescriptorSet for protobuf).
+    """
+
+    def __init__(self, encoding: str, schema):
+        self.encoding, self.schema = encoding, schema
+        self._layout: FixedLayout | None = None
+        self._layout_tried = False
+        if encoding == "json":
+            self.fields: list[str] = []  # known once a message is decoded
+            self._described: list | None = None
+            return
+        if encoding != "protobuf" or schema is None:
+            raise DecodeFailure(f"encoding '{encoding}', which fuzzyslip cannot decode")
+        try:
+            described = schema_fields(schema.name, schema.data)
+        except Exception as exc:  # protobuf's DecodeError on a damaged FileDescriptorSet
+            raise DecodeFailure(f"its schema does not parse: {type(exc).__name__}") from None
+        if described is None:
+            raise DecodeFailure(f"its schema does not define the message '{schema.name}'")
+        self._described = sorted(described, key=lambda f: f[1])
+        self.fields = [name for name, _, _, _ in self._described]
+
+    def decode(self, buffer: np.ndarray, offsets: np.ndarray, lengths: np.ndarray, wanted=None) -> dict:
+        """Field -> column of the messages at ``offsets`` (lengths ``lengths``) in ``buffer``
+        (uint8); ``wanted``: the fields to return besides the time (None: all)."""
+        if self.encoding == "json":
+            return self._decode_json(buffer, offsets, lengths, wanted)
+        names = self.fields if wanted is None else [TIME_FIELD, *(f for f in wanted if f != TIME_FIELD)]
+        unknown = [name for name in names if name not in self.fields]
+        if unknown:
+            raise KeyError(f"no field {unknown[0]!r} in schema '{self.schema.name}'")
+        if not len(offsets):
+            return {name: np.zeros(0) for name in names}
+        layout = self._fixed_layout(buffer, offsets, lengths)
+        if layout is not None and np.all(lengths == layout.size):
+            columns = self._decode_fixed(layout, buffer, offsets, names)
+            if columns is not None:
+                return columns
+        payloads = (buffer[o : o + n].tobytes() for o, n in zip(offsets.tolist(), lengths.tolist()))
+        try:
+            columns = decode_messages(self.schema, payloads)
+        except Exception as exc:  # protobuf's DecodeError, ragged repeated fields
+            raise DecodeFailure(f"{type(exc).__name__}: {exc}"[:200]) from None
+        return {name: columns[name] for name in names}
+
+    def _fixed_layout(self, buffer, offsets, lengths) -> FixedLayout | None:
+        if self._layout_tried:
+            return self._layout
+        self._layout_tried = True
+        if self._described and all(kind in _FIXED for _, _, kind, _ in self._described):
+            first = buffer[int(offsets[0]) : int(offsets[0]) + int(lengths[0])].tobytes()
+            counts = _repeated_counts(self._described, first)
+            if counts is not None:
+                self._layout = FixedLayout(
+                    (number, kind, count) for (_, number, kind, _), count in zip(self._described, counts)
+                )
+        return self._layout
+
+    def _decode_fixed(self, layout: FixedLayout, buffer, offsets, names) -> dict | None:
+        expected = np.frombuffer(layout.template, dtype=np.uint8)
+        tag_columns = np.concatenate([np.arange(o, o + len(t)) for o, t in layout.tag_spans])
+        if not np.array_equal(
+            buffer[offsets[:, None] + tag_columns],
+            np.broadcast_to(expected[tag_columns], (len(offsets), tag_columns.size)),
+        ):
+            return None
+        columns = {}
+        for name in names:
+            i = self.fields.index(name)
+            kind, count = layout.types[i], layout.counts[i]
+            raw = buffer[offsets[:, None] + layout.field_bytes([i])]
+            if kind == _PROTO.TYPE_BOOL:
+                if raw.size and raw.max() > 1:
+                    return None
+                values = raw.astype(bool)
+            else:
+                values = raw.view(_FIXED[kind][2])
+                values = values.astype(float) if kind == _PROTO.TYPE_FLOAT else values
+            columns[name] = values[:, 0] if count is None else values
+        return columns
+
+    def _decode_json(self, buffer, offsets, lengths, wanted) -> dict:
+        try:
+            rows = [json.loads(buffer[o : o + n].tobytes()) for o, n in zip(offsets.tolist(), lengths.tolist())]
+            if rows and not self.fields:
+                self.fields = list(rows[0])
+            names = self.fields if wanted is None else [TIME_FIELD, *(f for f in wanted if f != TIME_FIELD)]
+            return {key: np.array([row[key] for row in rows], dtype=float) for key in names}
+        except (ValueError, KeyError, TypeError) as exc:
+            raise DecodeFailure(f"a JSON message that does not decode ({type(exc).__name__})") from None
