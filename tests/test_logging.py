@@ -350,7 +350,9 @@ def test_a_truncated_log_is_read_as_far_as_it_goes_and_flagged(truncated_log, tm
     assert not (tmp_path / "x.csv").exists() and not (tmp_path / "r").exists()
     exported = run_cli("export-csv", cut, "--out", tmp_path / "x.csv")
     assert exported.returncode == 0 and "is incomplete" in exported.stderr
-    assert len((tmp_path / "x.csv").read_text().splitlines()) == 1 + min(len(t) for t in data.times.values())
+    # a row per time any instance logged (the step the cut fell into: the instances it reached)
+    rows = len(np.unique(np.concatenate(list(data.times.values()))))
+    assert len((tmp_path / "x.csv").read_text().splitlines()) == 1 + rows
     report = run_cli("report", full, cut, "--out", tmp_path / "r")
     assert report.returncode == 0, report.stderr
     warnings = [line for line in report.stderr.splitlines() if line.startswith("warning: ")]
@@ -477,8 +479,9 @@ def test_the_shipped_foxglove_layout_is_generated_and_plots_logged_signals(short
     assert set(three_d["config"]["topics"]) == {"/plant/pose", "/trajectory/pose"} <= set(fields)
 
 
-def test_a_damaged_chunk_is_a_clear_error(short_log, tmp_path):
-    """Bytes overwritten in the middle of a log whose summary is intact: one error line, exit 2."""
+def test_a_damaged_first_chunk_is_skipped_with_a_one_line_warning(short_log, tmp_path):
+    """Bytes overwritten in a log whose summary is intact: the chunk is named with the time it
+    held and skipped, the rest read (tests/test_streaming.py: logs of many chunks)."""
     data = bytearray(short_log.read_bytes())
     with open(short_log, "rb") as handle:  # inside the first chunk's compressed records, wherever the file puts it
         chunk = make_reader(handle).get_summary().chunk_indexes[0]
@@ -487,5 +490,9 @@ def test_a_damaged_chunk_is_a_clear_error(short_log, tmp_path):
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(bytes(data))
     proc = run_cli("metrics", damaged)
-    assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.startswith(f"error: {damaged}: a damaged MCAP log (") and proc.stderr.count("\n") == 1
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.startswith(
+        f"warning: {damaged} is incomplete (skipped: a damaged chunk at byte {chunk.chunk_start_offset} ("
+    )
+    assert "t = 0..0 s lost); indices over 500 samples\n" in proc.stderr and proc.stderr.count("\n") == 1
+    assert run_cli("metrics", damaged, "--strict").returncode == 3

@@ -244,6 +244,7 @@ class Result:
 
     @property
     def signals(self) -> Mapping:
+        """Instance -> variable -> :class:`Signal`; each signal is read when first asked for."""
         return _Signals(self)
 
     def _known(self, name: str) -> tuple[str, str]:
@@ -348,7 +349,7 @@ class Result:
             self._known(f"{instance}.{variable}")
         return plant, trajectory, names
 
-    def _error_batches(self, extra: list[tuple[str, str]] = ()) -> Iterator[tuple[dict, dict]]:
+    def _error_batches(self, extra: list[tuple[str, str]] | tuple = ()) -> Iterator[tuple[dict, dict]]:
         """Per batch, ``({"time", "e_x", "e_y", "e_phi"}, {(instance, variable): (times, values)})``:
         the errors at the times both roles logged, and the ``extra`` signals' pieces."""
         plant, trajectory, names = self._error_sources()

@@ -13,6 +13,7 @@ from .errors import FuzzyslipError
 from .log_file import VARIABLE_MAP_RECORD, LogFile
 from .log_reader import element_columns, incompleteness
 from .signal_codec import TIME_FIELD
+from .streaming import UnionTimes
 
 ROWS_PER_WRITE = 2000
 
@@ -20,10 +21,11 @@ ROWS_PER_WRITE = 2000
 def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = False, warn=None) -> Path:
     """Write ``time`` plus every ``instance.variable`` column; returns the CSV path.
 
-    All instances are logged at the same communication points, so one table holds them
-    (cut to the shortest channel where a log ends early). An array variable has a column per
-    element (``x[1]``, ``A[1,2]``: FMI's 1-based indices); floats are written to the last bit
-    (``repr``), integers exactly, booleans as 1 and 0, strings as they are and bytes in hex.
+    A row per simulated time any instance logged, in order; an instance that logged nothing at
+    that time (it runs at a slower step, or its message was lost) has empty cells in that row.
+    An array variable has a column per element (``x[1]``, ``A[1,2]``: FMI's 1-based indices);
+    floats are written to the last bit (``repr``), integers exactly, booleans as 1 and 0,
+    strings as they are and bytes in hex.
 
     The log is read batch by batch and the table written as it goes, into a temporary file
     beside ``out`` that takes its name at the end: memory stays that of a batch, and an error
@@ -36,9 +38,9 @@ def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = Fa
     out = Path(out) if out is not None else Path(log).with_suffix(".csv")
     names = _columns(source)
     partial = out.with_name(f".{out.name}.partial")
-    held: dict[str, dict[str, list]] = {}  # per instance, the rows not yet written
+    rows = UnionTimes(source.channels, TIME_FIELD)
     last: dict[str, np.ndarray] = {}
-    rows = 0
+    written = 0
     try:
         with open(partial, "w", newline="") as handle:
             writer = csv.writer(handle)
@@ -47,10 +49,8 @@ def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = Fa
                 for instance, columns in batch.items():
                     if len(columns[TIME_FIELD]):
                         last[instance] = columns[TIME_FIELD][-1:]
-                        pending = held.setdefault(instance, {})
-                        for key, values in columns.items():
-                            pending.setdefault(key, []).append(values)
-                rows += _write_rows(writer, names, held)
+                written += _write_rows(writer, names, *rows.feed(batch))
+            written += _write_rows(writer, names, *rows.finish())
         if not last:
             raise FuzzyslipError(f"{log}: the log holds no messages to export")
         reason = incompleteness(source.metadata, source.complete, source.losses, last)
@@ -88,30 +88,32 @@ def _columns(log: LogFile) -> list[tuple[str, str, str, tuple]]:
     return columns + mapped
 
 
-def _write_rows(writer, names, held: dict) -> int:
-    """Write the rows every instance has, keep the rest; returns the rows written."""
-    if not held or any(not pending for pending in held.values()):
-        return 0
-    joined = {instance: {k: np.concatenate(v) for k, v in pending.items()} for instance, pending in held.items()}
-    rows = min(len(columns[TIME_FIELD]) for columns in joined.values())
-    if len(joined) < len({instance for instance, _, _, _ in names}):
-        return 0  # an instance has no message yet: wait for it
-    first = next(iter(joined))
-    for begin in range(0, rows, ROWS_PER_WRITE):  # the cells of a few thousand rows at a time
-        end = min(begin + ROWS_PER_WRITE, rows)
-        cells = [_cells(joined[first][TIME_FIELD][begin:end])]
+def _write_rows(writer, names, times: np.ndarray, parts: dict) -> int:
+    """Write the rows of ``times`` (the instances' values at their ``rows``, empty cells where an
+    instance logged nothing at that time); returns the rows written."""
+    for begin in range(0, len(times), ROWS_PER_WRITE):  # the cells of a few thousand rows at a time
+        end = min(begin + ROWS_PER_WRITE, len(times))
+        cells = [_cells(times[begin:end])]
         for instance, field, column, index in names:
-            values = joined[instance][field][begin:end]
+            if instance not in parts:
+                cells.append([""] * (end - begin))
+                continue
+            at, columns = parts[instance]
+            inside = (at >= begin) & (at < end)
+            values = columns[field][inside]
             if index and index[0] == "map":
                 values = index[1] * values + index[2]
             elif index:  # an array: its element
                 element = column[column.rindex("[") + 1 : -1].split(",")
                 values = values.reshape(len(values), *index)[(slice(None), *(int(i) - 1 for i in element))]
-            cells.append(_cells(values))
+            if inside.all() and len(values) == end - begin:
+                cells.append(_cells(values))
+            else:
+                row = np.full(end - begin, "", dtype=object)
+                row[at[inside] - begin] = _cells(values)
+                cells.append(row.tolist())
         writer.writerows(zip(*cells))
-    for instance, columns in joined.items():
-        held[instance] = {k: [v[rows:]] for k, v in columns.items()}
-    return rows
+    return len(times)
 
 
 def _cells(values: np.ndarray) -> list:

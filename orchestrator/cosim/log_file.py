@@ -23,7 +23,7 @@ import io
 import json
 import struct
 import zlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,6 +108,7 @@ class LogFile:
         if self._chunks is None:
             self._walk_structure()
         self.channels = self._signal_channels()
+        self._learn_json_fields()
 
     # -------------------------------------------------------------------- structure
     def _read_summary(self) -> None:
@@ -192,16 +193,18 @@ class LogFile:
             while offset + _FRAME.size <= size:
                 opcode, length = _FRAME.unpack(handle.read(_FRAME.size))
                 if offset + _FRAME.size + length > size or length > MAX_CHUNK_BYTES:
-                    if opcode != 0 and offset + _FRAME.size + length > size:
-                        self.losses.append(f"the file ends inside a record at byte {offset}")
-                    return
+                    return  # a truncated tail: the file is incomplete (complete stays False)
                 body = handle.read(length)
                 yield offset, opcode, body
                 offset += _FRAME.size + length
 
     def _add(self, opcode: int, record) -> None:
         if not isinstance(record, Schema | Channel | Metadata):
-            kind = {Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.METADATA: Metadata}[opcode]
+            kind: type[Schema | Channel | Metadata] = {
+                int(Opcode.SCHEMA): Schema,
+                int(Opcode.CHANNEL): Channel,
+                int(Opcode.METADATA): Metadata,
+            }[int(opcode)]
             try:
                 record = kind.read(ReadDataStream(io.BytesIO(record)))
             except Exception as exc:  # the mcap library raises struct, unicode and its own errors
@@ -219,8 +222,7 @@ class LogFile:
         channels = {}
         for channel in self.raw_channels.values():
             schema = self.schemas.get(channel.schema_id)
-            json_channel = channel.message_encoding == "json"
-            if not json_channel and (schema is None or not schema.name.startswith("fuzzyslip.")):
+            if schema is None or not schema.name.startswith("fuzzyslip."):
                 continue
             try:
                 described = {row["field"]: row for row in json.loads(channel.metadata.get("fuzzyslip.signals", "[]"))}
@@ -249,6 +251,14 @@ class LogFile:
             return by_variable[mapped["variable"]], float(mapped["factor"]), float(mapped["offset"])
         return None
 
+    def _learn_json_fields(self) -> None:
+        """The fields of fuzzyslip 0.1's JSON channels, which no schema lists: from their first messages."""
+        unknown = [name for name, info in self.channels.items() if not info.fields]
+        if unknown:
+            for _ in self.batches({name: None for name in unknown}):
+                if all(self.channels[name].fields for name in unknown):
+                    break
+
     # -------------------------------------------------------------------- time
     def sim_time(self, log_time_ns: int) -> float | None:
         """The simulated time [s] of a message log time (from the log's time base), if known."""
@@ -260,7 +270,9 @@ class LogFile:
             return None
         return start + (log_time_ns - origin) / 1e9
 
-    def _log_time(self, t: float) -> int | None:
+    def _log_time(self, t: float | None) -> int | None:
+        if t is None:
+            return None
         base = self.metadata.get("fuzzyslip.log", {})
         try:
             origin = int(base["start_log_time_ns"])
@@ -277,7 +289,7 @@ class LogFile:
 
     # -------------------------------------------------------------------- messages
     def batches(
-        self, wanted: dict[str, list[str] | None], start: float | None = None, stop: float | None = None
+        self, wanted: Mapping[str, list[str] | None], start: float | None = None, stop: float | None = None
     ) -> Iterator[dict[str, dict[str, np.ndarray]]]:
         """Per batch of chunks, instance -> field -> column of the messages in ``[start, stop]``.
 
@@ -286,8 +298,10 @@ class LogFile:
         skipped and added to :attr:`losses` (once, however often the file is read).
         """
         channels = {self.channels[name].channel.id: name for name in wanted if name in self.channels}
-        first_ns = self._log_time(start) - 1000 if start is not None else None
-        last_ns = self._log_time(stop) + 1000 if stop is not None else None
+        # the window in log times, a microsecond wider (the writer rounds to nanoseconds)
+        first_ns, last_ns = self._log_time(start), self._log_time(stop)
+        first_ns = first_ns - 1000 if first_ns is not None else None
+        last_ns = last_ns + 1000 if last_ns is not None else None
         pending: list[tuple[_Chunk, bytes, dict]] = []
         size = 0
         for chunk, data, positions in self._chunk_payloads(channels, first_ns, last_ns):
@@ -336,7 +350,7 @@ class LogFile:
         if what not in self.losses:
             self.losses.append(what)
 
-    def _decoded(self, pending, channels: dict, wanted: dict, start, stop) -> Iterator[dict]:
+    def _decoded(self, pending, channels: dict, wanted: Mapping, start, stop) -> Iterator[dict]:
         """One batch's columns (a batch whose messages do not decode is split into its chunks,
         so that only the damaged ones are lost)."""
         try:
@@ -352,7 +366,7 @@ class LogFile:
         yield batch
 
 
-def _decode_batch(pending, channels: dict, infos: dict, wanted: dict, start, stop) -> dict:
+def _decode_batch(pending, channels: dict, infos: dict, wanted: Mapping, start, stop) -> dict:
     buffer = np.frombuffer(b"".join(data for _, data, _ in pending), dtype=np.uint8)
     base = 0
     gathered: dict[int, tuple[list, list]] = {cid: ([], []) for cid in channels}
@@ -407,7 +421,7 @@ def _decompress(body: bytes) -> bytes:
 
             data = zstandard.ZstdDecompressor().decompress(records, max_output_size=size)
         elif compression == "lz4":
-            import lz4.frame
+            import lz4.frame  # type: ignore[import-untyped]
 
             data = lz4.frame.decompress(records)
         elif compression == "":

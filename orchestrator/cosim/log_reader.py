@@ -95,7 +95,7 @@ def read_log(path: Path | str, instances=None, fields=None) -> LogData:
     if "fuzzyslip.scenario" not in meta:
         raise FuzzyslipError(f"{log.path}: not a fuzzyslip log (no fuzzyslip.scenario metadata)")
     wanted = set(instances(meta) if callable(instances) else instances) if instances is not None else None
-    chosen = {name: None for name in log.channels if wanted is None or name in wanted}
+    chosen: dict[str, list[str] | None] = {name: None for name in log.channels if wanted is None or name in wanted}
     for name, variables in (fields or {}).items():
         if name in chosen:
             info = log.channels[name]
@@ -103,10 +103,13 @@ def read_log(path: Path | str, instances=None, fields=None) -> LogData:
             chosen[name] = [by_variable[v] for v in variables if v in by_variable]
     parts: dict[str, dict[str, list]] = {name: {} for name in chosen}
     for batch in log.batches(chosen):
-        for name, columns in batch.items():
-            for key, values in columns.items():
+        for name, decoded in batch.items():
+            for key, values in decoded.items():
                 parts[name].setdefault(key, []).append(values)
-    times, signals, units, descriptions = {}, {}, {}, {}
+    times: dict[str, np.ndarray] = {}
+    signals: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    descriptions: dict[str, str] = {}
     for name, columns in parts.items():
         if TIME_FIELD not in columns:
             continue

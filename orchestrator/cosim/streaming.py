@@ -210,3 +210,44 @@ class Envelope:
         second_t = np.where(low_first, self._high_t[seen], self._low_t[seen])
         second_v = np.where(low_first, self._high[seen], self._low[seen])
         return np.column_stack([first_t, second_t]).ravel(), np.column_stack([first_v, second_v]).ravel()
+
+
+class UnionTimes:
+    """The rows of several channels on the union of their times, fed batch by batch.
+
+    :meth:`feed` takes the next columns of any channels (``name -> {"t": ..., ...}``) and returns
+    ``(times, {name: (rows, columns)})`` for the times no later batch can add to (up to the
+    earliest of the channels' last times; a channel that has not logged yet holds everything
+    back): ``rows`` are the positions in ``times`` of that channel's values. :meth:`finish` gives
+    the rest. Every channel's times increase.
+    """
+
+    def __init__(self, names, time_field: str = "t"):
+        self.t = time_field
+        self._held: dict[str, dict | None] = dict.fromkeys(names)
+
+    def feed(self, batch: dict) -> tuple:
+        for name, columns in batch.items():
+            if name in self._held and len(columns[self.t]):
+                held = self._held[name]
+                self._held[name] = columns if held is None else {k: np.concatenate([held[k], columns[k]]) for k in held}
+        if any(h is None for h in self._held.values()):
+            return np.zeros(0), {}
+        return self._match(min(float(h[self.t][-1]) for h in self._held.values() if h is not None))
+
+    def finish(self) -> tuple:
+        return self._match(np.inf)
+
+    def _match(self, horizon: float) -> tuple:
+        parts = {}
+        for name, held in self._held.items():
+            if held is None:
+                continue
+            cut = int(np.searchsorted(held[self.t], horizon, side="right"))
+            parts[name] = {k: v[:cut] for k, v in held.items()}
+            rest = {k: v[cut:] for k, v in held.items()}
+            self._held[name] = rest if len(rest[self.t]) else None
+        if not parts:
+            return np.zeros(0), {}
+        times = np.unique(np.concatenate([columns[self.t] for columns in parts.values()]))
+        return times, {name: (np.searchsorted(times, columns[self.t]), columns) for name, columns in parts.items()}

@@ -132,7 +132,7 @@ def _reduce(log: LogFile, plant: str, trajectory: str, sources: dict, start: flo
         if sums is not None and samples > n:  # more samples than counted: this pass only counts them
             sums = None
         for error, ours, theirs in zip(ERROR_NAMES, REFERENCE_SIGNALS, POSE_SIGNALS):
-            e = _signal(reference, sources[ours])[keep] - _signal(pose, sources[theirs])[keep]
+            e = signal_of(reference, sources[ours])[keep] - signal_of(pose, sources[theirs])[keep]
             maxima[error] = np.maximum(maxima[error], np.max(np.abs(e)))
             if sums is not None:
                 sums[error].add(e**2)
@@ -146,7 +146,9 @@ def _reduce(log: LogFile, plant: str, trajectory: str, sources: dict, start: flo
     return samples, sums if samples == n else None, maxima, last
 
 
-def _signal(columns: dict | None, source: tuple) -> np.ndarray:
+def signal_of(columns: dict | None, source: tuple) -> np.ndarray:
+    """A batch's values of the signal at ``source`` (``(instance, field, factor, offset)``, see
+    :func:`pose_sources`): the field's column, through its variable map if it has one."""
     _, field, factor, offset = source
     assert columns is not None
     values = columns[field]

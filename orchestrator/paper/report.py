@@ -1,126 +1,24 @@
-"""``fuzzyslip report``: the paper's figures, tables and claim checks from MCAP logs.
+"""``fuzzyslip report``: the paper's tables and claim checks from MCAP logs, with the figures.
 
 Everything is computed from the logs (and the scenario text they carry), never from a
-live run. Figures are drawn headless: matplotlib Figure objects saved to PNG, without pyplot,
-so that drawing a report never changes the backend of the program it runs in (a notebook's).
+live run: each log is read once, chunk by chunk, into a :class:`~fuzzyslip.paper.report_runs.Run`
+(:func:`~fuzzyslip.paper.report_runs.load_run`), and the figures are drawn from it
+(:mod:`fuzzyslip.paper.report_figures`).
 """
 
 from __future__ import annotations
 
-import json
 import re
-import tomllib
-from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
-
-from fuzzyslip_models.components import FuzzySettings
-from fuzzyslip_models.fuzzy import MembershipGrid
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.log_reader import incomplete_warning, read_log
-from .indices import ERROR_NAMES, PAPER_TABLES, POSE_SIGNALS, REFERENCE_SIGNALS, tracking_errors
-from .log_indices import indices_of
-from .scenarios import paper_case_of_log
+from .indices import ERROR_NAMES, PAPER_TABLES
+from .report_figures import FIGURES, adapts, figure_errors
+from .report_runs import ARC, CLAIMS_END, PAPER_STOP_TIME, Run, load_run
 
-# The paper path's phases [s] (controllers.md section 1).
-ARC = (6.0, 14.0)
-DISTURBANCE = 12.0
-PAPER_STOP_TIME = 23.0
-
-
-@dataclass
-class Run:
-    """One log with the instance names of its roles."""
-
-    path: Path
-    label: str
-    paper_case: int | None
-    times: np.ndarray
-    signals: dict
-    scenario: dict
-    plant: str
-    trajectory: str
-    kinematic: str | None
-    fuzzy: str | None
-    indices: dict
-    start_values: dict
-    stop_time: float  # the time the log covers: the scenario's, or less for an incomplete log
-    incomplete: str | None = None
-    plant_model: str = ""  # the plant FMU's modelName
-
-    @property
-    def title(self) -> str:
-        """The label, marked when the log does not cover the whole run (tables)."""
-        return f"{self.label} (incomplete)" if self.incomplete else self.label
-
-    @property
-    def heading(self) -> str:
-        """Figure titles: the label, the paper case, the time covered, and the mark."""
-        case = f", paper case {self.paper_case}" if self.paper_case else ""
-        return f"{self.title}{case}, t = {self.times[0]:g}..{self.times[-1]:g} s"
-
-    def s(self, instance: str | None, name: str):
-        return self.signals.get(f"{instance}.{name}")
-
-
-def _find_model(scenario: dict, model: str) -> str | None:
-    for name, spec in scenario.get("instances", {}).items():
-        if spec.get("model") == model:
-            return name
-    return None
-
-
-def load_run(path: Path, strict: bool = False) -> Run:
-    """One log as a run; an incomplete log is said on stderr (or, with ``strict``, refused)."""
-    data = read_log(path)
-    incomplete_warning(path, data, "marked in the report", strict)
-    meta = data.metadata["fuzzyslip.scenario"]
-    roles = json.loads(meta["roles"])
-    if "plant" not in roles or "trajectory" not in roles:
-        raise FuzzyslipError(f"{path}: the report needs a log with plant and trajectory roles")
-    try:
-        scenario = tomllib.loads(meta.get("text", ""))
-    except tomllib.TOMLDecodeError:  # logs of SSP runs carry the SSD (XML), not a scenario file
-        scenario = {}
-    case = paper_case_of_log(meta)
-    # The effective start values (file plus overrides); logs of 0.1 carry the file's only.
-    start_values = (
-        json.loads(meta["start_values"])
-        if "start_values" in meta
-        else {name: spec.get("start", {}) for name, spec in scenario.get("instances", {}).items()}
-    )
-    indices = indices_of(data, path)
-    times = data.times[roles["plant"]]
-    n = indices["samples"] + 1  # the indices' samples plus the start point: the channels' common length
-    stop_time = float(meta["stop_time"]) if not data.incomplete else float(times[n - 1])
-    return Run(
-        Path(path),
-        Path(path).stem,
-        case,
-        times[:n],
-        {k: v[:n] for k, v in data.signals.items()},
-        scenario,
-        roles["plant"],
-        roles["trajectory"],
-        _find_model(scenario, "KinematicController"),
-        _find_model(scenario, "AdaptiveFuzzyController"),
-        indices,
-        start_values,
-        stop_time,
-        data.incomplete,
-        json.loads(data.metadata.get("fuzzyslip.fmus", {}).get(roles["plant"], "{}")).get("modelName", ""),
-    )
-
-
-def errors(run: Run):
-    """World errors at the logged points: e_x, e_y [m], e_phi [rad]."""
-    return tracking_errors(
-        {name: run.s(run.trajectory, name) for name in REFERENCE_SIGNALS},
-        {name: run.s(run.plant, name) for name in POSE_SIGNALS},
-    )
+__all__ = ["claim_checks", "load_run", "write_report", "update_document", "case_comparison"]
 
 
 def _window(t, a, b):
@@ -136,11 +34,6 @@ def _falls(early: float, late: float) -> bool:
     return late < (1.0 - CHANGE_MARGIN) * early
 
 
-def adapts(run: Run) -> bool:
-    """Whether the run's fuzzy controller adapts (compensation on)."""
-    return run.fuzzy is not None and bool(membership_settings(run).compensation)
-
-
 def claim_checks(run: Run) -> list[tuple[str, str, str]]:
     """The qualitative claims of the paper's section 6, measured on one run.
 
@@ -150,15 +43,15 @@ def claim_checks(run: Run) -> list[tuple[str, str, str]]:
     6-14 s, disturbance at 12 s, braking from 20.5 s): a run that ends before 20 s is too
     short to measure them, and gets none.
     """
-    t = run.times
-    if t[-1] < 20.0:
+    if run.span[1] < CLAIMS_END:
         return []
-    e_x, e_y, e_phi = errors(run)
+    t = run.window["time"]
+    e_x, e_y, e_phi = (run.window[name] for name in ERROR_NAMES)
     position = np.hypot(e_x, e_y)
     arc, straight = _window(t, *ARC), ~_window(t, *ARC) & (t > 0)
     learning = adapts(run)
     checks = []
-    on_arc, off_arc = position[arc].max(), position[straight].max()
+    on_arc, off_arc = position[arc].max(), max(position[straight].max(), run.position_max_after)
     checks.append(
         (
             "errors are largest on the arc",
@@ -191,7 +84,7 @@ def claim_checks(run: Run) -> list[tuple[str, str, str]]:
         )
     )
     if run.fuzzy is not None:
-        tau_l, tau_r = run.s(run.fuzzy, "tau_left"), run.s(run.fuzzy, "tau_right")
+        tau_l, tau_r = run.at_claims(run.fuzzy, "tau_left"), run.at_claims(run.fuzzy, "tau_right")
         pre, post = _window(t, 11.0, 12.0), _window(t, 12.5, 13.5)
         left_pre, left_post = tau_l[pre].mean(), tau_l[post].mean()
         right_pre, right_post = abs(tau_r[pre]).mean(), abs(tau_r[post]).mean()
@@ -205,12 +98,14 @@ def claim_checks(run: Run) -> list[tuple[str, str, str]]:
             )
         )
         span = _window(t, 8.0, 20.0)
-        fuzzy = np.abs(run.s(run.fuzzy, "tau_fuzzy_left")[span]) + np.abs(run.s(run.fuzzy, "tau_fuzzy_right")[span])
+        fuzzy = np.abs(run.at_claims(run.fuzzy, "tau_fuzzy_left")[span]) + np.abs(
+            run.at_claims(run.fuzzy, "tau_fuzzy_right")[span]
+        )
         rest = (
-            np.abs(run.s(run.fuzzy, "tau_p_left")[span])
-            + np.abs(run.s(run.fuzzy, "tau_p_right")[span])
-            + np.abs(run.s(run.fuzzy, "tau_robust_left")[span])
-            + np.abs(run.s(run.fuzzy, "tau_robust_right")[span])
+            np.abs(run.at_claims(run.fuzzy, "tau_p_left")[span])
+            + np.abs(run.at_claims(run.fuzzy, "tau_p_right")[span])
+            + np.abs(run.at_claims(run.fuzzy, "tau_robust_left")[span])
+            + np.abs(run.at_claims(run.fuzzy, "tau_robust_right")[span])
         )
         claim = "the fuzzy part dominates the torque after adaptation"
         if learning:
@@ -224,210 +119,6 @@ def claim_checks(run: Run) -> list[tuple[str, str, str]]:
         else:
             checks.append((claim, NOT_APPLICABLE, "this run has no fuzzy compensation"))
     return checks
-
-
-# --------------------------------------------------------------------------- figures
-def _phases(a, t) -> None:
-    """The arc (shaded) and the f_r step (dotted) where they fall inside the run's time span."""
-    start, end = float(t[0]), float(t[-1])
-    if ARC[0] < end and ARC[1] > start:
-        a.axvspan(max(ARC[0], start), min(ARC[1], end), color="orange", alpha=0.08)
-    if start <= DISTURBANCE <= end:
-        a.axvline(DISTURBANCE, color="grey", ls=":", lw=1)
-
-
-def _plot(a, x, y, *args, **kwargs) -> None:
-    """Plot ``y`` over ``x`` if the log has it (a swapped-in plant may lack optional outputs)."""
-    if x is not None and y is not None:
-        a.plot(x, y, *args, **kwargs)
-
-
-def _finish(a, legend: bool = True) -> None:
-    a.grid(True, alpha=0.3)
-    if legend and a.get_legend_handles_labels()[0]:
-        a.legend(fontsize=8)
-
-
-def _path_axes(a) -> None:
-    # equal scales, but the limits follow the data: a short run's path stays readable
-    a.set_aspect("equal", adjustable="datalim")
-
-
-def _save(fig, out: Path, name: str) -> Path:
-    path = out / name
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return path
-
-
-def new_figure(rows: int = 1, columns: int = 1, figsize=None, **subplots):
-    """A figure and its axes (as ``pyplot.subplots`` gives them), outside pyplot: nothing global changes."""
-    fig = Figure(figsize=figsize)
-    return fig, fig.subplots(rows, columns, **subplots)
-
-
-def figure_desired(run: Run, out: Path) -> Path:
-    """Fig. 7: desired kinematics, wheel speeds and path."""
-    t = run.times
-    fig, ax = new_figure(2, 2, figsize=(11, 7))
-    _plot(ax[0, 0], t, run.s(run.trajectory, "x_d"), label="x_d [m]")
-    _plot(ax[0, 0], t, run.s(run.trajectory, "y_d"), label="y_d [m]")
-    _plot(ax[0, 0], t, run.s(run.trajectory, "phi_d"), label="phi_d [rad]")
-    ax[0, 0].set(title="a) desired pose of R", xlabel="t [s]", ylabel="x_d, y_d [m]; phi_d [rad]")
-    _plot(ax[0, 1], t, run.s(run.trajectory, "v_d"), label="v_d [m/s]")
-    _plot(ax[0, 1], t, run.s(run.trajectory, "omega_d"), label="omega_d [rad/s]")
-    ax[0, 1].set(title="b) desired velocities", xlabel="t [s]", ylabel="v_d [m/s], omega_d [rad/s]")
-    for side in ("left", "right"):
-        _plot(ax[1, 0], t, run.s(run.trajectory, f"omega_wheel_{side}_d"), label=f"desired {side}")
-        _plot(ax[1, 0], t, run.s(run.plant, f"omega_wheel_{side}"), "--", label=f"actual {side}")
-    ax[1, 0].set(title="c) wheel spin rates", xlabel="t [s]", ylabel="rad/s")
-    _plot(ax[1, 1], run.s(run.trajectory, "x_d"), run.s(run.trajectory, "y_d"), label="desired path")
-    ax[1, 1].set(title="d) desired path of R", xlabel="x [m]", ylabel="y [m]")
-    _path_axes(ax[1, 1])
-    for a in ax.flat:
-        _finish(a)
-    fig.suptitle(f"{run.heading}: desired motion (paper Fig. 7)")
-    return _save(fig, out, f"fig7_desired_{run.label}.png")
-
-
-def figure_torques(run: Run, out: Path) -> Path | None:
-    """Fig. 8: torques and their fuzzy, P and robust parts."""
-    if run.fuzzy is None:
-        return None
-    t = run.times
-    fig, ax = new_figure(2, 2, figsize=(11, 7), sharex=True)
-    parts = [
-        ("tau", "a) total torque"),
-        ("tau_fuzzy", "b) fuzzy compensation"),
-        ("tau_p", "c) P term"),
-        ("tau_robust", "d) robust term"),
-    ]
-    for a, (prefix, title) in zip(ax.flat, parts):
-        for side in ("left", "right"):
-            _plot(a, t, run.s(run.fuzzy, f"{prefix}_{side}"), label=f"{prefix}_{side}")
-        _phases(a, t)
-        a.set(title=title, xlabel="t [s]", ylabel="N m")
-        _finish(a)
-    fig.suptitle(f"{run.heading}: control signals (paper Fig. 8; dotted: f_r step)")
-    return _save(fig, out, f"fig8_torques_{run.label}.png")
-
-
-PAPER_ERROR_FIGURE = {1: 9, 2: 10}  # the paper's figure of each case's tracking errors
-
-
-def figure_errors(runs: list[Run], out: Path, name: str, title: str) -> Path:
-    """Fig. 9 / Fig. 10: tracking errors and desired vs actual path, of one run or several
-    runs overlaid on shared axes (case 1 against case 2)."""
-    fig, ax = new_figure(2, 2, figsize=(11, 7))
-    for run in runs:
-        label = run.title if len(runs) > 1 else None
-        for a, values in zip(ax.flat[:3], errors(run)):
-            a.plot(run.times, values, label=label)
-    for a, error, unit in zip(ax.flat[:3], ERROR_NAMES, ("m", "m", "rad")):
-        _phases(a, runs[0].times)
-        a.set(title=error, xlabel="t [s]", ylabel=f"{error} [{unit}]")
-        _finish(a)
-    a = ax[1, 1]
-    a.plot(
-        runs[0].s(runs[0].trajectory, "x_d"),
-        runs[0].s(runs[0].trajectory, "y_d"),
-        color="black",
-        lw=1,
-        label="desired path",
-    )
-    for run in runs:
-        a.plot(
-            run.s(run.plant, "x"),
-            run.s(run.plant, "y"),
-            "--",
-            label="actual path" + (f" ({run.title})" if len(runs) > 1 else ""),
-        )
-    a.set(title="desired and actual path", xlabel="x [m]", ylabel="y [m]")
-    _path_axes(a)
-    _finish(a)
-    fig.suptitle(f"{title} (shaded: arc, dotted: f_r step)")
-    return _save(fig, out, name)
-
-
-def figure_run_errors(run: Run, out: Path) -> Path:
-    number = PAPER_ERROR_FIGURE.get(run.paper_case)
-    paper = f" (paper Fig. {number})" if number else ""
-    name = f"fig{number}_errors_{run.label}.png" if number else f"errors_{run.label}.png"
-    return figure_errors([run], out, name, f"{run.heading}: tracking errors{paper}")
-
-
-def membership_settings(run: Run) -> FuzzySettings:
-    start = run.start_values.get(run.fuzzy, {})
-    known = {f.name for f in fields(FuzzySettings)}
-    return FuzzySettings(**{k: v for k, v in start.items() if k in known})
-
-
-def figure_memberships(run: Run, out: Path) -> Path | None:
-    """Fig. 6 analogue: the Gaussian memberships and where the premise actually was."""
-    if run.fuzzy is None:
-        return None
-    grid: MembershipGrid = membership_settings(run).law().grid
-    fig, ax = new_figure(1, 2, figsize=(11, 3.8))
-    for a, centres, widths, signal, label in zip(
-        ax, grid.centres, grid.widths, ("v_meas", "omega_meas"), ("v_R [m/s]", "omega [rad/s]")
-    ):
-        visited = run.s(run.plant, signal)
-        lo = min(min(centres) - 2 * max(widths), float(np.min(visited)))
-        hi = max(max(centres) + 2 * max(widths), float(np.max(visited)))
-        x = np.linspace(lo, hi, 400)
-        for c, w in zip(centres, widths):
-            a.plot(x, np.exp(-(((x - c) / w) ** 2)), label=f"c = {c:g}")
-        a.set(xlabel=label, ylabel="membership", ylim=(0, 1.05))
-        # the visited density on its own axis, so that no bar is cut off
-        density = a.twinx()
-        density.hist(visited, bins=60, density=True, alpha=0.25, color="grey", label="visited")
-        density.set(ylabel="density of visited values")
-        handles = a.get_legend_handles_labels()[0] + density.get_legend_handles_labels()[0]
-        a.legend(handles=handles, fontsize=8)
-        a.grid(True, alpha=0.3)
-    fig.suptitle(f"{run.heading}: memberships along v_R and omega (paper Fig. 6)")
-    return _save(fig, out, f"fig6_memberships_{run.label}.png")
-
-
-def figure_adaptation(run: Run, out: Path) -> Path | None:
-    if not adapts(run) or run.s(run.fuzzy, "gamma_norm") is None:
-        return None
-    t = run.times
-    fig, ax = new_figure(figsize=(8, 3.6))
-    for name in ("gamma_norm", "gamma_norm_v", "gamma_norm_omega"):
-        _plot(ax, t, run.s(run.fuzzy, name), label=name)
-    _phases(ax, t)
-    ax.set(title=f"{run.heading}: adaptation of Gamma_hat", xlabel="t [s]", ylabel="norm [N m]")
-    _finish(ax)
-    return _save(fig, out, f"gamma_{run.label}.png")
-
-
-WHEELS = {
-    1: ("FL", "tab:blue", "-"),
-    2: ("FR", "tab:red", "-"),
-    3: ("RL", "tab:blue", "--"),
-    4: ("RR", "tab:red", "--"),
-}  # left blue, right red; front solid, rear dashed
-
-
-def figure_contact(run: Run, out: Path) -> Path | None:
-    kinds = ("slip_long", "slip_lat", "normal_force")
-    if any(run.s(run.plant, f"{kind}_{i}") is None for kind in kinds for i in WHEELS):
-        return None
-    t = run.times
-    fig, ax = new_figure(3, 1, figsize=(9, 8), sharex=True)
-    for a, kind in zip(ax, kinds):
-        for i, (label, color, style) in WHEELS.items():
-            a.plot(t, run.s(run.plant, f"{kind}_{i}"), ls=style, color=color, lw=1, label=label)
-        _phases(a, t)
-    ax[0].set(title="longitudinal slip", ylabel="slip (dimensionless)")
-    ax[1].set(title="lateral slip", ylabel="slip (dimensionless)")
-    ax[2].set(title="normal loads", ylabel="N", xlabel="t [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=8, ncol=4)
-    fig.suptitle(f"{run.heading}: wheel slips and loads (dotted: f_r step)")
-    return _save(fig, out, f"contact_{run.label}.png")
 
 
 # ---------------------------------------------------------------------------- report
@@ -536,10 +227,10 @@ def compared_pairs(runs: list[Run]) -> tuple[list[tuple[Run, Run]], list[str]]:
     pairs, refused = [], []
     for one in (r for r in runs if r.paper_case == 1):
         for two in (r for r in runs if r.paper_case == 2):
-            if (one.times[0], one.times[-1]) != (two.times[0], two.times[-1]):
+            if one.span != two.span:
                 refused.append(
                     f"- `{one.label}` and `{two.label}` are not compared: they cover t = "
-                    f"{one.times[0]:g}..{one.times[-1]:g} s and {two.times[0]:g}..{two.times[-1]:g} s"
+                    f"{one.span[0]:g}..{one.span[1]:g} s and {two.span[0]:g}..{two.span[1]:g} s"
                 )
             elif one.start_values.get(one.trajectory) != two.start_values.get(two.trajectory):
                 refused.append(
@@ -569,16 +260,6 @@ def case_comparison(runs: list[Run]) -> list[str]:
             + ")"
         )
     return lines + refused
-
-
-FIGURES = (  # (figure, caption) for every run
-    (figure_desired, "desired pose, velocities, wheel spin rates (desired and actual), path"),
-    (figure_torques, "drive torques and their fuzzy, P and robust parts"),
-    (figure_run_errors, "tracking errors e_x, e_y, e_phi and the paths"),
-    (figure_memberships, "membership functions along v_R and omega, and where the run was"),
-    (figure_adaptation, "norms of the adapted parameters Gamma_hat"),
-    (figure_contact, "longitudinal and lateral slips and normal loads of the four wheels"),
-)
 
 
 def write_report(logs, out: Path, strict: bool = False, title: str | None = None, progress=None) -> Path:

@@ -404,7 +404,7 @@ def calibrated_scenario_text(target: Target, values: dict, calibration: Calibrat
 
 
 def _write_outputs(calibration: Calibration, out: Path, result: dict, rows: list) -> None:
-    from ..paper.report import new_figure
+    from ..paper.report_figures import new_figure
 
     objective = [row["objective"] for _, row in rows]
     fig, ax = new_figure(figsize=(7, 4))

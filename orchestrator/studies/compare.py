@@ -159,16 +159,19 @@ def overlay_figure(results: list, out: Path) -> Path | None:
     """Paths over the reference, and e_x, e_y, e_phi over time, one line per plant."""
     if not results:
         return None
-    from ..paper.report import errors, load_run, new_figure
+    from ..paper.report_figures import new_figure
+    from ..paper.report_runs import load_run
 
     fig, ax = new_figure(2, 2, figsize=(12, 8))
     for k, result in enumerate(results):
         run = load_run(Path(result["log"]))
         if k == 0:
-            ax[0, 0].plot(run.s(run.trajectory, "x_d"), run.s(run.trajectory, "y_d"), "k:", lw=2, label="reference")
-        ax[0, 0].plot(run.s(run.plant, "x"), run.s(run.plant, "y"), label=result["label"])
-        for a, values, name in zip((ax[0, 1], ax[1, 0], ax[1, 1]), errors(run), ERROR_NAMES):
-            a.plot(run.times, values, label=result["label"])
+            ax[0, 0].plot(
+                run.points(run.trajectory, "x_d"), run.points(run.trajectory, "y_d"), "k:", lw=2, label="reference"
+            )
+        ax[0, 0].plot(run.points(run.plant, "x"), run.points(run.plant, "y"), label=result["label"])
+        for a, name in zip((ax[0, 1], ax[1, 0], ax[1, 1]), ERROR_NAMES):
+            a.plot(*run.lines[name], label=result["label"])
             a.set(title=name, xlabel="t [s]", ylabel=f"{name} [{'rad' if name == 'e_phi' else 'm'}]")
     ax[0, 0].set(title="paths", xlabel="x [m]", ylabel="y [m]")
     ax[0, 0].set_aspect("equal", adjustable="datalim")  # a straight run keeps a readable panel

@@ -383,7 +383,7 @@ def _number(text: str):
 def write_summary(design: Design, out: Path) -> Path:
     """``summary.md`` and figures from ``out/results.csv``: a line plot per varied parameter
     (1-D studies) or a heat map of each index (2-D grids)."""
-    from ..paper.report import new_figure
+    from ..paper.report_figures import new_figure
 
     out = Path(out)
     rows = sorted(read_results(out / "results.csv"), key=lambda r: int(r["run"]))
