@@ -20,8 +20,9 @@ from pathlib import Path
 
 from fuzzyslip.bench import libcosim_runner, native_peer_case
 from fuzzyslip.cosim.fmu import safe_extract
-from fuzzyslip.cosim.scenario import LOG_COMPRESSIONS
-from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
+from fuzzyslip.cosim.log_options import COMPRESSIONS as LOG_COMPRESSIONS
+from fuzzyslip.models.build import build_fmus
+from fuzzyslip.models.fmu_dirs import DEFAULT_FMU_DIR
 from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.scenarios import load_scenario
 

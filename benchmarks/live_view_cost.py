@@ -18,7 +18,8 @@ from pathlib import Path
 
 import websockets
 
-from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
+from fuzzyslip.models.build import build_fmus
+from fuzzyslip.models.fmu_dirs import DEFAULT_FMU_DIR
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.scenarios import load_scenario

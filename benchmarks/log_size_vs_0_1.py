@@ -30,7 +30,8 @@ from mcap.stream_reader import StreamReader
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.mcap_log import LogLayout, McapLogger, TimeBase
 from fuzzyslip.cosim.signal_codec import Signal
-from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
+from fuzzyslip.models.build import build_fmus
+from fuzzyslip.models.fmu_dirs import DEFAULT_FMU_DIR
 from fuzzyslip.paper.run import METRIC_SIGNALS, run_fmi
 from fuzzyslip.paper.scenarios import load_scenario
 

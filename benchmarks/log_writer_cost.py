@@ -23,7 +23,8 @@ from foxglove.mcap import MCAPWriteOptions
 from mcap.reader import make_reader
 
 from fuzzyslip.cosim.mcap_log import CHUNK_SIZE, COMPRESSIONS
-from fuzzyslip.models.build import DEFAULT_FMU_DIR, build_fmus
+from fuzzyslip.models.build import build_fmus
+from fuzzyslip.models.fmu_dirs import DEFAULT_FMU_DIR
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.scenarios import load_scenario

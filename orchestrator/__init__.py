@@ -12,16 +12,28 @@ Examples
 >>> result.indices["rmse"]["e_x"]                      # doctest: +SKIP
 """
 
-from importlib import metadata
+from typing import TYPE_CHECKING
 
-from .api.fmus import build, build_fmu, export_ssp
-from .api.result import Result, Signal
-from .api.run import read_log, run
-from .api.scenario import Scenario
-from .api.studies import CalibrationResult, calibrate, compare_plants, sweep
 from .cosim.errors import FuzzyslipError, RunStopped
+from .cosim.lazy import lazy_names
 
-__version__ = metadata.version("fuzzyslip")
+if TYPE_CHECKING:  # the names below are imported on first use (a command line starts quicker)
+    from .api.fmus import build, build_fmu, export_ssp
+    from .api.result import Result, Signal
+    from .api.run import read_log, run
+    from .api.scenario import Scenario
+    from .api.studies import CalibrationResult, calibrate, compare_plants, sweep
+    from .version import __version__
+
+# public name -> the module that defines it, imported when the name is first used
+_LAZY = {
+    "__version__": ".version",
+    **dict.fromkeys(("build", "build_fmu", "export_ssp"), ".api.fmus"),
+    **dict.fromkeys(("Result", "Signal"), ".api.result"),
+    **dict.fromkeys(("read_log", "run"), ".api.run"),
+    "Scenario": ".api.scenario",
+    **dict.fromkeys(("CalibrationResult", "calibrate", "compare_plants", "sweep"), ".api.studies"),
+}
 __all__ = [
     "CalibrationResult",
     "FuzzyslipError",
@@ -39,3 +51,6 @@ __all__ = [
     "run",
     "sweep",
 ]
+
+
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from .cosim.errors import FuzzyslipError
-from .models.build import DEFAULT_FMU_DIR, build_fmus
+from .models.build import build_fmus
+from .models.fmu_dirs import DEFAULT_FMU_DIR
 from .models.native import TWIN_OF
 from .models.trivial_fmus import trivial_chain
 from .paper.inprocess import run_in_process

@@ -27,6 +27,11 @@ from .component import ParameterError, require, require_finite
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(16)
 KNOT_SPACING = 0.05
+# The position knots kept (the latest ones: 205 s of path) and the increment tables: memory stays
+# flat however long the run; a time before the kept knots (a rollback of minutes) integrates the
+# knots again from the start, to the same bits.
+KNOT_WINDOW = 4096
+TABLES_KEPT = 64
 TABLE_POINTS = 12
 # the Chebyshev points of the first kind on [-1, 1], and the matrix that turns a function's
 # values there into the coefficients of its interpolating series (the first one halved)
@@ -114,9 +119,27 @@ class VelocityProfilePath:
         self.speed = speed
         self.segments = tuple(segments)
         self.x0, self.y0, self.phi0 = x0, y0, phi0
-        self._knots_t = [0.0]
-        self._knots_xy = [(x0, y0)]
+        self._restart()
+
+    def _restart(self) -> None:
+        self._first = 0  # the index of the first knot kept
+        self._knots = [(self.x0, self.y0)]  # the positions at k * KNOT_SPACING, from k = _first
         self._tables: dict = {}  # knot interval -> its increments' Chebyshev series
+
+    def _knot(self, k: int) -> tuple[float, float]:
+        """The position at knot ``k`` (time ``k * KNOT_SPACING``), each knot the previous one
+        plus the quadrature of the interval between them."""
+        if k < self._first:
+            self._restart()
+        while self._first + len(self._knots) <= k:
+            n = self._first + len(self._knots)
+            dx, dy = self._xy_increments((n - 1) * KNOT_SPACING, np.array([n * KNOT_SPACING]))
+            xa, ya = self._knots[-1]
+            self._knots.append((xa + float(dx[0]), ya + float(dy[0])))
+            if len(self._knots) > 2 * KNOT_WINDOW:
+                del self._knots[:KNOT_WINDOW]
+                self._first += KNOT_WINDOW
+        return self._knots[k - self._first]
 
     def v(self, t):
         """Speed at ``t`` (a float or an array of times)."""
@@ -144,7 +167,9 @@ class VelocityProfilePath:
         """Knot interval ``k``'s start, its width's inverse and the Chebyshev coefficients of the
         increments of x and y from its start knot, from the quadrature at the Chebyshev points."""
         if k not in self._tables:
-            a = self._knots_t[k]
+            if len(self._tables) >= TABLES_KEPT:
+                self._tables.clear()
+            a = k * KNOT_SPACING
             b = a + KNOT_SPACING
             dx, dy = self._xy_increments(a, 0.5 * (b - a) * _CHEBYSHEV_POINTS + 0.5 * (a + b))
             self._tables[k] = (
@@ -160,16 +185,8 @@ class VelocityProfilePath:
         if t <= 0.0:
             return self.x0, self.y0
         k = int(t / KNOT_SPACING)
-        while len(self._knots_t) <= k:
-            a = self._knots_t[-1]
-            b = len(self._knots_t) * KNOT_SPACING
-            dx, dy = self._xy_increments(a, np.array([b]))
-            xa, ya = self._knots_xy[-1]
-            self._knots_t.append(b)
-            self._knots_xy.append((xa + float(dx[0]), ya + float(dy[0])))
-        a = self._knots_t[k]
-        xa, ya = self._knots_xy[k]
-        if t == a:
+        xa, ya = self._knot(k)
+        if t == k * KNOT_SPACING:
             return xa, ya
         middle, scale, cx, cy = self._increment_table(k)
         u = (t - middle) * scale

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..models.build import DEFAULT_FMU_DIR, build_fmus, build_slave_fmu, versioned_fmu_dir
+from ..models.build import build_fmus, build_slave_fmu
 from ..models.catalogue import MODEL_NAMES
+from ..models.fmu_dirs import DEFAULT_FMU_DIR, versioned_fmu_dir
 from ..paper.run import fmu_paths
 from .scenario import Scenario, as_scenario
 

@@ -7,8 +7,8 @@ from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.execution import default_log_path, numbered_log_path
-from ..models.build import DEFAULT_FMU_DIR, FMI_VERSIONS
 from ..models.catalogue import model_variables
+from ..models.fmu_dirs import DEFAULT_FMU_DIR, FMI_VERSIONS
 from ..paper.inprocess import run_in_process
 from ..paper.run import run_fmi
 from .result import Result, result_of_log, result_of_oracle

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.scenario import Scenario as EngineScenario
-from ..models.build import DEFAULT_FMU_DIR
+from ..models.fmu_dirs import DEFAULT_FMU_DIR
 from ..paper.indices import ERROR_NAMES
 from .result import import_pandas
 from .scenario import Scenario

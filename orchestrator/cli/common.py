@@ -8,11 +8,7 @@ import time
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.execution import numbered_log_path
-from ..models.build import DEFAULT_FMU_DIR
-from ..paper.indices import PAPER_TABLES, format_table
-from ..paper.scenarios import plant_substituted
-from ..paper.summary import paper_row_reason
+from ..models.fmu_dirs import DEFAULT_FMU_DIR
 
 FMU_DIR_HELP = "$FUZZYSLIP_FMU_DIR, else ~/.cache/fuzzyslip/fmus"
 
@@ -89,6 +85,8 @@ def log_summary_line(result) -> str:
 def choose_log_path(requested: Path | None, scenario_name: str, overwrite: bool, say) -> Path:
     """The log file: ``--log`` as given, else ``out/<name>.mcap``, numbered ``-2``, ``-3`` ...
     when an earlier run's log is there (``--overwrite`` replaces it instead)."""
+    from ..cosim.execution import numbered_log_path
+
     if requested is not None:
         if requested.is_dir():
             raise FuzzyslipError(
@@ -112,6 +110,8 @@ def overrides_text(overrides) -> str:
 
 def print_header(scenario, mode: str, say) -> None:
     """What is about to run: the scenario and its file, the mode, the time grid, the plant, the overrides."""
+    from ..paper.scenarios import plant_substituted
+
     say(
         f"scenario {scenario.name} ({scenario.source}): {mode}, {scenario.algorithm}, h = {scenario.step:g} s, "
         f"t = {scenario.start_time:g}..{scenario.stop_time:g} s"
@@ -125,6 +125,9 @@ def print_header(scenario, mode: str, say) -> None:
 
 
 def print_results(info: dict, say, notes=(), log_line: str = "") -> None:
+    from ..paper.indices import PAPER_TABLES, format_table
+    from ..paper.summary import paper_row_reason
+
     for note in notes:
         say(f"dropped with the plant swap: {note}")
     if info["rmse"] is None:

@@ -48,7 +48,7 @@ def _option_row(action: argparse.Action) -> str:
         flags += " `{" + ",".join(map(str, action.choices)) + "}`"
     elif action.option_strings and action.nargs != 0:
         flags += f" `{action.dest.upper()}`"
-    text = (action.help or "").replace("|", "\\|").replace("\n", " ")
+    text = str(action.help or "").replace("|", "\\|").replace("\n", " ")
     default = action.default
     if isinstance(default, Path) and default.is_absolute():  # machine-specific: the help text says it
         default = None

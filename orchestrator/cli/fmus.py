@@ -6,14 +6,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..cosim.scenario import MapEntry
-from ..models.build import DEFAULT_FMU_DIR, FMI_VERSIONS, versioned_fmu_dir
-from ..models.catalogue import MODEL_NAMES
+from ..models.fmu_dirs import DEFAULT_FMU_DIR, FMI_VERSIONS, versioned_fmu_dir
 from .common import FMU_DIR_HELP
+from .parser import LazyHelp
 
 
 def cmd_build(args) -> int:
     from ..models.build import build_fmus
+    from ..models.catalogue import MODEL_NAMES
 
     out = args.out if args.out is not None else versioned_fmu_dir(DEFAULT_FMU_DIR, args.fmi_version)
     build_fmus(
@@ -42,6 +42,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_check_plant(args) -> int:
+    from ..cosim.scenario import MapEntry
     from ..models.contract import check_plant
 
     report = check_plant(
@@ -68,10 +69,16 @@ def cmd_host_env(args) -> int:
     return 0
 
 
+def _model_names_help() -> str:
+    from ..models.catalogue import MODEL_NAMES
+
+    return f"subset of {', '.join(MODEL_NAMES)}"
+
+
 def add_commands(sub) -> None:
     """The parsers of this family's commands."""
     build = sub.add_parser("build", help="build the FMUs (only those whose sources changed)")
-    build.add_argument("models", nargs="*", metavar="MODEL", help=f"subset of {', '.join(MODEL_NAMES)}")
+    build.add_argument("models", nargs="*", metavar="MODEL", help=LazyHelp(_model_names_help))
     build.add_argument(
         "--out",
         type=Path,

@@ -6,15 +6,14 @@ import json
 import sys
 from pathlib import Path
 
-from ..cosim.csv_export import export_csv
-from ..cosim.log_reader import incomplete_warning
-from ..paper.log_indices import log_indices
-from ..paper.scenarios import load_scenario
-from ..paper.summary import summary_of_log
 from .common import overrides_text, print_results, progress_line
 
 
 def cmd_metrics(args) -> int:
+    from ..cosim.log_reader import incomplete_warning
+    from ..paper.log_indices import log_indices
+    from ..paper.summary import summary_of_log
+
     read = log_indices(args.log)
     incomplete_warning(args.log, read, f"indices over {read.indices['samples']} samples", args.strict)
     info = summary_of_log(args.log, read.indices, read.metadata)
@@ -30,6 +29,8 @@ def cmd_metrics(args) -> int:
 
 
 def cmd_export_csv(args) -> int:
+    from ..cosim.csv_export import export_csv
+
     def warn(reason: str, rows: int) -> None:
         print(f"warning: {args.log} is incomplete ({reason}); exported the {rows} rows logged", file=sys.stderr)
 
@@ -47,6 +48,7 @@ def cmd_report(args) -> int:
 
 def cmd_foxglove_layout(args) -> int:
     from ..paper.foxglove_layout import write_layout
+    from ..paper.scenarios import load_scenario
 
     print(f"wrote {write_layout(load_scenario(args.scenario), args.out)} (Foxglove: Layouts, Import from file)")
     return 0

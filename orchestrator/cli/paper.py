@@ -7,9 +7,8 @@ import os
 import time
 from pathlib import Path
 
-from ..models.build import DEFAULT_FMU_DIR
-from ..paper.reproduce import REPRODUCTION, reproduce_run
-from ..paper.scenarios import shipped_scenarios
+from ..models.fmu_dirs import DEFAULT_FMU_DIR
+from ..paper.shipped import shipped_scenarios
 from .common import FMU_DIR_HELP, overrides_text, print_results, progress_line
 
 
@@ -17,6 +16,7 @@ def cmd_reproduce(args) -> int:
     from ..cosim.parallel import map_in_processes
     from ..models.build import build_fmus
     from ..paper.report import update_document, write_report
+    from ..paper.reproduce import REPRODUCTION, reproduce_run
 
     build_fmus(args.fmu_dir, report=print)  # once here, not in every worker
     tasks = [

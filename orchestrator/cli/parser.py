@@ -5,9 +5,20 @@ docs/cli.md of the source tree (the README lists them too)."""
 from __future__ import annotations
 
 import argparse
-from importlib import metadata as pkg_metadata
 
-from . import fmus, logs, paper, run, studies
+
+class LazyHelp:
+    """A help text made when argparse formats it, so that building the parser imports nothing
+    the text names (``fuzzyslip --help`` starts without the model builders)."""
+
+    def __init__(self, make):
+        self._make = make
+
+    def __str__(self) -> str:
+        return self._make()
+
+    def __mod__(self, params) -> str:  # argparse expands %(default)s and friends with %
+        return str(self) % params
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -17,17 +28,27 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
 
 
-def version() -> str:
-    return pkg_metadata.version("fuzzyslip")
+class _Version(argparse.Action):
+    """``--version``: the version is read when asked for (the package metadata takes a while)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest, nargs=0, default=default, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from ..version import __version__
+
+        parser.exit(0, f"fuzzyslip {__version__}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="fuzzyslip", description=__doc__)
-    parser.add_argument("--version", action="version", version=f"fuzzyslip {version()}")
+    parser.add_argument("--version", action=_Version, help="show the version and exit")
     parser.add_argument(
         "--debug", action="store_true", help="on an internal error (a bug), print the traceback instead of one line"
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser, metavar="COMMAND")
+    from . import fmus, logs, paper, run, studies  # the families' modules import this one's LazyHelp
+
     for family in (run, logs, studies, paper, fmus):
         family.add_commands(sub)
     return parser

@@ -7,14 +7,10 @@ import sys
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.mcap_log import LIVE_PORT, TIME_BASES
-from ..cosim.scenario import LOG_COMPRESSIONS, LOG_PRECISIONS, MapEntry
-from ..models.build import DEFAULT_FMU_DIR, FMI_VERSIONS
-from ..models.native import TWIN_OF
-from ..paper.inprocess import run_in_process
-from ..paper.run import fmu_paths, run_fmi
-from ..paper.scenarios import CATALOGUE, load_scenario, with_plant
-from ..paper.summary import summary_of_run
+from ..cosim.log_options import COMPRESSIONS as LOG_COMPRESSIONS
+from ..cosim.log_options import LIVE_PORT, TIME_BASES
+from ..cosim.log_options import PRECISIONS as LOG_PRECISIONS
+from ..models.fmu_dirs import DEFAULT_FMU_DIR, FMI_VERSIONS
 from .common import (
     FMU_DIR_HELP,
     ProgressBar,
@@ -51,6 +47,9 @@ def _live_and_pacing(args) -> dict:
 
 def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
     """``run`` of a scenario file or an SSP archive as FMI: header, log path, run, summary."""
+    from ..paper.run import run_fmi
+    from ..paper.summary import summary_of_run
+
     options.update(_live_and_pacing(args))
     if args.log_precision is not None:
         scenario = scenario.with_logging(precision=args.log_precision)
@@ -83,6 +82,12 @@ def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
 
 
 def cmd_run(args) -> int:
+    from ..cosim.scenario import MapEntry
+    from ..models.native import TWIN_OF
+    from ..paper.inprocess import run_in_process
+    from ..paper.scenarios import load_scenario, with_plant
+    from ..paper.summary import summary_of_run
+
     if Path(args.scenario).suffix == ".ssp":
         return _run_ssp(args)
     scenario = load_scenario(args.scenario)
@@ -120,6 +125,7 @@ def _run_ssp(args) -> int:
     import tempfile
 
     from ..cosim.ssp import scenario_from_ssp
+    from ..paper.scenarios import CATALOGUE
 
     if args.in_process or args.plant or args.plant_map or args.native or args.fmi_version != 2:
         raise FuzzyslipError(
@@ -139,6 +145,9 @@ def _run_ssp(args) -> int:
 
 def cmd_export_ssp(args) -> int:
     from ..cosim.ssp import export_ssp
+    from ..models.native import TWIN_OF
+    from ..paper.run import fmu_paths
+    from ..paper.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.native:

@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
-from ..models.build import DEFAULT_FMU_DIR
-from ..paper.scenarios import shipped_scenarios
+from ..models.fmu_dirs import DEFAULT_FMU_DIR
+from ..paper.shipped import shipped_scenarios
 from .common import FMU_DIR_HELP, ProgressBar, add_study_options, progress_line
 
 

@@ -11,29 +11,63 @@ The names in ``__all__`` are the engine's public surface (docs/orchestrator.md, 
 alone"); the modules' other names are internal and may change in any release.
 """
 
-from .algorithm import ALGORITHMS, Algorithm, GaussSeidel, Jacobi
-from .csv_export import export_csv
+from typing import TYPE_CHECKING
+
 from .errors import EXIT_CODES, FuzzyslipError, RunStopped
-from .execution import RunOptions, RunOutcome, run_system
-from .executors import executor
-from .fmu_info import describe_fmu, load_model_description
-from .interfaces import Manipulator, Observer
-from .log_reader import LogData, read_log, read_log_metadata
-from .manipulators import EventManipulator
-from .mcap_log import LiveView, McapLogger
-from .scenario import (
-    Catalogue,
-    Connection,
-    Event,
-    InstanceSpec,
-    LoggingSpec,
-    MapEntry,
-    Scenario,
-    load_scenario,
-    scenario_from_dict,
-)
-from .ssp import export_ssp, scenario_from_ssp
-from .system import System, VariableMap, build_system, resolve_fmu_paths
+from .lazy import lazy_names
+
+if TYPE_CHECKING:  # the names below are imported on first use (a command line starts quicker)
+    from .algorithm import ALGORITHMS, Algorithm, GaussSeidel, Jacobi
+    from .csv_export import export_csv
+    from .execution import RunOptions, RunOutcome, run_system
+    from .executors import executor
+    from .fmu_info import describe_fmu, load_model_description
+    from .interfaces import Manipulator, Observer
+    from .log_reader import LogData, read_log, read_log_metadata
+    from .manipulators import EventManipulator
+    from .mcap_log import LiveView, McapLogger
+    from .scenario import (
+        Catalogue,
+        Connection,
+        Event,
+        InstanceSpec,
+        LoggingSpec,
+        MapEntry,
+        Scenario,
+        load_scenario,
+        scenario_from_dict,
+    )
+    from .ssp import export_ssp, scenario_from_ssp
+    from .system import System, VariableMap, build_system, resolve_fmu_paths
+
+# public name -> the module that defines it
+_LAZY = {
+    **dict.fromkeys(("ALGORITHMS", "Algorithm", "GaussSeidel", "Jacobi"), ".algorithm"),
+    "export_csv": ".csv_export",
+    **dict.fromkeys(("RunOptions", "RunOutcome", "run_system"), ".execution"),
+    "executor": ".executors",
+    **dict.fromkeys(("describe_fmu", "load_model_description"), ".fmu_info"),
+    **dict.fromkeys(("Manipulator", "Observer"), ".interfaces"),
+    **dict.fromkeys(("LogData", "read_log", "read_log_metadata"), ".log_reader"),
+    "EventManipulator": ".manipulators",
+    **dict.fromkeys(("LiveView", "McapLogger"), ".mcap_log"),
+    **dict.fromkeys(
+        (
+            "Catalogue",
+            "Connection",
+            "Event",
+            "InstanceSpec",
+            "LoggingSpec",
+            "MapEntry",
+            "Scenario",
+            "load_scenario",
+            "scenario_from_dict",
+        ),
+        ".scenario",
+    ),
+    **dict.fromkeys(("export_ssp", "scenario_from_ssp"), ".ssp"),
+    **dict.fromkeys(("System", "VariableMap", "build_system", "resolve_fmu_paths"), ".system"),
+}
 
 __all__ = [
     "ALGORITHMS",
@@ -74,3 +108,6 @@ __all__ = [
     "scenario_from_dict",
     "scenario_from_ssp",
 ]
+
+
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())

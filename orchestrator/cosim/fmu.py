@@ -35,25 +35,18 @@ from fmpy.fmi3 import FMU3Model, FMU3Slave
 from .errors import FuzzyslipError, RunStopped, close_match_hint
 from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature, value_kind, variable_shape
 from .model_exchange import ModelExchangeOptions, ModelExchangeStepper
+from .signal_codec import FMI3_INTEGERS, NUMPY_TYPES
 
 STATUS_LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
-_FMI3_INTEGERS = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
 # the Python type each accessor's values are given as
 _CONVERT: dict = {
     **dict.fromkeys(("Real", "Float32", "Float64"), float),
-    **dict.fromkeys(("Integer", *_FMI3_INTEGERS), int),
+    **dict.fromkeys(("Integer", *FMI3_INTEGERS), int),
     "Boolean": bool,
     "String": str,
     "Binary": bytes,
 }
 # the numpy type of each kind of value (value_kind) in arrays and logs; others are objects
-NUMPY_TYPES = {
-    "Float64": np.float64,
-    "Float32": np.float32,
-    **{kind: getattr(np, kind.lower()) for kind in _FMI3_INTEGERS},
-    "Enumeration": np.int64,
-    "Boolean": np.bool_,
-}
 
 
 def accessor_kind(variable, fmi3: bool) -> str:

@@ -15,9 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FuzzyslipError
-from .fmu import NUMPY_TYPES
 from .log_file import VARIABLE_MAP_RECORD, LogFile
-from .signal_codec import TIME_FIELD
+from .signal_codec import NUMPY_TYPES, TIME_FIELD
 
 
 @dataclass

@@ -39,13 +39,12 @@ from foxglove.websocket import ServerListener
 
 from .errors import FuzzyslipError
 from .log_file import VARIABLE_MAP_RECORD
+from .log_options import TIME_BASES
 from .signal_codec import SignalCodec, varint
 
 PROFILE = "fuzzyslip"
 CHUNK_SIZE = 512 * 1024
 LOG_RECORD = "fuzzyslip.log"
-TIME_BASES = ("wall", "sim")
-LIVE_PORT = 8765  # the Foxglove WebSocket default
 POSE_FRAME = "world"
 # The pose channels feed Foxglove's 3D view, for which 100 poses per simulated second are
 # plenty; the signal channels keep every logged step (plots, readers).

@@ -17,11 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import FuzzyslipError, close_match_hint
+from .log_options import COMPRESSIONS as LOG_COMPRESSIONS
+from .log_options import PRECISIONS as LOG_PRECISIONS
 from .model_exchange import SOLVERS, ModelExchangeOptions
-from .signal_codec import PRECISIONS as LOG_PRECISIONS
-
-# the MCAP chunk compressions the Foxglove SDK writes (docs/orchestrator.md, "What it costs")
-LOG_COMPRESSIONS = ("zstd", "lz4", "none")
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 INTERFACES = ("cs", "me")

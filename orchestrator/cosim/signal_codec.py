@@ -35,12 +35,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from google.protobuf import descriptor_pb2
-from numpy.lib.recfunctions import unstructured_to_structured
 
 from .errors import FuzzyslipError
+from .log_options import PRECISIONS
 
 TIME_FIELD = "t"
-PRECISIONS = ("single", "double")
 _DOUBLE = struct.Struct("<d")
 _PROTO = descriptor_pb2.FieldDescriptorProto
 # the protobuf field type of each kind of FMI value (FMI 2.0 Real and Integer are Float64 and Int32)
@@ -55,6 +54,15 @@ FIELD_TYPES = {
     "Boolean": _PROTO.TYPE_BOOL,
     "String": _PROTO.TYPE_STRING,
     "Binary": _PROTO.TYPE_BYTES,
+}
+FMI3_INTEGERS = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+# the numpy type of each kind of FMI value, as read back (and as fmpy's typed getters give it)
+NUMPY_TYPES = {
+    "Float64": np.float64,
+    "Float32": np.float32,
+    **{kind: getattr(np, kind.lower()) for kind in FMI3_INTEGERS},
+    "Enumeration": np.int64,
+    "Boolean": np.bool_,
 }
 # a fixed-width field type's wire type, bytes per value and numpy type
 _FIXED = {
@@ -307,6 +315,8 @@ class SignalCodec:
         """The messages of many points at once: simulated times ``times`` and an ``(n, m)``
         float64 array of the Float64 outputs, a row per point (an instance that logs only
         Float64 scalars); the same bytes as :meth:`encode` of each row."""
+        from numpy.lib.recfunctions import unstructured_to_structured  # (not needed to read a log)
+
         if self.has_typed:
             raise ValueError(f"instance {self.instance}: encode_rows takes Float64 scalars only")
         n = len(rows)

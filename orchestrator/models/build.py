@@ -13,7 +13,6 @@ import contextlib
 import hashlib
 import importlib.util
 import io
-import os
 import re
 import shutil
 import tempfile
@@ -35,21 +34,10 @@ from fuzzyslip_models.components import COMPONENTS
 from ..cosim.errors import FuzzyslipError
 from .catalogue import MODEL_NAMES
 from .controller import CONTROLLER, composed_sources
+from .fmu_dirs import DEFAULT_FMU_DIR, FMI_VERSIONS
 from .model_description import complete_model_description, publish_fmu
 from .native import NATIVE_SOURCES, NATIVE_TWINS, build_native_fmu, native_guid
 
-
-def default_fmu_dir() -> Path:
-    """Where our FMUs are built and found when no folder is named: ``$FUZZYSLIP_FMU_DIR``, else
-    ``$XDG_CACHE_HOME/fuzzyslip/fmus`` (``~/.cache/fuzzyslip/fmus``): one place, whatever the
-    current folder."""
-    if os.environ.get("FUZZYSLIP_FMU_DIR"):
-        return Path(os.environ["FUZZYSLIP_FMU_DIR"])
-    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(cache) / "fuzzyslip" / "fmus"
-
-
-DEFAULT_FMU_DIR = default_fmu_dir()
 # the models built from C: the twins and the composed controller
 NATIVE_MODELS = {**NATIVE_TWINS, CONTROLLER.name: CONTROLLER}
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
@@ -246,14 +234,6 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
     if report:
         report(f"{'replaced' if existed else 'wrote'} {target} ({len(units)} variables with units)")
     return target
-
-
-FMI_VERSIONS = (2, 3)
-
-
-def versioned_fmu_dir(fmu_dir: Path | str, fmi_version: int) -> Path:
-    """Where a run finds our FMUs of FMI ``fmi_version``: ``fmu_dir`` (2.0), ``fmu_dir/fmi3`` (3.0)."""
-    return Path(fmu_dir) if fmi_version == 2 else Path(fmu_dir) / f"fmi{fmi_version}"
 
 
 def build_fmus(

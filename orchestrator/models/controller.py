@@ -25,25 +25,10 @@ from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER, Variable
 from fuzzyslip_models.components import COMPONENTS
 
 from ..cosim.c_build import compile_c
+from .controller_names import NAME, PARTS, PLANT_INPUTS, REFERENCE, REFERENCE_OUTPUTS, REFERENCE_PART, WIRES
 from .native import FMI_FLAGS, FMUS_DIR, NATIVE_TWINS, SKELETON, generate_header
 
-NAME = "FuzzySlipController"
 COMPOSITION = FMUS_DIR / "native" / "compose.c"
-# (prefix, native twin), in the order the parts step
-PARTS = (
-    ("trajectory", "NativeReferenceTrajectory"),
-    ("kinematic", "NativeKinematicController"),
-    ("fuzzy", "NativeAdaptiveFuzzyController"),
-)
-REFERENCE_PART = "trajectory"
-REFERENCE = ("x_d", "y_d", "phi_d", "v_d", "omega_d")  # what the trajectory gives the kinematic controller
-PLANT_INPUTS = {"x": "kinematic", "y": "kinematic", "phi": "kinematic", "v_meas": "fuzzy", "omega_meas": "fuzzy"}
-WIRES = (
-    *(("trajectory", name, "kinematic", name) for name in REFERENCE),
-    *(("kinematic", name, "fuzzy", name) for name in ("v_cmd", "omega_cmd", "v_cmd_dot", "omega_cmd_dot")),
-)
-# the reference the controller tracks, out (the trajectory role's signals: x_ref, y_ref, phi_ref)
-REFERENCE_OUTPUTS = {name: name.replace("_d", "_ref") for name in REFERENCE}
 
 
 def _variables_of(twin: str) -> dict:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..models.controller import CONTROLLER, REFERENCE_OUTPUTS
+from ..models.controller_names import NAME as CONTROLLER_NAME
+from ..models.controller_names import REFERENCE_OUTPUTS
 
 ERROR_NAMES = ("e_x", "e_y", "e_phi")
 POSE_SIGNALS = ("x", "y", "phi")  # of the plant role
@@ -15,7 +16,7 @@ def reference_signals(model_name: str | None) -> tuple[str, ...]:
     """The trajectory role's outputs the indices compare with the pose: x_d, y_d, phi_d, or
     for the composed controller (whose x_d ... are its external reference inputs) the
     reference it tracks, x_ref, y_ref, phi_ref."""
-    if model_name == CONTROLLER.name:
+    if model_name == CONTROLLER_NAME:
         return tuple(REFERENCE_OUTPUTS[name] for name in REFERENCE_SIGNALS)
     return REFERENCE_SIGNALS
 

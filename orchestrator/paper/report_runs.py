@@ -24,7 +24,7 @@ from ..cosim.signal_codec import TIME_FIELD
 from ..cosim.streaming import CommonTimes, Envelope
 from .indices import ERROR_NAMES, POSE_SIGNALS, REFERENCE_SIGNALS
 from .log_indices import LogIndices, indices_of_file, pose_sources, signal_of
-from .scenarios import paper_case_of_log
+from .summary import paper_case_of_log
 
 # The paper path's phases [s] (controllers.md section 1).
 ARC = (6.0, 14.0)

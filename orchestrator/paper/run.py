@@ -18,9 +18,10 @@ from ..cosim.execution import RunOptions, RunOutcome, run_system
 from ..cosim.fmu_info import load_model_description
 from ..cosim.scenario import Scenario
 from ..cosim.system import resolve_fmu_paths
-from ..models.build import DEFAULT_FMU_DIR, build_fmus, versioned_fmu_dir
+from ..models.build import build_fmus
 from ..models.contract import require_plant
 from ..models.controller import CONTROLLER, REFERENCE
+from ..models.fmu_dirs import DEFAULT_FMU_DIR, versioned_fmu_dir
 from .indices import POSE_SIGNALS, REFERENCE_SIGNALS, reference_signals
 from .log_indices import indices_from_log
 

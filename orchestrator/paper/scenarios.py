@@ -5,21 +5,13 @@ with our catalogue (:mod:`fuzzyslip.models.catalogue`), the shipped files, plant
 
 from __future__ import annotations
 
-import importlib.util
-import json
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
 from ..cosim.scenario import Scenario, scenario_from_dict
 from ..cosim.scenario import load_scenario as load_any_scenario
 from ..models.catalogue import CATALOGUE
-
-
-def shipped_scenarios() -> Path:
-    """The folder of the scenarios that come with fuzzyslip (the package ``fuzzyslip.scenarios``:
-    ``scenarios/`` in a checkout, inside the installed package otherwise)."""
-    spec = importlib.util.find_spec("fuzzyslip.scenarios")
-    return Path(next(iter(spec.submodule_search_locations)))
+from .shipped import shipped_scenarios
 
 
 def resolve_scenario_path(path: str | Path) -> Path:
@@ -86,19 +78,3 @@ def paper_case(scenario: Scenario) -> int | None:
 def plant_substituted(scenario: Scenario) -> bool:
     """Whether the plant-role instance runs another model than the scenario file named."""
     return scenario.role("plant") in scenario.substituted
-
-
-def paper_case_of_log(scenario_record: dict) -> int | None:
-    """``[report].paper_case`` of a logged run (its ``fuzzyslip.scenario`` metadata record;
-    logs of 0.1 kept it in a key of its own)."""
-    if "report" in scenario_record:
-        return json.loads(scenario_record["report"]).get("paper_case")
-    return int(scenario_record["paper_case"]) if scenario_record.get("paper_case") else None
-
-
-def plant_swapped_in_log(scenario_record: dict) -> bool:
-    """Whether the logged run's plant-role instance ran another model than its scenario file named."""
-    if "substituted" in scenario_record:
-        plant = json.loads(scenario_record.get("roles", "{}")).get("plant")
-        return plant in json.loads(scenario_record["substituted"])
-    return json.loads(scenario_record.get("plant_swapped", "false"))

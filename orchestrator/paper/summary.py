@@ -12,7 +12,23 @@ import json
 from pathlib import Path
 
 from .indices import PAPER_TABLES
-from .scenarios import paper_case, paper_case_of_log, plant_substituted, plant_swapped_in_log
+
+
+def paper_case_of_log(scenario_record: dict) -> int | None:
+    """``[report].paper_case`` of a logged run (its ``fuzzyslip.scenario`` metadata record;
+    logs of 0.1 kept it in a key of its own)."""
+    if "report" in scenario_record:
+        return json.loads(scenario_record["report"]).get("paper_case")
+    return int(scenario_record["paper_case"]) if scenario_record.get("paper_case") else None
+
+
+def plant_swapped_in_log(scenario_record: dict) -> bool:
+    """Whether the logged run's plant-role instance ran another model than its scenario file named."""
+    if "substituted" in scenario_record:
+        plant = json.loads(scenario_record.get("roles", "{}")).get("plant")
+        return plant in json.loads(scenario_record["substituted"])
+    return json.loads(scenario_record.get("plant_swapped", "false"))
+
 
 PAPER_SPAN = (0.0, 23.0)
 KEYS = (
@@ -68,6 +84,8 @@ def mode_of(source, fmus: dict) -> str:
 def summary_of_run(scenario, mode: str | None, log, indices, fmus: dict | None = None) -> dict:
     """The summary of a run just made (``fmus``: the FMU records of an FMI run, whose mode
     ``None`` takes from them as :func:`summary_of_log` does)."""
+    from .scenarios import paper_case, plant_substituted  # a run has loaded them; a log's summary needs neither
+
     if mode is None:
         mode = mode_of(scenario.source, fmus or {})
     name = scenario.role("plant")

@@ -317,7 +317,8 @@ def run_sweep(
     ``workers`` / ``dask``: the executor (:func:`fuzzyslip.cosim.executors.executor`).
     ``progress(done, total)`` after every row.
     """
-    from ..models.build import DEFAULT_FMU_DIR, build_fmus
+    from ..models.build import build_fmus
+    from ..models.fmu_dirs import DEFAULT_FMU_DIR
 
     out = Path(out)
     results = out / "results.csv"

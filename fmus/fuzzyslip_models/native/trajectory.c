@@ -59,25 +59,26 @@ static void increment(const Instance *c, double a, double b, double *dx, double 
     *dy = sy;
 }
 
+static void restart_knots(ModelState *m, double x0, double y0) {
+    m->knots = 1;
+    m->knot_x[0] = x0;
+    m->knot_y[0] = y0;
+}
+
 static void position(Instance *c, double t, double *x, double *y) {
     ModelState *m = &c->v.state;
     if (t <= 0.0) { *x = R(x0); *y = R(y0); return; }
-    int k = (int)(t / KNOT_SPACING);
-    while (m->knots <= k && m->knots < MAX_KNOTS) {
-        double a = (m->knots - 1) * KNOT_SPACING, b = m->knots * KNOT_SPACING, dx, dy;
-        if (m->knots == 1) a = 0.0;
-        increment(c, a, b, &dx, &dy);
-        m->knot_x[m->knots] = m->knot_x[m->knots - 1] + dx;
-        m->knot_y[m->knots] = m->knot_y[m->knots - 1] + dy;
+    long k = (long)(t / KNOT_SPACING);
+    if (k < m->knots - KNOT_WINDOW) restart_knots(m, R(x0), R(y0));
+    while (m->knots <= k) {
+        long n = m->knots;
+        double dx, dy;
+        increment(c, (n - 1) * KNOT_SPACING, n * KNOT_SPACING, &dx, &dy);
+        m->knot_x[n % KNOT_WINDOW] = m->knot_x[(n - 1) % KNOT_WINDOW] + dx;
+        m->knot_y[n % KNOT_WINDOW] = m->knot_y[(n - 1) % KNOT_WINDOW] + dy;
         m->knots++;
     }
-    int last = k < m->knots ? k : m->knots - 1;
-    double xa = m->knot_x[last], ya = m->knot_y[last], dx, dy;
-    for (int j = last; j < k; j++) { /* past the cache: from knot to knot */
-        increment(c, j * KNOT_SPACING, (j + 1) * KNOT_SPACING, &dx, &dy);
-        xa += dx;
-        ya += dy;
-    }
+    double xa = m->knot_x[k % KNOT_WINDOW], ya = m->knot_y[k % KNOT_WINDOW], dx, dy;
     double a = k * KNOT_SPACING;
     if (t == a) { *x = xa; *y = ya; return; }
     increment(c, a, t, &dx, &dy);
@@ -125,9 +126,7 @@ int model_configure(Instance *c) {
         m->seg_start[1] = first + lap; m->seg_end[1] = first + 2.0 * lap; m->seg_rate[1] = -R(yaw_rate);
     }
     for (int i = 0; i < m->segments; i++) m->seg_ramp[i] = R(ramp_time);
-    m->knots = 1;
-    m->knot_x[0] = R(x0);
-    m->knot_y[0] = R(y0);
+    restart_knots(m, R(x0), R(y0));
     return 1;
 }
 
