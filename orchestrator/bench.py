@@ -7,8 +7,11 @@ back to back: each configuration is run ``repeats`` times and the median is used
 from __future__ import annotations
 
 import json
+import os
 import platform
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 import timeit
@@ -219,6 +222,90 @@ def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
         "log_bytes_native_lz4": (folder / "peer_lz4.mcap").stat().st_size,
         "ratio_libcosim_vs_master_native_lz4": libcosim / logged_lz4,
     }
+
+
+# ------------------------------------------------------------------ long runs (docs/performance.md, "Scale")
+LONG_RUN_SCENARIO = "figure_eight_case1"  # the figure eight on the native twins: a path that keeps turning
+FRAME_CODE = (
+    "import sys, fuzzyslip\n"
+    "frame = fuzzyslip.read_log(sys.argv[1]).to_pandas(columns=['plant.x', 'plant.y'])\n"
+    "print(len(frame))\n"
+)
+
+
+def measured(command: list[str]) -> dict:
+    """Run ``command``; its wall time [s], peak resident memory [MB] and output."""
+    import tempfile
+
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        start = time.perf_counter()
+        proc = subprocess.Popen(command, stdout=out, stderr=err, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)  # this child's own resources, not all children's
+        wall = time.perf_counter() - start
+        proc.returncode = code = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    if code != 0:
+        raise FuzzyslipError(f"scale: {' '.join(command[2:4])} ... failed (exit {code}): {stderr.strip()[-300:]}")
+    return {"wall_s": wall, "peak_rss_mb": usage.ru_maxrss / 1024, "stdout": stdout, "stderr": stderr}
+
+
+def _command(*args) -> list[str]:
+    return [sys.executable, "-m", "fuzzyslip", *map(str, args)]
+
+
+def measure_long_run(folder: Path, stop_time: float, fmu_dir: Path, csv: bool = True) -> dict:
+    """The figure eight on the native twins for ``stop_time`` simulated seconds with the default
+    full log, then ``metrics``, ``export-csv`` (unless ``csv`` is False) and the two-column
+    DataFrame of its log: each one's wall time and peak memory, the log's size and the run's
+    stepping time (its log's result record)."""
+    from .cosim.log_reader import read_log_metadata
+
+    folder.mkdir(parents=True, exist_ok=True)
+    log = folder / f"long_{stop_time:g}.mcap"
+    log.unlink(missing_ok=True)
+    run = measured(
+        _command(
+            "run",
+            LONG_RUN_SCENARIO,
+            "--native",
+            "--stop-time",
+            stop_time,
+            "--set",
+            f"trajectory.brake_start={stop_time - 1:g}",
+            "--log",
+            log,
+            "--fmu-dir",
+            fmu_dir,
+        )
+    )
+    stepping = float(read_log_metadata(log)["fuzzyslip.result"]["wall_time_s"])
+    metrics = measured(_command("metrics", log, "--json"))
+    samples = json.loads(metrics["stdout"])["samples"]
+    frame = measured([sys.executable, "-c", FRAME_CODE, str(log)])
+    point = {
+        "simulated_s": stop_time,
+        "steps": samples,
+        "log_mb": log.stat().st_size / 1e6,
+        "run_wall_s": run["wall_s"],
+        "run_stepping_s": stepping,
+        "run_peak_rss_mb": run["peak_rss_mb"],
+        "metrics_wall_s": metrics["wall_s"],
+        "metrics_peak_rss_mb": metrics["peak_rss_mb"],
+        "frame_wall_s": frame["wall_s"],
+        "frame_peak_rss_mb": frame["peak_rss_mb"],
+        "read_back_mb_per_s": log.stat().st_size / 1e6 / metrics["wall_s"],
+    }
+    if csv:
+        table = folder / f"long_{stop_time:g}.csv"
+        exported = measured(_command("export-csv", log, "--out", table))
+        point.update(
+            csv_wall_s=exported["wall_s"], csv_peak_rss_mb=exported["peak_rss_mb"], csv_mb=table.stat().st_size / 1e6
+        )
+        table.unlink()
+    log.unlink()
+    return point
 
 
 def run_benchmark(

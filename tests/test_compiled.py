@@ -16,7 +16,7 @@ from fuzzyslip.cosim.errors import FuzzyslipError, RunStopped
 from fuzzyslip.cosim.execution import RunOptions, run_system
 from fuzzyslip.cosim.fmu_info import load_model_description, runs_python
 from fuzzyslip.cosim.log_reader import read_log
-from fuzzyslip.cosim.scenario import load_scenario as load_engine_scenario
+from fuzzyslip.cosim.scenario_reader import load_scenario as load_engine_scenario
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.trivial_fmus import build_trivial_fmu, pass_through
 from fuzzyslip.paper.run import run_fmi

@@ -79,11 +79,12 @@ def test_the_paper_layer_is_grouped_and_the_layers_import_downwards():
         "fuzzyslip.api",
         "fuzzyslip.cli",
         "fuzzyslip.bench",
+        "fuzzyslip.version",
         "fuzzyslip.__main__",
     }, top
     # each layer imports only itself and the layers below it, never the package's top (which
     # re-exports the public API of fuzzyslip.api)
-    order = ["cosim", "models", "paper", "studies", "api", "bench", "cli"]
+    order = ["version", "cosim", "models", "paper", "studies", "api", "bench", "cli"]
     for name, targets in graph.items():
         if name == "fuzzyslip" or name == "fuzzyslip.__main__":
             continue

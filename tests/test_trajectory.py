@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from fuzzyslip_models.components import ReferenceTrajectory
-from fuzzyslip_models.trajectory import KNOT_SPACING, TrajectoryParams, desired_wheel_speeds, make_path
+from fuzzyslip_models.trajectory import (
+    KNOT_SPACING,
+    KNOT_WINDOW,
+    TABLES_KEPT,
+    TrajectoryParams,
+    desired_wheel_speeds,
+    make_path,
+)
 
 CHECKS = [  # controllers.md section 1
     (2.5, 0.375, 0.0, 0.0),
@@ -53,11 +60,26 @@ def test_the_tabulated_increments_equal_the_quadrature_to_rounding(shape):
     for t in times.tolist():
         x, y = path.position(t)
         k = int(t / KNOT_SPACING)
-        dx, dy = path._xy_increments(path._knots_t[k], np.array([t]))
-        xa, ya = path._knots_xy[k]
+        dx, dy = path._xy_increments(k * KNOT_SPACING, np.array([t]))
+        xa, ya = path._knot(k)
         worst = max(worst, abs(x - (xa + dx[0])), abs(y - (ya + dy[0])))
     assert worst < 1e-14
-    assert len(path._tables) == int(times.max() / KNOT_SPACING) + 1  # one table per 50 ms interval, made once
+    assert len(path._tables) <= TABLES_KEPT  # the tables of the latest intervals only
+
+
+def test_a_long_path_keeps_a_window_of_knots_and_a_rollback_gives_the_same_bits():
+    """500 s of figure eight (10 000 knots, past twice the window): memory stays at the window
+    of knots; a time before the window (a rollback of minutes) integrates the knots again from
+    the start, to the same bits."""
+    params = TrajectoryParams(shape="figure_eight", brake_start=499.0)
+    path = make_path(params)
+    times = [0.5, 100.0, 300.0, 450.0, 500.0 - 1e-3]
+    forward = [path.position(t) for t in times]
+    assert len(path._knots) <= 2 * KNOT_WINDOW and path._first > 0
+    assert path.position(0.5) == forward[0]  # before the window: again from the start
+    assert path._first == 0
+    fresh = make_path(params)
+    assert [fresh.position(t) for t in reversed(times)][::-1] == forward
 
 
 def test_heading_rate_is_omega():
@@ -135,3 +157,24 @@ def test_trajectory_outputs_follow_fmi_step_semantics():
     assert traj.x_d == 0.0
     traj.do_step(5.999, 0.001)
     assert traj.x_d == pytest.approx(1.425, abs=1e-9)
+
+
+def test_the_native_twin_past_its_window_of_knots_follows_the_python_path(fmu_dir):
+    """NativeReferenceTrajectory keeps the latest 4096 knots (205 s): over 500 s, past it, its
+    positions stay the Python path's (the cache that ended at 819 s used to make every later
+    step integrate from its last knot: the time per step grew without bound)."""
+    from fmpy import simulate_fmu
+
+    result = simulate_fmu(
+        str(fmu_dir / "NativeReferenceTrajectory.fmu"),
+        stop_time=500.0,
+        step_size=0.05,
+        output_interval=0.05,
+        start_values={"shape": "figure_eight", "brake_start": 499.0},
+        output=["x_d", "y_d"],
+    )
+    path = make_path(TrajectoryParams(shape="figure_eight", brake_start=499.0))
+    picks = np.arange(0, len(result), 97)
+    expected = np.array([path.position(float(result["time"][i])) for i in picks])
+    np.testing.assert_allclose(result["x_d"][picks], expected[:, 0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(result["y_d"][picks], expected[:, 1], rtol=0, atol=1e-9)

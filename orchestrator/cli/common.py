@@ -13,6 +13,20 @@ from ..models.fmu_dirs import DEFAULT_FMU_DIR
 FMU_DIR_HELP = "$FUZZYSLIP_FMU_DIR, else ~/.cache/fuzzyslip/fmus"
 
 
+class LazyHelp:
+    """A help text made when argparse formats it, so that building the parser imports nothing
+    the text names (``fuzzyslip --help`` starts without the model builders)."""
+
+    def __init__(self, make):
+        self._make = make
+
+    def __str__(self) -> str:
+        return self._make()
+
+    def __mod__(self, params) -> str:  # argparse expands %(default)s and friends with %
+        return str(self) % params
+
+
 def parse_assignment(text: str):
     """``instance.variable=value`` with value parsed as TOML-like literal (number, bool, string)."""
     if "=" not in text or "." not in text.split("=", 1)[0]:
@@ -32,38 +46,47 @@ def parse_assignment(text: str):
 
 class ProgressBar:
     """Progress on stderr: a bar redrawn in place on a terminal, otherwise a line every
-    ``LINE_INTERVAL_S`` seconds (logs of CI jobs, ``2> file``)."""
+    ``LINE_INTERVAL_S`` seconds (logs of CI jobs, ``2> file``: an hour's run writes a few hundred
+    lines, not one per thousand steps). Both say the rate and the time left, and for a study
+    how many points failed.
+
+    Called as ``progress(k, n)`` or, by a study, ``progress(k, n, failed)``.
+    """
 
     LINE_INTERVAL_S = 5.0
 
-    def __init__(self, label: str, unit: str = "steps", eta: bool = False):
+    def __init__(self, label: str, unit: str = "steps"):
         self.terminal = sys.stderr.isatty()
-        self.label, self.unit, self.eta = label, unit, eta
+        self.label, self.unit = label, unit
         self._start = time.monotonic()
         self._next_line = self._start + self.LINE_INTERVAL_S
 
-    def _remaining(self, k: int, n: int) -> str:
-        if not self.eta or k == 0 or k >= n:
-            return ""
-        return f", ETA {(time.monotonic() - self._start) / k * (n - k):.0f} s"
+    def _details(self, k: int, n: int, failed: int | None) -> str:
+        elapsed = time.monotonic() - self._start
+        parts = [f"{k} of {n} {self.unit}"]
+        if failed:
+            parts.append(f"{failed} failed")
+        if k and elapsed > 0:
+            rate = k / elapsed
+            parts.append(f"{rate:.3g} {self.unit}/s" if rate >= 1 else f"{elapsed / k:.3g} s per {self.unit[:-1]}")
+            if k < n:
+                parts.append(f"{(n - k) / rate:.0f} s left")
+        return ", ".join(parts)
 
-    def __call__(self, k: int, n: int) -> None:
+    def __call__(self, k: int, n: int, failed: int | None = None) -> None:
         share = k / max(n, 1)
         if self.terminal:
             filled = int(30 * share)
             sys.stderr.write(
-                f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * share:5.1f} %{self._remaining(k, n)}   "
+                f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * share:5.1f} % "
+                f"({self._details(k, n, failed)})   "
             )
             if k >= n:
                 sys.stderr.write("\n")
             sys.stderr.flush()
         elif k < n and time.monotonic() >= self._next_line:
             self._next_line = time.monotonic() + self.LINE_INTERVAL_S
-            print(
-                f"{self.label}: {100 * share:.0f} % ({k} of {n} {self.unit}{self._remaining(k, n)})",
-                file=sys.stderr,
-                flush=True,
-            )
+            print(f"{self.label}: {100 * share:.0f} % ({self._details(k, n, failed)})", file=sys.stderr, flush=True)
 
 
 def progress_line(line: str) -> None:

@@ -7,8 +7,7 @@ import sys
 from pathlib import Path
 
 from ..models.fmu_dirs import DEFAULT_FMU_DIR, FMI_VERSIONS, versioned_fmu_dir
-from .common import FMU_DIR_HELP
-from .parser import LazyHelp
+from .common import FMU_DIR_HELP, LazyHelp
 
 
 def cmd_build(args) -> int:

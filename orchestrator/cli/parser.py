@@ -6,19 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-
-class LazyHelp:
-    """A help text made when argparse formats it, so that building the parser imports nothing
-    the text names (``fuzzyslip --help`` starts without the model builders)."""
-
-    def __init__(self, make):
-        self._make = make
-
-    def __str__(self) -> str:
-        return self._make()
-
-    def __mod__(self, params) -> str:  # argparse expands %(default)s and friends with %
-        return str(self) % params
+from . import fmus, logs, paper, run, studies
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -37,7 +25,8 @@ class _Version(argparse.Action):
     def __call__(self, parser, namespace, values, option_string=None):
         from ..version import __version__
 
-        parser.exit(0, f"fuzzyslip {__version__}\n")
+        print(f"fuzzyslip {__version__}")  # on stdout, as argparse's own version action
+        parser.exit(0)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,8 +36,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--debug", action="store_true", help="on an internal error (a bug), print the traceback instead of one line"
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser, metavar="COMMAND")
-    from . import fmus, logs, paper, run, studies  # the families' modules import this one's LazyHelp
-
     for family in (run, logs, studies, paper, fmus):
         family.add_commands(sub)
     return parser

@@ -28,7 +28,7 @@ def cmd_sweep(args) -> int:
         args.resume,
         args.keep_logs,
         args.fmu_dir,
-        progress=ProgressBar(design.name, unit="runs", eta=True),
+        progress=ProgressBar(design.name, unit="runs"),
     )
     summary = write_summary(design, out)
     every = read_results(out / "results.csv")

@@ -26,17 +26,8 @@ if TYPE_CHECKING:  # the names below are imported on first use (a command line s
     from .log_reader import LogData, read_log, read_log_metadata
     from .manipulators import EventManipulator
     from .mcap_log import LiveView, McapLogger
-    from .scenario import (
-        Catalogue,
-        Connection,
-        Event,
-        InstanceSpec,
-        LoggingSpec,
-        MapEntry,
-        Scenario,
-        load_scenario,
-        scenario_from_dict,
-    )
+    from .scenario import Catalogue, Connection, Event, InstanceSpec, LoggingSpec, MapEntry, Scenario
+    from .scenario_reader import load_scenario, scenario_from_dict
     from .ssp import export_ssp, scenario_from_ssp
     from .system import System, VariableMap, build_system, resolve_fmu_paths
 
@@ -60,11 +51,10 @@ _LAZY = {
             "LoggingSpec",
             "MapEntry",
             "Scenario",
-            "load_scenario",
-            "scenario_from_dict",
         ),
         ".scenario",
     ),
+    **dict.fromkeys(("load_scenario", "scenario_from_dict"), ".scenario_reader"),
     **dict.fromkeys(("export_ssp", "scenario_from_ssp"), ".ssp"),
     **dict.fromkeys(("System", "VariableMap", "build_system", "resolve_fmu_paths"), ".system"),
 }

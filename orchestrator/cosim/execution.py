@@ -11,13 +11,9 @@ from __future__ import annotations
 
 import fnmatch
 import math
-import os
-import queue
 import shutil
-import signal
 import sys
 import tempfile
-import threading
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,181 +23,15 @@ from .algorithm import ALGORITHMS, OutputReader, TypedReader, make_slots, observ
 from .compiled import BLOCK_STEPS, RAN, CompiledLoop, first_point_at, stepper_library, unsupported
 from .errors import FuzzyslipError, RunStopped
 from .fmu_info import alias_names, runs_python, value_kind, variable_shape, variable_unit
+from .guards import InterruptGuard, StepWatchdog
 from .interfaces import Observer
 from .manipulators import EventManipulator
 from .mcap_log import LiveView, LogLayout, McapLogger, TimeBase
+from .observers import FLUSH_INTERVAL_S, BlockObserver, Observers, ObserverThread
 from .pacing import RealTimePacer
 from .scenario import Scenario
 from .signal_codec import Signal
 from .system import build_system
-
-# The log is flushed to disk at least this often (wall time), so a crash loses at most
-# this much of the run (docs/orchestrator.md).
-FLUSH_INTERVAL_S = 0.5
-
-
-class StepWatchdog(threading.Thread):
-    """Ends the process if one communication step takes longer than ``timeout`` seconds.
-
-    The master only writes the index (``step``) and time of the step it starts; the
-    watchdog's thread notices when the index stops changing. A hung FMU call cannot be
-    interrupted from Python, so on expiry the watchdog finishes the log (the main thread is
-    blocked inside the FMU, not in the logger), removes the extraction folder, prints the
-    error and exits with status 3. It fires between ``timeout`` and ``1.5 timeout`` after
-    the step began (it looks every ``timeout / 4``, at most every 50 ms).
-    """
-
-    EXIT_CODE = 3
-
-    def __init__(self, timeout: float, on_expiry):
-        super().__init__(daemon=True, name="fuzzyslip-step-watchdog")
-        self.timeout, self.on_expiry = timeout, on_expiry
-        self.current = ""
-        self.time = 0.0
-        self.step: int | None = None  # the step in progress; None before the first
-        # what says where the run is: this watchdog's own fields (the Python loop writes them)
-        # or the compiled loop's progress, which its C code writes
-        self.source: StepWatchdog | CompiledLoop = self
-        self._stop_event = threading.Event()
-
-    def stop(self) -> None:
-        self._stop_event.set()
-
-    def run(self) -> None:
-        seen, since = None, 0.0
-        while not self._stop_event.wait(min(0.05, self.timeout / 4)):
-            source = self.source
-            step, now = source.step, wallclock.monotonic()
-            if step is None:
-                continue
-            if step != seen:
-                seen, since = step, now
-            elif now - since > self.timeout:
-                message = (
-                    f"instance '{source.current}' did not finish the step from t = {source.time:g} within "
-                    f"the step timeout of {self.timeout:g} s (scenario [run].step_timeout)"
-                )
-                self.on_expiry(message)
-                print(f"error: {message}", file=sys.stderr, flush=True)
-                os._exit(self.EXIT_CODE)
-
-
-class Observers:
-    """The run's observers (file log, live view) called as one; each is closed even if another fails."""
-
-    def __init__(self, observers):
-        self.observers = list(observers)
-
-    def observe(self, t, name, values, typed=None) -> None:
-        for observer in self.observers:
-            observer.observe(t, name, values, typed)
-
-    def observe_block(self, block) -> None:
-        for observer in self.observers:
-            observer.observe_block(block)
-
-    def flush(self) -> None:
-        for observer in self.observers:
-            observer.flush()
-
-    def close(self, status, message="", steps=0, details=None) -> None:
-        errors = []
-        for observer in self.observers:
-            try:
-                observer.close(status, message, steps, details)
-            except Exception as exc:  # closing the others first; the first failure is then raised
-                errors.append(exc)
-        if errors:
-            raise errors[0]
-
-
-class BlockObserver:
-    """Gives the compiled loop's blocks to the observers on the stepping thread, between blocks,
-    flushing them at least every FLUSH_INTERVAL_S: for systems with an FMU that runs Python in
-    this interpreter (:func:`~fuzzyslip.cosim.fmu_info.runs_python`), whose every FMI call
-    takes the interpreter lock that an observer thread would hold while the log is written
-    (docs/orchestrator.md, "The hot loop"). The same interface as :class:`ObserverThread`."""
-
-    def __init__(self, observers):
-        self.observers = observers
-        self._last_flush = wallclock.perf_counter()
-
-    def submit(self, block) -> None:
-        self.observers.observe_block(block)
-        now = wallclock.perf_counter()
-        if now - self._last_flush >= FLUSH_INTERVAL_S:
-            self.observers.flush()
-            self._last_flush = now
-
-    def finish(self) -> None:
-        pass
-
-
-class ObserverThread(threading.Thread):
-    """Gives the compiled loop's blocks to the observers on a thread of their own, so that the log
-    is encoded and written while the next block steps (the C loop runs without the interpreter
-    lock); flushes them at least every FLUSH_INTERVAL_S. At most two blocks wait: a log slower
-    than the run holds the run back. A failure of an observer is raised to the run at the next
-    :meth:`submit` or at :meth:`finish`."""
-
-    def __init__(self, observers):
-        super().__init__(daemon=True, name="fuzzyslip-observers")
-        self._observe = BlockObserver(observers).submit  # on this thread: observe, flush when due
-        self._blocks: queue.Queue = queue.Queue(maxsize=2)
-        self._failure: BaseException | None = None
-
-    def run(self) -> None:
-        while (block := self._blocks.get()) is not None:
-            if self._failure is not None:
-                continue  # after a failure the rest is dropped; the run raises it
-            try:
-                self._observe(block)
-            except BaseException as exc:  # raised again on the run's thread
-                self._failure = exc
-
-    def _raise_failure(self) -> None:
-        if self._failure is not None:
-            raise self._failure
-
-    def submit(self, block) -> None:
-        self._raise_failure()
-        self._blocks.put(block)
-
-    def finish(self) -> None:
-        """Wait until every block submitted is observed; raise an observer's failure."""
-        self._blocks.put(None)
-        self.join()
-        self._raise_failure()
-
-
-class InterruptGuard:
-    """Turns SIGINT/SIGTERM during a run into a stop request checked between steps.
-
-    A signal delivered while an FMU's Python code runs would otherwise raise inside the
-    FMU (pythonfmu then reports fmi2Fatal); the master stops at the next communication
-    point instead, finishes the log and raises KeyboardInterrupt. Active only in the main
-    thread (where Python delivers signals).
-    """
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self):
-        self.requested = False
-        self._previous = {}
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for sig in self.SIGNALS:
-                self._previous[sig] = signal.signal(sig, self._request)
-        return self
-
-    def _request(self, signum, frame):
-        self.requested = True
-
-    def __exit__(self, *exc):
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-        return False
 
 
 @dataclass

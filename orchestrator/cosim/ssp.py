@@ -33,8 +33,8 @@ from .scenario import (
     LoggingSpec,
     Scenario,
     check_instance_steps,
-    check_single_driver,
 )
+from .scenario_reader import check_single_driver
 from .units import UNITS
 
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"

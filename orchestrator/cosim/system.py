@@ -14,7 +14,8 @@ from pathlib import Path
 from .errors import FuzzyslipError
 from .fmu import FmuInstance
 from .fmu_info import is_real, value_kind, variable_shape, variable_unit
-from .scenario import Scenario, check_event_target, check_start_value
+from .scenario import Scenario
+from .scenario_reader import check_event_target, check_start_value
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,8 @@ from fuzzyslip_models.integrate import ToleranceError
 
 from ..cosim.errors import FuzzyslipError, close_match_hint
 from ..cosim.manipulators import EventManipulator
-from ..cosim.scenario import Scenario, check_event_target, check_start_value
+from ..cosim.scenario import Scenario
+from ..cosim.scenario_reader import check_event_target, check_start_value
 from ..models.catalogue import MODEL_NAMES
 from .indices import indices_from_signals
 

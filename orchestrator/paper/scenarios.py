@@ -8,8 +8,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.scenario import Scenario, scenario_from_dict
-from ..cosim.scenario import load_scenario as load_any_scenario
+from ..cosim.scenario import Scenario
+from ..cosim.scenario_reader import load_scenario as load_any_scenario
+from ..cosim.scenario_reader import scenario_from_dict
 from ..models.catalogue import CATALOGUE
 from .shipped import shipped_scenarios
 

@@ -25,7 +25,7 @@ import numpy as np
 from ..cosim.errors import FuzzyslipError
 from ..cosim.executors import WorkerLost
 from ..cosim.executors import executor as make_executor
-from ..cosim.scenario import check_keys, read_toml
+from ..cosim.scenario_reader import check_keys, read_toml
 from ..paper.indices import ERROR_NAMES, PAPER_TABLES
 from ..paper.scenarios import file_named_in, load_scenario
 

@@ -29,7 +29,7 @@ import numpy as np
 from ..cosim.errors import FuzzyslipError, close_match_hint
 from ..cosim.executors import WorkerLost
 from ..cosim.executors import executor as make_executor
-from ..cosim.scenario import check_keys, read_toml
+from ..cosim.scenario_reader import check_keys, read_toml
 from ..paper.indices import ERROR_NAMES
 from ..paper.scenarios import file_named_in, load_scenario, with_plant
 
@@ -315,7 +315,8 @@ def run_sweep(
     """Run every point of ``design`` not yet in ``out/results.csv``; returns the rows of this call.
 
     ``workers`` / ``dask``: the executor (:func:`fuzzyslip.cosim.executors.executor`).
-    ``progress(done, total)`` after every row.
+    ``progress(done, total, failed)`` after every row (``failed``: the rows of this call whose
+    status is not ok).
     """
     from ..models.build import build_fmus
     from ..models.fmu_dirs import DEFAULT_FMU_DIR
@@ -365,7 +366,8 @@ def run_sweep(
                 os.fsync(handle.fileno())
                 rows.append(row)
                 if progress:
-                    progress(len(done) + len(rows), len(points))
+                    failed = sum(1 for r in rows if r.get("status") != "ok")
+                    progress(len(done) + len(rows), len(points), failed)
     return rows
 
 

@@ -1,0 +1,217 @@
+"""Property-based fuzzing (Hypothesis) of every file a user hands us: damaged logs into `metrics`
+and `export-csv`, mutated scenario files into `run`, mutated sweep designs and calibrations into
+their readers, hostile FMU and SSP archives into `info` and `run`. The property (tests/fuzzing.py,
+`check_answer`): exit 0, 2, 3 or 4, no traceback, no internal error, no crash, no hang, a failure
+in one line naming the file, nothing written outside the case's folder.
+
+The example budget is fixed and the seeds derandomized, so the suite runs the same cases every
+time in well under a minute; the long campaign is benchmarks/fuzz_campaign.py. Every input
+Hypothesis (or the campaign) found to break a property is kept below as an explicit example.
+"""
+
+import shutil
+from pathlib import Path
+
+import pytest
+from conftest import SCENARIOS, run_cli
+from fuzzing import (
+    check_answer,
+    damaged_logs,
+    files_below,
+    hostile_archives,
+    log_layout,
+    mutated_text,
+    run_isolated,
+)
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+FUZZ = settings(
+    derandomize=True,  # the same cases every run (the campaign draws fresh ones)
+    database=None,
+    deadline=None,  # run_isolated has its own time limit, which reports a hang
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+
+
+def fresh_case(root: Path) -> tuple[Path, Path]:
+    """An empty working folder for one case and, beside it, a folder nothing may write into."""
+    if root.exists():
+        shutil.rmtree(root)
+    work, outside = root / "work", root / "outside"
+    work.mkdir(parents=True)
+    outside.mkdir()
+    return work, outside
+
+
+def run_case(root: Path, argv: list, inputs: dict, names: tuple, case: str, allowed=None):
+    """Write ``inputs`` (name -> bytes) into a fresh working folder, run ``fuzzyslip ARGV`` there,
+    check the answer and that nothing appeared outside ``out/`` but the inputs."""
+    work, outside = fresh_case(root)
+    for name, data in inputs.items():
+        (work / name).write_bytes(data)
+    answer = run_isolated(argv, work)
+    check_answer(answer, names, case)
+    assert not any(outside.iterdir()), f"{case}: wrote outside its folder: {list(outside.iterdir())}"
+    stray = {p for p in files_below(work) if p.parts[0] not in ("out", *inputs)}
+    assert not stray, f"{case}: wrote {sorted(map(str, stray))} outside out/"
+    if allowed is not None:
+        assert answer.code in allowed, f"{case}: exit {answer.code}: {answer.stderr[-500:]}"
+    return answer
+
+
+# ------------------------------------------------------------------------------------ logs
+@pytest.fixture(scope="module")
+def base_log(tmp_path_factory, fmu_dir):
+    from test_streaming import small_chunk_log
+
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        log = small_chunk_log(tmp_path_factory.mktemp("fuzz_log") / "base.mcap", fmu_dir, monkeypatch, stop=0.4)
+    data = log.read_bytes()
+    return data, log_layout(data)
+
+
+LOG_COMMANDS = (
+    ("metrics", "log.mcap"),
+    ("metrics", "log.mcap", "--json"),
+    ("export-csv", "log.mcap", "--out", "out/x.csv"),
+)
+
+
+def test_damaged_logs_are_read_as_far_as_they_are_intact_or_refused_in_one_line(base_log, tmp_path):
+    data, layout = base_log
+
+    @FUZZ
+    @settings(max_examples=60)
+    @given(damaged=damaged_logs(data, layout), command=st.sampled_from(LOG_COMMANDS))
+    def case(damaged, command):
+        (tmp_path / "out").mkdir(exist_ok=True)
+        run_case(
+            tmp_path / "case", list(command), {"log.mcap": damaged}, ("log.mcap",), f"{command[0]} of a damaged log"
+        )
+
+    case()
+
+
+def test_regressions_found_by_fuzzing_logs(base_log, tmp_path):
+    """The damaged logs the first fuzzing pass broke (issue 33) and what Hypothesis found since:
+    each an internal error then, an answer now."""
+    data, layout = base_log
+    first_chunk, _ = layout.chunks[0]
+    cases = {
+        "every chunk's bytes changed": bytes(b ^ 0x55 if first_chunk <= i else b for i, b in enumerate(data)),
+        "a chunk's record length beyond the file": data[: first_chunk + 1] + b"\xff" * 8 + data[first_chunk + 9 :],
+        "only the magic": data[:8],
+        "the magic and a header": data[:40],
+        "the summary cut off": data[: len(data) - 200],
+    }
+    for label, damaged in cases.items():
+        for command in LOG_COMMANDS:
+            run_case(tmp_path / "case", list(command), {"log.mcap": damaged}, ("log.mcap",), label)
+
+
+# ------------------------------------------------------------------------------ scenarios
+@pytest.fixture(scope="module")
+def short_scenario_text():
+    text = (SCENARIOS / "paper_case1.toml").read_text()
+    return text.replace("stop_time = 23.0", "stop_time = 0.05").replace("time = 12.0", "time = 0.02")
+
+
+def test_mutated_scenario_files_run_or_are_refused_in_one_line(short_scenario_text, tmp_path, fmu_dir):
+    @FUZZ
+    @settings(max_examples=40)
+    @given(mutated=mutated_text(short_scenario_text))
+    def case(mutated):
+        argv = ["run", "case.toml", "--native", "--fmu-dir", fmu_dir, "--log", "out/run.mcap"]
+        run_case(tmp_path / "case", argv, {"case.toml": mutated}, ("case.toml", "--", "[", "instance", "events"), "run")
+
+    case()
+
+
+DESIGN = """[sweep]
+name = "fuzz"
+scenario = "paper_case1.toml"
+stop_time = 0.5
+mode = "grid"
+runner = "in-process"
+
+[parameters]
+"fuzzy.gamma_v" = [400.0, 1600.0]
+"events[0].value" = [0.03]
+"""
+
+
+def _load_study_file(kind: str, path: str) -> int:
+    """``kind``'s reader on ``path`` as the command does before it runs anything: 0, or 2 with
+    the one-line error (any other exception is left to the harness: an internal error)."""
+    import sys
+
+    from fuzzyslip.cosim.errors import FuzzyslipError
+    from fuzzyslip.studies.calibrate import load_calibration
+    from fuzzyslip.studies.sweep import load_design
+
+    try:
+        (load_design if kind == "design" else load_calibration)(Path(path))
+    except FuzzyslipError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+@pytest.mark.parametrize("kind", ["design", "calibration"])
+def test_mutated_study_files_are_read_or_refused_in_one_line(kind, tmp_path):
+    text = DESIGN if kind == "design" else (SCENARIOS / "calibrate_paper.toml").read_text()
+    shutil.copy(SCENARIOS / "paper_case1.toml", tmp_path / "paper_case1.toml")
+    shutil.copy(SCENARIOS / "paper_case2.toml", tmp_path / "paper_case2.toml")
+
+    @FUZZ
+    @settings(max_examples=40)
+    @given(mutated=mutated_text(text))
+    def case(mutated):
+        study = tmp_path / f"{kind}.toml"
+        study.write_bytes(mutated)
+        answer = run_isolated(lambda: _load_study_file(kind, str(study)), tmp_path)
+        check_answer(answer, (f"{kind}.toml", "paper_case"), kind)
+
+    case()
+
+
+# ------------------------------------------------------------------------------- archives
+def test_hostile_fmus_are_refused_in_one_line_and_extract_nothing_outside(tmp_path, fmu_dir):
+    data = (fmu_dir / "NativePlant.fmu").read_bytes()
+
+    @FUZZ
+    @settings(max_examples=24)
+    @given(hostile=hostile_archives(data, "modelDescription.xml"), command=st.sampled_from(("info", "run")))
+    def case(hostile, command):
+        argv = (
+            ["info", "plant.fmu"]
+            if command == "info"
+            else ["run", "paper_case1", "--native", "--plant", "plant.fmu", "--stop-time", "0.02",
+                  "--fmu-dir", fmu_dir, "--log", "out/run.mcap"]
+        )  # fmt: skip
+        run_case(tmp_path / "case", argv, {"plant.fmu": hostile}, ("plant.fmu", "plant"), f"{command} of an FMU")
+
+    case()
+
+
+@pytest.fixture(scope="module")
+def base_ssp(tmp_path_factory, fmu_dir):
+    out = tmp_path_factory.mktemp("fuzz_ssp") / "base.ssp"
+    text = (SCENARIOS / "paper_case1.toml").read_text().replace("stop_time = 23.0", "stop_time = 0.05")
+    scenario = out.parent / "short.toml"
+    scenario.write_text(text.replace("time = 12.0", "time = 0.02"))
+    proc = run_cli("export-ssp", scenario, "--native", "--out", out, "--fmu-dir", fmu_dir)
+    assert proc.returncode == 0, proc.stderr
+    return out.read_bytes()
+
+
+def test_hostile_ssp_archives_are_refused_in_one_line(base_ssp, tmp_path):
+    @FUZZ
+    @settings(max_examples=16)
+    @given(hostile=hostile_archives(base_ssp, "SystemStructure.ssd", binary_dir="resources/"))
+    def case(hostile):
+        argv = ["run", "system.ssp", "--log", "out/run.mcap"]
+        run_case(tmp_path / "case", argv, {"system.ssp": hostile}, ("system.ssp", "SystemStructure"), "run of an SSP")
+
+    case()
