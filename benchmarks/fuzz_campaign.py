@@ -61,7 +61,7 @@ def prepare(folder: Path, fmu_dir: Path) -> dict:
     (folder / "short.toml").write_text(short)
     ssp = folder / "base.ssp"
     subprocess.run(
-        [sys.executable, "-m", "fuzzyslip", "export-ssp", str(folder / "short.toml"), "--native", "--out", str(ssp),
+        [sys.executable, "-m", "fuzzyslip", "export-ssp", str(folder / "short.toml"), str(ssp), "--native",
          "--fmu-dir", str(fmu_dir)],
         check=True, capture_output=True,
     )  # fmt: skip

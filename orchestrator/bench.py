@@ -137,7 +137,7 @@ def fmu_floor_runner(folder: Path, native, fmu_dir: Path):
     the connections, loading and instantiating): the floor under any master's cost."""
     import subprocess
 
-    from .cosim.fmu import safe_extract
+    from .cosim.archives import safe_extract
     from .models.native_host import build_host
     from .models.wine import host_arguments
 
@@ -172,7 +172,7 @@ def peer_times(folder: Path, scenario, fmu_dir: Path, repeats: int) -> dict:
     """Our master on the native paper case exported as SSP (:func:`native_peer_case`), timed
     alternately against the FMUs' own calls in the minimal C host and against OSP's libcosim:
     ours with full MCAP logging, ours without a log."""
-    from .cosim.fmu import safe_extract
+    from .cosim.archives import safe_extract
 
     native, archive, ours = native_peer_case(folder, scenario, fmu_dir)
 

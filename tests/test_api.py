@@ -210,3 +210,46 @@ def test_calibrate_gives_its_result(tmp_path):
     assert found.status == "ok" and found.evaluations >= 2 and (found.out / "calibration.md").exists()
     with pytest.raises(FuzzyslipError, match="history.csv: exists"):
         fuzzyslip.calibrate(path, out=tmp_path / "fit", workers=1)
+
+
+# every copy-with-a-change method, and one change each makes (tests/test_api.py: all of them)
+WITH_CHANGES = {
+    "with_start": lambda s: s.with_start("fuzzy.gamma_v", 900.0),
+    "with_stop_time": lambda s: s.with_stop_time(3.0),  # its f_r event at 12 s now lies after the stop
+    "with_step": lambda s: s.with_step(0.002),
+    "with_plant": lambda s: s.with_plant("IdealPlant"),
+    "with_native": lambda s: s.with_native(),
+    "with_models": lambda s: s.with_models(
+        {"RobotPlant": "NativePlant", "ReferenceTrajectory": "NativeReferenceTrajectory"}
+    ),
+    "with_interface": lambda s: s.with_native().with_interface("plant", "me"),
+    "with_logging": lambda s: s.with_logging(decimation=5, precision="single", compression="lz4"),
+    "with_overrides": lambda s: s.with_overrides(
+        stop_time=2.0, step=0.002, start_values=[("plant", "mass_platform", 12.0)]
+    ),
+    "with_role_model": lambda s: s.with_role_model("plant", "IdealPlant", "--plant"),
+}
+
+
+def test_every_with_change_round_trips_through_to_toml(tmp_path):
+    """One rule for a scenario and its copies: each with_* change written by to_toml loads back
+    equal (an event after a shortened run's stop is kept, as the file keeps it, and not applied)."""
+    assert set(WITH_CHANGES) == {name for name in dir(Scenario) if name.startswith("with_")}
+    case1 = Scenario.load("paper_case1")
+    for name, change in WITH_CHANGES.items():
+        changed = change(case1)
+        assert changed != case1, name
+        again = Scenario.load(changed.save(tmp_path / f"{name}.toml"))
+        assert again == changed, name
+        assert Scenario.from_dict(changed.to_dict()) == changed, name
+    short = Scenario.load(case1.with_stop_time(3.0).save(tmp_path / "short.toml", overwrite=True))
+    assert [e.time for e in short.events] == [12.0] and short.stop_time == 3.0
+
+
+def test_an_event_after_a_shortened_run_is_noted_and_not_applied(tmp_path, fmu_dir):
+    short = Scenario.load("paper_case1").with_stop_time(0.5).save(tmp_path / "short.toml")
+    proc = run_cli("run", short, "--native", "--fmu-dir", fmu_dir, "--log", tmp_path / "short.mcap")
+    assert proc.returncode == 0, proc.stderr
+    assert "note: events[0] (t = 12 s) at or after the run's end (0.5 s): not applied in this run" in proc.stdout
+    f_r = fuzzyslip.read_log(tmp_path / "short.mcap")["plant.rolling_resistance_active"].values
+    assert set(f_r.tolist()) == {0.03}

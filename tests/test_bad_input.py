@@ -48,7 +48,8 @@ SCENARIO_CASES = [
     ("negative-step", "step = 0.001", "step = -0.001", "step must be > 0"),
     ("zero-step", "step = 0.001", "step = 0.0", "step must be > 0"),
     ("stop-before-start", "start_time = 0.0", "start_time = 30.0", "must be after start_time"),
-    ("event-outside-run", "time = 12.0", "time = 99.0", "events[0].time = 99.0 lies outside the run"),
+    ("event-before-start", "time = 12.0", "time = -1.0", "events[0].time = -1.0 lies before the run's start (0.0 s)"),
+    ("event-time-nan", "time = 12.0", "time = nan", "events[0].time = nan is not a finite number"),
     (
         "event-on-output",
         'variable = "plant.rolling_resistance"',

@@ -81,8 +81,7 @@ LOG_COMMANDS = (
 def test_damaged_logs_are_read_as_far_as_they_are_intact_or_refused_in_one_line(base_log, tmp_path):
     data, layout = base_log
 
-    @FUZZ
-    @settings(max_examples=60)
+    @settings(FUZZ, max_examples=60)
     @given(damaged=damaged_logs(data, layout), command=st.sampled_from(LOG_COMMANDS))
     def case(damaged, command):
         (tmp_path / "out").mkdir(exist_ok=True)
@@ -118,8 +117,7 @@ def short_scenario_text():
 
 
 def test_mutated_scenario_files_run_or_are_refused_in_one_line(short_scenario_text, tmp_path, fmu_dir):
-    @FUZZ
-    @settings(max_examples=40)
+    @settings(FUZZ, max_examples=40)
     @given(mutated=mutated_text(short_scenario_text))
     def case(mutated):
         argv = ["run", "case.toml", "--native", "--fmu-dir", fmu_dir, "--log", "out/run.mcap"]
@@ -164,8 +162,7 @@ def test_mutated_study_files_are_read_or_refused_in_one_line(kind, tmp_path):
     shutil.copy(SCENARIOS / "paper_case1.toml", tmp_path / "paper_case1.toml")
     shutil.copy(SCENARIOS / "paper_case2.toml", tmp_path / "paper_case2.toml")
 
-    @FUZZ
-    @settings(max_examples=40)
+    @settings(FUZZ, max_examples=40)
     @given(mutated=mutated_text(text))
     def case(mutated):
         study = tmp_path / f"{kind}.toml"
@@ -180,8 +177,7 @@ def test_mutated_study_files_are_read_or_refused_in_one_line(kind, tmp_path):
 def test_hostile_fmus_are_refused_in_one_line_and_extract_nothing_outside(tmp_path, fmu_dir):
     data = (fmu_dir / "NativePlant.fmu").read_bytes()
 
-    @FUZZ
-    @settings(max_examples=24)
+    @settings(FUZZ, max_examples=24)
     @given(hostile=hostile_archives(data, "modelDescription.xml"), command=st.sampled_from(("info", "run")))
     def case(hostile, command):
         argv = (
@@ -201,14 +197,13 @@ def base_ssp(tmp_path_factory, fmu_dir):
     text = (SCENARIOS / "paper_case1.toml").read_text().replace("stop_time = 23.0", "stop_time = 0.05")
     scenario = out.parent / "short.toml"
     scenario.write_text(text.replace("time = 12.0", "time = 0.02"))
-    proc = run_cli("export-ssp", scenario, "--native", "--out", out, "--fmu-dir", fmu_dir)
+    proc = run_cli("export-ssp", scenario, out, "--native", "--fmu-dir", fmu_dir)
     assert proc.returncode == 0, proc.stderr
     return out.read_bytes()
 
 
 def test_hostile_ssp_archives_are_refused_in_one_line(base_ssp, tmp_path):
-    @FUZZ
-    @settings(max_examples=16)
+    @settings(FUZZ, max_examples=16)
     @given(hostile=hostile_archives(base_ssp, "SystemStructure.ssd", binary_dir="resources/"))
     def case(hostile):
         argv = ["run", "system.ssp", "--log", "out/run.mcap"]

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from conftest import REPO, run_cli
 
-from fuzzyslip.cosim.fmu import safe_extract
+from fuzzyslip.cosim.archives import safe_extract
 from fuzzyslip.models.build import COMPONENTS
 from fuzzyslip.models.native_host import build_host
 

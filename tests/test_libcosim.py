@@ -12,7 +12,7 @@ from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 
-from fuzzyslip.cosim.fmu import safe_extract
+from fuzzyslip.cosim.archives import safe_extract
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.ssp import export_ssp, scenario_from_ssp
 from fuzzyslip.models.catalogue import CATALOGUE

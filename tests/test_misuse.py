@@ -15,8 +15,8 @@ from conftest import REPO
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from fuzzyslip.cosim.archives import safe_extract
 from fuzzyslip.cosim.c_build import compile_c
-from fuzzyslip.cosim.fmu import safe_extract
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.models.build import build_fmus
 from fuzzyslip.models.catalogue import model_variables

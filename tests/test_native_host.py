@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from fuzzyslip.cosim.fmu import FmuInstance, safe_extract
+from fuzzyslip.cosim.archives import safe_extract
+from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.native_host import build_host, run_host

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from conftest import SCENARIOS, run_cli
 
+from fuzzyslip.cosim.archives import safe_extract
 from fuzzyslip.cosim.c_build import WIN64_COMPILER
-from fuzzyslip.cosim.fmu import FmuInstance, safe_extract
+from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.models.native import NATIVE_TWINS, TWIN_OF
 from fuzzyslip.paper.inprocess import run_in_process
 from fuzzyslip.paper.run import run_fmi

@@ -127,6 +127,14 @@ class Scenario(EngineScenario):
                 table["map"] = {m.ours: m.theirs + (f":{m.unit}" if m.unit else "") for m in spec.variable_map}
             if spec.step is not None:
                 table["step"] = spec.step
+            if spec.interface is not None:
+                table["interface"] = spec.interface
+            if spec.solver is not None:  # a Model Exchange instance's solver keys, those given
+                solver = spec.solver
+                table["solver"] = solver.solver
+                table.update({key: value for key in ("rtol", "atol", "max_step") if (value := getattr(solver, key))})
+                if solver.log_states:
+                    table["log_states"] = True
             instances[name] = table
         for connection in self.connections:
             if connection.transformed:

@@ -145,6 +145,9 @@ def print_header(scenario, mode: str, say) -> None:
         say(f"plant: instance '{plant}' swapped for {spec.fmu if spec.fmu is not None else spec.model}")
     if scenario.overrides:
         say(f"overrides: {overrides_text(scenario.overrides)}")
+    late = [f"events[{i}] (t = {e.time:g} s)" for i, e in enumerate(scenario.events) if e.time >= scenario.stop_time]
+    if late:
+        say(f"note: {', '.join(late)} at or after the run's end ({scenario.stop_time:g} s): not applied in this run")
 
 
 def print_results(info: dict, say, notes=(), log_line: str = "") -> None:

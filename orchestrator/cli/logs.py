@@ -34,7 +34,7 @@ def cmd_export_csv(args) -> int:
     def warn(reason: str, rows: int) -> None:
         print(f"warning: {args.log} is incomplete ({reason}); exported the {rows} rows logged", file=sys.stderr)
 
-    out = export_csv(args.log, args.out, strict=args.strict, warn=warn)
+    out = export_csv(args.log, args.out, strict=args.strict, warn=warn, note=lambda line: print(line, file=sys.stderr))
     print(f"wrote {out}")
     return 0
 

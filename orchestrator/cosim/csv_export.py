@@ -18,7 +18,7 @@ from .streaming import UnionTimes
 ROWS_PER_WRITE = 2000
 
 
-def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = False, warn=None) -> Path:
+def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = False, warn=None, note=None) -> Path:
     """Write ``time`` plus every ``instance.variable`` column; returns the CSV path.
 
     A row per simulated time any instance logged, in order; an instance that logged nothing at
@@ -31,13 +31,21 @@ def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = Fa
     beside ``out`` that takes its name at the end: memory stays that of a batch, and an error
     leaves no half table. An incomplete or damaged log is exported as far as it is intact, and
     ``warn(reason, rows)`` told why; with ``strict`` it is refused (exit 3) and nothing is written.
+    An existing ``out`` is replaced, and ``note(line)`` told so.
     """
     source = LogFile(log)
     if "fuzzyslip.scenario" not in source.metadata:
         raise FuzzyslipError(f"{log}: not a fuzzyslip log (no fuzzyslip.scenario metadata)")
     out = Path(out) if out is not None else Path(log).with_suffix(".csv")
+    if out.is_dir():
+        raise FuzzyslipError(f"--out {out}: is a folder; give the CSV file's path (e.g. {out / 'log.csv'})")
     names = _columns(source)
     partial = out.with_name(f".{out.name}.partial")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FuzzyslipError(f"--out {out}: cannot make its folder ({exc.strerror or exc})") from None
+    replaced = out.exists()
     rows = UnionTimes(source.channels, TIME_FIELD)
     last: dict[str, np.ndarray] = {}
     written = 0
@@ -57,10 +65,14 @@ def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = Fa
         if reason is not None and strict:
             raise FuzzyslipError(f"{log} is incomplete ({reason}) and --strict is given", category="incomplete")
         os.replace(partial, out)
+    except OSError as exc:  # a full disk, a folder that vanished
+        raise FuzzyslipError(f"--out {out}: cannot write the table ({exc.strerror or exc})") from None
     finally:
         partial.unlink(missing_ok=True)
     if reason is not None and warn is not None:
-        warn(reason, rows)
+        warn(reason, written)
+    if replaced and note is not None:
+        note(f"note: replaced {out}")
     return out
 
 

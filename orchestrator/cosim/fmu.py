@@ -32,6 +32,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
+from .archives import safe_extract
 from .errors import FuzzyslipError, RunStopped, close_match_hint
 from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature, value_kind, variable_shape
 from .model_exchange import ModelExchangeOptions, ModelExchangeStepper
@@ -114,23 +115,6 @@ def _callbacks() -> fmi2CallbackFunctions:
     return _CALLBACKS
 
 
-def safe_extract(fmu: Path, target: Path) -> Path:
-    """Extract ``fmu`` into ``target``, refusing members that would land outside it."""
-    target.mkdir(parents=True, exist_ok=True)
-    root = target.resolve()
-    with zipfile.ZipFile(fmu) as archive:
-        for member in archive.infolist():
-            name = PurePosixPath(member.filename)
-            destination = (root / name).resolve()
-            if name.is_absolute() or ".." in name.parts or os.path.commonpath([root, destination]) != str(root):
-                raise FuzzyslipError(
-                    f"{fmu}: refused to extract '{member.filename}', which points outside "
-                    f"the extraction folder (unsafe archive)"
-                )
-        archive.extractall(root)
-    return root
-
-
 class FmuInstance:
     """A loaded, extracted FMU with one instance named ``name``: co-simulation, or Model
     Exchange integrated by the engine (``interface = "me"``, :mod:`.model_exchange`).
@@ -194,23 +178,39 @@ class FmuInstance:
         else:
             slave = FMU3Slave if self.fmi3 else FMU2Slave
         token = md.instantiationToken if self.fmi3 else md.guid
+        working_folder = os.getcwd()  # fmpy changes into the binary's folder to load it
         try:
             self.slave = slave(
                 guid=token, unzipDirectory=str(self.unzip_dir), modelIdentifier=identifier, instanceName=name
             )
-        except (AttributeError, OSError) as exc:  # fmpy loads every function of the interface up front
-            missing = re.search(r"undefined symbol: (\w+)", str(exc))
-            what = f"lacks {missing.group(1)}" if missing else f"cannot be loaded ({exc})"
-            kind = "Model Exchange" if self.model_exchange else "co-simulation"
+        except Exception as exc:  # fmpy loads every function of the interface up front (AttributeError,
+            # OSError), and a library that does not load at all is fmpy's bare Exception
             raise FuzzyslipError(
-                f"{self.path}: its binary {what}, which its {kind} interface needs; instance '{name}' cannot run it",
+                f"{self.path}: its binary {self._load_failure(exc, identifier)}, which its "
+                f"{'Model Exchange' if self.model_exchange else 'co-simulation'} interface needs; "
+                f"instance '{name}' cannot run it",
                 category="fmu",
             ) from None
+        finally:  # and does not change back when the library fails to load
+            os.chdir(working_folder)
         self.instantiated = False
         self.initialized = False
         self.failed = False  # a call returned error or fatal
         self.fatal = False
         self._experiment: tuple[float, float | None] = (0.0, None)
+
+    def _load_failure(self, exc: Exception, identifier: str) -> str:
+        """What went wrong loading the binary, in words: the symbol it lacks, or the loader's reason."""
+        missing = re.search(r"undefined symbol: (\w+)", str(exc))
+        if missing:
+            return f"lacks {missing.group(1)}"
+        library = next(iter(sorted((Path(self.unzip_dir) / "binaries").glob(f"*/{identifier}.*"))), None)
+        name = library.relative_to(self.unzip_dir).as_posix() if library is not None else identifier
+        reason = str(exc).strip() or type(exc).__name__
+        if library is not None:  # the loader's words, without the temporary folder's path
+            for prefix in (f"Failed to load shared library {library}. ", f"{library}: ", str(library)):
+                reason = reason.replace(prefix, "")
+        return f"{name} does not load ({reason.strip().splitlines()[-1][:200]})"
 
     def last_message(self) -> str:
         """The most severe recent log message of the FMU, or ``""``."""

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import functools
-import zipfile
 from pathlib import Path
-from xml.etree import ElementTree
 
 from fmpy import read_model_description
 
+from .archives import checked_xml, open_archive
 from .errors import FuzzyslipError
 
 FMI_VERSIONS = ("2.0", "3.0")
@@ -68,19 +67,6 @@ def runs_python(md) -> bool:
     return (md.generationTool or "").lower().startswith("pythonfmu")
 
 
-def open_archive(path: Path, member: str, kind: str) -> zipfile.ZipFile:
-    """The zip archive at ``path`` (an FMU or SSP, named by ``kind``) that holds ``member``."""
-    if not path.exists():
-        raise FuzzyslipError(f"{path}: {kind} file not found")
-    if not zipfile.is_zipfile(path):
-        raise FuzzyslipError(f"{path}: not an {kind} (not a zip archive)")
-    archive = zipfile.ZipFile(path)
-    if member not in archive.namelist():
-        archive.close()
-        raise FuzzyslipError(f"{path}: not an {kind} (no {member} in the archive)")
-    return archive
-
-
 def load_model_description(path: Path | str):
     """fmpy's ModelDescription of ``path``, or a :class:`FuzzyslipError` saying what is wrong.
 
@@ -104,7 +90,8 @@ def _cached_model_description(path: Path, size: int, mtime_ns: int):
 
 def _parse_model_description(path: Path):
     with open_archive(path, "modelDescription.xml", "FMU") as archive:
-        version = _fmi_version(archive)
+        # fmpy's parser resolves entities and DTDs: the document is read without them first
+        version = checked_xml(archive, path, "modelDescription.xml").get("fmiVersion")
     if version is not None and version not in FMI_VERSIONS:
         raise FuzzyslipError(f"{path}: FMI version {version}; fuzzyslip runs FMI 2.0 and 3.0 co-simulation FMUs")
     try:
@@ -112,21 +99,6 @@ def _parse_model_description(path: Path):
     except Exception as exc:  # fmpy raises bare Exceptions and lxml errors for broken XML
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise FuzzyslipError(f"{path}: broken modelDescription.xml ({message})") from None
-
-
-def _fmi_version(archive: zipfile.ZipFile) -> str | None:
-    """The root's fmiVersion attribute, read before fmpy parses the whole description.
-
-    fmpy's parser fails on descriptions of other FMI versions with errors about missing
-    attributes; this peek lets us say which version the FMU is instead.
-    """
-    try:
-        with archive.open("modelDescription.xml") as handle:
-            for _, element in ElementTree.iterparse(handle, events=("start",)):
-                return element.get("fmiVersion")
-    except ElementTree.ParseError:
-        return None
-    return None
 
 
 def describe_fmu(path: Path | str) -> str:

@@ -387,9 +387,11 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
             )
         if action == "ramp" and duration <= 0.0:
             raise FuzzyslipError(f"{source}: events[{i}] is a ramp and needs duration > 0")
-        if not start_time <= time < stop_time:
+        if not (math.isfinite(time) and time >= start_time):  # after the stop: kept, it does not happen
             raise FuzzyslipError(
-                f"{source}: events[{i}].time = {time} lies outside the run [{start_time}, {stop_time})"
+                f"{source}: events[{i}].time = {time} lies before the run's start ({start_time} s)"
+                if math.isfinite(time)
+                else f"{source}: events[{i}].time = {time} is not a finite number"
             )
         events.append(Event(time, inst, var, action, value, duration))
 

@@ -13,15 +13,16 @@ parameter bindings' values become start values. fmpy reads the SSD and the SSV.
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 from pathlib import Path
 
 from fmpy.ssp.ssd import read_ssd, validate_tree
 from lxml import etree
 
+from .archives import checked_xml, open_archive, safe_extract
 from .errors import FuzzyslipError, close_match_hint
-from .fmu import safe_extract
-from .fmu_info import load_model_description, open_archive
+from .fmu_info import load_model_description
 from .scenario import (
     FLOAT_TYPES,
     FMU_FILES_ONLY,
@@ -215,6 +216,35 @@ def _parse_value(parameter):
     return parameter.value
 
 
+def _component_fmu(path: Path, folder: Path, element) -> Path:
+    """The extracted FMU of an SSD component: inside the archive, and readable (an error names
+    the archive and the member, not the temporary folder it was extracted to)."""
+    fmu = (folder / str(element.source)).resolve()
+    if not fmu.is_relative_to(folder.resolve()):
+        raise FuzzyslipError(f"{path}: component '{element.name}' names {element.source!r}, outside the archive")
+    member = fmu.relative_to(folder.resolve()).as_posix()
+    try:
+        load_model_description(fmu)
+    except FuzzyslipError as exc:
+        message = str(exc).replace(f"{fmu}: ", "", 1).replace(str(fmu), member)
+        raise FuzzyslipError(f"{path}: {member} (component '{element.name}'): {message}") from None
+    return fmu
+
+
+def _time_attribute(path: Path, experiment, name: str, default):
+    """A DefaultExperiment time attribute as a finite float (``default`` if absent)."""
+    text = experiment.get(name) if experiment is not None else None
+    if not text:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise FuzzyslipError(f"{path}: DefaultExperiment {name} = {text!r} is not a finite number")
+    return value
+
+
 def scenario_from_ssp(
     path: Path,
     extract_root: Path,
@@ -226,7 +256,7 @@ def scenario_from_ssp(
     the roles and ``[report]`` table our annotation carries are kept if ``catalogue`` has them."""
     path = Path(path)
     with open_archive(path, "SystemStructure.ssd", "SSP archive") as archive:
-        root = etree.fromstring(archive.read("SystemStructure.ssd"))
+        root = checked_xml(archive, path, "SystemStructure.ssd")
     try:
         ssd = read_ssd(str(path), validate=True)
     except Exception as exc:  # fmpy raises bare Exceptions with the schema errors
@@ -239,12 +269,18 @@ def scenario_from_ssp(
     annotation = root.find(
         f"{{{SSD}}}Annotations/{{{SSC}}}Annotation[@type='{ANNOTATION_TYPE}']/{{{FUZZYSLIP_NS}}}Scenario"
     )
-    extra = json.loads(annotation.get("json", "{}")) if annotation is not None else {}
+    try:
+        extra = json.loads(annotation.get("json", "{}")) if annotation is not None else {}
+    except ValueError as exc:
+        raise FuzzyslipError(f"{path}: the fuzzyslip annotation of SystemStructure.ssd is not JSON ({exc})") from None
+    if not isinstance(extra, dict):
+        raise FuzzyslipError(f"{path}: the fuzzyslip annotation of SystemStructure.ssd is not a JSON object")
     experiment = root.find(f"{{{SSD}}}DefaultExperiment")
-    start_time = float(experiment.get("startTime", "0")) if experiment is not None else 0.0
-    written_stop = experiment.get("stopTime") if experiment is not None else None
-    stop = stop_time if stop_time is not None else (float(written_stop) if written_stop else None)
+    start_time = _time_attribute(path, experiment, "startTime", 0.0)
+    stop = stop_time if stop_time is not None else _time_attribute(path, experiment, "stopTime", None)
     h = step if step is not None else extra.get("step")
+    if h is not None and (isinstance(h, bool) or not isinstance(h, int | float)):
+        raise FuzzyslipError(f"{path}: the annotation's step {h!r} is not a number")
     if stop is None or h is None:
         raise FuzzyslipError(
             f"{path}: the archive gives no {'stop time' if stop is None else 'step size'}; pass --stop-time and --step"
@@ -280,7 +316,7 @@ def scenario_from_ssp(
         instances[element.name] = InstanceSpec(
             element.name,
             None,
-            folder / element.source,
+            _component_fmu(path, folder, element),
             role,
             starts[element.name],
             step=steps.get(element.name),
@@ -307,7 +343,10 @@ def scenario_from_ssp(
             )
         )
     check_single_driver(connections, str(path))
-    events = tuple(Event(**e) for e in extra.get("events", ()))
+    try:
+        events = tuple(Event(**e) for e in extra.get("events", ()))
+    except TypeError as exc:
+        raise FuzzyslipError(f"{path}: the fuzzyslip annotation's events do not read ({exc})") from None
     order = tuple(extra.get("order", names))
     scenario = Scenario(
         name=ssd.name or path.stem,

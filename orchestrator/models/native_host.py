@@ -82,7 +82,7 @@ def format_environment(env: dict, shell: str = "sh") -> str:
 
 def check_host_environment(fmu: Path, env: dict) -> None:
     """Load ``fmu`` in the C host with exactly ``env``, run one step, exit; raise on failure."""
-    from ..cosim.fmu import safe_extract
+    from ..cosim.archives import safe_extract
     from ..cosim.fmu_info import load_model_description
 
     load_model_description(Path(fmu))  # a clear error for a missing file or one that is not an FMU

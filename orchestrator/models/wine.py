@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cosim.archives import safe_extract
 from ..cosim.errors import FuzzyslipError
-from ..cosim.fmu import safe_extract
 from ..cosim.scenario import Scenario
 from .native_host import build_host, host_assignment
 
