@@ -122,7 +122,7 @@ def campaign(target: str, base: dict, fmu_dir: Path, cases: int, seconds: float,
     for name in ("paper_case1.toml", "paper_case2.toml"):
         (work_root / "study" / name).write_text((ROOT / "scenarios" / name).read_text())
     strategy, make = cases_of(target, base, fmu_dir, work_root / "study")
-    stats = {"target": target, "cases": 0, "failures": [], "seconds": 0.0, "slowest_s": 0.0}
+    stats = {"target": target, "cases": 0, "exits": {}, "failures": [], "seconds": 0.0, "slowest_s": 0.0}
     deadline = time.monotonic() + seconds
     import shutil
 
@@ -148,6 +148,8 @@ def campaign(target: str, base: dict, fmu_dir: Path, cases: int, seconds: float,
         answer = run_isolated(argv, work if inputs else work_root / "study")
         stats["cases"] += 1
         stats["slowest_s"] = max(stats["slowest_s"], answer.wall_s)
+        outcome = f"exit {answer.code}" if answer.code is not None else "killed"
+        stats["exits"][outcome] = stats["exits"].get(outcome, 0) + 1
         try:
             check_answer(answer, names, label)
             assert not any(outside.iterdir()), "wrote outside its folder"
@@ -198,7 +200,8 @@ def main(argv=None) -> int:
             results.append(stats)
             print(
                 f"{target}: {stats['cases']} cases in {stats['seconds']:.0f} s (slowest {stats['slowest_s']:.1f} s), "
-                f"{len(stats['failures'])} failed",
+                f"{len(stats['failures'])} failed; answers: "
+                + ", ".join(f"{k}: {v}" for k, v in sorted(stats["exits"].items())),
                 flush=True,
             )
             for failure in stats["failures"][:10]:

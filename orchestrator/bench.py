@@ -314,6 +314,7 @@ def run_benchmark(
     reference: bool = True,
     fmu_dir: Path = DEFAULT_FMU_DIR,
     report=print,
+    long_run: float = 600.0,
 ) -> dict:
     scenario = load_scenario(scenario_path)
     build_fmus(fmu_dir)
@@ -359,6 +360,18 @@ def run_benchmark(
         peers = peer_times(tmp, scenario, fmu_dir, repeats)
         report("timing a sweep of 16 short runs on 1 and on 2 workers ...")
         sweep_one, sweep_two = sweep_times(tmp, scenario)
+        long = {}
+        if long_run > 0:
+            report(f"a long run: the figure eight on the native twins for {long_run:g} simulated s, then metrics ...")
+            point = measure_long_run(tmp / "long", long_run, fmu_dir, csv=False)
+            long = {
+                "long_run_simulated_s": long_run,
+                "long_run_peak_rss_mb": point["run_peak_rss_mb"],
+                "long_run_stepping_s": point["run_stepping_s"],
+                "metrics_peak_rss_mb": point["metrics_peak_rss_mb"],
+                "metrics_s": point["metrics_wall_s"],
+                "read_back_mb_per_s": point["read_back_mb_per_s"],
+            }
         report("timing the plant integrator ...")
         cost = integrator_cost()
         pose_error = None
@@ -398,6 +411,7 @@ def run_benchmark(
         "plant_radau_step_us": cost["radau_step_us"],
         "plant_pose_error_m": pose_error,
         **peers,
+        **long,
     }
 
 
@@ -462,6 +476,14 @@ def format_benchmark(result: dict) -> str:
             f"{result['sweep_speedup_2_workers']:.2f}x faster "
             f"({result['sweep_16_runs_1_worker_s']:.1f} s -> "
             f"{result['sweep_16_runs_2_workers_s']:.1f} s)",
+        ),
+        (
+            "long run: peak memory, metrics",
+            "not measured (--long-run 0)"
+            if "long_run_peak_rss_mb" not in result
+            else f"{result['long_run_simulated_s']:g} simulated s: run {result['long_run_peak_rss_mb']:.0f} MB, "
+            f"metrics {result['metrics_peak_rss_mb']:.0f} MB in {result['metrics_s']:.1f} s "
+            f"({result['read_back_mb_per_s']:.0f} MB of log per s)",
         ),
         (
             "plant step (ROS2) / Radau step",

@@ -297,24 +297,23 @@ def _zip(members) -> bytes:
 _BOMB_MEMBER: dict = {}
 
 
-def bomb_member(size: int = 600 * 1024 * 1024) -> bytes:
-    """A deflate stream of ``size`` zero bytes (about 0.6 MB for 600 MB), made once."""
+def bomb_member(size: int = 600 * 1024 * 1024) -> tuple[bytes, int]:
+    """A deflate stream of ``size`` zero bytes (about 0.6 MB for 600 MB) and their CRC, made once."""
     if size not in _BOMB_MEMBER:
         compressor = zlib.compressobj(9, zlib.DEFLATED, -15)
         block = bytes(16 * 1024 * 1024)
-        parts = [compressor.compress(block) for _ in range(size // len(block))]
+        parts, crc = [], 0
+        for _ in range(size // len(block)):
+            parts.append(compressor.compress(block))
+            crc = zlib.crc32(block, crc)
         parts.append(compressor.flush())
-        _BOMB_MEMBER[size] = b"".join(parts)
+        _BOMB_MEMBER[size] = (b"".join(parts), crc)
     return _BOMB_MEMBER[size]
 
 
-def _raw_deflated_zip(name: str, deflated: bytes, size: int, others) -> bytes:
-    """A zip whose member ``name`` is the raw deflate stream ``deflated`` of ``size`` bytes
-    (CRC of that many zero bytes), beside ``others``: zipfile cannot write such a member itself."""
-    crc = 0
-    block = bytes(16 * 1024 * 1024)
-    for _ in range(size // len(block)):
-        crc = zlib.crc32(block, crc)
+def _raw_deflated_zip(name: str, deflated: bytes, crc: int, size: int, others) -> bytes:
+    """A zip whose member ``name`` is the raw deflate stream ``deflated`` of ``size`` bytes with
+    CRC ``crc``, beside ``others``: zipfile cannot write such a member itself."""
     buffer = io.BytesIO(_zip(others))
     with zipfile.ZipFile(buffer, "a") as archive:
         info = zipfile.ZipInfo(name)
@@ -357,7 +356,7 @@ def hostile_archives(draw, data: bytes, description: str, binary_dir: str = "bin
         return _zip(members + [(description, draw(st.sampled_from((b"<x/>", members[xml_index][1][:200]))))])
     if harm == "bomb":
         others = [(info, content) for info, content in members if info.filename != "resources/bomb.bin"]
-        return _raw_deflated_zip("resources/bomb.bin", bomb_member(), 600 * 1024 * 1024, others)
+        return _raw_deflated_zip("resources/bomb.bin", *bomb_member(), 600 * 1024 * 1024, others)
     if harm == "declared-size":
         return _lie_about_size(
             _zip(members), draw(st.integers(0, len(members) - 1)), draw(st.integers(2**20, 2**32 - 1))

@@ -14,7 +14,18 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
         .replace("time = 12.0", "time = 0.5")
     )
     proc = run_cli(
-        "bench", "--scenario", short, "--repeats", "1", "--no-reference", "--fmu-dir", fmu_dir, "--json", timeout=900
+        "bench",
+        "--scenario",
+        short,
+        "--repeats",
+        "1",
+        "--no-reference",
+        "--long-run",
+        "5",
+        "--fmu-dir",
+        fmu_dir,
+        "--json",
+        timeout=900,
     )
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
@@ -37,6 +48,9 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
         "ratio_python_loop_vs_compiled",
         "ratio_python_loop_vs_compiled_no_log",
         "plant_me_run_s",
+        "long_run_peak_rss_mb",
+        "metrics_peak_rss_mb",
+        "read_back_mb_per_s",
     ):
         assert key in result
     assert result["plant_pose_error_m"] is None  # --no-reference
@@ -55,6 +69,9 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
             "ratio_master_vs_fmu_floor",
             "ratio_python_loop_vs_compiled",
             "plant_me_run_s",
+            "long_run_peak_rss_mb",
+            "metrics_peak_rss_mb",
+            "read_back_mb_per_s",
         )
     )
     assert proc.stderr.startswith("timing the in-process loop ...\n")  # progress, also with --json

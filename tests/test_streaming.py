@@ -242,3 +242,19 @@ def test_an_envelope_keeps_every_column_s_extremes_and_few_points_whole():
     few = Envelope(0.0, 1.0, 500)
     few.add(t[:300], v[:300])
     assert np.array_equal(few.line()[1], v[:300])
+
+
+def test_a_dataframe_of_instances_at_other_steps_is_on_the_union_of_their_times(tmp_path, fmu_dir):
+    text = (SCENARIOS / "paper_case1.toml").read_text().replace("stop_time = 23.0", "stop_time = 0.2")
+    text = text.replace("time = 12.0", "time = 0.1").replace(
+        'model = "ReferenceTrajectory"', 'model = "NativeReferenceTrajectory"\nstep = 0.002'
+    )
+    (tmp_path / "multi.toml").write_text(text)
+    result = fuzzyslip.run(tmp_path / "multi.toml", native=True, log=tmp_path / "multi.mcap", fmu_dir=fmu_dir)
+    again = fuzzyslip.read_log(result.log_path)
+    frame = again.to_pandas(columns=["plant.x", "trajectory.x_d"])
+    x_d = again["trajectory.x_d"]
+    np.testing.assert_array_equal(frame.index.to_numpy(), again["plant.x"].times)  # every 1 ms
+    assert len(x_d) == 101 and len(frame) == 201
+    assert frame["trajectory.x_d"].isna().sum() == 100  # the odd milliseconds
+    np.testing.assert_array_equal(frame["trajectory.x_d"].dropna().to_numpy(), x_d.values)

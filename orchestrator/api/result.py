@@ -265,13 +265,14 @@ class Result:
                 seen[instance] = seen.get(instance, 0) + n
                 for key, values in columns.items():
                     pieces.setdefault(instance, {}).setdefault(key, []).append(values[pick])
+        times = {instance: np.concatenate(columns.pop(TIME_FIELD)) for instance, columns in pieces.items()}
         out = {}
-        for instance, variable in names:
+        for instance, variable in names:  # one times array per instance, shared by its signals
             columns = pieces.get(instance)
             if columns is None:
                 out[instance, variable] = (np.zeros(0), np.zeros(0))
             else:
-                out[instance, variable] = (np.concatenate(columns[TIME_FIELD]), np.concatenate(columns[variable]))
+                out[instance, variable] = (times[instance], np.concatenate(columns.pop(variable)))
         return out
 
     def _signal(self, instance: str, variable: str) -> Signal:
@@ -327,12 +328,22 @@ class Result:
             else [self._known(name) for name in ([columns] if isinstance(columns, str) else columns)]
         )
         read = self._read(names, start, stop, every)
-        series = {}
-        for (instance, variable), (times, values) in read.items():
-            for column, element in element_columns(f"{instance}.{variable}", values):
-                series[column] = pd.Series(element, index=times)
-        index = np.unique(np.concatenate([t for t, _ in read.values()])) if read else np.empty(0)
-        frame = pd.DataFrame(series, index=pd.Index(index, name="time"))
+        grids = list({id(times): times for times, _ in read.values()}.values())
+        if len(grids) == 1 or all(np.array_equal(grids[0], g) for g in grids[1:]):  # one grid: no alignment
+            index = grids[0] if grids else np.empty(0)
+            columns_of = {
+                column: element
+                for (instance, variable), (_, values) in read.items()
+                for column, element in element_columns(f"{instance}.{variable}", values)
+            }
+        else:  # instances at other steps: each column on the union of the times, NaN where it has none
+            index = np.unique(np.concatenate(grids))
+            columns_of = {
+                column: pd.Series(element, index=times).reindex(index)
+                for (instance, variable), (times, values) in read.items()
+                for column, element in element_columns(f"{instance}.{variable}", values)
+            }
+        frame = pd.DataFrame(columns_of, index=pd.Index(index, name="time"), copy=False)
         described = {f"{i}.{v}": self._store.describe(i, v) for i, v in names}
         frame.attrs["units"] = {name: unit for name, (unit, _) in described.items()}
         frame.attrs["descriptions"] = {name: text for name, (_, text) in described.items()}

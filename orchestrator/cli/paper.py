@@ -7,6 +7,7 @@ import os
 import time
 from pathlib import Path
 
+from ..cosim.errors import FuzzyslipError
 from ..models.fmu_dirs import DEFAULT_FMU_DIR
 from ..paper.shipped import shipped_scenarios
 from .common import FMU_DIR_HELP, overrides_text, print_results, progress_line
@@ -46,7 +47,11 @@ def cmd_reproduce(args) -> int:
 def cmd_bench(args) -> int:
     from ..bench import format_benchmark, run_benchmark
 
-    result = run_benchmark(args.scenario, args.repeats, not args.no_reference, args.fmu_dir, report=progress_line)
+    if not (args.long_run == 0 or args.long_run >= 5):  # the figure eight accelerates for 2.5 s
+        raise FuzzyslipError(f"--long-run {args.long_run:g}: must be 0 (none) or at least 5 simulated seconds")
+    result = run_benchmark(
+        args.scenario, args.repeats, not args.no_reference, args.fmu_dir, report=progress_line, long_run=args.long_run
+    )
     print(json.dumps(result) if args.json else format_benchmark(result))
     return 0
 
@@ -86,6 +91,14 @@ def add_commands(sub) -> None:
     )
     bench.add_argument("--repeats", type=int, default=3, help="median of this many runs (default 3)")
     bench.add_argument("--no-reference", action="store_true", help="skip the 2-minute Radau accuracy run")
+    bench.add_argument(
+        "--long-run",
+        type=float,
+        default=600.0,
+        metavar="SECONDS",
+        help="simulated seconds of the long run whose peak memory and read-back speed are measured "
+        "(the figure eight on the native twins; 0: none; benchmarks/long_runs.py: up to an hour)",
+    )
     bench.add_argument(
         "--fmu-dir",
         type=Path,
