@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import random
+import shutil
 import sys
 import tempfile
 import time
@@ -24,15 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from fuzzing import (  # noqa: E402 - the suite's strategies, from tests/
-    check_answer,
-    damaged_logs,
-    files_below,
-    hostile_archives,
-    log_layout,
-    mutated_text,
-    run_isolated,
-)
+from fuzzing import damaged_logs, hostile_archives, log_layout, mutated_text, run_case  # noqa: E402 - tests/
 from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
 from hypothesis import seed as reproducible  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
@@ -124,7 +117,6 @@ def campaign(target: str, base: dict, fmu_dir: Path, cases: int, seconds: float,
     strategy, make = cases_of(target, base, fmu_dir, work_root / "study")
     stats = {"target": target, "cases": 0, "exits": {}, "failures": [], "seconds": 0.0, "slowest_s": 0.0}
     deadline = time.monotonic() + seconds
-    import shutil
 
     @settings(
         max_examples=cases,
@@ -138,24 +130,13 @@ def campaign(target: str, base: dict, fmu_dir: Path, cases: int, seconds: float,
         if time.monotonic() > deadline:
             return
         argv, inputs, names, label = make(value)
-        case_dir = work_root / "case"
-        shutil.rmtree(case_dir, ignore_errors=True)
-        work, outside = case_dir / "work", case_dir / "outside"
-        work.mkdir(parents=True)
-        outside.mkdir()
-        for name, data in inputs.items():
-            (work / name).write_bytes(data)
-        answer = run_isolated(argv, work if inputs else work_root / "study")
         stats["cases"] += 1
-        stats["slowest_s"] = max(stats["slowest_s"], answer.wall_s)
-        outcome = f"exit {answer.code}" if answer.code is not None else "killed"
-        stats["exits"][outcome] = stats["exits"].get(outcome, 0) + 1
         try:
-            check_answer(answer, names, label)
-            assert not any(outside.iterdir()), "wrote outside its folder"
-            stray = {p for p in files_below(work) if p.parts[0] not in ("out", *inputs)}
-            assert not stray, f"wrote {sorted(map(str, stray))} outside out/"
+            answer = run_case(work_root / "case", argv, inputs, names, label, None if inputs else work_root / "study")
+            outcome = f"exit {answer.code}"
+            stats["slowest_s"] = max(stats["slowest_s"], answer.wall_s)
         except AssertionError as failure:
+            outcome = "failed"
             index = len(stats["failures"])
             saved = out / f"{target}_{index}"
             saved.mkdir(parents=True, exist_ok=True)
@@ -165,6 +146,7 @@ def campaign(target: str, base: dict, fmu_dir: Path, cases: int, seconds: float,
                 (saved / "input.toml").write_bytes(value)
             stats["failures"].append({"case": str(saved), "argv": [str(a) for a in argv] if isinstance(argv, list)
                                       else "reader", "failure": str(failure)[:2000]})  # fmt: skip
+        stats["exits"][outcome] = stats["exits"].get(outcome, 0) + 1
 
     start = time.monotonic()
     try:

@@ -16,6 +16,7 @@ import json
 import sys
 import tempfile
 import textwrap
+import time
 from pathlib import Path
 
 from fuzzyslip.bench import measure_long_run, measured
@@ -97,6 +98,32 @@ def run_modes(folder: Path, fmu_dir: Path) -> list[dict]:
     return rows
 
 
+def dask_hour(folder: Path, fmu_dir: Path) -> dict:
+    """A sweep point of a simulated hour (the figure eight on the native twins) on a Dask
+    LocalCluster whose one worker may use 1 GB: Dask's nanny ends a worker past 95 % of that."""
+    from distributed import LocalCluster
+
+    from fuzzyslip.studies.sweep import design_from_dict, run_sweep
+
+    text = (Path("scenarios") / "figure_eight_case1.toml").read_text()
+    for model in ("ReferenceTrajectory", "KinematicController", "AdaptiveFuzzyController", "RobotPlant"):
+        text = text.replace(f'model = "{model}"', f'model = "Native{model.replace("Robot", "")}"')
+    scenario = folder / "figure_eight_native.toml"
+    scenario.write_text(text)
+    design = design_from_dict(
+        {
+            "sweep": {"name": "hour", "scenario": str(scenario), "stop_time": 3600.0, "mode": "grid"},
+            "parameters": {"trajectory.brake_start": [3599.0]},
+        },
+        folder / "hour.toml",
+    )
+    with LocalCluster(n_workers=1, threads_per_worker=1, memory_limit="1GB", processes=True) as cluster:
+        start = time.perf_counter()
+        rows = run_sweep(design, folder / "hour_sweep", dask=cluster.scheduler_address, fmu_dir=fmu_dir)
+        wall = time.perf_counter() - start
+    return {"status": rows[0]["status"], "wall_s": wall, "rmse_e_x": rows[0].get("rmse_e_x")}
+
+
 def checks(rows: list[dict]) -> list[tuple[str, str, bool]]:
     """(target, measured, met) for the hour and the 6-minute points, where both were run."""
     by = {row["simulated_s"]: row for row in rows}
@@ -169,16 +196,19 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--points", default="10,60,360,3600", help="simulated seconds, comma-separated")
     parser.add_argument("--modes", action="store_true", help="also every stepping mode at two lengths")
+    parser.add_argument("--dask-hour", action="store_true", help="also a sweep point of an hour on a 1 GB Dask worker")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/out"))
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     build_fmus(args.fmu_dir)  # every model (the twins too), before anything is timed
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_long_", dir=args.out) as tmp:
-        rows = run_points([float(p) for p in args.points.split(",")], Path(tmp), args.fmu_dir)
+        rows = run_points([float(p) for p in args.points.split(",") if p], Path(tmp), args.fmu_dir)
         modes = run_modes(Path(tmp), args.fmu_dir) if args.modes else []
-    (args.out / "long_runs.json").write_text(json.dumps({"points": rows, "modes": modes}, indent=1))
-    plot(rows, args.out / "scale.png")
+        dask = dask_hour(Path(tmp), args.fmu_dir) if args.dask_hour else None
+    (args.out / "long_runs.json").write_text(json.dumps({"points": rows, "modes": modes, "dask": dask}, indent=1))
+    if rows:
+        plot(rows, args.out / "scale.png")
     print(
         "| simulated | steps | log | run: stepping, peak | metrics: time, peak | export-csv: time, peak | "
         "to_pandas 2 cols: time, peak |"
@@ -199,6 +229,8 @@ def main(argv=None) -> int:
                 f"| {m['mode']} | {m['lengths_s'][0]:g} s, {m['lengths_s'][1]:g} s | {m['stepping_s'][0]:.2f} s, "
                 f"{m['stepping_s'][1]:.2f} s | {m['per_step_ratio']:.2f} | {m['memory_ratio']:.2f} |"
             )
+    if dask is not None:
+        print(f"\nan hour's sweep point on a 1 GB Dask worker: {dask['status']} in {dask['wall_s']:.0f} s")
     print()
     for target, value, met in checks(rows):
         print(f"- {target}: {value}: {'met' if met else 'NOT met'}")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import os
+import shutil
 import signal
 import struct
 import tempfile
@@ -117,6 +118,31 @@ def check_answer(answer: Answer, names: tuple[str, ...], case: str) -> None:
 
 def files_below(folder: Path) -> set[Path]:
     return {p.relative_to(folder) for p in folder.rglob("*")}
+
+
+def fresh_case(root: Path) -> tuple[Path, Path]:
+    """An empty working folder for one case and, beside it, a folder nothing may write into."""
+    if root.exists():
+        shutil.rmtree(root)
+    work, outside = root / "work", root / "outside"
+    work.mkdir(parents=True)
+    outside.mkdir()
+    return work, outside
+
+
+def run_case(root: Path, argv, inputs: dict, names: tuple, case: str, cwd: Path | None = None) -> Answer:
+    """Write ``inputs`` (name -> bytes) into a fresh working folder, run ``fuzzyslip ARGV`` there
+    (or in ``cwd``), check the answer and that nothing appeared outside ``out/`` but the inputs;
+    an AssertionError says what failed."""
+    work, outside = fresh_case(root)
+    for name, data in inputs.items():
+        (work / name).write_bytes(data)
+    answer = run_isolated(argv, cwd or work)
+    check_answer(answer, names, case)
+    assert not any(outside.iterdir()), f"{case}: wrote outside its folder: {list(outside.iterdir())}"
+    stray = {p for p in files_below(work) if p.parts[0] not in ("out", *inputs)}
+    assert not stray, f"{case}: wrote {sorted(map(str, stray))} outside out/"
+    return answer
 
 
 # ------------------------------------------------------------------------------------- logs

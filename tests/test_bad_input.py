@@ -49,7 +49,7 @@ SCENARIO_CASES = [
     ("zero-step", "step = 0.001", "step = 0.0", "step must be > 0"),
     ("stop-before-start", "start_time = 0.0", "start_time = 30.0", "must be after start_time"),
     ("event-before-start", "time = 12.0", "time = -1.0", "events[0].time = -1.0 lies before the run's start (0.0 s)"),
-    ("event-time-nan", "time = 12.0", "time = nan", "events[0].time = nan is not a finite number"),
+    ("event-time-nan", "time = 12.0", "time = nan", "events[0].time must be a finite number, got nan"),
     (
         "event-on-output",
         'variable = "plant.rolling_resistance"',
@@ -136,7 +136,7 @@ def scenario_with_plant_fmu(tmp_path, fmu_file):
 FMU_CASES = {
     "not-a-zip": (
         lambda tmp, fmus: (tmp / "junk.fmu").write_text("hello") and tmp / "junk.fmu",
-        "not an FMU (not a zip archive)",
+        "not an FMU (not a readable zip archive: File is not a zip file)",
     ),
     "no-model-description": (
         lambda tmp, fmus: plant_fmu_variant(tmp, fmus, "nomd.fmu", drop="modelDescription"),
@@ -144,7 +144,7 @@ FMU_CASES = {
     ),
     "broken-model-description": (
         lambda tmp, fmus: plant_fmu_variant(tmp, fmus, "broken.fmu", edit_xml=lambda x: x[: len(x) // 2]),
-        "broken modelDescription.xml",
+        "modelDescription.xml is not well-formed XML",
     ),
     "fmi-1": (
         lambda tmp, fmus: plant_fmu_variant(

@@ -17,10 +17,10 @@ from conftest import SCENARIOS, run_cli
 from fuzzing import (
     check_answer,
     damaged_logs,
-    files_below,
     hostile_archives,
     log_layout,
     mutated_text,
+    run_case,
     run_isolated,
 )
 from hypothesis import HealthCheck, given, settings
@@ -32,32 +32,6 @@ FUZZ = settings(
     deadline=None,  # run_isolated has its own time limit, which reports a hang
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large],
 )
-
-
-def fresh_case(root: Path) -> tuple[Path, Path]:
-    """An empty working folder for one case and, beside it, a folder nothing may write into."""
-    if root.exists():
-        shutil.rmtree(root)
-    work, outside = root / "work", root / "outside"
-    work.mkdir(parents=True)
-    outside.mkdir()
-    return work, outside
-
-
-def run_case(root: Path, argv: list, inputs: dict, names: tuple, case: str, allowed=None):
-    """Write ``inputs`` (name -> bytes) into a fresh working folder, run ``fuzzyslip ARGV`` there,
-    check the answer and that nothing appeared outside ``out/`` but the inputs."""
-    work, outside = fresh_case(root)
-    for name, data in inputs.items():
-        (work / name).write_bytes(data)
-    answer = run_isolated(argv, work)
-    check_answer(answer, names, case)
-    assert not any(outside.iterdir()), f"{case}: wrote outside its folder: {list(outside.iterdir())}"
-    stray = {p for p in files_below(work) if p.parts[0] not in ("out", *inputs)}
-    assert not stray, f"{case}: wrote {sorted(map(str, stray))} outside out/"
-    if allowed is not None:
-        assert answer.code in allowed, f"{case}: exit {answer.code}: {answer.stderr[-500:]}"
-    return answer
 
 
 # ------------------------------------------------------------------------------------ logs

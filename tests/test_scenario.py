@@ -30,7 +30,7 @@ def write(tmp_path, text, name="s.toml"):
             "must read 'instance.variable -> instance.variable'",
         ),
         ('"trajectory.x_d -> kinematic.x_d"', '"trajectori.x_d -> kinematic.x_d"', "did you mean 'trajectory'"),
-        ("time = 12.0", "time = 30.0", "outside the run"),
+        ("time = 12.0", "time = -0.5", "lies before the run's start"),
         ('action = "bias"', 'action = "offset"', "must be one of set, bias, ramp"),
         ("[report]\npaper_case = 1", "[report]\npaper_case = 1\ncase = 2", "unknown key 'case' in [report]"),
         ("[report]\npaper_case = 1", "[logging]\ndecimation = 0\n[report]\npaper_case = 1", "decimation must be >= 1"),

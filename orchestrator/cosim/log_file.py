@@ -260,26 +260,26 @@ class LogFile:
                     break
 
     # -------------------------------------------------------------------- time
+    def _time_base(self) -> tuple[int, float] | None:
+        """The log time of the run's start [ns] and its simulated start time [s], if the log says."""
+        try:
+            origin = int(self.metadata["fuzzyslip.log"]["start_log_time_ns"])
+            start = float(self.metadata["fuzzyslip.scenario"]["start_time"])
+        except (KeyError, ValueError, TypeError):
+            return None
+        return origin, start
+
     def sim_time(self, log_time_ns: int) -> float | None:
         """The simulated time [s] of a message log time (from the log's time base), if known."""
-        base = self.metadata.get("fuzzyslip.log", {})
-        try:
-            origin = int(base["start_log_time_ns"])
-            start = float(self.metadata["fuzzyslip.scenario"]["start_time"])
-        except (KeyError, ValueError, TypeError):
-            return None
-        return start + (log_time_ns - origin) / 1e9
+        base = self._time_base()
+        return base[1] + (log_time_ns - base[0]) / 1e9 if base is not None else None
 
     def _log_time(self, t: float | None) -> int | None:
-        if t is None:
+        """The log time [ns] the writer gives simulated time ``t`` (its rounding), if known."""
+        base = self._time_base()
+        if t is None or base is None:
             return None
-        base = self.metadata.get("fuzzyslip.log", {})
-        try:
-            origin = int(base["start_log_time_ns"])
-            start = float(self.metadata["fuzzyslip.scenario"]["start_time"])
-        except (KeyError, ValueError, TypeError):
-            return None
-        return origin + int(round((t - start) * 1e9))
+        return base[0] + int(round((t - base[1]) * 1e9))
 
     def _span(self, chunk: _Chunk) -> str:
         first, last = self.sim_time(chunk.start_ns), self.sim_time(chunk.end_ns)

@@ -387,12 +387,8 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
             )
         if action == "ramp" and duration <= 0.0:
             raise FuzzyslipError(f"{source}: events[{i}] is a ramp and needs duration > 0")
-        if not (math.isfinite(time) and time >= start_time):  # after the stop: kept, it does not happen
-            raise FuzzyslipError(
-                f"{source}: events[{i}].time = {time} lies before the run's start ({start_time} s)"
-                if math.isfinite(time)
-                else f"{source}: events[{i}].time = {time} is not a finite number"
-            )
+        if time < start_time:  # (a finite number: checked above) at or after the stop: kept, it does not happen
+            raise FuzzyslipError(f"{source}: events[{i}].time = {time} lies before the run's start ({start_time} s)")
         events.append(Event(time, inst, var, action, value, duration))
 
     log_table = _Table(
