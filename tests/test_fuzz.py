@@ -70,8 +70,18 @@ def test_regressions_found_by_fuzzing_logs(base_log, tmp_path):
     """The damaged logs the first fuzzing pass broke (issue 33) and what Hypothesis found since:
     each an internal error then, an answer now."""
     data, layout = base_log
-    first_chunk, _ = layout.chunks[0]
+    first_chunk, first_length = layout.chunks[0]
+    third_chunk = layout.chunks[2][0]
+    flipped_first = bytearray(data[: third_chunk + 100])  # the summary gone, the first chunk's bytes changed
+    flipped_first[first_chunk + first_length // 2] ^= 0xFF
+    substituted = data.index(b"substituted\x02\x00\x00\x00[]") + 15
+    name_key = data.index(b"\x04\x00\x00\x00name")
     cases = {
+        "the campaign: no channel left readable (the summary cut off, the first chunk damaged)": bytes(flipped_first),
+        "the campaign: a metadata value that is no JSON": data[:substituted] + b"#" + data[substituted + 1 :],
+        "the campaign: the scenario record without its name": data[:name_key]
+        + b"\x04\x00\x00\x00nome"
+        + data[name_key + 8 :],
         "every chunk's bytes changed": bytes(b ^ 0x55 if first_chunk <= i else b for i, b in enumerate(data)),
         "a chunk's record length beyond the file": data[: first_chunk + 1] + b"\xff" * 8 + data[first_chunk + 9 :],
         "only the magic": data[:8],
@@ -98,6 +108,19 @@ def test_mutated_scenario_files_run_or_are_refused_in_one_line(short_scenario_te
         run_case(tmp_path / "case", argv, {"case.toml": mutated}, ("case.toml", "--", "[", "instance", "events"), "run")
 
     case()
+
+
+def test_regressions_found_by_fuzzing_scenarios(short_scenario_text, tmp_path, fmu_dir):
+    """The scenario files the campaign broke (an internal error each then, a one-line answer now)."""
+    cases = {
+        "the campaign: a stop time of 1e308 (infinitely many steps)": short_scenario_text.replace(
+            "stop_time = 0.05", "stop_time = 1e308"
+        ),
+    }
+    argv = ["run", "case.toml", "--native", "--fmu-dir", fmu_dir, "--log", "out/run.mcap"]
+    for label, text in cases.items():
+        answer = run_case(tmp_path / "case", argv, {"case.toml": text.encode()}, ("case.toml",), label)
+        assert answer.code == 2 and "more than the 1e+12 fuzzyslip runs" in answer.stderr
 
 
 DESIGN = """[sweep]

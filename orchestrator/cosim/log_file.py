@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import struct
 import zlib
 from collections.abc import Iterator, Mapping
@@ -48,6 +49,21 @@ _PAYLOAD_START = _FRAME.size + _MESSAGE_HEADER.size
 BATCH_BYTES = 8 * 1024 * 1024
 # a chunk may hold at most this many decompressed bytes (a hostile size field is not allocated)
 MAX_CHUNK_BYTES = 256 * 1024 * 1024
+
+
+# the metadata values that hold JSON: (record, key or None for every key, the type it parses to)
+_JSON_VALUES = (
+    ("fuzzyslip.scenario", "roles", dict),
+    ("fuzzyslip.scenario", "report", dict),
+    ("fuzzyslip.scenario", "overrides", list),
+    ("fuzzyslip.scenario", "substituted", list),
+    ("fuzzyslip.scenario", "start_values", dict),
+    ("fuzzyslip.scenario", "order", list),
+    ("fuzzyslip.scenario", "steps", dict),
+    ("fuzzyslip.scenario", "plant_swapped", bool),
+    ("fuzzyslip.fmus", None, dict),
+    (VARIABLE_MAP_RECORD, None, dict),
+)
 
 
 class DamagedChunk(Exception):
@@ -107,6 +123,7 @@ class LogFile:
         self._read_summary()
         if self._chunks is None:
             self._walk_structure()
+        self._check_metadata()
         self.channels = self._signal_channels()
         self._learn_json_fields()
 
@@ -216,6 +233,35 @@ class LogFile:
             self.raw_channels[record.id] = record
         else:
             self.metadata[record.name] = dict(record.metadata)
+
+    def _check_metadata(self) -> None:
+        """Drop the metadata values a damaged file garbled (JSON that does not parse, or not of its
+        shape; times that are no numbers), each named in :attr:`losses`: readers then see them as
+        absent, never as an error of theirs."""
+        for record, key, shape in _JSON_VALUES:
+            values = self.metadata.get(record)
+            if not isinstance(values, dict):
+                continue
+            for name in list(values) if key is None else [key]:
+                if name not in values:
+                    continue
+                try:
+                    ok = isinstance(json.loads(values[name]), shape)
+                except (ValueError, TypeError):
+                    ok = False
+                if not ok:
+                    del values[name]
+                    self._lose(f"the metadata {record}.{name} (damaged)")
+        scenario = self.metadata.get("fuzzyslip.scenario")
+        if scenario is None:
+            return
+        for name in ("name", "start_time", "stop_time"):  # what every reader of a run needs
+            try:
+                ok = name == "name" or math.isfinite(float(scenario[name]))
+            except (KeyError, ValueError):
+                ok = False
+            if name not in scenario or not ok:
+                raise FuzzyslipError(f"{self.path}: its fuzzyslip.scenario record is damaged (no valid {name})")
 
     def _signal_channels(self) -> dict[str, ChannelInfo]:
         """Instance -> its signal channel (``/<instance>``, schema ``fuzzyslip.*`` or JSON of 0.1)."""

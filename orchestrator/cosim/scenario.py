@@ -18,6 +18,8 @@ from .model_exchange import ModelExchangeOptions
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 INTERFACES = ("cs", "me")
+# the most communication steps a run may take (about 32 years at 1 ms; t = start + k h stays exact)
+MAX_STEPS = 1e12
 DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
 EVENT_ACTIONS = ("set", "bias", "ramp")
 # value types of FMI 2.0 and 3.0 that take numbers (integers: their range)
@@ -316,6 +318,10 @@ def check_time_grid(start_time: float, stop_time: float, step: float, where: str
     if stop_time <= start_time:
         raise FuzzyslipError(f"{where}: stop_time ({stop_time}) must be after start_time ({start_time})")
     n = (stop_time - start_time) / step
+    if not n <= MAX_STEPS:  # also an infinite count (stop_time = 1e308): no grid start + k h to run
+        raise FuzzyslipError(
+            f"{where}: the run would take {n:.3g} steps of {step} s, more than the {MAX_STEPS:.0e} fuzzyslip runs"
+        )
     if abs(n - round(n)) > 1e-9 * max(1.0, n):
         raise FuzzyslipError(
             f"{where}: stop_time - start_time ({stop_time - start_time}) must be a whole number of steps of {step} s"

@@ -231,7 +231,7 @@ class UnionTimes:
             if name in self._held and len(columns[self.t]):
                 held = self._held[name]
                 self._held[name] = columns if held is None else {k: np.concatenate([held[k], columns[k]]) for k in held}
-        if any(h is None for h in self._held.values()):
+        if not self._held or any(h is None for h in self._held.values()):
             return np.zeros(0), {}
         return self._match(min(float(h[self.t][-1]) for h in self._held.values() if h is not None))
 
