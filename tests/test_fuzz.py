@@ -170,6 +170,19 @@ def test_mutated_study_files_are_read_or_refused_in_one_line(kind, tmp_path):
     case()
 
 
+def test_regressions_found_by_fuzzing_study_files(tmp_path):
+    """The calibrations the campaign broke (a file name that is a number, a date, a table)."""
+    text = (SCENARIOS / "calibrate_paper.toml").read_text()
+    shutil.copy(SCENARIOS / "paper_case1.toml", tmp_path / "paper_case1.toml")
+    shutil.copy(SCENARIOS / "paper_case2.toml", tmp_path / "paper_case2.toml")
+    study = tmp_path / "calibration.toml"
+    for value in ("7", "nan", "1979-05-27", "{ x = 1 }"):
+        study.write_text(text.replace('scenario = "paper_case2.toml"', f"scenario = {value}"))
+        answer = run_isolated(lambda: _load_study_file("calibration", str(study)), tmp_path)
+        check_answer(answer, ("calibration.toml",), f"scenario = {value}")
+        assert answer.code == 2 and "targets[1].scenario must be a file name (a string)" in answer.stderr
+
+
 # ------------------------------------------------------------------------------- archives
 def test_hostile_fmus_are_refused_in_one_line_and_extract_nothing_outside(tmp_path, fmu_dir):
     data = (fmu_dir / "NativePlant.fmu").read_bytes()

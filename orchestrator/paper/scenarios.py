@@ -25,9 +25,12 @@ def resolve_scenario_path(path: str | Path) -> Path:
     return shipped if shipped.exists() else source
 
 
-def file_named_in(source: Path, text: str) -> Path:
+def file_named_in(source: Path, text, where: str = "a file name") -> Path:
     """A file a study file (a sweep design, a calibration) names: relative to ``source``'s
-    folder; a bare name that is no file there is a shipped scenario's (``paper_case1.toml``)."""
+    folder; a bare name that is no file there is a shipped scenario's (``paper_case1.toml``).
+    ``where`` names the key in the error when ``text`` is no file name."""
+    if not isinstance(text, str) or not text or "\x00" in text:
+        raise FuzzyslipError(f"{source}: {where} must be a file name (a string), got {text!r}")
     path = source.parent / text
     return path if path.exists() or Path(text).parent != Path(".") else Path(text)
 

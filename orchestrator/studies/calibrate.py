@@ -72,6 +72,13 @@ def load_calibration(path: Path | str) -> Calibration:
     return calibration_from_dict(read_toml(path, "calibration"), path)
 
 
+def _number(value, where: str) -> float:
+    """``value`` as a finite float, or a one-line error naming where it stands."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise FuzzyslipError(f"{where} must be a finite number, got {value!r}")
+    return float(value)
+
+
 def calibration_from_dict(data: dict, source: Path | str = Path("calibration.toml")) -> Calibration:
     source = Path(source)
     check_keys(data, ("calibrate", "parameters", "targets"), "the calibration", source)
@@ -112,7 +119,7 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
         )
         if "scenario" not in raw:
             raise FuzzyslipError(f"{where} is missing the key 'scenario'")
-        scenario = file_named_in(source, raw["scenario"])
+        scenario = file_named_in(source, raw["scenario"], f"targets[{i}].scenario")
         try:
             load_scenario(scenario)
         except FuzzyslipError as exc:
@@ -125,12 +132,15 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
         for kind in KINDS:
             if kind in raw:
                 check_keys(raw[kind], ERROR_NAMES, f"targets[{i}].{kind}", source)
-                indices.setdefault(kind, {}).update({k: float(v) for k, v in raw[kind].items()})
+                given = {k: _number(v, f"{where}.{kind}.{k}") for k, v in raw[kind].items()}
+                indices.setdefault(kind, {}).update(given)
         weights = raw.get("weights", {})
         check_keys(
             weights, tuple(f"{kind}_{name}" for kind in KINDS for name in ERROR_NAMES), f"targets[{i}].weights", source
         )
-        reference = file_named_in(source, raw["reference"]) if "reference" in raw else None
+        for key, value in weights.items():
+            _number(value, f"{where}.weights.{key}")
+        reference = file_named_in(source, raw["reference"], f"targets[{i}].reference") if "reference" in raw else None
         trajectory = None
         if reference is not None:
             if not reference.is_file():
@@ -139,11 +149,24 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
         if (reference is None) == (not indices):
             raise FuzzyslipError(f"{where}: give either indices (paper, rmse, max) or a reference trajectory")
         targets.append(
-            Target(scenario, indices, dict(weights), reference, float(raw.get("heading_weight", 1.0)), trajectory)
+            Target(
+                scenario,
+                indices,
+                dict(weights),
+                reference,
+                _number(raw.get("heading_weight", 1.0), f"{where}.heading_weight"),
+                trajectory,
+            )
         )
     if not targets:
         raise FuzzyslipError(f"{source}: the calibration has no [[targets]]")
     stop = settings.get("stop_time")
+    if stop is not None:
+        _number(stop, f"{source}: [calibrate].stop_time")
+    if not isinstance(settings.get("seed", 1), int) or isinstance(settings.get("seed", 1), bool):
+        raise FuzzyslipError(f"{source}: [calibrate].seed must be a whole number, got {settings['seed']!r}")
+    if not isinstance(settings.get("name", ""), str):
+        raise FuzzyslipError(f"{source}: [calibrate].name must be a string, got {settings['name']!r}")
     return Calibration(
         source,
         settings.get("name", source.stem),
