@@ -183,6 +183,20 @@ def test_regressions_found_by_fuzzing_study_files(tmp_path):
         assert answer.code == 2 and "targets[1].scenario must be a file name (a string)" in answer.stderr
 
 
+def test_a_device_is_no_file_of_ours(tmp_path):
+    """The campaign's hang: a design naming /dev/zero as its scenario read it forever. Every reader
+    refuses a file that is not a regular one, whatever it is handed as."""
+    study = tmp_path / "design.toml"
+    study.write_text(DESIGN.replace('scenario = "paper_case1.toml"', 'scenario = "/dev/zero"'))
+    answer = run_isolated(lambda: _load_study_file("design", str(study)), tmp_path, timeout=20)
+    check_answer(answer, ("/dev/zero",), "a design naming /dev/zero")
+    assert "not a regular file" in answer.stderr
+    for argv in (["run", "/dev/zero"], ["metrics", "/dev/zero"], ["export-csv", "/dev/zero"], ["info", "/dev/zero"]):
+        answer = run_isolated(argv, tmp_path, timeout=20)
+        check_answer(answer, ("/dev/zero",), " ".join(argv))
+        assert answer.code == 2 and "not a regular file" in answer.stderr
+
+
 # ------------------------------------------------------------------------------- archives
 def test_hostile_fmus_are_refused_in_one_line_and_extract_nothing_outside(tmp_path, fmu_dir):
     data = (fmu_dir / "NativePlant.fmu").read_bytes()

@@ -37,6 +37,8 @@ def open_archive(path: Path, member: str, kind: str) -> zipfile.ZipFile:
         raise FuzzyslipError(f"{path}: {kind} file not found")
     if path.is_dir():
         raise FuzzyslipError(f"{path}: is a folder, not an {kind}")
+    if not path.is_file():  # a device (/dev/zero would be read forever), a pipe, a socket
+        raise FuzzyslipError(f"{path}: not a regular file, so not an {kind}")
     try:
         archive = zipfile.ZipFile(path)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError, NotImplementedError) as exc:
@@ -93,6 +95,8 @@ def safe_extract(path: Path, target: Path) -> Path:
     """Extract the archive ``path`` into ``target``; refuse members that would land outside it, links,
     and archives that would decompress past :data:`MAX_EXTRACTED_BYTES` (declared or written)."""
     path = Path(path)
+    if not path.is_file():
+        raise FuzzyslipError(f"{path}: not a regular file, so not an archive to extract")
     target.mkdir(parents=True, exist_ok=True)
     root = target.resolve()
     try:

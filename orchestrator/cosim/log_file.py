@@ -590,6 +590,8 @@ def _check_file(path: Path) -> None:
         raise FuzzyslipError(f"{path}: log file not found")
     if path.is_dir():
         raise FuzzyslipError(f"{path}: is a folder, not an MCAP log")
+    if not path.is_file():  # a device, a pipe: no log has a summary to seek to
+        raise FuzzyslipError(f"{path}: not a regular file, so not an MCAP log")
     with open(path, "rb") as handle:
         if handle.read(8) != MAGIC:
             raise FuzzyslipError(f"{path}: not an MCAP log (it does not start with the MCAP magic bytes)")

@@ -49,13 +49,23 @@ def check_keys(table, allowed, where: str, source) -> None:
             raise FuzzyslipError(f"{source}: unknown key '{key}' in {where}{close_match_hint(key, allowed)}")
 
 
+# a scenario, design or calibration file is text of at most this size
+MAX_TEXT_BYTES = 16 * 1024 * 1024
+
+
 def read_toml(path: Path, kind: str, binary_hint: str = "") -> dict:
     """The TOML file ``path`` (a ``kind`` file: scenario, design, calibration) as a dict, or a
     one-line error: a folder, a missing or unreadable file, binary content, invalid TOML."""
     if path.is_dir():
         raise FuzzyslipError(f"{path}: is a folder, not a {kind} file")
+    if path.exists() and not path.is_file():  # a device (/dev/zero never ends), a pipe, a socket
+        raise FuzzyslipError(f"{path}: not a regular file, so not a {kind} file")
     try:
-        text = path.read_text()
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_TEXT_BYTES + 1)
+        if len(data) > MAX_TEXT_BYTES:
+            raise FuzzyslipError(f"{path}: larger than the {MAX_TEXT_BYTES // 2**20} MiB a {kind} file may be")
+        text = data.decode("utf-8")
     except FileNotFoundError:
         raise FuzzyslipError(f"{path}: {kind} file not found") from None
     except OSError as exc:
