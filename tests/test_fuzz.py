@@ -234,3 +234,17 @@ def test_hostile_ssp_archives_are_refused_in_one_line(base_ssp, tmp_path):
         run_case(tmp_path / "case", argv, {"system.ssp": hostile}, ("system.ssp", "SystemStructure"), "run of an SSP")
 
     case()
+
+
+def test_regressions_found_by_fuzzing_ssp(base_ssp, tmp_path):
+    """The SSP archive the campaign broke: an annotation whose algorithm was garbled ran into a
+    KeyError; every annotation value is checked now."""
+    from fuzzing import _members, _replace
+
+    ssd = dict((info.filename, content) for info, content in _members(base_ssp))["SystemStructure.ssd"].decode()
+    for old, new in (("gauss-seidel", "gaus--seidel"), ("&quot;order&quot;: [", "&quot;order&quot;: [&quot;x&quot;, ")):
+        assert old in ssd, old
+        hostile = _replace(_members(base_ssp), "SystemStructure.ssd", ssd.replace(old, new, 1).encode())
+        argv = ["run", "system.ssp", "--log", "out/run.mcap"]
+        answer = run_case(tmp_path / "case", argv, {"system.ssp": hostile}, ("system.ssp",), f"annotation {new}")
+        assert answer.code == 2 and "the fuzzyslip annotation's" in answer.stderr

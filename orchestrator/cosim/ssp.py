@@ -24,6 +24,8 @@ from .archives import checked_xml, open_archive, safe_extract
 from .errors import FuzzyslipError, close_match_hint
 from .fmu_info import load_model_description
 from .scenario import (
+    ALGORITHMS,
+    EVENT_ACTIONS,
     FLOAT_TYPES,
     FMU_FILES_ONLY,
     INTEGER_RANGES,
@@ -34,6 +36,7 @@ from .scenario import (
     LoggingSpec,
     Scenario,
     check_instance_steps,
+    check_time_grid,
 )
 from .scenario_reader import check_single_driver
 from .units import UNITS
@@ -216,6 +219,32 @@ def _parse_value(parameter):
     return parameter.value
 
 
+def _check_annotation(path: Path, extra: dict, names: list, events, start_time: float) -> None:
+    """The fuzzyslip annotation's values are of their kinds (an archive is a user's file: its
+    annotation may have been edited by hand or damaged); one line naming the archive and the key."""
+    where = f"{path}: the fuzzyslip annotation's"
+    algorithm = extra.get("algorithm", "jacobi")
+    if algorithm not in ALGORITHMS:
+        raise FuzzyslipError(f"{where} algorithm {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
+    order = extra.get("order", names)
+    if not isinstance(order, list) or sorted(map(str, order)) != sorted(names) or len(set(order)) != len(order):
+        raise FuzzyslipError(f"{where} order {order!r} is not every component once ({', '.join(names)})")
+    for key in ("roles", "steps", "report"):
+        if not isinstance(extra.get(key, {}), dict):
+            raise FuzzyslipError(f"{where} {key} is not a table")
+    for role, instance in extra.get("roles", {}).items():
+        if instance not in names:
+            raise FuzzyslipError(f"{where} role {role!r} names no component ({instance!r})")
+    for name, step in extra.get("steps", {}).items():
+        if name not in names or isinstance(step, bool) or not isinstance(step, int | float) or not step > 0:
+            raise FuzzyslipError(f"{where} steps[{name!r}] = {step!r} is not a step > 0 of a component")
+    for i, event in enumerate(events):
+        if not (isinstance(event.time, int | float) and math.isfinite(event.time) and event.time >= start_time):
+            raise FuzzyslipError(f"{where} events[{i}].time = {event.time!r} is not a time of the run")
+        if event.action not in EVENT_ACTIONS or event.instance not in names:
+            raise FuzzyslipError(f"{where} events[{i}] ({event.action!r} of {event.instance!r}) does not read")
+
+
 def _component_fmu(path: Path, folder: Path, element) -> Path:
     """The extracted FMU of an SSD component: inside the archive, and readable (an error names
     the archive and the member, not the temporary folder it was extracted to)."""
@@ -348,6 +377,8 @@ def scenario_from_ssp(
     except TypeError as exc:
         raise FuzzyslipError(f"{path}: the fuzzyslip annotation's events do not read ({exc})") from None
     order = tuple(extra.get("order", names))
+    _check_annotation(path, extra, list(instances), events, start_time)
+    check_time_grid(start_time, stop, h, str(path))
     scenario = Scenario(
         name=ssd.name or path.stem,
         source=path,
