@@ -15,12 +15,13 @@ import websockets
 from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
+from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory
 from test_orchestrator import short_scenario
 
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.mcap_log import POSE_PERIOD_S
-from fuzzyslip.cosim.signal_codec import Signal, SignalCodec, decode_fixed
+from fuzzyslip.cosim.signal_codec import ChannelDecoder, Signal, SignalCodec
 from fuzzyslip.paper.log_indices import indices_from_log
 from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.scenarios import load_scenario
@@ -247,23 +248,19 @@ def test_fixed_layout_and_canonical_protobuf_decode_alike(single):
     assert [Message.FromString(m) for m in ours] == [Message.FromString(m) for m in canonical]
     assert len(canonical[2]) < len(ours[2])
     assert len(ours[0]) == len(codec.layout.template) == 9 * (1 + len(names)) + 12 - 4 * len(single)
-    columns = decode_fixed(
-        codec.schema_name, codec.schema_data, np.frombuffer(b"".join(ours), np.uint8).reshape(len(ours), -1)
-    )
+    payloads = np.frombuffer(b"".join(ours), np.uint8)
+    offsets, lengths = np.arange(len(ours)) * len(ours[0]), np.full(len(ours), len(ours[0]))
+    schema = Schema(id=1, name=codec.schema_name, encoding="protobuf", data=codec.schema_data)
+    columns = ChannelDecoder("protobuf", schema).decode(payloads, offsets, lengths)
     expected = rows.copy()
     expected[:, list(single)] = rows[:, list(single)].astype(np.float32)  # float fields hold the rounded value
     np.testing.assert_array_equal(np.column_stack([columns[f] for f in codec.fields[1:]]), expected)
     assert np.array_equal(expected, rows) == (not single)  # the mixed case really rounds
     np.testing.assert_array_equal(columns["t"], [0.1 * k for k in range(5)])
+    assert codec.layout.decode(payloads, offsets) is not None  # read through the fixed layout
     # a payload of another layout is not misread
-    assert (
-        decode_fixed(
-            codec.schema_name,
-            codec.schema_data,
-            np.frombuffer(canonical[0][: len(ours[0])].ljust(len(ours[0]), b"\0"), np.uint8)[None],
-        )
-        is None
-    )
+    other = np.frombuffer(canonical[0][: len(ours[0])].ljust(len(ours[0]), b"\0"), np.uint8)
+    assert codec.layout.decode(other, np.zeros(1, dtype=np.int64)) is None
 
 
 def test_messages_of_another_protobuf_writer_are_read_through_the_generic_decoder(tmp_path, short_log):

@@ -18,9 +18,9 @@ encoder is that layout as a byte template and the positions of the value bytes i
 encoding a step is a fancy-indexed numpy copy from the FMU's Float64 output buffer (and, for
 single-precision fields, one conversion into a preallocated float32 array), an assignment
 per other-typed output into a numpy view of its bytes, and a ``bytes()``: no per-value Python
-for the Float64 outputs. The decoder reads a whole channel at once: the payloads gathered
-into an ``(n, size)`` byte matrix, the tags checked, the value columns viewed as their types.
-Messages of another layout (a tool that omits zero fields, say, or any channel with strings)
+for the Float64 outputs. The decoder (:class:`ChannelDecoder`, through :meth:`FixedLayout.decode`)
+reads a batch of a channel's messages at once: every tag checked, the bytes of the fields asked
+for gathered from the batch's buffer and viewed as their types. Messages of another layout (a tool that omits zero fields, say, or any channel with strings)
 are decoded by a protobuf parser instead (:func:`decode_messages`).
 """
 
@@ -358,31 +358,33 @@ class FixedLayout:
             offset += len(prefix)
             self.value_offsets.append(offset)
             offset += width
+        # where the tags (and packed lengths) stand in a message, and their bytes: what decode checks
+        self._tag_columns = np.concatenate([np.arange(o, o + len(t)) for o, t in self.tag_spans] or [np.zeros(0, int)])
+        self._tag_bytes = np.frombuffer(self.template, dtype=np.uint8)[self._tag_columns]
 
     def field_bytes(self, positions) -> np.ndarray:
         """The positions in a message of the value bytes of the fields at ``positions``, field by field."""
         spans = [np.arange(self.value_offsets[i], self.value_offsets[i] + self._widths[i]) for i in positions]
         return np.concatenate(spans) if spans else np.zeros(0, dtype=np.intp)
 
-    def decode(self, payloads: np.ndarray) -> list[np.ndarray] | None:
-        """``(n, size)`` uint8 payloads -> one column per field (``(n,)``, or ``(n, count)`` for a
-        repeated field; floats as float64, the others in their own types), or None if not this layout."""
-        expected = np.frombuffer(self.template, dtype=np.uint8)
-        tag_columns = np.concatenate([np.arange(o, o + len(t)) for o, t in self.tag_spans])
-        if not np.array_equal(
-            payloads[:, tag_columns], np.broadcast_to(expected[tag_columns], (len(payloads), tag_columns.size))
-        ):
+    def decode(self, buffer: np.ndarray, offsets: np.ndarray, which=None) -> list[np.ndarray] | None:
+        """The messages at ``offsets`` in ``buffer`` (uint8) -> the columns of the fields at
+        positions ``which`` (default all): ``(n,)``, or ``(n, count)`` for a repeated field; floats
+        as float64, the others in their own types. None if a message is not of this layout (every
+        tag is checked, whichever fields are asked for)."""
+        tags = offsets[:, None] + self._tag_columns
+        if not np.array_equal(buffer[tags], np.broadcast_to(self._tag_bytes, tags.shape)):
             return None
         columns = []
-        for i, (kind, count) in enumerate(zip(self.types, self.counts)):
-            raw = np.ascontiguousarray(payloads[:, self.field_bytes([i])])
-            dtype = _FIXED[kind][2]
+        for i in range(len(self.types)) if which is None else which:
+            kind, count = self.types[i], self.counts[i]
+            raw = buffer[offsets[:, None] + self.field_bytes([i])]
             if kind == _PROTO.TYPE_BOOL:
                 if raw.size and raw.max() > 1:  # a longer varint: not this layout
                     return None
                 values = raw.astype(bool)
             else:
-                values = raw.view(dtype)
+                values = raw.view(_FIXED[kind][2])
                 values = values.astype(float) if kind == _PROTO.TYPE_FLOAT else values
             columns.append(values[:, 0] if count is None else values)
         return columns
@@ -397,29 +399,6 @@ def schema_fields(schema_name: str, schema_data: bytes) -> list[tuple[str, int, 
             if full == schema_name:
                 return [(f.name, f.number, f.type, f.label == _PROTO.LABEL_REPEATED) for f in message.field]
     return None
-
-
-def decode_fixed(schema_name: str, schema_data: bytes, payloads: np.ndarray) -> dict | None:
-    """Whole-channel decode of fixed-layout messages: field name -> column, or None.
-
-    None when the schema has fields that are not fixed-width (strings, bytes, varints other
-    than booleans) or a payload has another layout; the caller then uses :func:`decode_messages`.
-    The element counts of repeated fields are read from the first payload.
-    """
-    fields = schema_fields(schema_name, schema_data)
-    if not fields or any(kind not in _FIXED for _, _, kind, _ in fields) or payloads.ndim != 2 or not len(payloads):
-        return None
-    fields = sorted(fields, key=lambda f: f[1])
-    counts = _repeated_counts(fields, payloads[0].tobytes())
-    if counts is None:
-        return None
-    layout = FixedLayout((number, kind, count) for (_, number, kind, _), count in zip(fields, counts))
-    if payloads.shape[1] != layout.size:
-        return None
-    columns = layout.decode(payloads)
-    if columns is None:
-        return None
-    return dict(zip((name for name, _, _, _ in fields), columns))
 
 
 def _repeated_counts(fields, payload: bytes) -> list | None:
@@ -530,9 +509,9 @@ class ChannelDecoder:
             return {name: np.zeros(0) for name in names}
         layout = self._fixed_layout(buffer, offsets, lengths)
         if layout is not None and np.all(lengths == layout.size):
-            columns = self._decode_fixed(layout, buffer, offsets, names)
-            if columns is not None:
-                return columns
+            fixed = layout.decode(buffer, offsets, [self.fields.index(name) for name in names])
+            if fixed is not None:
+                return dict(zip(names, fixed))
         payloads = (buffer[o : o + n].tobytes() for o, n in zip(offsets.tolist(), lengths.tolist()))
         try:
             columns = decode_messages(self.schema, payloads)
@@ -552,29 +531,6 @@ class ChannelDecoder:
                     (number, kind, count) for (_, number, kind, _), count in zip(self._described, counts)
                 )
         return self._layout
-
-    def _decode_fixed(self, layout: FixedLayout, buffer, offsets, names) -> dict | None:
-        expected = np.frombuffer(layout.template, dtype=np.uint8)
-        tag_columns = np.concatenate([np.arange(o, o + len(t)) for o, t in layout.tag_spans])
-        if not np.array_equal(
-            buffer[offsets[:, None] + tag_columns],
-            np.broadcast_to(expected[tag_columns], (len(offsets), tag_columns.size)),
-        ):
-            return None
-        columns = {}
-        for name in names:
-            i = self.fields.index(name)
-            kind, count = layout.types[i], layout.counts[i]
-            raw = buffer[offsets[:, None] + layout.field_bytes([i])]
-            if kind == _PROTO.TYPE_BOOL:
-                if raw.size and raw.max() > 1:
-                    return None
-                values = raw.astype(bool)
-            else:
-                values = raw.view(_FIXED[kind][2])
-                values = values.astype(float) if kind == _PROTO.TYPE_FLOAT else values
-            columns[name] = values[:, 0] if count is None else values
-        return columns
 
     def _decode_json(self, buffer, offsets, lengths, wanted) -> dict:
         try:
