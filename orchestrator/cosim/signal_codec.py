@@ -20,8 +20,9 @@ single-precision fields, one conversion into a preallocated float32 array), an a
 per other-typed output into a numpy view of its bytes, and a ``bytes()``: no per-value Python
 for the Float64 outputs. The decoder (:class:`ChannelDecoder`, through :meth:`FixedLayout.decode`)
 reads a batch of a channel's messages at once: every tag checked, the bytes of the fields asked
-for gathered from the batch's buffer and viewed as their types. Messages of another layout (a tool that omits zero fields, say, or any channel with strings)
-are decoded by a protobuf parser instead (:func:`decode_messages`).
+for gathered from the batch's buffer and viewed as their types. Messages of another layout (a
+tool that omits zero fields, say, or any channel with strings) are decoded by a protobuf parser
+instead (:func:`decode_messages`).
 """
 
 from __future__ import annotations

@@ -112,43 +112,61 @@ class CommonTimes:
     """
 
     def __init__(self, time_field: str = "t"):
-        self.t = time_field
-        self._held: list[dict | None] = [None, None]
+        self._held = _HeldRows((0, 1), time_field)
 
     def feed(self, first: dict | None, second: dict | None) -> tuple:
-        for i, columns in enumerate((first, second)):
-            if columns is not None and len(columns[self.t]):
-                held = self._held[i]
-                self._held[i] = columns if held is None else {k: np.concatenate([held[k], columns[k]]) for k in held}
-        if any(h is None for h in self._held):
-            return self._empty()
-        horizon = min(float(h[self.t][-1]) for h in self._held if h is not None)
-        return self._match(horizon)
+        horizon = self._held.hold({i: c for i, c in enumerate((first, second)) if c is not None})
+        return self._empty() if horizon is None else self._match(horizon)
 
     def finish(self) -> tuple:
-        if any(h is None for h in self._held):
-            return self._empty()
-        return self._match(np.inf)
+        return self._match(np.inf) if self._held.every_channel_held() else self._empty()
 
     def _empty(self) -> tuple:
         return np.zeros(0), None, None
 
     def _match(self, horizon: float) -> tuple:
-        parts = []
-        for i, held in enumerate(self._held):
-            assert held is not None
-            cut = int(np.searchsorted(held[self.t], horizon, side="right"))
-            parts.append({k: v[:cut] for k, v in held.items()})
-            rest = {k: v[cut:] for k, v in held.items()}
-            self._held[i] = rest if len(rest[self.t]) else None
-        times, at_first, at_second = np.intersect1d(
-            parts[0][self.t], parts[1][self.t], assume_unique=True, return_indices=True
-        )
+        parts, t = self._held.cut(horizon), self._held.t
+        times, at_first, at_second = np.intersect1d(parts[0][t], parts[1][t], assume_unique=True, return_indices=True)
         return (
             times,
             {k: v[at_first] for k, v in parts[0].items()},
             {k: v[at_second] for k, v in parts[1].items()},
         )
+
+
+class _HeldRows:
+    """Per channel, the rows fed but not given out yet; given out up to a time horizon, past
+    which a later batch may still bring rows of an earlier time on another channel."""
+
+    def __init__(self, names, time_field: str):
+        self.t = time_field
+        self._held: dict = dict.fromkeys(names)
+
+    def hold(self, batch: dict) -> float | None:
+        """Keep ``batch``'s rows (channel -> columns); the horizon, the earliest of the channels'
+        last times, once every channel has rows held (None before)."""
+        for name, columns in batch.items():
+            if name in self._held and len(columns[self.t]):
+                held = self._held[name]
+                self._held[name] = columns if held is None else {k: np.concatenate([held[k], columns[k]]) for k in held}
+        if not self.every_channel_held():
+            return None
+        return min(float(h[self.t][-1]) for h in self._held.values())
+
+    def every_channel_held(self) -> bool:
+        return bool(self._held) and all(h is not None for h in self._held.values())
+
+    def cut(self, horizon: float) -> dict:
+        """Channel -> its held rows up to ``horizon`` (channels with none left out); the rest stays."""
+        parts = {}
+        for name, held in self._held.items():
+            if held is None:
+                continue
+            cut = int(np.searchsorted(held[self.t], horizon, side="right"))
+            parts[name] = {k: v[:cut] for k, v in held.items()}
+            rest = {k: v[cut:] for k, v in held.items()}
+            self._held[name] = rest if len(rest[self.t]) else None
+        return parts
 
 
 class Envelope:
@@ -223,31 +241,18 @@ class UnionTimes:
     """
 
     def __init__(self, names, time_field: str = "t"):
-        self.t = time_field
-        self._held: dict[str, dict | None] = dict.fromkeys(names)
+        self._held = _HeldRows(names, time_field)
 
     def feed(self, batch: dict) -> tuple:
-        for name, columns in batch.items():
-            if name in self._held and len(columns[self.t]):
-                held = self._held[name]
-                self._held[name] = columns if held is None else {k: np.concatenate([held[k], columns[k]]) for k in held}
-        if not self._held or any(h is None for h in self._held.values()):
-            return np.zeros(0), {}
-        return self._match(min(float(h[self.t][-1]) for h in self._held.values() if h is not None))
+        horizon = self._held.hold(batch)
+        return (np.zeros(0), {}) if horizon is None else self._match(horizon)
 
     def finish(self) -> tuple:
         return self._match(np.inf)
 
     def _match(self, horizon: float) -> tuple:
-        parts = {}
-        for name, held in self._held.items():
-            if held is None:
-                continue
-            cut = int(np.searchsorted(held[self.t], horizon, side="right"))
-            parts[name] = {k: v[:cut] for k, v in held.items()}
-            rest = {k: v[cut:] for k, v in held.items()}
-            self._held[name] = rest if len(rest[self.t]) else None
+        parts, t = self._held.cut(horizon), self._held.t
         if not parts:
             return np.zeros(0), {}
-        times = np.unique(np.concatenate([columns[self.t] for columns in parts.values()]))
-        return times, {name: (np.searchsorted(times, columns[self.t]), columns) for name, columns in parts.items()}
+        times = np.unique(np.concatenate([columns[t] for columns in parts.values()]))
+        return times, {name: (np.searchsorted(times, columns[t]), columns) for name, columns in parts.items()}
