@@ -168,20 +168,16 @@ def plot(rows: list[dict], path: Path) -> None:
     fig = Figure(figsize=(10, 4))
     memory, times = fig.subplots(1, 2)
     t = [row["simulated_s"] for row in rows]
-    for key, label in (
-        ("run_peak_rss_mb", "run"),
-        ("metrics_peak_rss_mb", "metrics"),
-        ("csv_peak_rss_mb", "export-csv"),
-        ("frame_peak_rss_mb", "to_pandas (2 columns)"),
-    ):
-        memory.plot(t, [row[key] for row in rows], "o-", label=label)
-    for key, label in (
-        ("run_stepping_s", "run: stepping"),
-        ("metrics_wall_s", "metrics"),
-        ("csv_wall_s", "export-csv"),
-        ("frame_wall_s", "to_pandas (2 columns)"),
-    ):
-        times.plot(t, [row[key] for row in rows], "o-", label=label)
+    # each measurement's two columns: (its peak memory, its time), the run's time its stepping
+    measured = (
+        ("run", "run_peak_rss_mb", "run_stepping_s"),
+        ("metrics", "metrics_peak_rss_mb", "metrics_wall_s"),
+        ("export-csv", "csv_peak_rss_mb", "csv_wall_s"),
+        ("to_pandas (2 columns)", "frame_peak_rss_mb", "frame_wall_s"),
+    )
+    for label, peak, wall in measured:
+        memory.plot(t, [row[peak] for row in rows], "o-", label=label)
+        times.plot(t, [row[wall] for row in rows], "o-", label="run: stepping" if label == "run" else label)
     memory.set(xscale="log", xlabel="simulated time [s]", ylabel="peak resident memory [MB]", title="memory")
     times.set(xscale="log", yscale="log", xlabel="simulated time [s]", ylabel="wall time [s]", title="time")
     for a in (memory, times):

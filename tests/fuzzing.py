@@ -314,11 +314,8 @@ def _zip(members) -> bytes:
     buffer = io.BytesIO()
     with warnings.catch_warnings(), zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
         warnings.simplefilter("ignore", UserWarning)  # a duplicate name is the harm, not an accident
-        for info, content in members:
-            if isinstance(info, str):
-                archive.writestr(info, content)
-            else:
-                archive.writestr(info, content)
+        for info, content in members:  # info: a ZipInfo or a member name
+            archive.writestr(info, content)
     return buffer.getvalue()
 
 

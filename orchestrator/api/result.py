@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import json
+from abc import ABC, abstractmethod
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,20 +66,20 @@ class Signal:
         return len(self.values)
 
 
-class _Store:
+class _Store(ABC):
     """Where a result's signals come from: a log read on demand, or arrays in memory."""
 
+    @abstractmethod
     def names(self) -> dict[str, list[str]]:
         """Instance -> its signals' variable names."""
-        raise NotImplementedError
 
+    @abstractmethod
     def describe(self, instance: str, variable: str) -> tuple[str, str]:
         """``(unit, description)``."""
-        raise NotImplementedError
 
+    @abstractmethod
     def batches(self, names: list[tuple[str, str]], start, stop) -> Iterator[dict]:
         """Instance -> {"t": times, variable: values} of the signals ``names`` in the window, piece by piece."""
-        raise NotImplementedError
 
 
 class _LogStore(_Store):

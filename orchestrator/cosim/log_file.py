@@ -371,13 +371,11 @@ class LogFile:
                     continue
                 try:
                     data, index = self._read_chunk(handle, chunk)
-                    positions, others = _frame_walk(data, index, set(channels))
+                    # (its schema and channel records are known already: the summary's, or the walk's)
+                    positions, _ = _frame_walk(data, index, set(channels))
                 except (DamagedChunk, struct.error, OSError) as exc:
                     self._lose(f"a damaged chunk at byte {chunk.offset} ({exc}): {self._span(chunk)} lost")
                     continue
-                for kind, record in others:
-                    if kind == Opcode.CHANNEL and isinstance(record, bytes):
-                        self._add(kind, record)
                 yield chunk, data, positions
 
     def _read_chunk(self, handle, chunk: _Chunk) -> tuple[bytes, dict | None]:

@@ -87,7 +87,8 @@ def read_log(path: Path | str, instances=None, fields=None) -> LogData:
     """Read an MCAP log written by :class:`~fuzzyslip.mcap_log.McapLogger` (or by fuzzyslip 0.1).
 
     ``instances``: the instances whose channels to decode (default all), or a callable
-    choosing them from the metadata. ``fields``: per instance, the variables to decode (default all).
+    choosing them from the metadata. ``fields``: per instance, the variables to decode (default all;
+    a variable of an instance logged through a variable map is read from the FMU's own field).
     """
     log = LogFile(path)
     meta = log.metadata
@@ -96,10 +97,9 @@ def read_log(path: Path | str, instances=None, fields=None) -> LogData:
     wanted = set(instances(meta) if callable(instances) else instances) if instances is not None else None
     chosen: dict[str, list[str] | None] = {name: None for name in log.channels if wanted is None or name in wanted}
     for name, variables in (fields or {}).items():
-        if name in chosen:
-            info = log.channels[name]
-            by_variable = {info.row(f)["variable"]: f for f in info.fields}
-            chosen[name] = [by_variable[v] for v in variables if v in by_variable]
+        if name in chosen:  # each variable's field, the FMU's own where it is logged through a variable map
+            sources = (log.source(name, variable) for variable in variables)
+            chosen[name] = list(dict.fromkeys(source[0] for source in sources if source is not None))
     parts: dict[str, dict[str, list]] = {name: {} for name in chosen}
     for batch in log.batches(chosen):
         for name, decoded in batch.items():

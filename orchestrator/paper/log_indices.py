@@ -66,6 +66,8 @@ def pose_sources(log: LogFile) -> tuple[str, str, dict]:
     if not isinstance(roles, dict) or "plant" not in roles or "trajectory" not in roles:
         raise FuzzyslipError(f"{path}: the logged system has no plant and trajectory roles; no quality indices")
     plant, trajectory = roles["plant"], roles["trajectory"]
+    if plant == trajectory:
+        raise FuzzyslipError(f"{path}: the plant and trajectory roles name one instance, '{plant}'")
     try:
         model = json.loads(log.metadata.get("fuzzyslip.fmus", {}).get(trajectory, "{}")).get("modelName")
     except (ValueError, AttributeError):
@@ -115,8 +117,6 @@ def _reduce(log: LogFile, plant: str, trajectory: str, sources: dict, start: flo
     fields: dict[str, list[str]] = {plant: [], trajectory: []}
     for instance, field, _, _ in sources.values():
         fields[instance].append(field)
-    if plant == trajectory:
-        raise FuzzyslipError(f"{log.path}: the plant and trajectory roles name one instance, '{plant}'")
     sums = {name: PairwiseSum(n) for name in ERROR_NAMES} if n is not None else None
     maxima = dict.fromkeys(ERROR_NAMES, np.float64(-np.inf))
     samples, last = 0, {}

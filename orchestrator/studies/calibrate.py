@@ -181,6 +181,9 @@ def calibration_from_dict(data: dict, source: Path | str = Path("calibration.tom
     )
 
 
+POSE = ("x", "y", "phi")  # the plant outputs a reference trajectory is compared on
+
+
 def target_scenario(calibration: Calibration, target: Target, values: dict):
     starts = [(*name.split(".", 1), float(value)) for name, value in values.items()]
     return load_scenario(target.scenario).with_overrides(stop_time=calibration.stop_time, start_values=starts)
@@ -189,13 +192,16 @@ def target_scenario(calibration: Calibration, target: Target, values: dict):
 def reference_trajectory(path: Path) -> dict:
     """``t, x, y, phi`` arrays of a reference: a CSV with those columns, or a log's plant."""
     if path.suffix.lower() == ".mcap":
-        from ..cosim.log_reader import read_log
+        from ..cosim.log_reader import read_log, read_log_metadata
 
-        data = read_log(path)
-        plant = json.loads(data.metadata["fuzzyslip.scenario"]["roles"]).get("plant")
+        scenario = read_log_metadata(path).get("fuzzyslip.scenario", {})
+        plant = json.loads(scenario.get("roles", "{}")).get("plant")
         if plant is None:
             raise FuzzyslipError(f"{path}: the log has no plant-role instance to take x, y, phi from")
-        return {"t": data.times[plant], **{k: data.signals[f"{plant}.{k}"] for k in ("x", "y", "phi")}}
+        data = read_log(path, [plant], {plant: POSE})  # the pose only, not every signal of the run
+        if plant not in data.times or any(f"{plant}.{k}" not in data.signals for k in POSE):
+            raise FuzzyslipError(f"{path}: the log holds no x, y, phi of its plant '{plant}'")
+        return {"t": data.times[plant], **{k: data.signals[f"{plant}.{k}"] for k in POSE}}
     with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle))
     missing = [c for c in ("t", "x", "y", "phi") if not rows or c not in rows[0]]
@@ -227,8 +233,8 @@ def run_target(calibration: Calibration, target: Target, values: dict) -> tuple[
     with tempfile.TemporaryDirectory(prefix="fuzzyslip_calibrate_") as tmp:
         result = run_fmi(scenario, Path(tmp) / "run.mcap")
         plant = scenario.role("plant")
-        data = read_log(result.log_path, [plant])
-        pose = {"t": data.times[plant], **{k: data.signals[f"{plant}.{k}"] for k in ("x", "y", "phi")}}
+        data = read_log(result.log_path, [plant], {plant: POSE})
+        pose = {"t": data.times[plant], **{k: data.signals[f"{plant}.{k}"] for k in POSE}}
     return result.indices, pose
 
 
