@@ -82,6 +82,19 @@ def out(name, description, unit, start=0.0) -> Variable:
     return Variable(name, OUTPUT, description, unit, start)
 
 
+def output_dependencies(variables, feedthrough) -> dict[str, tuple[str, ...]]:
+    """Every output of ``variables`` -> the inputs it depends on (``feedthrough`` as
+    :attr:`Component.feedthrough` declares it: None for every input, an output not named: none)."""
+    inputs = tuple(v.name for v in variables if v.causality == INPUT)
+    outputs = [v.name for v in variables if v.causality == OUTPUT]
+    if feedthrough is None:
+        return dict.fromkeys(outputs, inputs)
+    unknown = (set(feedthrough) - set(outputs)) | {i for names in feedthrough.values() for i in names} - set(inputs)
+    if unknown:
+        raise ValueError(f"feedthrough names what is no output or input: {', '.join(sorted(unknown))}")
+    return {name: tuple(feedthrough.get(name, ())) for name in outputs}
+
+
 def require(condition: bool, name: str, value: Any, rule: str) -> None:
     """Raise :class:`ParameterError` for ``name`` unless ``condition`` holds."""
     if not condition:
@@ -117,6 +130,10 @@ class Component(ABC):
     """
 
     variables: ClassVar[tuple[Variable, ...]] = ()
+    # direct feedthrough, as the FMUs' ModelStructure declares it: output -> the inputs whose
+    # values at a communication point it is computed from; None: every output from every input
+    # (a sampled controller's law reads them all)
+    feedthrough: ClassVar[dict[str, tuple[str, ...]] | None] = None
     parameters_type: ClassVar[type]
     state_attributes: ClassVar[tuple[str, ...]] = ()
 

@@ -173,6 +173,11 @@ class _PlantBase(Component):
 
     parameters_type = PlantSettings
     state_attributes = ("_state", "_integrator")
+    # the pose, the velocities, the wheels' spin and contact forces follow the state (integrated
+    # over the step); only the accelerations are computed from the torques applied now
+    feedthrough = {
+        acceleration: ("tau_left", "tau_right", "tau_dist_left", "tau_dist_right") for acceleration in ("a_x", "a_y")
+    }
     model_type: type
     velocity_states: tuple
     state_size: int

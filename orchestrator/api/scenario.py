@@ -7,7 +7,13 @@ import dataclasses
 from pathlib import Path
 
 from ..cosim.errors import FuzzyslipError
-from ..cosim.scenario import DEFAULT_STEP_TIMEOUT, MapEntry
+from ..cosim.scenario import (
+    DEFAULT_LOOP_BOUND,
+    DEFAULT_LOOP_MAX_ITERATIONS,
+    DEFAULT_LOOP_TOLERANCE,
+    DEFAULT_STEP_TIMEOUT,
+    MapEntry,
+)
 from ..cosim.scenario import Scenario as EngineScenario
 from ..models.native import TWIN_OF
 from ..paper.scenarios import load_scenario, scenario_from_data, with_plant
@@ -49,6 +55,10 @@ class Scenario(EngineScenario):
         algorithm: str = "gauss-seidel",
         order=None,
         step_timeout: float = DEFAULT_STEP_TIMEOUT,
+        loops: str = "solve",
+        loop_tolerance: float = DEFAULT_LOOP_TOLERANCE,
+        loop_max_iterations: int = DEFAULT_LOOP_MAX_ITERATIONS,
+        loop_bound: float = DEFAULT_LOOP_BOUND,
         connections=(),
         events=(),
         logging: dict | None = None,
@@ -66,7 +76,10 @@ class Scenario(EngineScenario):
             ``fmu`` (a path), and optionally ``role``, ``start`` (variable -> value), ``map``,
             ``step``.
         stop_time, step, start_time, algorithm, order, step_timeout
-            The ``[run]`` table (s, s, s, ``"gauss-seidel"`` or ``"jacobi"``, instance names).
+            The ``[run]`` table (s, s, s, ``"gauss-seidel"`` or ``"jacobi"``, instance names, s).
+        loops, loop_tolerance, loop_max_iterations, loop_bound
+            What the run does with algebraic loops (``"solve"`` or ``"delay"``) and the solver's
+            options (docs/orchestrator.md).
         connections : sequence of str
             ``"instance.variable -> instance.variable"``.
         events : sequence of dict
@@ -82,6 +95,10 @@ class Scenario(EngineScenario):
             "step": step,
             "algorithm": algorithm,
             "step_timeout": step_timeout,
+            "loops": loops,
+            "loop_tolerance": loop_tolerance,
+            "loop_max_iterations": loop_max_iterations,
+            "loop_bound": loop_bound,
         }
         if order is not None:
             run["order"] = list(order)
@@ -160,6 +177,10 @@ class Scenario(EngineScenario):
             "algorithm": self.algorithm,
             "order": list(self.order),
             "step_timeout": self.step_timeout,
+            "loops": self.loops,
+            "loop_tolerance": self.loop_tolerance,
+            "loop_max_iterations": self.loop_max_iterations,
+            "loop_bound": self.loop_bound,
         }
         data["instances"] = instances
         data["connections"] = [str(c) for c in self.connections]

@@ -71,6 +71,15 @@ def _run_fmi_and_print(args, scenario, mode: str, say, **options) -> int:
     info = summary_of_run(scenario, None, result.log_path, result.indices, result.fmus)
     if result.realtime is not None:
         info["realtime"] = result.realtime
+    if result.algebraic_loops:
+        info["algebraic_loops"] = list(result.algebraic_loops)
+    handled = (
+        f"solved at every point to {scenario.loop_tolerance:g}"
+        if scenario.loops == "solve"
+        else 'broken by a delay ([run] loops = "delay")'
+    )
+    for loop in result.algebraic_loops:
+        say(f"{loop}: {handled}")
     print_summary(
         args,
         info,

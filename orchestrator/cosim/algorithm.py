@@ -157,7 +157,10 @@ class Slot:
         self.reader: OutputReader  # these three are made by finish()
         # Real inputs: one SetReal per exchange
         self.in_vrs: list[int] = []
+        self.in_names: list[str] = []
         self.in_buf: ctypes.Array
+        # per Float64 link into this slot (by id): (source slot, source index, target index)
+        self.link_places: dict[int, tuple] = {}
         self.copy_plan: list[tuple] = []  # (source slot, source index, target index)
         self.transformed_plan: list[tuple] = []  # (source slot, source index, target index, factor, offset)
         self.other_links: list = []  # non-Real links: (Link)
@@ -187,6 +190,15 @@ class Slot:
 
     def read_outputs(self, time) -> None:
         self.reader.read(time)
+
+    def send_inputs(self, time) -> None:
+        """Set the Float64 inputs to the values in :attr:`in_buf` (one SetReal; the loop solver's)."""
+        if self.n_in:
+            status = self.set_real(
+                ctypes.c_void_p(self.component), self.in_vr_array, ctypes.c_size_t(self.n_in), self.in_buf
+            )
+            if status > _WARNING:
+                self.check(status, self.set_real_name, time)
 
     # write_inputs and step run for every instance at every step: they are closures over
     # their buffers and the FMU's C functions (called without conversion), statuses compared inline,
@@ -271,11 +283,13 @@ def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
             dst.other_links.append(link)
             continue
         index = src.add_output(link.source_variable)
+        dst.link_places[id(link)] = (src, index, len(dst.in_vrs))
         if link.factor != 1.0 or link.offset != 0.0:
             dst.transformed_plan.append((src, index, len(dst.in_vrs), link.factor, link.offset))
         else:
             dst.copy_plan.append((src, index, len(dst.in_vrs)))
         dst.in_vrs.append(link.target_variable.valueReference)
+        dst.in_names.append(link.target_variable.name)
     for slot in slots.values():
         slot.finish()
     for slot in slots.values():
@@ -286,32 +300,63 @@ def make_slots(system: System, observed: dict | None = None) -> list[Slot]:
 class Algorithm(ABC):
     """How a system steps (after libcosim's ``algorithm.hpp``): the master's calls, in order.
 
-    1. ``Algorithm(slots)``: the instances' slots (:func:`make_slots`) in the scenario's order,
-       after every instance is instantiated, its start values set and initialization entered.
+    1. ``Algorithm(slots, coupling)``: the instances' slots (:func:`make_slots`) in the scenario's
+       order, after every instance is instantiated, its start values set and initialization
+       entered; ``coupling`` (a :class:`~fuzzyslip.cosim.coupling.LoopPlan`) says in which order
+       the initialization exchanges and which loops are solved (None: no loop, the scenario's order).
     2. :meth:`exchange_and_exit_initialization` once, at the start time ``t0``: the initial
        output exchange and every instance's exit from initialization.
     3. :meth:`step` for ``k = 0 .. n - 1`` at ``t = t0 + k h``, after the manipulators' writes at
        ``t`` and before the observers read the point ``k + 1``. Without multi-rate instances the
        master calls :meth:`step_all` instead (the same step, without the choice of who steps).
+       A step ends with the algebraic loops solved at the point it reached.
 
     A step raises :class:`~fuzzyslip.cosim.errors.FuzzyslipError` on a failed FMU call (then
-    only freeing follows) and :class:`~fuzzyslip.cosim.errors.RunStopped` when an FMU ends the run.
+    only freeing follows), :class:`~fuzzyslip.cosim.loop_solver.LoopFailure` for a loop that does
+    not converge and :class:`~fuzzyslip.cosim.errors.RunStopped` when an FMU ends the run.
     """
 
-    def __init__(self, slots):
+    def __init__(self, slots, coupling=None):
         self.slots = slots
         self.multi_rate = any(slot.ratio > 1 for slot in slots)
         # per slot, in order: its input writer (None without inputs), its step, its output reader
         # (None without outputs to read)
         self.plan = [(slot.write_inputs, slot.step, slot.reader.read if slot.reader.count else None) for slot in slots]
+        self.initialization = coupling.initialization if coupling is not None else [([slot], None) for slot in slots]
+        self.loops = coupling.loops if coupling is not None else []  # (solver, period)
+        self.solvers = [solver for solver, _ in self.loops]
 
     def read_all(self, t: float) -> None:
         for slot in self.slots:
             slot.read_outputs(t)
 
-    @abstractmethod
     def exchange_and_exit_initialization(self, t0: float) -> None:
-        """The initial output exchange at ``t0`` and every instance's exit from initialization."""
+        """The initial output exchange at ``t0`` and every instance's exit from initialization,
+        both algorithms alike (docs/orchestrator.md): the outputs that depend on no input read,
+        then the instances in the coupling's order, each given its inputs, exited and read; a
+        group that depends on itself is iterated to consistency in Initialization Mode, exited,
+        and iterated again. Then the loops are solved at ``t0``."""
+        self.read_all(t0)
+        for group, solver in self.initialization:
+            if solver is None:
+                for slot in group:
+                    slot.write_all_inputs(t0)
+                    slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
+                    slot.read_outputs(t0)
+                continue
+            for slot in group:
+                slot.write_all_inputs(t0)
+            for slot in group:
+                slot.read_outputs(t0)
+            solver.solve(t0, evaluate_first=True)
+            for slot in group:
+                slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
+            for slot in group:
+                slot.read_outputs(t0)
+            solver.solve(t0, evaluate_first=True)  # an FMU may compute its outputs as it exits
+        for solver in self.solvers:
+            if solver.solving:
+                solver.solve(t0, evaluate_first=True)
 
     @abstractmethod
     def step_all(self, t: float, h: float, watchdog=None) -> None:
@@ -326,19 +371,16 @@ class Algorithm(ABC):
         own step starts at ``k`` (all of them without multi-rate)."""
         if self.multi_rate:
             self.step_multi_rate([slot for slot in self.slots if k % slot.ratio == 0], t, h, watchdog)
+            point = k + 1
+            for solver, period in self.loops:
+                if point % period == 0:
+                    solver.solve(t + h)
         else:
             self.step_all(t, h, watchdog)
 
 
 class GaussSeidel(Algorithm):
     """Each instance reads its sources right before its own step (the order of docs/orchestrator.md)."""
-
-    def exchange_and_exit_initialization(self, t0):
-        self.read_all(t0)
-        for slot in self.slots:
-            slot.write_all_inputs(t0)
-            slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
-            slot.read_outputs(t0)
 
     def step_all(self, t: float, h: float, watchdog=None) -> None:
         after = t + h
@@ -348,6 +390,8 @@ class GaussSeidel(Algorithm):
             step(t, h, watchdog)
             if read is not None:
                 read(after)
+        for solver in self.solvers:
+            solver.solve(after)
 
     def step_multi_rate(self, stepping, t: float, h: float, watchdog=None) -> None:
         for slot in stepping:
@@ -359,14 +403,6 @@ class GaussSeidel(Algorithm):
 class Jacobi(Algorithm):
     """All instances read the outputs of the previous communication point, then all step."""
 
-    def exchange_and_exit_initialization(self, t0):
-        self.read_all(t0)
-        for slot in self.slots:
-            slot.write_all_inputs(t0)
-        for slot in self.slots:
-            slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
-        self.read_all(t0)
-
     def step_all(self, t: float, h: float, watchdog=None) -> None:
         for write, _, _ in self.plan:
             if write is not None:
@@ -377,6 +413,8 @@ class Jacobi(Algorithm):
         for _, _, read in self.plan:
             if read is not None:
                 read(after)
+        for solver in self.solvers:
+            solver.solve(after)
 
     def step_multi_rate(self, stepping, t: float, h: float, watchdog=None) -> None:
         for slot in stepping:

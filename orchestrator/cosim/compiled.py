@@ -41,7 +41,7 @@ _c_double_p = ctypes.POINTER(ctypes.c_double)
 _c_vr_p = ctypes.POINTER(ctypes.c_uint)
 
 # Progress.outcome and .call (stepper.c)
-RAN, FAILED_STATUS, NOT_FINITE, TERMINATE_REQUESTED = range(4)
+RAN, FAILED_STATUS, NOT_FINITE, TERMINATE_REQUESTED, LOOP_NOT_CONVERGED, LOOP_DIVERGED = range(6)
 CALL_SET, CALL_STEP, CALL_GET = range(3)
 
 
@@ -85,7 +85,99 @@ class _Progress(ctypes.Structure):
         ("outcome", ctypes.c_int),
         ("call", ctypes.c_int),
         ("status", ctypes.c_int),
+        ("loop", ctypes.c_long),
     ]
+
+
+class _Loop(ctypes.Structure):
+    _fields_ = [
+        ("n", ctypes.c_size_t),
+        ("target_slot", ctypes.POINTER(ctypes.c_long)),
+        ("target", ctypes.POINTER(ctypes.c_size_t)),
+        ("source", ctypes.POINTER(_c_double_p)),
+        ("transformed", ctypes.POINTER(ctypes.c_int)),
+        ("factor", _c_double_p),
+        ("offset", _c_double_p),
+        ("n_targets", ctypes.c_size_t),
+        ("targets", ctypes.POINTER(ctypes.c_long)),
+        ("n_sources", ctypes.c_size_t),
+        ("sources", ctypes.POINTER(ctypes.c_long)),
+        ("period", ctypes.c_long),
+        ("solve", ctypes.c_int),
+        ("tolerance", ctypes.c_double),
+        ("bound", ctypes.c_double),
+        ("max_iterations", ctypes.c_long),
+        ("has_jacobian", ctypes.c_int),
+        ("jacobian", _c_double_p),
+        ("work", _c_double_p),
+        ("residual", ctypes.c_double),
+        ("failed_unknown", ctypes.c_long),
+        ("failed_value", ctypes.c_double),
+        ("failed_carried", ctypes.c_int),
+        ("iterations", ctypes.c_long),
+        ("evaluations", ctypes.c_long),
+    ]
+
+
+def _array(ctype, values):
+    return (ctype * max(1, len(values)))(*values)
+
+
+class _CompiledLoops:
+    """The :class:`~fuzzyslip.cosim.loop_solver.LoopSolver` s of a run as ``stepper.c``'s table, their
+    Jacobians carried over from the Python solvers (initialization may have made them)."""
+
+    def __init__(self, loops, slots):
+        position = {id(slot): i for i, slot in enumerate(slots)}
+        self.solvers = [solver for solver, _ in loops]
+        self.table = (_Loop * max(1, len(loops)))()
+        self._keep: list = []  # the arrays the table points into
+        for entry, (solver, period) in zip(self.table, loops):
+            n, places = solver.n, solver.places
+            arrays = [
+                _array(ctypes.c_long, [position[id(target)] for target, *_ in places]),
+                _array(ctypes.c_size_t, [dst for _, dst, *_ in places]),
+                _array(
+                    _c_double_p,
+                    [
+                        ctypes.cast(ctypes.addressof(source.reader.buf) + 8 * src, _c_double_p)
+                        for _, _, source, src, _, _ in places
+                    ],
+                ),
+                _array(ctypes.c_int, [int(f != 1.0 or o != 0.0) for *_, f, o in places]),
+                _array(ctypes.c_double, [f for *_, f, _ in places]),
+                _array(ctypes.c_double, [o for *_, o in places]),
+                _array(ctypes.c_long, [position[id(slot)] for slot in solver.targets]),
+                _array(ctypes.c_long, [position[id(slot)] for slot in solver.sources]),
+                _array(
+                    ctypes.c_double, [v for row in solver.jacobian for v in row] if solver.jacobian else [0.0] * n * n
+                ),
+                (ctypes.c_double * (8 * n + n * n))(),
+            ]
+            self._keep.append(arrays)
+            entry.n = n
+            (entry.target_slot, entry.target, entry.source, entry.transformed, entry.factor, entry.offset) = arrays[:6]
+            entry.n_targets, entry.targets = len(solver.targets), arrays[6]
+            entry.n_sources, entry.sources = len(solver.sources), arrays[7]
+            entry.period, entry.solve = period, int(solver.solving)
+            entry.tolerance, entry.bound, entry.max_iterations = solver.tolerance, solver.bound, solver.max_iterations
+            entry.has_jacobian = int(solver.jacobian is not None)
+            entry.jacobian, entry.work = arrays[8], arrays[9]
+
+    def counts(self) -> list:
+        """Per loop: the iterations and evaluations ``stepper.c`` did."""
+        return [(entry.iterations, entry.evaluations) for entry in self.table[: len(self.solvers)]]
+
+    def raise_failure(self, index: int, outcome: int, time: float) -> None:
+        """Raise what the Python solver raises for the loop ``index``'s failure at ``time``."""
+        from .loop_solver import LoopFailure, not_converged, out_of_bound
+
+        solver, entry = self.solvers[index], self.table[index]
+        if outcome == LOOP_NOT_CONVERGED:
+            raise LoopFailure(not_converged(solver, time, entry.residual, entry.max_iterations))
+        raise LoopFailure(
+            out_of_bound(solver, time, entry.failed_unknown, entry.failed_value, bool(entry.failed_carried))
+        )
 
 
 def cache_dir() -> Path:
@@ -111,6 +203,8 @@ def stepper_library():
     steps = ctypes.CDLL(str(library)).fuzzyslip_steps
     steps.argtypes = [
         ctypes.POINTER(_Slot),
+        ctypes.c_size_t,
+        ctypes.POINTER(_Loop),
         ctypes.c_size_t,
         ctypes.c_int,
         ctypes.c_double,
@@ -174,8 +268,10 @@ class CompiledLoop:
         nothing.
     """
 
-    def __init__(self, steps, slots: list[Slot], jacobi: bool, t0: float, h: float, periods: dict):
+    def __init__(self, steps, slots: list[Slot], jacobi: bool, t0: float, h: float, periods: dict, loops=()):
         self._steps, self.slots, self._jacobi, self.t0, self.h = steps, slots, int(jacobi), t0, h
+        self._loops = _CompiledLoops(loops, slots)
+        self._n_loops = len(loops)
         observing = {slot.name for slot in slots if slot.n_observed}
         self.periods = {name: period for name, period in periods.items() if name in observing}
         self._table = (_Slot * len(slots))()
@@ -237,7 +333,16 @@ class CompiledLoop:
         self._progress.step = k_begin
         self.step_in_progress = k_begin
         outcome = self._steps(
-            self._table, len(self.slots), self._jacobi, self.t0, self.h, k_begin, k_end, self._progress
+            self._table,
+            len(self.slots),
+            self._loops.table,
+            self._n_loops,
+            self._jacobi,
+            self.t0,
+            self.h,
+            k_begin,
+            k_end,
+            self._progress,
         )
         self.step_in_progress = None
         return outcome, self.recorded()
@@ -256,6 +361,10 @@ class CompiledLoop:
             block.append((name, points, times[points], self._records[name][: len(points)]))
         return block
 
+    def loop_counts(self) -> list:
+        """Per algebraic loop: the iterations and evaluations its compiled solver did."""
+        return self._loops.counts()
+
     @property
     def failed_step(self) -> int:
         """The step the last :meth:`run` stopped in (after a failure): the points before it are complete."""
@@ -264,10 +373,14 @@ class CompiledLoop:
     def raise_failure(self, outcome: int) -> None:
         """Raise what the Python loop raises for the failure the last :meth:`run` returned."""
         progress = self._progress
+        if outcome in (LOOP_NOT_CONVERGED, LOOP_DIVERGED):
+            self._loops.raise_failure(progress.loop, outcome, self.t0 + progress.step * self.h + self.h)
         slot = self.slots[progress.slot]
         instance = slot.instance
         t = self.t0 + progress.step * self.h
         after = t + slot.ratio * self.h
+        if progress.loop >= 0:  # an FMU call of a loop's solver: at the point after the step
+            t = after = t + self.h
         if outcome == TERMINATE_REQUESTED:
             raise instance.termination_requested(t)
         if outcome == NOT_FINITE:

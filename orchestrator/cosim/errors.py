@@ -11,6 +11,7 @@ EXIT_CODES = {
     "fmu": 2,  # an FMU answered error or fatal, failed to load or produced a non-finite output
     "incomplete": 3,  # a run or log that did not complete (an incomplete log read strictly)
     "timeout": 3,  # a communication step took longer than [run].step_timeout
+    "loop": 3,  # an algebraic loop that did not converge, or whose values diverged
     "stopped": 4,  # an FMU ended the run early (discard, terminateSimulation): RunStopped
 }
 
@@ -24,15 +25,15 @@ class FuzzyslipError(Exception):
         One line naming the place (file, key, option, instance, time) and, where there is one, the fix.
     category : str
         What kind of failure it is, one of :data:`EXIT_CODES`: ``"input"`` (the default),
-        ``"fmu"``, ``"incomplete"``, ``"timeout"``, ``"stopped"``.
+        ``"fmu"``, ``"incomplete"``, ``"timeout"``, ``"loop"``, ``"stopped"``.
 
     Attributes
     ----------
     category : str
         As given; scripts branch on it instead of on the message.
     exit_code : int
-        The CLI's exit status for the category: 2 (input, FMU failure), 3 (incomplete, timeout),
-        4 (stopped).
+        The CLI's exit status for the category: 2 (input, FMU failure), 3 (incomplete, timeout,
+        loop), 4 (stopped).
     """
 
     def __init__(self, message: str, category: str = "input"):

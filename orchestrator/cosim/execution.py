@@ -10,6 +10,7 @@ removed, and the log is always finished with a record of how the run ended.
 from __future__ import annotations
 
 import fnmatch
+import json
 import math
 import shutil
 import sys
@@ -21,6 +22,7 @@ from pathlib import Path
 
 from .algorithm import ALGORITHMS, OutputReader, TypedReader, make_slots, observed_outputs
 from .compiled import BLOCK_STEPS, RAN, CompiledLoop, first_point_at, stepper_library, unsupported
+from .coupling import coupling_of, loop_plan
 from .errors import FuzzyslipError, RunStopped
 from .fmu_info import alias_names, runs_python, value_kind, variable_shape, variable_unit
 from .guards import InterruptGuard, StepWatchdog
@@ -46,6 +48,7 @@ class RunOutcome:
     notes: tuple = ()  # what a model substitution left out
     realtime: dict | None = None  # paced runs: {"realtime_factor", "overruns", "worst_lag_s"}
     loop: str = ""  # the stepping loop that ran: "compiled", or "python (why not the compiled one)"
+    algebraic_loops: tuple = ()  # each loop of the feedthrough graph, described (coupling.AlgebraicLoop)
 
 
 @dataclass(frozen=True)
@@ -149,12 +152,17 @@ def run_system(scenario: Scenario, paths: dict, options: RunOptions | None = Non
         system = build_system(scenario, extract_root, paths, options.variable_maps)
         fmus, notes = fmu_records(system), tuple(system.notes)
         try:
-            steps, wall, pacing, loop = _execute(system, fmus, log_path if logged else None, options, extract_root)
+            coupling = coupling_of(system, scenario.loops)
+            steps, wall, pacing, loop = _execute(
+                system, coupling, fmus, log_path if logged else None, options, extract_root
+            )
         finally:
             system.close()
     finally:
         shutil.rmtree(extract_root, ignore_errors=True)
-    return RunOutcome(scenario, log_path if logged else None, steps, wall, fmus, notes, pacing, loop)
+    return RunOutcome(
+        scenario, log_path if logged else None, steps, wall, fmus, notes, pacing, loop, tuple(coupling.describe())
+    )
 
 
 def fmu_records(system) -> dict:
@@ -220,8 +228,33 @@ def python_loop_reason(system, options: RunOptions, paced: bool, logs_other_type
     return why
 
 
+def loop_totals(plan, compiled) -> list:
+    """Per algebraic loop: its solver's iterations and evaluations over the run (the log's result record)."""
+    counts = compiled.loop_counts() if compiled is not None else None
+    totals = []
+    for i, (solver, _) in enumerate(plan.loops):
+        iterations, evaluations = solver.iterations, solver.evaluations
+        if counts is not None:
+            iterations, evaluations = iterations + counts[i][0], evaluations + counts[i][1]
+        totals.append({"loop": solver.description, "iterations": iterations, "evaluations": evaluations})
+    return totals
+
+
+def coupling_record(coupling, scenario: Scenario) -> dict:
+    """The log's ``fuzzyslip.coupling`` metadata: the loops, what the run does with them, the
+    initialization's order."""
+    return {
+        "loops": json.dumps(coupling.describe()),
+        "mode": scenario.loops,
+        "tolerance": repr(scenario.loop_tolerance),
+        "max_iterations": str(scenario.loop_max_iterations),
+        "bound": repr(scenario.loop_bound),
+        "initialization": json.dumps([list(group) for group in coupling.groups]),
+    }
+
+
 def _execute(
-    system, fmus: dict, log_path: Path | None, options: RunOptions, extract_root: Path
+    system, coupling, fmus: dict, log_path: Path | None, options: RunOptions, extract_root: Path
 ) -> tuple[int, float, dict | None, str]:
     scenario = system.scenario
     progress, live, on_live, always_logged = options.progress, options.live, options.on_live, options.always_logged
@@ -249,7 +282,15 @@ def _execute(
         try:
             observers.append(
                 McapLogger(
-                    log_path, layout, scenario, fmus, time_base, options.argv, system.notes, system.variable_maps
+                    log_path,
+                    layout,
+                    scenario,
+                    fmus,
+                    time_base,
+                    options.argv,
+                    system.notes,
+                    system.variable_maps,
+                    coupling_record(coupling, scenario),
                 )
             )
         except FuzzyslipError:
@@ -273,6 +314,7 @@ def _execute(
     start = wallclock.perf_counter()
 
     loop: CompiledLoop | None = None
+    plan = None
     writer: ObserverThread | BlockObserver | None = None
 
     def expire(text):
@@ -304,14 +346,17 @@ def _execute(
             # algorithm's own reads after each step carry the observed outputs
             every_step = decimation == 1 or why_python is None
             slots = make_slots(system, observed if every_step else None)
-            algorithm = ALGORITHMS[scenario.algorithm](slots)
+            plan = loop_plan(coupling, slots, scenario)
+            algorithm = ALGORITHMS[scenario.algorithm](slots, plan)
             algorithm.exchange_and_exit_initialization(t0)
             # an instance is logged at the logged points (every decimation-th) that are its own
             # communication points (multi-rate): every lcm(its ratio, decimation) steps
             period = {slot.name: math.lcm(slot.ratio, decimation) for slot in slots}
             if why_python is None:
                 logged_periods = {name: period[name] for name in logged}
-                loop = CompiledLoop(stepper_library(), slots, scenario.algorithm == "jacobi", t0, h, logged_periods)
+                loop = CompiledLoop(
+                    stepper_library(), slots, scenario.algorithm == "jacobi", t0, h, logged_periods, plan.loops
+                )
             loop_used = "compiled" if loop is not None else f"python ({why_python})"
             typed_readers = {name: TypedReader(instances[name], outs) for name, outs in typed.items()}
             if every_step:
@@ -433,5 +478,7 @@ def _execute(
             wall = wallclock.perf_counter() - start
             pacing = pacer.record() if pacer is not None else None
             details = {"wall_time_s": wall, **({"loop": loop_used} if loop_used else {}), **(pacing or {})}
+            if plan is not None and plan.loops:
+                details["loop_solver"] = json.dumps(loop_totals(plan, loop))
             logger.close(status, message, k, details)
     return n, wall, pacing, loop_used

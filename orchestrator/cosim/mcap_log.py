@@ -45,6 +45,7 @@ from .signal_codec import SignalCodec, varint
 PROFILE = "fuzzyslip"
 CHUNK_SIZE = 512 * 1024
 LOG_RECORD = "fuzzyslip.log"
+COUPLING_RECORD = "fuzzyslip.coupling"  # the algebraic loops and what the run did with them
 POSE_FRAME = "world"
 # The pose channels feed Foxglove's 3D view, for which 100 poses per simulated second are
 # plenty; the signal channels keep every logged step (plots, readers).
@@ -325,6 +326,8 @@ class McapLogger:
         The channels to write.
     time_base : TimeBase
         How simulated time maps to the messages' log times.
+    coupling : dict or None
+        The ``fuzzyslip.coupling`` record (the algebraic loops, :func:`~fuzzyslip.cosim.execution.coupling_record`).
     """
 
     def __init__(
@@ -337,6 +340,7 @@ class McapLogger:
         argv=None,
         notes=(),
         variable_maps=None,
+        coupling=None,
     ):
         self.path = Path(path)
         try:
@@ -402,6 +406,8 @@ class McapLogger:
                     if maps
                 },
             )
+        if coupling is not None:
+            write(COUPLING_RECORD, coupling)
         write("fuzzyslip.versions", package_versions())
         write("fuzzyslip.command", {"argv": json.dumps(list(argv if argv is not None else sys.argv))})
         self.closed = False

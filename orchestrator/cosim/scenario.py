@@ -21,6 +21,10 @@ INTERFACES = ("cs", "me")
 # the most communication steps a run may take (about 32 years at 1 ms; t = start + k h stays exact)
 MAX_STEPS = 1e12
 DEFAULT_STEP_TIMEOUT = 60.0  # wall seconds one communication step may take (FMI runs)
+LOOP_MODES = ("solve", "delay")  # what a run does with an algebraic loop ([run].loops)
+DEFAULT_LOOP_TOLERANCE = 1e-9  # |g - u| <= tolerance * (1 + |u|) for every unknown of a loop
+DEFAULT_LOOP_MAX_ITERATIONS = 100  # the solver's iterations at one point
+DEFAULT_LOOP_BOUND = 1e15  # a loop's value beyond it has diverged
 EVENT_ACTIONS = ("set", "bias", "ramp")
 # value types of FMI 2.0 and 3.0 that take numbers (integers: their range)
 FLOAT_TYPES = ("Real", "Float64", "Float32")
@@ -177,6 +181,11 @@ class Scenario:
     report: dict = field(default_factory=dict)  # the application's [report] table, unread here
     description: str = ""
     step_timeout: float = DEFAULT_STEP_TIMEOUT
+    # algebraic loops (docs/orchestrator.md): solved ("solve") or broken by a delay ("delay")
+    loops: str = "solve"
+    loop_tolerance: float = DEFAULT_LOOP_TOLERANCE
+    loop_max_iterations: int = DEFAULT_LOOP_MAX_ITERATIONS
+    loop_bound: float = DEFAULT_LOOP_BOUND
     # instances whose model was replaced (with_role_model): what the new FMU lacks is left out
     substituted: tuple = ()
     # what the command line changed: ("inst.var" | "stop_time" | "step", value), in order

@@ -19,12 +19,16 @@ from .log_options import PRECISIONS as LOG_PRECISIONS
 from .model_exchange import SOLVERS, ModelExchangeOptions
 from .scenario import (
     ALGORITHMS,
+    DEFAULT_LOOP_BOUND,
+    DEFAULT_LOOP_MAX_ITERATIONS,
+    DEFAULT_LOOP_TOLERANCE,
     DEFAULT_STEP_TIMEOUT,
     EVENT_ACTIONS,
     FLOAT_TYPES,
     FMU_FILES_ONLY,
     INTEGER_RANGES,
     INTERFACES,
+    LOOP_MODES,
     Catalogue,
     Connection,
     Event,
@@ -261,7 +265,18 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
         top.get("run", dict, required=True),
         "[run]",
         source,
-        ("start_time", "stop_time", "step", "algorithm", "order", "step_timeout"),
+        (
+            "start_time",
+            "stop_time",
+            "step",
+            "algorithm",
+            "order",
+            "step_timeout",
+            "loops",
+            "loop_tolerance",
+            "loop_max_iterations",
+            "loop_bound",
+        ),
     )
     start_time = run.get("start_time", float, 0.0)
     stop_time = run.get("stop_time", float, required=True)
@@ -277,6 +292,16 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
     if step_timeout <= 0.0:
         raise FuzzyslipError(f"{source}: [run].step_timeout must be > 0 s, got {step_timeout}")
     check_time_grid(start_time, stop_time, step, str(source))
+    loops = run.choice("loops", LOOP_MODES, "solve")
+    loop_tolerance = run.get("loop_tolerance", float, DEFAULT_LOOP_TOLERANCE)
+    if not 0.0 < loop_tolerance < 1.0:
+        raise FuzzyslipError(f"{source}: [run].loop_tolerance must be > 0 and < 1, got {loop_tolerance}")
+    loop_max_iterations = run.get("loop_max_iterations", int, DEFAULT_LOOP_MAX_ITERATIONS)
+    if not 1 <= loop_max_iterations <= 100_000:
+        raise FuzzyslipError(f"{source}: [run].loop_max_iterations must be 1 to 100000, got {loop_max_iterations}")
+    loop_bound = run.get("loop_bound", float, DEFAULT_LOOP_BOUND)
+    if not 0.0 < loop_bound < math.inf:
+        raise FuzzyslipError(f"{source}: [run].loop_bound must be a finite number > 0, got {loop_bound}")
 
     instances = {}
     raw_instances = top.get("instances", dict, required=True)
@@ -440,6 +465,10 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
         report,
         description,
         step_timeout,
+        loops=loops,
+        loop_tolerance=loop_tolerance,
+        loop_max_iterations=loop_max_iterations,
+        loop_bound=loop_bound,
         catalogue=catalogue,
     )
     check_instance_steps(scenario, str(source))

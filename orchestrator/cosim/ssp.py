@@ -25,10 +25,14 @@ from .errors import FuzzyslipError, close_match_hint
 from .fmu_info import load_model_description
 from .scenario import (
     ALGORITHMS,
+    DEFAULT_LOOP_BOUND,
+    DEFAULT_LOOP_MAX_ITERATIONS,
+    DEFAULT_LOOP_TOLERANCE,
     EVENT_ACTIONS,
     FLOAT_TYPES,
     FMU_FILES_ONLY,
     INTEGER_RANGES,
+    LOOP_MODES,
     Catalogue,
     Connection,
     Event,
@@ -174,6 +178,12 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
                 "report": scenario.report,
                 "steps": {name: spec.step for name, spec in scenario.instances.items() if spec.step is not None},
                 "events": [e.__dict__ for e in scenario.events],
+                "loops": {
+                    "mode": scenario.loops,
+                    "tolerance": scenario.loop_tolerance,
+                    "max_iterations": scenario.loop_max_iterations,
+                    "bound": scenario.loop_bound,
+                },
             }
         ),
     )
@@ -229,7 +239,7 @@ def _check_annotation(path: Path, extra: dict, names: list, events, start_time: 
     order = extra.get("order", names)
     if not isinstance(order, list) or sorted(map(str, order)) != sorted(names) or len(set(order)) != len(order):
         raise FuzzyslipError(f"{where} order {order!r} is not every component once ({', '.join(names)})")
-    for key in ("roles", "steps", "report"):
+    for key in ("roles", "steps", "report", "loops"):
         if not isinstance(extra.get(key, {}), dict):
             raise FuzzyslipError(f"{where} {key} is not a table")
     for role, instance in extra.get("roles", {}).items():
@@ -238,6 +248,14 @@ def _check_annotation(path: Path, extra: dict, names: list, events, start_time: 
     for name, step in extra.get("steps", {}).items():
         if name not in names or isinstance(step, bool) or not isinstance(step, int | float) or not step > 0:
             raise FuzzyslipError(f"{where} steps[{name!r}] = {step!r} is not a step > 0 of a component")
+    loops = extra.get("loops", {})
+    if loops.get("mode", "solve") not in LOOP_MODES:
+        raise FuzzyslipError(f"{where} loops.mode {loops.get('mode')!r} is not one of {', '.join(LOOP_MODES)}")
+    for key, low, high in (("tolerance", 0.0, 1.0), ("max_iterations", 0, 100_001), ("bound", 0.0, math.inf)):
+        value = loops.get(key, 1 if key == "max_iterations" else 0.5)
+        kinds = int if key == "max_iterations" else int | float
+        if isinstance(value, bool) or not isinstance(value, kinds) or not low < value < high:
+            raise FuzzyslipError(f"{where} loops.{key} = {value!r} is out of its range")
     for i, event in enumerate(events):
         if not (isinstance(event.time, int | float) and math.isfinite(event.time) and event.time >= start_time):
             raise FuzzyslipError(f"{where} events[{i}].time = {event.time!r} is not a time of the run")
@@ -393,6 +411,10 @@ def scenario_from_ssp(
         logging=LoggingSpec(),
         report=report,
         description=system.description or "",
+        loops=extra.get("loops", {}).get("mode", "solve"),
+        loop_tolerance=float(extra.get("loops", {}).get("tolerance", DEFAULT_LOOP_TOLERANCE)),
+        loop_max_iterations=extra.get("loops", {}).get("max_iterations", DEFAULT_LOOP_MAX_ITERATIONS),
+        loop_bound=float(extra.get("loops", {}).get("bound", DEFAULT_LOOP_BOUND)),
         catalogue=catalogue,
     )
     check_instance_steps(scenario, str(path))

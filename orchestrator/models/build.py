@@ -29,6 +29,7 @@ from pythonfmu.builder import FmuBuilder
 from pythonfmu3 import FmuBuilder as Fmu3Builder
 
 import fuzzyslip_models
+from fuzzyslip_models.component import output_dependencies
 from fuzzyslip_models.components import COMPONENTS
 
 from ..cosim.errors import FuzzyslipError
@@ -64,6 +65,12 @@ def component_units(model: str) -> dict:
     return {v.name: v.unit for v in COMPONENTS[model].variables}
 
 
+def component_dependencies(model: str) -> dict:
+    """Output -> the inputs it depends on, as the component declares (the ModelStructure's)."""
+    component = COMPONENTS[model]
+    return output_dependencies(component.variables, component.feedthrough)
+
+
 SHIM_SOURCE = CORE_DIR / "shim" / "status_shim.c"
 SHIM_INNER_NAME = "pythonfmu_export.so"
 
@@ -84,8 +91,9 @@ def build_status_shim(folder: Path) -> Path | None:
     )
 
 
-def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) -> None:
-    """Complete the modelDescription.xml inside a pythonfmu-built ``fmu`` in place.
+def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None, dependencies=None) -> None:
+    """Complete the modelDescription.xml inside a pythonfmu-built ``fmu`` in place (units, and
+    the outputs' ``dependencies`` where given: :func:`complete_model_description`).
 
     With ``shim``, the platform library becomes the status shim and pythonfmu's library
     moves beside it as ``pythonfmu_export.so`` (docs/fmus.md).
@@ -96,7 +104,7 @@ def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None) 
         for item in source.infolist():
             data = source.read(item.filename)
             if item.filename == "modelDescription.xml":
-                data = complete_model_description(data, units)
+                data = complete_model_description(data, units, dependencies)
             elif (
                 shim is not None
                 and item.filename.startswith(platform_dir)
@@ -146,7 +154,7 @@ def build_fmu(model: str, out_dir: Path, digest: str, fmi_version: int = 2) -> P
                     canHandleVariableCommunicationStepSize=True,
                     needsExecutionTool=True,
                 )
-            rewrite_model_description(Path(built), component_units(model))
+            rewrite_model_description(Path(built), component_units(model), None, component_dependencies(model))
         else:
             # pythonfmu prints its progress; keep the CLI's output clean.
             with contextlib.redirect_stdout(io.StringIO()):
@@ -157,7 +165,9 @@ def build_fmu(model: str, out_dir: Path, digest: str, fmi_version: int = 2) -> P
                     canGetAndSetFMUstate=True,
                     needsExecutionTool=True,
                 )
-            rewrite_model_description(Path(built), component_units(model), build_status_shim(tmp))
+            rewrite_model_description(
+                Path(built), component_units(model), build_status_shim(tmp), component_dependencies(model)
+            )
         publish_fmu(Path(built), target)
     target.with_suffix(".fmu.stamp").write_text(digest)
     return target

@@ -128,6 +128,7 @@ class ComposedController:
     sources: tuple = (COMPOSITION,)
     model_header: Path | None = None
     serializable: bool = True
+    feedthrough = None  # every output from every input: the parts' sampled laws read them all
 
     @property
     def variables(self) -> tuple:

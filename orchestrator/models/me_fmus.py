@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .model_description import build_test_fmu, description_root, unit_definitions
+from .model_description import build_test_fmu, declare_dependencies, description_root, unit_definitions
 from .native import FMI3_NOT_OFFERED, FMUS_DIR
 
 SKELETONS = {2: FMUS_DIR / "native" / "me_fmi2.c", 3: FMUS_DIR / "native" / "me_fmi3.c"}
@@ -51,6 +51,9 @@ class MeModel:
     event: str = "return 0;"
     stop_time: float = 3.0
     step: float = 0.01
+    # output -> the inputs it depends on at once (the ModelStructure's dependencies); None: not
+    # declared (every input, as the standard reads an absent attribute)
+    dependencies: dict | None = None
 
     def header(self, guid: str, fmi_version: int = 2) -> str:
         names = [v.name for v in self.variables]
@@ -181,6 +184,8 @@ class MeModel:
                 ET.SubElement(structure, "InitialUnknown", valueReference=str(i))
         for k in range(self.indicators):
             ET.SubElement(structure, "EventIndicator", valueReference=str(n + 1 + k))
+        if self.dependencies is not None:
+            declare_dependencies(root, self.dependencies)
         ET.indent(root)
         return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -245,6 +250,8 @@ class MeModel:
             if v.derivative_of is not None:
                 ET.SubElement(derivatives, "Unknown", index=str(i + 1))
                 ET.SubElement(initial, "Unknown", index=str(i + 1))
+        if self.dependencies is not None:
+            declare_dependencies(root, self.dependencies)
         ET.indent(root)
         return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -318,7 +325,22 @@ TIME_EVENT = MeModel(
     ),
 )
 
-ME_MODELS = (BOUNCING_BALL, VAN_DER_POL, TIME_EVENT)
+LAG = MeModel(
+    "Lag",
+    "a first-order lag with direct feedthrough: x' = (u - x) / T, y = x + d u (an algebraic loop's member)",
+    (
+        state("x", "lagged value", "1", 0.0, "local"),
+        derivative("x", "1/s"),
+        MeVariable("T", "parameter", "time constant", "s", 0.5),
+        MeVariable("d", "parameter", "direct feedthrough of u to y", "1", 0.5),
+        MeVariable("u", "input", "input", "1", 0.0),
+        MeVariable("y", "output", "x + d u", "1", 0.0),
+    ),
+    "m->r[VR_der_x_] = (V(u) - V(x)) / V(T); V(y) = V(x) + V(d) * V(u);",
+    dependencies={"y": ("u",)},
+)
+
+ME_MODELS = (BOUNCING_BALL, VAN_DER_POL, TIME_EVENT, LAG)
 
 
 def build_me_fmu(model: MeModel, out_dir: Path, fmi_version: int = 2) -> Path:

@@ -51,9 +51,32 @@ def unit_definitions(units) -> ET.Element:
     return definitions
 
 
-def complete_model_description(xml: bytes, units: dict) -> bytes:
-    """Add units (``units``: variable name -> unit), unit definitions and initial unknowns
-    to an FMI 2.0 or 3.0 modelDescription.xml."""
+def declare_dependencies(root: ET.Element, dependencies: dict) -> None:
+    """Write ``dependencies`` (output name -> the input names it depends on) as the ``dependencies``
+    attribute of the outputs' ``Outputs`` and ``InitialUnknowns`` entries of the modelDescription
+    ``root`` (FMI 2.0: ScalarVariable indices from 1; FMI 3.0: value references)."""
+    fmi3 = root.get("fmiVersion") == "3.0"
+    variables = list(root.find("ModelVariables"))
+    if fmi3:
+        reference = {v.get("name"): v.get("valueReference") for v in variables}
+        entries = [e for e in root.find("ModelStructure") if e.tag in ("Output", "InitialUnknown")]
+        key = "valueReference"
+    else:
+        reference = {v.get("name"): str(i + 1) for i, v in enumerate(variables)}
+        structure = root.find("ModelStructure")
+        entries = [e for tag in ("Outputs", "InitialUnknowns") if (n := structure.find(tag)) is not None for e in n]
+        key = "index"
+    output_of = {reference[name]: name for name in dependencies}
+    for entry in entries:
+        name = output_of.get(entry.get(key))
+        if name is not None:
+            entry.set("dependencies", " ".join(reference[i] for i in dependencies[name]))
+
+
+def complete_model_description(xml: bytes, units: dict, dependencies: dict | None = None) -> bytes:
+    """Add units (``units``: variable name -> unit), unit definitions, initial unknowns and the
+    outputs' ``dependencies`` (output name -> input names, :func:`declare_dependencies`) to an
+    FMI 2.0 or 3.0 modelDescription.xml."""
     root = ET.fromstring(xml)
     fmi3 = root.get("fmiVersion") == "3.0"
     used_units = ["s"] if fmi3 else []  # FMI 3.0: the independent variable time
@@ -92,6 +115,8 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
         if structure.find("InitialUnknown") is None:
             for output in structure.findall("Output"):
                 ET.SubElement(structure, "InitialUnknown", valueReference=output.get("valueReference"))
+        if dependencies is not None:
+            declare_dependencies(root, dependencies)
         ET.indent(root)
         return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     outputs = structure.find("Outputs")
@@ -99,6 +124,8 @@ def complete_model_description(xml: bytes, units: dict) -> bytes:
         initial = ET.SubElement(structure, "InitialUnknowns")
         for unknown in outputs.findall("Unknown"):
             ET.SubElement(initial, "Unknown", index=unknown.get("index"))
+    if dependencies is not None:
+        declare_dependencies(root, dependencies)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

@@ -23,11 +23,11 @@ import fmpy
 import numpy as np
 
 import fuzzyslip_models
-from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER
+from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER, output_dependencies
 from fuzzyslip_models.components import COMPONENTS
 
 from ..cosim.c_build import WIN64_COMPILER, compile_c, win64_compiler
-from .model_description import description_root, publish_fmu, unit_definitions
+from .model_description import declare_dependencies, description_root, publish_fmu, unit_definitions
 
 FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
 SKELETON = FMUS_DIR / "native" / "component.c"
@@ -64,6 +64,10 @@ class NativeTwin:
     @property
     def variables(self) -> tuple:
         return tuple(COMPONENTS[self.component].variables)
+
+    @property
+    def feedthrough(self):
+        return COMPONENTS[self.component].feedthrough
 
     @property
     def origin(self) -> str:
@@ -203,6 +207,12 @@ def _start_text(v) -> str:
     return ("true" if v.start else "false") if v.type_name == "Boolean" else str(v.start)
 
 
+def twin_dependencies(twin) -> dict:
+    """Output -> the inputs it depends on, as the twin's component (or model) declares its
+    ``feedthrough`` (:func:`fuzzyslip_models.component.output_dependencies`)."""
+    return output_dependencies(twin.variables, twin.feedthrough)
+
+
 def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> bytes:
     """The twin's modelDescription.xml for FMI ``fmi_version`` (2 or 3)."""
     if fmi_version == 3:
@@ -279,6 +289,7 @@ def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> byte
             node = ET.SubElement(structure, tag)
             for index in indices:
                 ET.SubElement(node, "Unknown", index=str(index))
+    declare_dependencies(root, twin_dependencies(twin))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -414,6 +425,7 @@ def model_description_3(twin: NativeTwin, token: str) -> bytes:
     ):
         for vr in references:
             ET.SubElement(structure, tag, valueReference=str(vr))
+    declare_dependencies(root, twin_dependencies(twin))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

@@ -37,6 +37,11 @@ class TrivialModel:
     model_header: Path | None = field(default=None, compare=False)
     serializable: bool = True
     enumerations: dict = field(default_factory=dict)  # FMI 2.0: Integer variable -> {value: item name}
+    # output -> inputs (the ModelStructure's dependencies); None: every output from every input
+    feedthrough: dict | None = field(default_factory=dict)
+    # C run whenever an input is set (and at the start): outputs with direct feedthrough
+    # recomputed at once, as a tool's algebraic FMU does; "" for a sampled model
+    outputs_code: str = ""
 
     @property
     def origin(self) -> str:
@@ -44,9 +49,15 @@ class TrivialModel:
 
     def c_source(self) -> str:
         return (
-            f"/* {self.name}: {self.description} */\n#include <stdio.h>\n#include <string.h>\n"
+            f"/* {self.name}: {self.description} */\n#include <math.h>\n#include <stdio.h>\n#include <string.h>\n"
             f'#include "component.h"\n'
-            "int model_configure(Instance *c) { (void)c; return 1; }\n"
+            + (
+                f"static void feedthrough_outputs(Instance *c, double time) {{ {self.outputs_code} }}\n"
+                "void model_inputs_changed(Instance *c) { feedthrough_outputs(c, c->v.time); }\n"
+                if self.outputs_code
+                else ""
+            )
+            + "int model_configure(Instance *c) { (void)c; return 1; }\n"
             f"void model_start(Instance *c, double start_time) {{ (void)start_time; {self.start_code} }}\n"
             "void model_after_exchange(Instance *c) { (void)c; }\n"
             f"int model_step(Instance *c, double t, double h) {{ (void)t; (void)h; {self.step_code} return 1; }}\n"
@@ -144,7 +155,7 @@ def build_trivial_fmu(model: TrivialModel, out_dir: Path, fmi_version: int = 2) 
         tmp = Path(tmp)
         source, header = tmp / f"{model.name}.c", tmp / f"{model.name}_state.h"
         source.write_text(model.c_source())
-        header.write_text(STATE_HEADER)
+        header.write_text(STATE_HEADER + ("#define MODEL_INPUTS_CHANGED 1\n" if model.outputs_code else ""))
         guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"fuzzyslip-trivial:{model.name}:{fmi_version}"))
         return build_native_fmu(
             dataclasses.replace(model, sources=(source,), model_header=header), out_dir, guid, fmi_version=fmi_version
@@ -168,3 +179,24 @@ def trivial_chain(folder: Path, length: int = 4, steps: int = 23000, fmi_version
     path = folder / "trivial_chain.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def algebraic(name: str, law: str = "R(k) * R(u)", description: str = "y = k u + b sin(w t)") -> TrivialModel:
+    """An algebraic block with direct feedthrough, as tools export them: ``y = law + b sin(w t)``
+    recomputed whenever ``u`` is set (and after every step, at its end time), ``y`` declared
+    dependent on ``u``. ``law`` is C in ``R(u)`` and ``R(k)`` (``math.h`` is included)."""
+    return TrivialModel(
+        name,
+        f"{description}, at once (direct feedthrough: an algebraic loop's block)",
+        (
+            param("k", "gain", "1", 1.0, tunable=True),
+            param("b", "amplitude of the time signal", "1", 0.0, tunable=True),
+            param("w", "angular frequency of the time signal", "rad/s", 0.0, tunable=True),
+            inp("u", "input", "1"),
+            out("y", "output", "1"),
+        ),
+        "feedthrough_outputs(c, start_time);",
+        "feedthrough_outputs(c, t + h);",
+        feedthrough={"y": ("u",)},
+        outputs_code=f"R(y) = {law} + R(b) * sin(R(w) * time);",
+    )

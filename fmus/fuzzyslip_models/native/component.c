@@ -139,6 +139,10 @@ int valid_reference(Instance *c, unsigned vr, const int *is_type, const char *ty
 
 void changed(Instance *c, unsigned vr) {
     if (IS_PARAMETER[vr]) c->v.configured = 0;
+#ifdef MODEL_INPUTS_CHANGED /* a model with direct feedthrough: its outputs follow its inputs at once */
+    else
+        model_inputs_changed(c);
+#endif
 }
 
 int set_string(Instance *c, unsigned vr, const char *value) {

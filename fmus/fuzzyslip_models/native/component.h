@@ -140,5 +140,8 @@ int model_configure(Instance *c);
 void model_start(Instance *c, double start_time);
 void model_after_exchange(Instance *c);
 int model_step(Instance *c, double t, double h);
+#ifdef MODEL_INPUTS_CHANGED
+void model_inputs_changed(Instance *c); /* an input was set: the outputs that depend on it recomputed */
+#endif
 
 #endif

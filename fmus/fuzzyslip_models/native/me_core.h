@@ -43,6 +43,7 @@ static const char *set_reals(MeInstance *m, const unsigned vr[], size_t n, const
             return "a fixed parameter cannot change after initialization";
         m->r[vr[i]] = v[i];
     }
+    model_derivatives(m); /* the outputs follow the inputs at once (direct feedthrough) */
     return NULL;
 }
 
