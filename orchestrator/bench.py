@@ -23,7 +23,7 @@ from .cosim.errors import FuzzyslipError
 from .models.build import build_fmus
 from .models.fmu_dirs import DEFAULT_FMU_DIR
 from .models.native import TWIN_OF
-from .models.trivial_fmus import trivial_chain
+from .models.trivial_fmus import trivial_chain, trivial_loop
 from .paper.inprocess import run_in_process
 from .paper.log_indices import indices_from_log
 from .paper.run import fmu_paths, run_fmi
@@ -151,6 +151,23 @@ def fmu_floor_runner(folder: Path, native, fmu_dir: Path):
             raise FuzzyslipError(f"bench: the C host failed on the native case: {proc.stderr.strip()}")
 
     return run
+
+
+def algebraic_loop_times(folder: Path, repeats: int) -> dict:
+    """The loop of two algebraic C FMUs over 23 000 steps (a = 0.5 b + sin 2t, b = a), solved at
+    every point and with ``loops = "delay"``, with the default log and without one, alternately."""
+    folder.mkdir(parents=True, exist_ok=True)
+    solved, delayed = (load_scenario(trivial_loop(folder, loops=mode)) for mode in ("solve", "delay"))
+    times = {}
+    for logged, suffix in ((True, ""), (False, "_no_log")):
+        solve_s, delay_s = _interleaved_times(
+            lambda logged=logged: run_fmi(solved, folder / "solved.mcap", folder, logging=logged, read_back=False),
+            lambda logged=logged: run_fmi(delayed, folder / "delayed.mcap", folder, logging=logged, read_back=False),
+            repeats,
+        )
+        times[f"loop_solved{suffix}_s"], times[f"loop_delay{suffix}_s"] = solve_s, delay_s
+        times[f"ratio_loop_solved_vs_delay{suffix}"] = solve_s / delay_s
+    return times
 
 
 def native_peer_case(folder: Path, scenario, fmu_dir: Path):
@@ -346,6 +363,8 @@ def run_benchmark(
         chain = load_scenario(trivial_chain(tmp))
         chain_time = _median_time(lambda: run_fmi(chain, tmp / "chain.mcap", tmp, logging=False), repeats)
         per_fmu_step = chain_time / (chain.steps * len(chain.instances))
+        report("timing an algebraic loop of two C FMUs, solved and broken by a delay, alternately ...")
+        loop_times = algebraic_loop_times(tmp / "loop", repeats)
         report("timing fmpy's simulate_ssp on the same chain ...")
         from fmpy.ssp.simulation import simulate_ssp
 
@@ -411,6 +430,7 @@ def run_benchmark(
         "plant_radau_step_us": cost["radau_step_us"],
         "plant_pose_error_m": pose_error,
         **peers,
+        **loop_times,
         **long,
     }
 
@@ -470,6 +490,12 @@ def format_benchmark(result: dict) -> str:
             f"{result['fmi_native_ssp_logging_off_s']:.2f} s = {result['ratio_libcosim_vs_master_native_no_log']:.2f}; "
             f"with an lz4 log {result['fmi_native_ssp_full_logging_lz4_s']:.2f} s = "
             f"{result['ratio_libcosim_vs_master_native_lz4']:.2f}",
+        ),
+        (
+            "algebraic loop of 2 C FMUs, solved / delayed",
+            f"{result['loop_solved_s']:.2f} s / {result['loop_delay_s']:.2f} s = "
+            f"{result['ratio_loop_solved_vs_delay']:.2f} with full logging, "
+            f"{result['ratio_loop_solved_vs_delay_no_log']:.2f} without a log (23 000 steps)",
         ),
         (
             "sweep of 16 short runs, 2 workers vs 1",

@@ -51,6 +51,8 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
         "long_run_peak_rss_mb",
         "metrics_peak_rss_mb",
         "read_back_mb_per_s",
+        "ratio_loop_solved_vs_delay",
+        "ratio_loop_solved_vs_delay_no_log",
     ):
         assert key in result
     assert result["plant_pose_error_m"] is None  # --no-reference
@@ -72,6 +74,8 @@ def test_bench_reports_every_key(tmp_path, fmu_dir):
             "long_run_peak_rss_mb",
             "metrics_peak_rss_mb",
             "read_back_mb_per_s",
+            "loop_solved_s",
+            "ratio_loop_solved_vs_delay",
         )
     )
     assert proc.stderr.startswith("timing the in-process loop ...\n")  # progress, also with --json

@@ -200,3 +200,27 @@ def algebraic(name: str, law: str = "R(k) * R(u)", description: str = "y = k u +
         feedthrough={"y": ("u",)},
         outputs_code=f"R(y) = {law} + R(b) * sin(R(w) * time);",
     )
+
+
+def trivial_loop(folder: Path, steps: int = 23000, loops: str = "solve", fmi_version: int = 2) -> Path:
+    """Build two algebraic C FMUs in a loop (a = 0.5 b + sin 2t, b = a: a = 2 sin 2t) and its
+    scenario with ``[run] loops = loops``; returns the scenario (the benchmark's loop)."""
+    folder = Path(folder)
+    for name in ("LoopA", "LoopB"):
+        build_trivial_fmu(algebraic(name), folder, fmi_version)
+    lines = [
+        f'name = "trivial_loop_{loops}"',
+        'connections = ["a.y -> b.u", "b.y -> a.u"]',
+        "[run]",
+        f"stop_time = {steps * 0.001}",
+        "step = 0.001",
+        f'loops = "{loops}"',
+        "[instances.a]",
+        'fmu = "LoopA.fmu"',
+        "start = { k = 0.5, b = 1.0, w = 2.0 }",
+        "[instances.b]",
+        'fmu = "LoopB.fmu"',
+    ]
+    path = folder / f"trivial_loop_{loops}.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
