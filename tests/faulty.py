@@ -47,11 +47,14 @@ class Faulty(Fmi2Slave):
 
 
 def build_faulty(folder: Path) -> Path:
-    from pythonfmu.builder import FmuBuilder
+    """Built as a user's slave script is (``fuzzyslip build``): pythonfmu behind our status shim,
+    which keeps its messages and statuses here but releases pythonfmu's interpreter state in order
+    at process exit (pythonfmu 0.7's own teardown corrupts the heap now and then: docs/fmus.md)."""
+    from fuzzyslip.models.build import build_slave_fmu
 
     script = folder / "Faulty.py"
     script.write_text(SLAVE)
-    return Path(FmuBuilder.build_FMU(script, dest=folder))
+    return build_slave_fmu(script, folder)
 
 
 def faulty_scenario(folder: Path, mode: str, fail_time=0.5, stop=2.0, timeout=None, event_time=None) -> Path:

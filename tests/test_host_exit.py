@@ -9,6 +9,7 @@ import os
 import shlex
 import shutil
 import subprocess
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -103,3 +104,49 @@ def test_valgrind_reports_no_invalid_access(host, unzipped, printed_environment,
     assert "finalizePythonInterpreter" not in proc.stderr
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "ERROR SUMMARY: 0 errors" in proc.stderr
+
+
+LOAD_AND_EXIT = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi3 import FMU3Slave
+
+md = read_model_description(sys.argv[1])
+fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName="x")
+fmu.instantiate()
+fmu.enterInitializationMode()
+fmu.exitInitializationMode()
+fmu.doStep(0.0, 0.001)
+fmu.terminate()
+fmu.freeInstance()
+"""
+
+
+def test_our_fmi3_pythonfmu_fmus_release_python_in_order_at_exit(tmp_path):
+    """An FMI 3.0 FMU of ours (pythonfmu3 behind the exit guard, fuzzyslip.models.exit_guard) in a
+    Python process that exits normally, under memcheck: pythonfmu3's finalizePythonInterpreter no
+    longer reads the interpreter state's freed control block (without the guard it does in every
+    such process, and about one run of the command line in thirty aborted)."""
+    from fuzzyslip.models.build import build_fmus
+
+    fmus = tmp_path / "fmus"
+    build_fmus(fmus, models=("KinematicController",), fmi_version=3)
+    script = tmp_path / "load_and_exit.py"
+    script.write_text(LOAD_AND_EXIT)
+    proc = subprocess.run(
+        [
+            "valgrind",
+            f"--suppressions={SUPPRESSIONS}",
+            sys.executable,
+            str(script),
+            str(fmus / "KinematicController.fmu"),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONMALLOC": "malloc"},
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "finalizePythonInterpreter" not in proc.stderr, proc.stderr[-3000:]
+    assert "Invalid read" not in proc.stderr and "Invalid free" not in proc.stderr

@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,8 @@ from faulty import build_faulty, faulty_scenario
 from pythonfmu3 import FmuBuilder
 
 from fuzzyslip.cosim.log_reader import read_log
+from fuzzyslip.models.build import rewrite_model_description
+from fuzzyslip.models.exit_guard import build_exit_guard
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +116,10 @@ class Terminating(Fmi3Slave):
 def test_an_fmi3_request_to_terminate_ends_the_run_cleanly(tmp_path):
     script = tmp_path / "Terminating.py"
     script.write_text(TERMINATING)
-    FmuBuilder.build_FMU(script, dest=tmp_path)
+    built = Path(FmuBuilder.build_FMU(script, dest=tmp_path))
+    # behind our exit guard, as our FMI 3.0 FMUs are: pythonfmu3's own teardown at exit corrupts
+    # the heap now and then (fuzzyslip.models.exit_guard)
+    rewrite_model_description(built, {}, build_exit_guard(tmp_path), fmi_version=3)
     scenario = tmp_path / "terminating.toml"
     scenario.write_text(
         'name = "terminating"\n[run]\nstop_time = 2.0\nstep = 0.001\n[instances.faulty]\nfmu = "Terminating.fmu"\n'

@@ -35,6 +35,8 @@ from fuzzyslip_models.components import COMPONENTS
 from ..cosim.errors import FuzzyslipError
 from .catalogue import MODEL_NAMES
 from .controller import CONTROLLER, composed_sources
+from .exit_guard import INNER_NAME as EXIT_GUARD_INNER_NAME
+from .exit_guard import build_exit_guard
 from .fmu_dirs import DEFAULT_FMU_DIR, FMI_VERSIONS
 from .model_description import complete_model_description, publish_fmu
 from .native import NATIVE_SOURCES, NATIVE_TWINS, build_native_fmu, native_guid
@@ -52,7 +54,7 @@ def source_digest() -> str:
         *NATIVE_SOURCES,
         *composed_sources(),
         SHIM_SOURCE,
-        *(Path(__file__).with_name(name) for name in ("native.py", "model_description.py")),
+        *(Path(__file__).with_name(name) for name in ("native.py", "model_description.py", "exit_guard.py")),
     ]
     for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)] + [p for p in native if p.exists()]:
         digest.update(path.relative_to(path.parents[1]).as_posix().encode())
@@ -91,15 +93,19 @@ def build_status_shim(folder: Path) -> Path | None:
     )
 
 
-def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None, dependencies=None) -> None:
+def rewrite_model_description(
+    fmu: Path, units: dict, shim: Path | None = None, dependencies=None, fmi_version: int = 2
+) -> None:
     """Complete the modelDescription.xml inside a pythonfmu-built ``fmu`` in place (units, and
     the outputs' ``dependencies`` where given: :func:`complete_model_description`).
 
-    With ``shim``, the platform library becomes the status shim and pythonfmu's library
-    moves beside it as ``pythonfmu_export.so`` (docs/fmus.md).
+    With ``shim``, the platform library becomes the shim (FMI 2.0: the status shim, FMI 3.0: the
+    exit guard, :mod:`.exit_guard`) and pythonfmu's library moves beside it as
+    ``pythonfmu_export.so`` (``pythonfmu3_export.so``; docs/fmus.md).
     """
     buffer = io.BytesIO()
-    platform_dir = f"binaries/{fmpy.platform}/"
+    platform_dir = f"binaries/{fmpy.platform if fmi_version == 2 else fmpy.platform_tuple}/"
+    inner_name = SHIM_INNER_NAME if fmi_version == 2 else EXIT_GUARD_INNER_NAME
     with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as target:
         for item in source.infolist():
             data = source.read(item.filename)
@@ -110,7 +116,7 @@ def rewrite_model_description(fmu: Path, units: dict, shim: Path | None = None, 
                 and item.filename.startswith(platform_dir)
                 and item.filename.endswith(fmpy.sharedLibraryExtension)
             ):
-                target.writestr(platform_dir + SHIM_INNER_NAME, data)
+                target.writestr(platform_dir + inner_name, data)
                 data = shim.read_bytes()
             target.writestr(item, data)
     fmu.write_bytes(buffer.getvalue())
@@ -154,7 +160,9 @@ def build_fmu(model: str, out_dir: Path, digest: str, fmi_version: int = 2) -> P
                     canHandleVariableCommunicationStepSize=True,
                     needsExecutionTool=True,
                 )
-            rewrite_model_description(Path(built), component_units(model), None, component_dependencies(model))
+            rewrite_model_description(
+                Path(built), component_units(model), build_exit_guard(tmp), component_dependencies(model), 3
+            )
         else:
             # pythonfmu prints its progress; keep the CLI's output clean.
             with contextlib.redirect_stdout(io.StringIO()):

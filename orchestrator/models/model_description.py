@@ -101,14 +101,14 @@ def complete_model_description(xml: bytes, units: dict, dependencies: dict | Non
             real.set("unit", unit)
             if unit not in used_units:
                 used_units.append(unit)
-    definitions = unit_definitions(used_units)
-    children = list(root)
-    position = next(
-        i
-        for i, child in enumerate(children)
-        if child.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables")
-    )
-    root.insert(position, definitions)
+    if used_units:  # the schema wants at least one Unit in a UnitDefinitions element
+        children = list(root)
+        position = next(
+            i
+            for i, child in enumerate(children)
+            if child.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables")
+        )
+        root.insert(position, unit_definitions(used_units))
 
     structure = root.find("ModelStructure")
     if fmi3:
