@@ -1,5 +1,6 @@
 """The public Python API (fuzzyslip.__all__): pinned, documented, and equal to the CLI and files."""
 
+import csv
 import inspect
 import json
 
@@ -206,8 +207,14 @@ def test_calibrate_gives_its_result(tmp_path):
     path = config(tmp_path, "rmse = { e_x = 0.0001 }", stop_time=0.1, maxiter=1, popsize=2, polish_evaluations=0)
     found = fuzzyslip.calibrate(path, out=tmp_path / "fit", workers=1)
     assert set(found.values) == {"plant.rolling_resistance"}
-    assert 0.01 <= found.values["plant.rolling_resistance"] <= 0.15
     assert found.status == "ok" and found.evaluations >= 2 and (found.out / "calibration.md").exists()
+    # the result is the best evaluation the history holds: its value and its objective
+    with open(found.out / "history.csv", newline="") as handle:
+        rows = [row for row in csv.DictReader(handle) if row["status"] == "ok"]
+    assert len(rows) == found.evaluations
+    best = min(rows, key=lambda row: float(row["objective"]))
+    assert float(best["objective"]) == found.objective
+    assert float(best["plant.rolling_resistance"]) == found.values["plant.rolling_resistance"]
     with pytest.raises(FuzzyslipError, match="history.csv: exists"):
         fuzzyslip.calibrate(path, out=tmp_path / "fit", workers=1)
 

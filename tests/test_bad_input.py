@@ -1,6 +1,7 @@
 """Bad input suite: every case exits 2 with one line naming the file, field, instance or variable."""
 
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -194,5 +195,13 @@ def test_bad_fmu(tmp_path, fmu_dir, case):
 
 
 def test_suite_counts():
-    """docs/reliability.md quotes these counts."""
-    assert len(SCENARIO_CASES) + len(FMU_CASES) >= 25
+    """docs/reliability.md's counts of this suite are its real counts."""
+    text = (REPO / "docs" / "reliability.md").read_text()
+    total = int(re.search(r"## The bad-input suite \((\d+) cases\)", text).group(1))
+    scenario_cases = int(re.search(r"^(\d+) scenario mistakes:", text, re.M).group(1))
+    fmu_cases = int(re.search(r"^(\d+) bad FMUs:", text, re.M).group(1))
+    assert (scenario_cases, fmu_cases, total) == (
+        len(SCENARIO_CASES),
+        len(FMU_CASES),
+        len(SCENARIO_CASES) + len(FMU_CASES),
+    )

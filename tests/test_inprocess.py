@@ -35,10 +35,12 @@ def test_case1_beats_case2(paper_results):
 
 
 def test_errors_are_of_the_papers_order(paper_results):
-    """Centimetres and hundredths of a radian (the paper: 0.5-2 cm, 0.01-0.05 rad)."""
-    for result in paper_results.values():
-        assert max(result["max"]["e_x"], result["max"]["e_y"]) < 0.15
-        assert result["max"]["e_phi"] < 0.2
+    """Every index within a factor 4 of the paper's table (docs/reproduction.md: ours are 1.5 to
+    3.7 times the paper's; the paper's robot and friction are not known to the last parameter)."""
+    for case, result in paper_results.items():
+        for kind in ("rmse", "max"):
+            for name, paper in PAPER_TABLES[case][kind].items():
+                assert 0.25 * paper <= result[kind][name] <= 4.0 * paper, (case, kind, name, result[kind][name])
 
 
 def test_the_paper_row_is_printed_only_beside_a_comparable_run():
@@ -94,7 +96,12 @@ def test_jacobi_runs_and_differs_from_gauss_seidel(tmp_path):
     jacobi = run_in_process(load_scenario(path).with_overrides(stop_time=2.0))
     gs = run_in_process(load_scenario(SCENARIOS / "paper_case1.toml").with_overrides(stop_time=2.0))
     assert jacobi.indices["max"]["e_x"] < 0.05
-    assert jacobi.indices != gs.indices
+    # Jacobi hands every component the outputs of the point before: the same tracking to a few
+    # per cent (the plant sees each torque a step later), not the same numbers
+    for kind in ("rmse", "max"):
+        for name in ("e_x", "e_y", "e_phi"):
+            ratio = jacobi.indices[kind][name] / gs.indices[kind][name]
+            assert 0.5 < ratio < 2.0 and ratio != 1.0, (kind, name, ratio)
 
 
 def test_set_override_changes_the_run():
@@ -103,4 +110,7 @@ def test_set_override_changes_the_run():
         "run", SCENARIOS / "paper_case2.toml", "--in-process", "--json", "--stop-time", "2", "--set", "fuzzy.k_p_v=60"
     )
     assert base.returncode == stiffer.returncode == 0
-    assert json.loads(base.stdout) != json.loads(stiffer.stdout)
+    base, stiffer = json.loads(base.stdout), json.loads(stiffer.stdout)
+    # the override is the scenario's, recorded as such, and it moves every index
+    assert stiffer["overrides"] == {"fuzzy.k_p_v": 60, "stop_time": 2.0}
+    assert all(base["rmse"][name] != stiffer["rmse"][name] for name in ("e_x", "e_y", "e_phi"))

@@ -149,7 +149,6 @@ def test_model_exchange_runs_multi_rate(fmus, tmp_path):
 
 
 def test_model_exchange_bad_input_and_failures_are_one_line(fmus, tmp_path):
-    fmu = fmus["VanDerPol"].as_posix()
     assert_one_line_error(
         run_cli("run", single(tmp_path, fmus["VanDerPol"], "vdp", 1.0, 0.01, 'interface = "cs"\n')),
         "interface = 'cs'",
@@ -169,7 +168,6 @@ def test_model_exchange_bad_input_and_failures_are_one_line(fmus, tmp_path):
     proc = run_cli("run", bad, "--log", tmp_path / "bad.mcap")
     assert_one_line_error(proc, "instance 'vdp' (VanDerPol.fmu)", "CVODE solver failed", "derivatives are not finite")
     assert read_log(tmp_path / "bad.mcap").metadata["fuzzyslip.result"]["status"] == "failed"
-    assert fmu
 
 
 def test_an_ssp_archive_keeps_the_model_exchange_interface(fmus, tmp_path):

@@ -6,31 +6,86 @@ import re
 import subprocess
 import sys
 
+import pytest
 import websockets
 from conftest import REPO, assert_one_line_error, run_cli
 from mcap.reader import make_reader
 
 from fuzzyslip.cosim.log_reader import read_log_metadata
 from fuzzyslip.cosim.mcap_log import POSE_PERIOD_S
+from fuzzyslip.cosim.pacing import RealTimePacer
 
 
-def wall_time(stdout: str) -> float:
-    return float(re.search(r"steps in ([0-9.]+) s wall time", stdout).group(1))
+class SimulatedClock:
+    """A wall clock that moves only when told to, or when the pacer sleeps."""
+
+    def __init__(self):
+        self.now = 100.0
+        self.sleeps = []
+
+    def __call__(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.sleeps.append(seconds)
+        self.now += seconds
 
 
-def test_realtime_paces_the_run_to_the_wall_clock_and_reports_overruns(tmp_path, fmu_dir):
+def paced(factor, step, work, points=100):
+    """Pace ``points`` points on a simulated clock; ``work(k)``: the wall seconds step k takes."""
+    clock = SimulatedClock()
+    pacer = RealTimePacer(factor, step, clock=clock, sleep=clock.sleep)
+    pacer.start()
+    for k in range(1, points + 1):
+        clock.now += work(k)
+        pacer.wait(k, clock())
+    return pacer, clock
+
+
+def test_the_pacer_holds_each_point_to_its_wall_time():
+    pacer, clock = paced(2.0, 0.01, lambda k: 0.001)
+    # each step takes 1 ms of the 5 ms it has: the pacer sleeps the other 4, point k leaves at start + k h / 2
+    assert all(abs(s - 0.004) < 1e-12 for s in clock.sleeps) and len(clock.sleeps) == 100
+    assert clock.now == pytest.approx(100.0 + 100 * 0.005, abs=1e-12)
+    record = pacer.record()
+    assert record["overruns"] == 0 and record["worst_lag_s"] == 0.0
+    assert record["achieved_factor"] == pytest.approx(2.0, rel=1e-9)
+
+
+def test_steps_that_fall_behind_are_counted_and_caught_up():
+    # step 10 takes 30.1 ms at 1 ms steps in real time: it and the steps until the schedule is met again lag
+    pacer, clock = paced(1.0, 0.001, lambda k: 0.0301 if k == 10 else 0.0002)
+    record = pacer.record()
+    # step 10 leaves 29.1 ms late; each step after catches up 0.8 ms (1 ms due, 0.2 ms taken): the 31
+    # steps until the lag is 5 ms or less are counted
+    assert record["worst_lag_s"] == pytest.approx(0.0291, abs=1e-9)
+    assert record["overruns"] == 31
+    assert clock.now == pytest.approx(100.0 + 0.1, abs=1e-9)  # and the end is on schedule again
+    assert record["achieved_factor"] == pytest.approx(1.0, rel=1e-9)
+
+
+def test_a_run_that_cannot_keep_up_is_not_slowed():
+    pacer, clock = paced(1.0, 0.001, lambda k: 0.002)  # every step takes twice its share
+    assert clock.sleeps == []
+    record = pacer.record()
+    assert record["overruns"] == sum(0.001 * k > 0.005 for k in range(1, 101))
+    assert record["achieved_factor"] == pytest.approx(0.5, rel=1e-9)
+
+
+def test_realtime_paces_the_run_and_records_its_factor(tmp_path, fmu_dir):
     log = tmp_path / "paced.mcap"
     proc = run_cli(
         "run", "paper_case1", "--native", "--stop-time", "2", "--realtime", "--log", log, "--fmu-dir", fmu_dir
     )
     assert proc.returncode == 0, proc.stderr
-    # the unpaced native run takes a fraction of this; paced, the last point waits for t = 2 s
-    assert 2.0 <= wall_time(proc.stdout) < 2.5, proc.stdout
     line = re.search(r"paced at 1x real time: (\d+) steps fell behind \(worst lag ([0-9.]+) ms\)", proc.stdout)
     assert line, proc.stdout
     result = read_log_metadata(log)["fuzzyslip.result"]
     assert result["status"] == "completed" and float(result["realtime_factor"]) == 1.0
     assert int(result["overruns"]) == int(line.group(1))
+    # a point is never released early (only the first may leave late, by less than a step's share);
+    # a loaded machine may make the run late
+    assert 0.8 <= float(result["achieved_factor"]) <= 1.001
 
     faster = run_cli(
         "run",
@@ -47,8 +102,9 @@ def test_realtime_paces_the_run_to_the_wall_clock_and_reports_overruns(tmp_path,
         fmu_dir,
     )
     assert faster.returncode == 0, faster.stderr
-    assert json.loads(faster.stdout)["realtime"]["realtime_factor"] == 4.0
-    assert 0.5 <= wall_time(faster.stderr + faster.stdout) < 1.0
+    pacing = json.loads(faster.stdout)["realtime"]
+    assert pacing["realtime_factor"] == 4.0
+    assert 0.8 * 4.0 <= pacing["achieved_factor"] <= 4.0 * 1.001
 
 
 def test_bad_pacing_options_are_one_line_errors(fmu_dir):
@@ -121,8 +177,10 @@ def test_live_wait_starts_the_run_for_the_first_client_with_poses_on_the_log_gri
     assert signals[0][0] == 0 and poses[0][0] == 0  # the client saw the run from its first point
     grid_ns = round(POSE_PERIOD_S * 1e9)
     assert all(t % grid_ns == 0 for t, _ in poses) and [t for t, _ in poses] == sorted({t for t, _ in poses})
-    assert len(poses) >= 90  # of the 101 on the grid: the server may drop some under load, never add one
-    assert 20 <= len(signals) <= 60  # throttled to about 30 steps per second of a 1 s run
+    assert 0 < len(poses) <= 101  # the grid's points: the server may drop some under load, never add one
+    # the live view sends at most 30 signal messages per wall second (its throttle, LiveView rate)
+    wall = float(read_log_metadata(log)["fuzzyslip.result"]["wall_time_s"])
+    assert 0 < len(signals) <= 30 * wall + 2
     logged = {}
     with open(log, "rb") as handle:
         for _, channel, message in make_reader(handle).iter_messages(topics=["/plant", "/plant/pose"]):

@@ -69,25 +69,51 @@ def test_fmpy_simulate_ssp_agrees_with_our_jacobi_master(tmp_path, fmu_dir):
         np.testing.assert_allclose(theirs[name], ours.signals[name][1:], rtol=1e-9, atol=1e-12)
 
 
-def test_linear_transformation_is_honoured(tmp_path, fmu_dir):
-    archive = export(short(2, stop=0.5), tmp_path, fmu_dir)
+def test_linear_transformation_is_honoured(tmp_path):
+    """A standard ``ssc:LinearTransformation`` (SSP 1.0 puts it in the SystemStructureCommon
+    namespace, where fmpy's reader does not look) is imported, applied exactly and exported again:
+    a.y -> b.u with factor 2 and offset 3 into an algebraic block b (y = u) gives b.y = 2 a.y + 3 at
+    every point."""
+    from fuzzyslip.cosim.execution import RunOptions, run_system
+    from fuzzyslip.cosim.scenario_reader import load_scenario as load_engine_scenario
+    from fuzzyslip.cosim.system import resolve_fmu_paths
+    from fuzzyslip.models.trivial_fmus import algebraic, build_trivial_fmu
+
+    for name in ("SourceBlock", "TargetBlock"):
+        build_trivial_fmu(algebraic(name), tmp_path)
+    (tmp_path / "scaled.toml").write_text(
+        'name = "scaled"\nconnections = ["a.y -> b.u"]\n[run]\nstop_time = 0.5\nstep = 0.01\n'
+        '[instances.a]\nfmu = "SourceBlock.fmu"\nstart = { k = 0.0, b = 1.0, w = 3.0 }\n'
+        '[instances.b]\nfmu = "TargetBlock.fmu"\n'
+    )
+    plain = load_engine_scenario(tmp_path / "scaled.toml")
+    archive = export_ssp(plain, tmp_path / "plain.ssp", resolve_fmu_paths(plain))
     with zipfile.ZipFile(archive) as z:
         members = {n: z.read(n) for n in z.namelist()}
+    old = 'startElement="a" startConnector="y" endElement="b" endConnector="u"/>'
     text = members["SystemStructure.ssd"].decode()
-    old = 'startElement="fuzzy" startConnector="tau_left" endElement="plant" endConnector="tau_left"/>'
     assert old in text
-    text = text.replace(old, old[:-2] + '><ssc:LinearTransformation factor="0.0" offset="1.5"/></ssd:Connection>')
+    text = text.replace(old, old[:-2] + '><ssc:LinearTransformation factor="2.0" offset="3.0"/></ssd:Connection>')
     members["SystemStructure.ssd"] = text.encode()
     edited = tmp_path / "edited.ssp"
     with zipfile.ZipFile(edited, "w") as z:
         for name, data in members.items():
             z.writestr(name, data)
-    scenario = scenario_from_ssp(edited, tmp_path / "x", catalogue=CATALOGUE)
-    result = read_log(run_fmi(scenario, tmp_path / "t.mcap", fmu_dir).log_path)
-    # the plant's left torque is the constant 1.5 N m whatever the controller says
-    f = result.signals
-    assert not np.allclose(f["fuzzy.tau_left"][1:], 1.5)
-    assert f["plant.force_long_1"][-1] != 0
+    validate_tree(etree.fromstring(members["SystemStructure.ssd"]), "SystemStructureDescription.xsd")
+    (fmpy_view,) = read_ssd(str(edited)).system.connections
+    assert getattr(fmpy_view, "linearTransformation", None) is None  # what fmpy's reader misses
+
+    scenario = scenario_from_ssp(edited, tmp_path / "x")
+    assert [(c.factor, c.offset) for c in scenario.connections] == [(2.0, 3.0)]
+    log = tmp_path / "scaled.mcap"
+    run_system(scenario, {n: s.fmu for n, s in scenario.instances.items()}, RunOptions(log))
+    data = read_log(log)
+    a, b = data.signals["a.y"], data.signals["b.y"]
+    assert len(a) == 51 and np.array_equal(b, 2.0 * a + 3.0)
+    # and exported again, the transformation stays
+    again = export_ssp(scenario, tmp_path / "again.ssp", {n: s.fmu for n, s in scenario.instances.items()})
+    reread = scenario_from_ssp(again, tmp_path / "y")
+    assert [(c.factor, c.offset) for c in reread.connections] == [(2.0, 3.0)]
 
 
 def test_ssp_with_a_dangling_connection_is_refused(tmp_path, fmu_dir):

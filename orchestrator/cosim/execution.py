@@ -46,7 +46,7 @@ class RunOutcome:
     wall_time: float
     fmus: dict = field(default_factory=dict)  # instance -> {"path", "guid", "modelName", "generationTool"}
     notes: tuple = ()  # what a model substitution left out
-    realtime: dict | None = None  # paced runs: {"realtime_factor", "overruns", "worst_lag_s"}
+    realtime: dict | None = None  # paced runs: {"realtime_factor", "overruns", "worst_lag_s", "achieved_factor"}
     loop: str = ""  # the stepping loop that ran: "compiled", or "python (why not the compiled one)"
     algebraic_loops: tuple = ()  # each loop of the feedthrough graph, described (coupling.AlgebraicLoop)
 

@@ -144,7 +144,7 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
     if scenario.connections:  # the schema wants at least one Connection in a Connections element
         connections = etree.SubElement(system, _q(SSD, "Connections"))
         for c in scenario.connections:
-            etree.SubElement(
+            connection = etree.SubElement(
                 connections,
                 _q(SSD, "Connection"),
                 startElement=c.source,
@@ -152,6 +152,10 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
                 endElement=c.target,
                 endConnector=c.target_variable,
             )
+            if c.transformed:
+                etree.SubElement(
+                    connection, _q(SSC, "LinearTransformation"), factor=repr(c.factor), offset=repr(c.offset)
+                )
     if units:
         unit_root = etree.SubElement(root, _q(SSD, "Units"))
         for unit in sorted(units):
@@ -278,18 +282,44 @@ def _component_fmu(path: Path, folder: Path, element) -> Path:
     return fmu
 
 
-def _time_attribute(path: Path, experiment, name: str, default):
-    """A DefaultExperiment time attribute as a finite float (``default`` if absent)."""
-    text = experiment.get(name) if experiment is not None else None
-    if not text:
-        return default
+def _finite_number(path: Path, text: str, where: str) -> float:
+    """``text`` as a finite float, or a one-line error naming the archive and ``where``."""
     try:
         value = float(text)
     except ValueError:
         value = math.nan
     if not math.isfinite(value):
-        raise FuzzyslipError(f"{path}: DefaultExperiment {name} = {text!r} is not a finite number")
+        raise FuzzyslipError(f"{path}: {where} = {text!r} is not a finite number")
     return value
+
+
+def _time_attribute(path: Path, experiment, name: str, default):
+    """A DefaultExperiment time attribute as a finite float (``default`` if absent)."""
+    text = experiment.get(name) if experiment is not None else None
+    if not text:
+        return default
+    return _finite_number(path, text, f"DefaultExperiment {name}")
+
+
+def _linear_transformations(path: Path, root) -> dict:
+    """(start element, start connector, end element, end connector) -> (factor, offset) of each
+    connection's ``LinearTransformation``. Read here: the standard puts the element in the
+    SystemStructureCommon namespace (``ssc:``), where fmpy's reader (which looks for ``ssd:``) does
+    not see it; an ``ssd:`` one, which fmpy would read, is taken too."""
+    found = {}
+    for c in root.iterfind(f"{{{SSD}}}System/{{{SSD}}}Connections/{{{SSD}}}Connection"):
+        t = c.find(f"{{{SSC}}}LinearTransformation")
+        if t is None:
+            t = c.find(f"{{{SSD}}}LinearTransformation")
+        if t is None:
+            continue
+        key = (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+        where = f"connection {key[0]}.{key[1]} -> {key[2]}.{key[3]}: LinearTransformation"
+        found[key] = (
+            _finite_number(path, t.get("factor", "1.0"), f"{where} factor"),
+            _finite_number(path, t.get("offset", "0.0"), f"{where} offset"),
+        )
+    return found
 
 
 def scenario_from_ssp(
@@ -369,6 +399,7 @@ def scenario_from_ssp(
             step=steps.get(element.name),
             interface=interface,
         )
+    transformations = _linear_transformations(path, root)
     connections = []
     for c in system.connections:
         for element in (c.startElement, c.endElement):
@@ -378,17 +409,10 @@ def scenario_from_ssp(
                     f"{c.endElement}.{c.endConnector} names no component '{element}'"
                     f"{close_match_hint(element or '', instances)} (dangling connection)"
                 )
-        t = getattr(c, "linearTransformation", None)
-        connections.append(
-            Connection(
-                c.startElement,
-                c.startConnector,
-                c.endElement,
-                c.endConnector,
-                float(t.factor) if t else 1.0,
-                float(t.offset) if t else 0.0,
-            )
+        factor, offset = transformations.get(
+            (c.startElement, c.startConnector, c.endElement, c.endConnector), (1.0, 0.0)
         )
+        connections.append(Connection(c.startElement, c.startConnector, c.endElement, c.endConnector, factor, offset))
     check_single_driver(connections, str(path))
     try:
         events = tuple(Event(**e) for e in extra.get("events", ()))
