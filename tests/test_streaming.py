@@ -258,3 +258,61 @@ def test_a_dataframe_of_instances_at_other_steps_is_on_the_union_of_their_times(
     assert len(x_d) == 101 and len(frame) == 201
     assert frame["trajectory.x_d"].isna().sum() == 100  # the odd milliseconds
     np.testing.assert_array_equal(frame["trajectory.x_d"].dropna().to_numpy(), x_d.values)
+
+
+def test_the_indices_of_a_synthetic_log_computed_by_hand(tmp_path):
+    """A plant and a trajectory of closed form (C FMUs: x = t, y = t^2 / 2, phi = sin t, and the
+    reference x_d = x + 0.01 sin 3t, y_d = y - 0.02 cos t, phi_d = phi + 0.05 t), run and logged:
+    the log's indices are the errors' RMS and maxima summed here term by term (math.fsum), at the
+    points after the start."""
+    import math
+
+    from fuzzyslip.models.trivial_fmus import TrivialModel, build_trivial_fmu
+    from fuzzyslip_models.component import inp, out
+
+    plant = TrivialModel(  # the plant contract's variables (unconnected here), the pose in closed form
+        "ClosedFormPlant",
+        "x = t, y = t^2 / 2, phi = sin t",
+        (
+            inp("tau_left", "left torque", "N.m"),
+            inp("tau_right", "right torque", "N.m"),
+            out("x", "x", "m"),
+            out("y", "y", "m"),
+            out("phi", "heading", "rad"),
+            out("v_meas", "speed", "m/s"),
+            out("omega_meas", "yaw rate", "rad/s"),
+        ),
+        "R(x) = start_time; R(y) = 0.5 * start_time * start_time; R(phi) = sin(start_time);",
+        "double s = t + h; R(x) = s; R(y) = 0.5 * s * s; R(phi) = sin(s); R(v_meas) = 1.0; R(omega_meas) = cos(s);",
+    )
+    reference = TrivialModel(
+        "ClosedFormReference",
+        "the plant's pose plus known errors",
+        (out("x_d", "x_d", "m"), out("y_d", "y_d", "m"), out("phi_d", "phi_d", "rad")),
+        "double s = start_time; R(x_d) = s + 0.01 * sin(3 * s); R(y_d) = 0.5 * s * s - 0.02 * cos(s); "
+        "R(phi_d) = sin(s) + 0.05 * s;",
+        "double s = t + h; R(x_d) = s + 0.01 * sin(3 * s); R(y_d) = 0.5 * s * s - 0.02 * cos(s); "
+        "R(phi_d) = sin(s) + 0.05 * s;",
+    )
+    for model in (plant, reference):
+        build_trivial_fmu(model, tmp_path)
+    (tmp_path / "synthetic.toml").write_text(
+        'name = "synthetic"\n[run]\nstop_time = 2.0\nstep = 0.01\n'
+        '[instances.trajectory]\nfmu = "ClosedFormReference.fmu"\nrole = "trajectory"\n'
+        '[instances.plant]\nfmu = "ClosedFormPlant.fmu"\nrole = "plant"\n'
+    )
+    log = tmp_path / "synthetic.mcap"
+    proc = run_cli("run", tmp_path / "synthetic.toml", "--log", log)
+    assert proc.returncode == 0, proc.stderr
+    indices = indices_from_log(log)
+    times = [k * 0.01 for k in range(1, 201)]
+    errors = {
+        "e_x": [0.01 * math.sin(3 * s) for s in times],
+        "e_y": [-0.02 * math.cos(s) for s in times],
+        "e_phi": [0.05 * s for s in times],
+    }
+    assert indices["samples"] == 200
+    for name, values in errors.items():
+        rms = math.sqrt(math.fsum(e * e for e in values) / len(values))
+        assert indices["rmse"][name] == pytest.approx(rms, rel=1e-12)
+        assert indices["max"][name] == pytest.approx(max(abs(e) for e in values), rel=1e-12)

@@ -178,3 +178,46 @@ def test_the_native_twin_past_its_window_of_knots_follows_the_python_path(fmu_di
     expected = np.array([path.position(float(result["time"][i])) for i in picks])
     np.testing.assert_allclose(result["x_d"][picks], expected[:, 0], rtol=0, atol=1e-9)
     np.testing.assert_allclose(result["y_d"][picks], expected[:, 1], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("t_end", [12.0, 14.0])
+def test_the_paper_path_against_its_closed_form(t_end):
+    """An oracle of its own (controllers.md section 1), not our quadrature: a straight to t = 6 s
+    (x = V0 T_a B(1) + V0 (6 - T_a)), the ramp-in [6, 6.5] by scipy's adaptive quad of the spec's
+    heading, the arc [6.5, 13.5] in closed form (radius R = V0 / Omega about a fixed centre), and the
+    ramp-out [13.5, 14] by quad again."""
+    from scipy.integrate import quad
+
+    v0, ta, omega, tw = 0.3, 2.5, math.pi / 15.0, 0.5
+
+    def big_b(s):
+        s = min(max(s, 0.0), 1.0)
+        return (s - math.sin(math.pi * s) / math.pi) / 2.0
+
+    def heading(t):  # the spec's closed-form integral of omega_d
+        if t <= 6.0:
+            return 0.0
+        if t <= 6.5:
+            return -omega * tw * big_b((t - 6.0) / tw)
+        if t <= 13.5:
+            return -omega * tw * big_b(1.0) - omega * (t - 6.5)
+        return heading(13.5) - omega * (t - 13.5) + omega * tw * big_b((t - 13.5) / tw)
+
+    def ramp(a, b):
+        dx = quad(lambda s: v0 * math.cos(heading(s)), a, b, epsabs=1e-14, epsrel=1e-14)[0]
+        dy = quad(lambda s: v0 * math.sin(heading(s)), a, b, epsabs=1e-14, epsrel=1e-14)[0]
+        return dx, dy
+
+    x, y = v0 * ta * big_b(1.0) + v0 * (6.0 - ta), 0.0
+    dx, dy = ramp(6.0, 6.5)
+    x, y = x + dx, y + dy
+    radius, start, end = v0 / omega, heading(6.5), heading(min(t_end, 13.5))
+    # dphi/dt = -Omega: x' = V0 cos(phi), y' = V0 sin(phi) integrate to sines and cosines of phi
+    x, y = x + radius * (math.sin(start) - math.sin(end)), y + radius * (math.cos(end) - math.cos(start))
+    if t_end > 13.5:
+        dx, dy = ramp(13.5, t_end)
+        x, y = x + dx, y + dy
+    xd, yd, phid, vd, omd = make_path(TrajectoryParams()).sample(t_end)
+    assert (xd, yd, phid) == pytest.approx((x, y, heading(t_end)), abs=1e-12)
+    assert vd == pytest.approx(v0, abs=1e-15)
+    assert omd == pytest.approx(-omega if t_end < 13.5 else 0.0, abs=1e-15)
