@@ -1,0 +1,71 @@
+"""Unit symbols to SI (fuzzyslip.cosim.units), against factors worked out by hand: the powers,
+prefixes, quotients, angles and offsets that plant maps and FMUs from tools carry."""
+
+import math
+
+import pytest
+
+from fuzzyslip.cosim.units import UNITS, SiUnit, UnitError, resolve_unit
+
+
+@pytest.mark.parametrize(
+    "symbol, exponents, factor, offset",
+    [
+        ("", (), 1.0, 0.0),
+        ("1", (), 1.0, 0.0),
+        ("m", (("m", 1),), 1.0, 0.0),
+        ("N.m", (("kg", 1), ("m", 2), ("s", -2)), 1.0, 0.0),
+        ("N.m.s/rad", (("kg", 1), ("m", 2), ("s", -1), ("rad", -1)), 1.0, 0.0),
+        ("km/h", (("m", 1), ("s", -1)), 1000.0 / 3600.0, 0.0),
+        ("mm", (("m", 1),), 1e-3, 0.0),
+        ("mm2", (("m", 2),), 1e-6, 0.0),
+        ("cm3", (("m", 3),), 1e-6, 0.0),
+        ("g.cm2", (("kg", 1), ("m", 2)), 1e-7, 0.0),
+        ("N.cm", (("kg", 1), ("m", 2), ("s", -2)), 0.01, 0.0),
+        ("kN.m/rad", (("kg", 1), ("m", 2), ("s", -2), ("rad", -1)), 1000.0, 0.0),
+        ("ms-1", (("s", -1),), 1000.0, 0.0),
+        ("s-2", (("s", -2),), 1.0, 0.0),
+        ("deg", (("rad", 1),), math.pi / 180.0, 0.0),
+        ("deg/s2", (("s", -2), ("rad", 1)), math.pi / 180.0, 0.0),  # in BASE_UNITS' order
+        ("rev/min", (("s", -1), ("rad", 1)), 2.0 * math.pi / 60.0, 0.0),
+        ("mrad", (("rad", 1),), 1e-3, 0.0),
+        ("degC", (("K", 1),), 1.0, 273.15),
+        ("K/W", (("kg", -1), ("m", -2), ("s", 3), ("K", 1)), 1.0, 0.0),
+        ("mA", (("A", 1),), 1e-3, 0.0),
+    ],
+)
+def test_symbols_resolve_to_si(symbol, exponents, factor, offset):
+    unit = resolve_unit(symbol)
+    assert unit.exponents == exponents
+    assert unit.factor == pytest.approx(factor, rel=1e-14)
+    assert unit.offset == pytest.approx(offset, abs=1e-12)
+
+
+def test_our_table_needs_no_pint_and_is_exact():
+    for symbol, mapping in UNITS.items():
+        unit = resolve_unit(symbol)
+        assert (unit.factor, unit.offset) == (1.0, 0.0)
+        assert dict(unit.exponents) == mapping
+
+
+def test_dimensions_are_compared_by_exponents():
+    assert resolve_unit("km/h").same_dimension(resolve_unit("m/s"))
+    assert not resolve_unit("m").same_dimension(resolve_unit("s"))
+    assert not resolve_unit("rad/s").same_dimension(resolve_unit("1/s"))  # FMI counts rad as a base unit
+    assert SiUnit((("m", 1),), 2.0) != SiUnit((("m", 1),), 1.0)
+
+
+@pytest.mark.parametrize(
+    "symbol, message",
+    [
+        ("bogus", "unknown unit 'bogus'"),
+        ("m/bogus", "unknown unit 'bogus'"),
+        ("m//s", "unknown unit 'm//s' (cannot read '')"),
+        ("m.2s", "unknown unit 'm.2s' (cannot read '2s')"),
+        ("degC.m", "unit 'degC.m': 'degC' has an offset and cannot be part of a product"),
+    ],
+)
+def test_unknown_or_unrepresentable_units_are_named(symbol, message):
+    with pytest.raises(UnitError) as error:
+        resolve_unit(symbol)
+    assert str(error.value) == message
