@@ -5,6 +5,7 @@ import math
 
 import pytest
 
+from fuzzyslip.cosim import units
 from fuzzyslip.cosim.units import UNITS, SiUnit, UnitError, resolve_unit
 
 
@@ -41,11 +42,44 @@ def test_symbols_resolve_to_si(symbol, exponents, factor, offset):
     assert unit.offset == pytest.approx(offset, abs=1e-12)
 
 
-def test_our_table_needs_no_pint_and_is_exact():
-    for symbol, mapping in UNITS.items():
-        unit = resolve_unit(symbol)
-        assert (unit.factor, unit.offset) == (1.0, 0.0)
-        assert dict(unit.exponents) == mapping
+# our FMUs' symbols and their SI exponents, written out by hand (in BASE_UNITS' order)
+OUR_SYMBOLS = {
+    "1": (),
+    "m": (("m", 1),),
+    "kg": (("kg", 1),),
+    "s": (("s", 1),),
+    "rad": (("rad", 1),),
+    "N": (("kg", 1), ("m", 1), ("s", -2)),
+    "N.m": (("kg", 1), ("m", 2), ("s", -2)),
+    "kg.m2": (("kg", 1), ("m", 2)),
+    "m/s": (("m", 1), ("s", -1)),
+    "m/s2": (("m", 1), ("s", -2)),
+    "rad/s": (("s", -1), ("rad", 1)),
+    "rad/s2": (("s", -2), ("rad", 1)),
+    "1/s": (("s", -1),),
+    "rad/m": (("m", -1), ("rad", 1)),
+    "rad/m2": (("m", -2), ("rad", 1)),
+    "N.s/m": (("kg", 1), ("s", -1)),
+    "N.m.s/m": (("kg", 1), ("m", 1), ("s", -1)),
+    "N.m.s/rad": (("kg", 1), ("m", 2), ("s", -1), ("rad", -1)),
+}
+
+
+def test_our_symbols_resolve_exactly_without_pint(monkeypatch):
+    """Every unit our FMUs use comes from the table, not pint (a build must not need it), and is
+    right: exponents as written out above, factor 1, no offset."""
+
+    def no_pint():
+        raise AssertionError("pint was asked")
+
+    assert set(UNITS) == set(OUR_SYMBOLS)
+    resolve_unit.cache_clear()
+    monkeypatch.setattr(units, "_registry", no_pint)
+    try:
+        for symbol, exponents in OUR_SYMBOLS.items():
+            assert resolve_unit(symbol) == SiUnit(exponents), symbol
+    finally:
+        resolve_unit.cache_clear()
 
 
 def test_dimensions_are_compared_by_exponents():
