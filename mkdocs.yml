@@ -29,6 +29,7 @@ nav:
       - FMUs: fmus.md
       - Reliability: reliability.md
       - Performance: performance.md
+      - Testing: testing.md
 markdown_extensions:
   - tables
   - admonition

@@ -32,7 +32,7 @@ MODULES = {
     "cosim/units.py": ["tests/test_units.py"],
     "cosim/loop_solver.py": ["tests/test_coupling.py"],
     "cosim/coupling.py": ["tests/test_coupling.py"],
-    "cosim/manipulators.py": ["tests/test_error_paths.py", "tests/test_cosim.py"],
+    "cosim/manipulators.py": ["tests/test_manipulators.py"],
     "cosim/scenario_reader.py": ["tests/test_scenario.py", "tests/test_bad_input.py"],
     "cosim/system.py": ["tests/test_cosim.py", "tests/test_bad_input.py"],
     "cosim/algorithm.py": ["tests/test_compiled.py", "tests/test_coupling.py"],
