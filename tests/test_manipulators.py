@@ -76,3 +76,15 @@ def test_a_set_event_of_another_type_reads_nothing():
 
     manipulator = EventManipulator([event(0.0, "set", "label")], read)
     assert manipulator.writes_at(0.0) == [("b", "k", "label")]
+
+
+def test_two_set_events_at_one_point_are_both_written_there():
+    manipulator = EventManipulator([event(0.3, "set", 1.0), event(0.3, "set", 2.0, variable="u")], lambda i, v: 0.0)
+    assert manipulator.writes_at(0.3) == [("b", "k", 1.0), ("b", "u", 2.0)]
+
+
+def test_the_tolerance_is_inclusive():
+    """An event 1e-9 s after a point (in floats, exactly the tolerance) fires at that point."""
+    time = 1.0 + 1e-9
+    manipulator = EventManipulator([event(time, "set", 4.0)], lambda i, v: 0.0)
+    assert manipulator.writes_at(1.0) == [("b", "k", 4.0)]
