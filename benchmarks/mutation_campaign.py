@@ -38,7 +38,7 @@ MODULES = {
     "cosim/algorithm.py": ["tests/test_compiled.py", "tests/test_coupling.py"],
     "cosim/ssp.py": ["tests/test_ssp.py"],
     "cosim/log_reader.py": ["tests/test_streaming.py", "tests/test_logging.py"],
-    "paper/indices.py": ["tests/test_streaming.py", "tests/test_inprocess.py"],
+    "paper/indices.py": ["tests/test_indices.py"],
 }
 STATUSES = ("ok_killed", "bad_survived", "bad_timeout", "ok_suspicious", "untested", "skipped")
 
