@@ -33,6 +33,13 @@ from fuzzyslip.cosim.units import UNITS, SiUnit, UnitError, resolve_unit
         ("degC", (("K", 1),), 1.0, 273.15),
         ("K/W", (("kg", -1), ("m", -2), ("s", 3), ("K", 1)), 1.0, 0.0),
         ("mA", (("A", 1),), 1e-3, 0.0),
+        ("mol/s", (("s", -1), ("mol", 1)), 1.0, 0.0),
+        ("cd", (("cd", 1),), 1.0, 0.0),
+        ("mmol.cd", (("mol", 1), ("cd", 1)), 1e-3, 0.0),
+        ("degree/s", (("s", -1), ("rad", 1)), math.pi / 180.0, 0.0),
+        ("turn", (("rad", 1),), 2.0 * math.pi, 0.0),
+        ("turn/s", (("s", -1), ("rad", 1)), 2.0 * math.pi, 0.0),
+        ("rev", (("rad", 1),), 2.0 * math.pi, 0.0),
     ],
 )
 def test_symbols_resolve_to_si(symbol, exponents, factor, offset):
@@ -80,6 +87,14 @@ def test_our_symbols_resolve_exactly_without_pint(monkeypatch):
             assert resolve_unit(symbol) == SiUnit(exponents), symbol
     finally:
         resolve_unit.cache_clear()
+
+
+def test_a_resolved_unit_cannot_be_changed():
+    """resolve_unit caches its answers: a unit handed out is frozen, so no caller can alter another's."""
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        resolve_unit("km/h").factor = 1.0
 
 
 def test_dimensions_are_compared_by_exponents():
