@@ -159,13 +159,29 @@ def test_a_loop_of_gain_two_is_solved_and_delayed_it_stops(blocks, tmp_path):
     assert proc.returncode == 3, proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert "algebraic loop 1 (a.y -> b.u, b.y -> a.u) diverges at t = " in proc.stderr
-    assert "[run] loop_bound" in proc.stderr
+    assert (
+        "the value carried to 'b.u' is " in proc.stderr and "beyond the bound 1e+15 ([run] loop_bound)" in proc.stderr
+    )
     data = read_log(log)
     result = data.metadata["fuzzyslip.result"]
     assert result["status"] == "failed" and "diverges" in result["message"]
     steps = int(result["steps"])
     assert 0 < steps < 2000 and len(data.times["a"]) == steps + 1  # every point before the failure
     assert np.all(np.abs(data.signals["a.y"]) <= 1e15)
+
+
+def test_a_solution_beyond_the_bound_stops_before_it_is_set(blocks, tmp_path):
+    """The gain-2 loop's solution a = -sin 2t passes 0.9 at t = asin(0.9) / 2: with loop_bound 0.9 the
+    Newton iterate is refused before any FMU is given it, naming the input."""
+    path = two_gains(blocks, k=2.0, run_keys="loop_bound = 0.9", name="bounded")
+    for compiled in (True, False):
+        with pytest.raises(LoopFailure) as failure:
+            run(path, tmp_path, compiled, "c" if compiled else "py")
+        message = str(failure.value)
+        assert message.startswith("algebraic loop 1 (a.y -> b.u, b.y -> a.u) diverges at t = 0.5")
+        assert "the input 'a.u' is " in message or "the input 'b.u' is " in message
+        time = float(message.split("at t = ")[1].split(":")[0])
+        assert math.asin(0.9) / 2.0 <= time <= math.asin(0.9) / 2.0 + 0.002
 
 
 def test_a_loop_without_solution_stops_naming_loop_time_and_residual(blocks, tmp_path):
@@ -176,7 +192,10 @@ def test_a_loop_without_solution_stops_naming_loop_time_and_residual(blocks, tmp
             run(path, tmp_path, compiled, "c" if compiled else "py")
         message = str(failure.value)
         assert message.startswith("algebraic loop 1 (a.y -> b.u, b.y -> a.u) did not converge at t = 0.001: residual ")
-        assert "after 20 iterations (tolerance 1e-09;" in message
+        assert message.endswith(
+            'after 20 iterations (tolerance 1e-09; [run] loop_tolerance, loop_max_iterations, or loops = "delay"); '
+            "the run stops here (the log holds every point before)"
+        )
         assert failure.value.exit_code == 3
         data = read_log(tmp_path / f"nosolution{'c' if compiled else 'py'}.mcap")
         assert len(data.times["a"]) == 1  # t0 only: the point that failed is not logged
