@@ -40,6 +40,7 @@ MODULES = {
     "cosim/log_reader.py": ["tests/test_streaming.py", "tests/test_logging.py"],
     "paper/indices.py": ["tests/test_indices.py"],
 }
+TEST_LIMIT_S = 300  # one run of a module's tests; a mutant that makes them take longer counts as caught
 STATUSES = ("ok_killed", "bad_survived", "bad_timeout", "ok_suspicious", "untested", "skipped")
 
 
@@ -64,10 +65,27 @@ def campaign(module: str, out: Path) -> dict:
     lay_out_copy(folder)
     target = f"pkg/fuzzyslip/{module}"
     env = {**os.environ, "PYTHONPATH": str(folder / "pkg"), "XDG_CACHE_HOME": str(folder / "cache")}
-    runner = f"{sys.executable} -m pytest -x -q -p no:cacheprovider -n 0 {' '.join(MODULES[module])}"
+    # The tests run under timeout(1) with their output to /dev/null: mutmut reads the runner's
+    # output through a pty until it closes, and the command-line processes a test starts would hold
+    # it open after mutmut killed the test of a mutant that hangs (mutmut then waited for ever);
+    # timeout kills the test's whole process group first, and mutmut's own limit comes later.
+    tests = f"{sys.executable} -m pytest -x -q -p no:cacheprovider -n 0 {' '.join(MODULES[module])}"
+    runner = f"sh -c 'timeout -k 5 {TEST_LIMIT_S} {tests} > /dev/null 2>&1'"
     mutmut = [sys.executable, "-m", "mutmut"]
     subprocess.run(
-        [*mutmut, "run", "--paths-to-mutate", target, "--runner", runner, "--tests-dir", "tests", "--no-progress"],
+        [
+            *mutmut,
+            "run",
+            "--paths-to-mutate",
+            target,
+            "--runner",
+            runner,
+            "--tests-dir",
+            "tests",
+            "--test-time-base",
+            str(TEST_LIMIT_S + 30),
+            "--no-progress",
+        ],
         cwd=folder,
         env=env,
         capture_output=True,
