@@ -112,6 +112,7 @@ def test_dimensions_are_compared_by_exponents():
         ("m//s", "unknown unit 'm//s' (cannot read '')"),
         ("m.2s", "unknown unit 'm.2s' (cannot read '2s')"),
         ("degC.m", "unit 'degC.m': 'degC' has an offset and cannot be part of a product"),
+        ("pixel", "unit 'pixel' has dimension [printing_unit], which FMI has no base unit for"),
     ],
 )
 def test_unknown_or_unrepresentable_units_are_named(symbol, message):
