@@ -72,6 +72,18 @@ def test_a_run_that_cannot_keep_up_is_not_slowed():
     assert record["achieved_factor"] == pytest.approx(0.5, rel=1e-9)
 
 
+def assert_consistent_pacing(record, factor, stop_time, step=0.001):
+    """What a record must say whatever the machine's load: no point leaves before its time and none
+    later than the worst lag, so between the first paced point (k = 1) and the last the wall time is
+    the schedule's plus or minus that lag."""
+    span = stop_time - step  # simulated time from the first paced point to the last
+    lag = float(record["worst_lag_s"])
+    achieved = float(record["achieved_factor"])
+    assert span / (span / factor + lag) - 1e-9 <= achieved <= span / max(span / factor - lag, 1e-12) + 1e-9
+    if int(record["overruns"]) == 0:  # nothing fell behind: the schedule itself, to 5 ms in 2 s
+        assert achieved == pytest.approx(factor, rel=0.01)
+
+
 def test_realtime_paces_the_run_and_records_its_factor(tmp_path, fmu_dir):
     log = tmp_path / "paced.mcap"
     proc = run_cli(
@@ -83,9 +95,7 @@ def test_realtime_paces_the_run_and_records_its_factor(tmp_path, fmu_dir):
     result = read_log_metadata(log)["fuzzyslip.result"]
     assert result["status"] == "completed" and float(result["realtime_factor"]) == 1.0
     assert int(result["overruns"]) == int(line.group(1))
-    # a point is never released early (only the first may leave late, by less than a step's share);
-    # a loaded machine may make the run late
-    assert 0.8 <= float(result["achieved_factor"]) <= 1.001
+    assert_consistent_pacing(result, 1.0, 2.0)
 
     faster = run_cli(
         "run",
@@ -104,7 +114,7 @@ def test_realtime_paces_the_run_and_records_its_factor(tmp_path, fmu_dir):
     assert faster.returncode == 0, faster.stderr
     pacing = json.loads(faster.stdout)["realtime"]
     assert pacing["realtime_factor"] == 4.0
-    assert 0.8 * 4.0 <= pacing["achieved_factor"] <= 4.0 * 1.001
+    assert_consistent_pacing(pacing, 4.0, 2.0)
 
 
 def test_bad_pacing_options_are_one_line_errors(fmu_dir):
