@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -178,8 +179,12 @@ def test_a_solution_beyond_the_bound_stops_before_it_is_set(blocks, tmp_path):
         with pytest.raises(LoopFailure) as failure:
             run(path, tmp_path, compiled, "c" if compiled else "py")
         message = str(failure.value)
-        assert message.startswith("algebraic loop 1 (a.y -> b.u, b.y -> a.u) diverges at t = 0.5")
-        assert "the input 'a.u' is " in message or "the input 'b.u' is " in message
+        assert re.fullmatch(
+            r"algebraic loop 1 \(a\.y -> b\.u, b\.y -> a\.u\) diverges at t = 0\.5\d*: the input '[ab]\.u' is "
+            r"-?0\.9\d*, beyond the bound 0\.9 \(\[run\] loop_bound\); the run stops here \(the log holds every "
+            r"point before\)",
+            message,
+        ), message
         time = float(message.split("at t = ")[1].split(":")[0])
         assert math.asin(0.9) / 2.0 <= time <= math.asin(0.9) / 2.0 + 0.002
 
