@@ -42,12 +42,13 @@ algorithm = "{algorithm}"
 
 @pytest.fixture(scope="module")
 def blocks(tmp_path_factory):
-    """Algebraic blocks (y = k u + b sin(w t), and y = k cos(u) + b sin(w t)) of both FMI versions."""
+    """Algebraic blocks (y = k u + b sin(w t) of both FMI versions, y = k cos(u) + b sin(w t)), a
+    sampled pass-through and a Model Exchange lag."""
     folder = tmp_path_factory.mktemp("blocks")
-    for version in (2, 3):
-        for name in ("A", "B", "C"):
+    for version, names in ((2, "ABC"), (3, "AB")):
+        for name in names:
             build_trivial_fmu(algebraic(f"Gain{name}{version}"), folder, version)
-        build_trivial_fmu(algebraic(f"Cosine{version}", "R(k) * cos(R(u))", "y = k cos(u)"), folder, version)
+    build_trivial_fmu(algebraic("Cosine2", "R(k) * cos(R(u))", "y = k cos(u)"), folder)
     build_trivial_fmu(pass_through("Sampled"), folder)
     build_me_fmu(LAG, folder)
     return folder
