@@ -208,11 +208,13 @@ def test_calibrate_gives_its_result(tmp_path):
     found = fuzzyslip.calibrate(path, out=tmp_path / "fit", workers=1)
     assert set(found.values) == {"plant.rolling_resistance"}
     assert found.status == "ok" and found.evaluations >= 2 and (found.out / "calibration.md").exists()
-    # the result is the best evaluation the history holds: its value and its objective
+    # the result is the search's best evaluation in the history (its value and objective); the two
+    # sensitivity probes about it (+-5 %) come after it and are not part of the search
     with open(found.out / "history.csv", newline="") as handle:
         rows = [row for row in csv.DictReader(handle) if row["status"] == "ok"]
     assert len(rows) == found.evaluations
-    best = min(rows, key=lambda row: float(row["objective"]))
+    assert [row["stage"] for row in rows].count("sensitivity") == 2
+    best = min((row for row in rows if row["stage"] != "sensitivity"), key=lambda row: float(row["objective"]))
     assert float(best["objective"]) == found.objective
     assert float(best["plant.rolling_resistance"]) == found.values["plant.rolling_resistance"]
     with pytest.raises(FuzzyslipError, match="history.csv: exists"):
