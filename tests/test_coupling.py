@@ -5,6 +5,7 @@ outputs follow their inputs at once, as tools export algebraic blocks."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import math
@@ -20,7 +21,7 @@ from fuzzyslip.cosim.errors import FuzzyslipError
 from fuzzyslip.cosim.execution import RunOptions, run_system
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.cosim.log_reader import read_log
-from fuzzyslip.cosim.loop_solver import LoopFailure, broyden_update, newton_step
+from fuzzyslip.cosim.loop_solver import LoopFailure, broyden_update, newton_step, residual_norm
 from fuzzyslip.cosim.scenario_reader import load_scenario as load_engine_scenario
 from fuzzyslip.cosim.system import build_system, resolve_fmu_paths
 from fuzzyslip.models.me_fmus import LAG, build_me_fmu
@@ -309,12 +310,17 @@ def test_the_ssp_round_trip_keeps_the_loop_options(blocks, tmp_path):
 
 
 def test_an_absent_dependencies_attribute_means_every_input(blocks):
-    declared = load_model_description(blocks / "GainA2.fmu")
+    declared = copy.deepcopy(load_model_description(blocks / "GainA2.fmu"))  # the cached one is shared
     (y,) = [v for v in declared.modelVariables if v.name == "y"]
     (u,) = [v for v in declared.modelVariables if v.name == "u"]
     assert output_dependencies(declared) == {("Real", y.valueReference): frozenset({("Real", u.valueReference)})}
     sampled = load_model_description(blocks / "Sampled.fmu")
     assert all(not deps for deps in output_dependencies(sampled).values())
+    # Initialization Mode has its own declarations (InitialUnknowns), used with initial=True only
+    for unknown in declared.initialUnknowns:
+        unknown.dependencies = []
+    assert output_dependencies(declared, initial=True) == {("Real", y.valueReference): frozenset()}
+    assert output_dependencies(declared)[("Real", y.valueReference)] == frozenset({("Real", u.valueReference)})
     for unknown in declared.outputs:
         unknown.dependencies = None  # as a tool that writes no attribute: every input
     assert output_dependencies(declared)[("Real", y.valueReference)] == frozenset({("Real", u.valueReference)})
@@ -376,6 +382,11 @@ def test_loop_options_are_checked(blocks, tmp_path, line, fragment):
     with pytest.raises(FuzzyslipError, match=None) as error:
         load_engine_scenario(path)
     assert fragment in str(error.value)
+
+
+def test_the_residual_is_scaled_by_one_plus_the_unknown():
+    assert residual_norm([1.0, -3.0], [1.0, 2.0]) == 1.0  # max(1 / 2, 3 / 3)
+    assert residual_norm([0.5], [0.0]) == 0.5 and residual_norm([], []) == 0.0
 
 
 def test_newton_step_and_broyden_update_against_numpy():
