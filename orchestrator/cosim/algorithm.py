@@ -191,20 +191,12 @@ class Slot:
     def read_outputs(self, time) -> None:
         self.reader.read(time)
 
-    def send_inputs(self, time) -> None:
-        """Set the Float64 inputs to the values in :attr:`in_buf` (one SetReal; the loop solver's)."""
-        if self.n_in:
-            status = self.set_real(
-                ctypes.c_void_p(self.component), self.in_vr_array, ctypes.c_size_t(self.n_in), self.in_buf
-            )
-            if status > _WARNING:
-                self.check(status, self.set_real_name, time)
-
     # write_inputs and step run for every instance at every step: they are closures over
     # their buffers and the FMU's C functions (called without conversion), statuses compared inline,
     # built once here (a closure's local lookups cost a fraction of attribute lookups).
     def compile(self) -> None:
-        """Build :attr:`write_inputs` (None when the instance has no inputs) and :attr:`step`."""
+        """Build :attr:`write_inputs` (None when the instance has no inputs), :attr:`send_inputs`
+        (set the Float64 inputs to the values in ``in_buf``, for the loop solver) and :attr:`step`."""
         copies = [(source.reader.values, src, dst) for source, src, dst in self.copy_plan]
         transformed = [
             (source.reader.values, src, dst, factor, offset)
@@ -229,7 +221,14 @@ class Slot:
                     value = link.factor * value + link.offset
                 link.target.set_value(link.target_variable.name, value, time)
 
+        def send_inputs(time) -> None:  # the loop solver's: in_buf as it is, one SetReal
+            if n:
+                status = set_real(component, vrs, count, buf)
+                if status > _WARNING:
+                    check(status, set_real_name, time)
+
         self.write_inputs = write_inputs if (n or others) else None
+        self.send_inputs = send_inputs
         name, instance = self.name, self.instance
         c_double = ctypes.c_double
 
@@ -303,7 +302,7 @@ class Algorithm(ABC):
     1. ``Algorithm(slots, coupling)``: the instances' slots (:func:`make_slots`) in the scenario's
        order, after every instance is instantiated, its start values set and initialization
        entered; ``coupling`` (a :class:`~fuzzyslip.cosim.coupling.LoopPlan`) says in which order
-       the initialization exchanges and which loops are solved (None: no loop, the scenario's order).
+       the initialization exchanges and which loops are solved.
     2. :meth:`exchange_and_exit_initialization` once, at the start time ``t0``: the initial
        output exchange and every instance's exit from initialization.
     3. :meth:`step` for ``k = 0 .. n - 1`` at ``t = t0 + k h``, after the manipulators' writes at
@@ -316,14 +315,14 @@ class Algorithm(ABC):
     not converge and :class:`~fuzzyslip.cosim.errors.RunStopped` when an FMU ends the run.
     """
 
-    def __init__(self, slots, coupling=None):
+    def __init__(self, slots, coupling):
         self.slots = slots
         self.multi_rate = any(slot.ratio > 1 for slot in slots)
         # per slot, in order: its input writer (None without inputs), its step, its output reader
         # (None without outputs to read)
         self.plan = [(slot.write_inputs, slot.step, slot.reader.read if slot.reader.count else None) for slot in slots]
-        self.initialization = coupling.initialization if coupling is not None else [([slot], None) for slot in slots]
-        self.loops = coupling.loops if coupling is not None else []  # (solver, period)
+        self.initialization = coupling.initialization
+        self.loops = coupling.loops  # (solver, period)
         self.solvers = [solver for solver, _ in self.loops]
 
     def read_all(self, t: float) -> None:
@@ -336,12 +335,16 @@ class Algorithm(ABC):
         then the instances in the coupling's order, each given its inputs, exited and read; a
         group that depends on itself is iterated to consistency in Initialization Mode, exited,
         and iterated again. Then the loops are solved at ``t0``."""
+
+        def exit_initialization(slot) -> None:
+            slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
+
         self.read_all(t0)
         for group, solver in self.initialization:
             if solver is None:
                 for slot in group:
                     slot.write_all_inputs(t0)
-                    slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
+                    exit_initialization(slot)
                     slot.read_outputs(t0)
                 continue
             for slot in group:
@@ -350,7 +353,7 @@ class Algorithm(ABC):
                 slot.read_outputs(t0)
             solver.solve(t0, evaluate_first=True)
             for slot in group:
-                slot.check(slot.exit_initialization(slot.component), slot.exit_initialization_name, t0)
+                exit_initialization(slot)
             for slot in group:
                 slot.read_outputs(t0)
             solver.solve(t0, evaluate_first=True)  # an FMU may compute its outputs as it exits

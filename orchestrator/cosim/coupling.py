@@ -158,7 +158,8 @@ def _loops(system, dependencies: dict) -> tuple:
 
 
 def _groups(system, initial_dependencies: dict) -> tuple:
-    """The instances in initialization order, grouped by the cycles among them (see :class:`Coupling`)."""
+    """The instances in initialization order, grouped by the cycles among them, and per group the
+    connections inside it that its initialization iterates (see :class:`Coupling`)."""
     order = list(system.scenario.order)
     position = {name: i for i, name in enumerate(order)}
     edges = {
@@ -187,7 +188,17 @@ def _groups(system, initial_dependencies: dict) -> tuple:
             waiting[nxt] -= 1
             if waiting[nxt] == 0:
                 heapq.heappush(ready, (min(members[nxt]), nxt))
-    return tuple(groups), edges, position
+    links_of_group = []
+    for group in groups:
+        first = position[group[0]]
+        cyclic = len(group) > 1 or (first, first) in edges  # a group of one: its output feeds itself
+        inside = set(group)
+        links_of_group.append(
+            tuple(link for link in system.links if link.source.name in inside and link.target.name in inside)
+            if cyclic
+            else ()
+        )
+    return tuple(groups), tuple(links_of_group)
 
 
 def coupling_of(system, mode: str = "solve") -> Coupling:
@@ -198,18 +209,7 @@ def coupling_of(system, mode: str = "solve") -> Coupling:
     dependencies = {name: output_dependencies(md) for name, md in models.items()}
     initial = {name: output_dependencies(md, initial=True) for name, md in models.items()}
     loops = _loops(system, dependencies)
-    groups, edges, position = _groups(system, initial)
-    links_of_group = []
-    for group in groups:
-        inside = set(group)
-        self_loop = len(group) == 1 and (position[group[0]], position[group[0]]) in edges
-        links_of_group.append(
-            tuple(
-                link
-                for link in system.links
-                if (len(group) > 1 or self_loop) and link.source.name in inside and link.target.name in inside
-            )
-        )
+    groups, links_of_group = _groups(system, initial)
     if mode == "solve":
         for loop in loops:
             for link in loop.links:
@@ -219,7 +219,7 @@ def coupling_of(system, mode: str = "solve") -> Coupling:
                         f"({link.source_variable.type}): the loop solver iterates 64-bit floats only; "
                         f'set [run] loops = "delay" to break the loop by a delay'
                     )
-    return Coupling(loops, groups, tuple(links_of_group))
+    return Coupling(loops, groups, links_of_group)
 
 
 def loop_period(loop: AlgebraicLoop, ratios: dict) -> int:
