@@ -251,6 +251,19 @@ def load_scenario(path: str | Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Sc
     return scenario_from_dict(data, source, catalogue)
 
 
+def check_loop_options(mode: str, tolerance: float, max_iterations: int, bound: float, where: str) -> None:
+    """The ``[run]`` loop options in their ranges (docs/scenarios.md); ``where`` starts each message
+    (``"FILE: [run]."``, or an SSP archive's annotation)."""
+    if mode not in LOOP_MODES:
+        raise FuzzyslipError(f"{where}loops must be one of {', '.join(LOOP_MODES)}, got '{mode}'")
+    if not 0.0 < tolerance < 1.0:
+        raise FuzzyslipError(f"{where}loop_tolerance must be > 0 and < 1, got {tolerance}")
+    if not 1 <= max_iterations <= 100_000:
+        raise FuzzyslipError(f"{where}loop_max_iterations must be 1 to 100000, got {max_iterations}")
+    if not 0.0 < bound < math.inf:
+        raise FuzzyslipError(f"{where}loop_bound must be a finite number > 0, got {bound}")
+
+
 def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILES_ONLY) -> Scenario:
     top = _Table(
         data,
@@ -292,16 +305,11 @@ def scenario_from_dict(data: dict, source: Path, catalogue: Catalogue = FMU_FILE
     if step_timeout <= 0.0:
         raise FuzzyslipError(f"{source}: [run].step_timeout must be > 0 s, got {step_timeout}")
     check_time_grid(start_time, stop_time, step, str(source))
-    loops = run.choice("loops", LOOP_MODES, "solve")
+    loops = run.get("loops", str, "solve")
     loop_tolerance = run.get("loop_tolerance", float, DEFAULT_LOOP_TOLERANCE)
-    if not 0.0 < loop_tolerance < 1.0:
-        raise FuzzyslipError(f"{source}: [run].loop_tolerance must be > 0 and < 1, got {loop_tolerance}")
     loop_max_iterations = run.get("loop_max_iterations", int, DEFAULT_LOOP_MAX_ITERATIONS)
-    if not 1 <= loop_max_iterations <= 100_000:
-        raise FuzzyslipError(f"{source}: [run].loop_max_iterations must be 1 to 100000, got {loop_max_iterations}")
     loop_bound = run.get("loop_bound", float, DEFAULT_LOOP_BOUND)
-    if not 0.0 < loop_bound < math.inf:
-        raise FuzzyslipError(f"{source}: [run].loop_bound must be a finite number > 0, got {loop_bound}")
+    check_loop_options(loops, loop_tolerance, loop_max_iterations, loop_bound, f"{source}: [run].")
 
     instances = {}
     raw_instances = top.get("instances", dict, required=True)

@@ -32,7 +32,6 @@ from .scenario import (
     FLOAT_TYPES,
     FMU_FILES_ONLY,
     INTEGER_RANGES,
-    LOOP_MODES,
     Catalogue,
     Connection,
     Event,
@@ -42,7 +41,7 @@ from .scenario import (
     check_instance_steps,
     check_time_grid,
 )
-from .scenario_reader import check_single_driver
+from .scenario_reader import check_loop_options, check_single_driver
 from .units import UNITS
 
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -182,12 +181,11 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
                 "report": scenario.report,
                 "steps": {name: spec.step for name, spec in scenario.instances.items() if spec.step is not None},
                 "events": [e.__dict__ for e in scenario.events],
-                "loops": {
-                    "mode": scenario.loops,
-                    "tolerance": scenario.loop_tolerance,
-                    "max_iterations": scenario.loop_max_iterations,
-                    "bound": scenario.loop_bound,
-                },
+                # the [run] loop options, under their scenario-file names
+                "loops": scenario.loops,
+                "loop_tolerance": scenario.loop_tolerance,
+                "loop_max_iterations": scenario.loop_max_iterations,
+                "loop_bound": scenario.loop_bound,
             }
         ),
     )
@@ -233,6 +231,15 @@ def _parse_value(parameter):
     return parameter.value
 
 
+LOOP_KEYS = ("loops", "loop_tolerance", "loop_max_iterations", "loop_bound")
+
+
+def _loop_options(extra: dict) -> tuple:
+    """The annotation's ``[run]`` loop options (the defaults where absent), as read."""
+    defaults = ("solve", DEFAULT_LOOP_TOLERANCE, DEFAULT_LOOP_MAX_ITERATIONS, DEFAULT_LOOP_BOUND)
+    return tuple(extra.get(key, default) for key, default in zip(LOOP_KEYS, defaults, strict=True))
+
+
 def _check_annotation(path: Path, extra: dict, names: list, events, start_time: float) -> None:
     """The fuzzyslip annotation's values are of their kinds (an archive is a user's file: its
     annotation may have been edited by hand or damaged); one line naming the archive and the key."""
@@ -243,7 +250,7 @@ def _check_annotation(path: Path, extra: dict, names: list, events, start_time: 
     order = extra.get("order", names)
     if not isinstance(order, list) or sorted(map(str, order)) != sorted(names) or len(set(order)) != len(order):
         raise FuzzyslipError(f"{where} order {order!r} is not every component once ({', '.join(names)})")
-    for key in ("roles", "steps", "report", "loops"):
+    for key in ("roles", "steps", "report"):
         if not isinstance(extra.get(key, {}), dict):
             raise FuzzyslipError(f"{where} {key} is not a table")
     for role, instance in extra.get("roles", {}).items():
@@ -252,14 +259,12 @@ def _check_annotation(path: Path, extra: dict, names: list, events, start_time: 
     for name, step in extra.get("steps", {}).items():
         if name not in names or isinstance(step, bool) or not isinstance(step, int | float) or not step > 0:
             raise FuzzyslipError(f"{where} steps[{name!r}] = {step!r} is not a step > 0 of a component")
-    loops = extra.get("loops", {})
-    if loops.get("mode", "solve") not in LOOP_MODES:
-        raise FuzzyslipError(f"{where} loops.mode {loops.get('mode')!r} is not one of {', '.join(LOOP_MODES)}")
-    for key, low, high in (("tolerance", 0.0, 1.0), ("max_iterations", 0, 100_001), ("bound", 0.0, math.inf)):
-        value = loops.get(key, 1 if key == "max_iterations" else 0.5)
-        kinds = int if key == "max_iterations" else int | float
-        if isinstance(value, bool) or not isinstance(value, kinds) or not low < value < high:
-            raise FuzzyslipError(f"{where} loops.{key} = {value!r} is out of its range")
+    options = _loop_options(extra)
+    for key, value, kind in zip(LOOP_KEYS, options, (str, int | float, int, int | float)):
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise FuzzyslipError(f"{where} {key} = {value!r} is not of its kind")
+    mode, tolerance, max_iterations, bound = options
+    check_loop_options(mode, tolerance, max_iterations, bound, f"{where} ")
     for i, event in enumerate(events):
         if not (isinstance(event.time, int | float) and math.isfinite(event.time) and event.time >= start_time):
             raise FuzzyslipError(f"{where} events[{i}].time = {event.time!r} is not a time of the run")
@@ -421,6 +426,7 @@ def scenario_from_ssp(
     order = tuple(extra.get("order", names))
     _check_annotation(path, extra, list(instances), events, start_time)
     check_time_grid(start_time, stop, h, str(path))
+    loops, tolerance, max_iterations, bound = _loop_options(extra)
     scenario = Scenario(
         name=ssd.name or path.stem,
         source=path,
@@ -435,10 +441,10 @@ def scenario_from_ssp(
         logging=LoggingSpec(),
         report=report,
         description=system.description or "",
-        loops=extra.get("loops", {}).get("mode", "solve"),
-        loop_tolerance=float(extra.get("loops", {}).get("tolerance", DEFAULT_LOOP_TOLERANCE)),
-        loop_max_iterations=extra.get("loops", {}).get("max_iterations", DEFAULT_LOOP_MAX_ITERATIONS),
-        loop_bound=float(extra.get("loops", {}).get("bound", DEFAULT_LOOP_BOUND)),
+        loops=loops,
+        loop_tolerance=float(tolerance),
+        loop_max_iterations=max_iterations,
+        loop_bound=float(bound),
         catalogue=catalogue,
     )
     check_instance_steps(scenario, str(path))
