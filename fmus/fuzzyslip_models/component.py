@@ -49,6 +49,9 @@ class Variable:
         Start value; its Python type selects the FMI type.
     tunable : bool
         For parameters: may change during the run (honoured at the next step).
+    minimum, maximum : float or None
+        For Real parameters: the range the FMU accepts (inclusive; written as the FMI
+        ``min``/``max`` attributes and checked when the parameters are applied).
     """
 
     name: str
@@ -57,6 +60,8 @@ class Variable:
     unit: str = "1"
     start: float | int | bool | str = 0.0
     tunable: bool = False
+    minimum: float | None = None
+    maximum: float | None = None
 
     @property
     def type_name(self) -> str:
@@ -70,8 +75,8 @@ class Variable:
         return "Real"
 
 
-def param(name, description, unit, start, tunable=False) -> Variable:
-    return Variable(name, PARAMETER, description, unit, start, tunable)
+def param(name, description, unit, start, tunable=False, minimum=None, maximum=None) -> Variable:
+    return Variable(name, PARAMETER, description, unit, start, tunable, minimum, maximum)
 
 
 def inp(name, description, unit, start=0.0) -> Variable:

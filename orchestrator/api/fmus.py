@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..models.build import build_fmus, build_slave_fmu
-from ..models.catalogue import MODEL_NAMES
+from ..models.build import buildable_models, build_fmus, build_slave_fmu
 from ..models.fmu_dirs import DEFAULT_FMU_DIR, versioned_fmu_dir
 from ..paper.run import fmu_paths
 from .scenario import Scenario, as_scenario
@@ -14,11 +13,12 @@ from .scenario import Scenario, as_scenario
 def build(
     models=None, *, fmu_dir: str | Path | None = None, fmi_version: int = 2, force: bool = False
 ) -> dict[str, Path]:
-    """Build our models' FMUs (``models``: names, default all ten) for FMI ``fmi_version`` where
+    """Build our models' FMUs (``models``: names, default all that can be built here: MujocoPlant
+    needs the mujoco-core wheel) for FMI ``fmi_version`` where
     missing or stale (``force``: always), into ``fmu_dir`` (default ``~/.cache/fuzzyslip/fmus``
     or ``$FUZZYSLIP_FMU_DIR``; FMI 3.0 ones into its ``fmi3`` folder); returns name -> FMU path."""
     folder = versioned_fmu_dir(fmu_dir or DEFAULT_FMU_DIR, fmi_version)
-    return build_fmus(folder, tuple(models) if models is not None else MODEL_NAMES, force, fmi_version=fmi_version)
+    return build_fmus(folder, tuple(models) if models is not None else buildable_models(), force, fmi_version=fmi_version)
 
 
 def build_fmu(script: str | Path, out: str | Path | None = None) -> Path:

@@ -11,13 +11,12 @@ from .common import FMU_DIR_HELP, LazyHelp
 
 
 def cmd_build(args) -> int:
-    from ..models.build import build_fmus
-    from ..models.catalogue import MODEL_NAMES
+    from ..models.build import buildable_models, build_fmus
 
     out = args.out if args.out is not None else versioned_fmu_dir(DEFAULT_FMU_DIR, args.fmi_version)
     build_fmus(
         out,
-        args.models or MODEL_NAMES,
+        args.models or buildable_models(report=print),
         force=args.force,
         report=print,
         report_unchanged=True,

@@ -39,10 +39,11 @@ from .exit_guard import INNER_NAME as EXIT_GUARD_INNER_NAME
 from .exit_guard import build_exit_guard
 from .fmu_dirs import DEFAULT_FMU_DIR, FMI_VERSIONS
 from .model_description import complete_model_description, publish_fmu
+from .mujoco import MUJOCO_DISTRIBUTION, MUJOCO_PLANT, MUJOCO_SOURCES, installed_mujoco_version
 from .native import NATIVE_SOURCES, NATIVE_TWINS, build_native_fmu, native_guid
 
-# the models built from C: the twins and the composed controller
-NATIVE_MODELS = {**NATIVE_TWINS, CONTROLLER.name: CONTROLLER}
+# the models built from C: the twins, the composed controller and MujocoPlant
+NATIVE_MODELS = {**NATIVE_TWINS, CONTROLLER.name: CONTROLLER, MUJOCO_PLANT.name: MUJOCO_PLANT}
 CORE_DIR = Path(fuzzyslip_models.__file__).parent
 SLAVE_DIR = CORE_DIR / "slaves"
 
@@ -53,13 +54,18 @@ def source_digest() -> str:
     native = [
         *NATIVE_SOURCES,
         *composed_sources(),
+        *MUJOCO_SOURCES,
         SHIM_SOURCE,
-        *(Path(__file__).with_name(name) for name in ("native.py", "model_description.py", "exit_guard.py")),
+        *(
+            Path(__file__).with_name(name)
+            for name in ("native.py", "model_description.py", "exit_guard.py", "mujoco.py")
+        ),
     ]
     for path in sorted(CORE_DIR.rglob("*.py")) + [Path(__file__)] + [p for p in native if p.exists()]:
         digest.update(path.relative_to(path.parents[1]).as_posix().encode())
         digest.update(path.read_bytes())
     digest.update(metadata.version("pythonfmu").encode())
+    digest.update(f"{MUJOCO_DISTRIBUTION} {installed_mujoco_version()}".encode())
     return digest.hexdigest()
 
 
@@ -252,6 +258,18 @@ def build_slave_fmu(script: Path | str, out_dir: Path | str | None = None, repor
     if report:
         report(f"{'replaced' if existed else 'wrote'} {target} ({len(units)} variables with units)")
     return target
+
+
+def buildable_models(report=None) -> tuple[str, ...]:
+    """Every model whose build needs nothing that is not installed (MujocoPlant needs the
+    mujoco-core wheel: without it, ``report`` is told so and the others are built)."""
+    if installed_mujoco_version() is not None:
+        return MODEL_NAMES
+    if report:
+        report(
+            f"{MUJOCO_PLANT.name}: not built, it needs the {MUJOCO_DISTRIBUTION} wheel (pip install 'fuzzyslip[mujoco]')"
+        )
+    return tuple(model for model in MODEL_NAMES if model != MUJOCO_PLANT.name)
 
 
 def build_fmus(

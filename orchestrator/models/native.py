@@ -142,6 +142,17 @@ def native_guid(name: str, digest: str) -> str:
     return str(uuid.uuid5(uuid.NAMESPACE_URL, f"fuzzyslip:{name}:{digest}"))
 
 
+def _bound(value, unbounded: str) -> str:
+    """A parameter's range bound as C (``getattr``: a model's table may predate ranges)."""
+    return unbounded if value is None else repr(float(value))
+
+
+def _range(v) -> dict:
+    """The FMI ``min``/``max`` attributes of a Real variable with a declared range."""
+    bounds = {"min": getattr(v, "minimum", None), "max": getattr(v, "maximum", None)}
+    return {key: repr(float(value)) for key, value in bounds.items() if value is not None}
+
+
 def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
@@ -164,6 +175,7 @@ def generate_header(twin: NativeTwin, guid: str) -> str:
         "#else",
         "#define FUZZYSLIP_TABLE static const",
         "#endif",
+        "#include <math.h> /* HUGE_VAL: no bound */",
         f"#define NVARS {n}",
         f'#define GUID "{guid}"',
         f'#define MODEL_IDENTIFIER "{twin.name}"',
@@ -172,6 +184,8 @@ def generate_header(twin: NativeTwin, guid: str) -> str:
     lines.append(
         array("double", "START_REAL", [repr(float(v.start)) if v.type_name == "Real" else "0.0" for v in variables])
     )
+    lines.append(array("double", "MIN_REAL", [_bound(v.minimum, "-HUGE_VAL") for v in variables]))
+    lines.append(array("double", "MAX_REAL", [_bound(v.maximum, "HUGE_VAL") for v in variables]))
     lines.append(array("int", "START_INT", [str(v.start) if v.type_name == "Integer" else "0" for v in variables]))
     lines.append(array("int", "START_BOOL", ["1" if v.type_name == "Boolean" and v.start else "0" for v in variables]))
     lines.append(
@@ -262,6 +276,8 @@ def model_description(twin: NativeTwin, guid: str, fmi_version: int = 2) -> byte
             attributes["start"] = _start_text(v)
         if v.type_name == "Real" and v.unit:
             attributes["unit"] = v.unit
+        if v.type_name == "Real":
+            attributes.update(_range(v))
         ET.SubElement(sv, v.type_name, attributes)
         if v.causality == OUTPUT:
             outputs.append(i + 1)
@@ -385,6 +401,8 @@ def model_description_3(twin: NativeTwin, token: str) -> bytes:
         }
         if v.type_name == "Real" and v.unit:
             attributes["unit"] = v.unit
+        if v.type_name == "Real":
+            attributes.update(_range(v))
         if v.causality != OUTPUT and v.type_name != "String":
             attributes["start"] = _start_text(v)
         element = ET.SubElement(model_variables, FMI3_TYPES[v.type_name], attributes)
@@ -447,30 +465,46 @@ def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: i
         composed = hasattr(twin, "objects")
         if composed:
             twin.prepare(tmp, fmi_version)
-        library = tmp / f"{name}.so"
+        # a model that drives a library (models.mujoco) adds flags and ships the library beside its own
+        flags = getattr(twin, "compile_flags", lambda platform: ())
+        links = getattr(twin, "link_libraries", lambda platform: ())
+        shipped = getattr(twin, "library_files", lambda platform: {})
+        library = tmp / "linux" / f"{name}.so"
+        library.parent.mkdir()
         parts = twin.objects(tmp, None, fmi_version, "") if composed else []
         compile_c(
-            (*sources, *parts), library, name, flags=("-Wextra", "-shared", "-fPIC", *includes), libraries=("-lm",)
+            (*sources, *parts),
+            library,
+            name,
+            flags=("-Wextra", "-shared", "-fPIC", *includes, *flags("linux")),
+            libraries=("-lm", *links("linux")),
         )
-        dll = None
+        binaries = {platforms["linux"]: {f"{name}.so": library, **shipped("linux")}}
+        for file_name, path in binaries[platforms["linux"]].items():
+            if path.parent != library.parent:
+                shutil.copyfile(path, library.parent / file_name)
         if win64_compiler() is not None:
             parts = twin.objects(tmp, win64_compiler(), fmi_version, "_win64") if composed else []
             dll = compile_c(
                 (*sources, *parts),
                 tmp / f"{name}.dll",
                 f"{name} (win64)",
-                flags=("-Wextra", "-shared", "-static-libgcc", *includes),
-                libraries=("-lm",),
+                flags=("-Wextra", "-shared", "-static-libgcc", *includes, *flags("windows")),
+                libraries=("-lm", *links("windows")),
                 compiler=win64_compiler(),
             )
+            binaries[platforms["windows"]] = {f"{name}.dll": dll, **shipped("windows")}
         elif report:
             report(f"{name}: no {WIN64_COMPILER} on PATH, so linux64 only (apt-get install gcc-mingw-w64-x86-64)")
+        resources = twin.resources(library) if hasattr(twin, "resources") else {}
         built = tmp / f"{name}.fmu"
         with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED) as fmu:
             fmu.writestr("modelDescription.xml", model_description(twin, guid, fmi_version))
-            fmu.write(library, f"binaries/{platforms['linux']}/{name}.so")
-            if dll is not None:
-                fmu.write(dll, f"binaries/{platforms['windows']}/{name}.dll")
+            for platform, files in binaries.items():
+                for file_name, path in files.items():
+                    fmu.write(path, f"binaries/{platform}/{file_name}")
+            for file_name, data in resources.items():
+                fmu.writestr(f"resources/{file_name}", data)
             for source in sources:
                 fmu.write(source, f"sources/{source.name}")
             if fmi_version == 3:

@@ -119,7 +119,14 @@ int finite_input(Instance *c, const char *function, unsigned vr, double value) {
 
 int configure_parameters(Instance *c) {
     for (int i = 0; i < NVARS; i++)
-        if (IS_PARAMETER[i] && IS_REAL[i] && !isfinite(c->v.real[i])) return invalid_real(c, i, "must be a finite number");
+        if (IS_PARAMETER[i] && IS_REAL[i]) {
+            if (!isfinite(c->v.real[i])) return invalid_real(c, i, "must be a finite number");
+            if (c->v.real[i] < MIN_REAL[i] || c->v.real[i] > MAX_REAL[i]) {
+                char rule[96]; /* the range of the modelDescription's min and max */
+                snprintf(rule, sizeof rule, "must be in [%g, %g]", MIN_REAL[i], MAX_REAL[i]);
+                return invalid_real(c, i, rule);
+            }
+        }
     if (!model_configure(c)) return 0;
     c->v.configured = 1;
     return 1;

@@ -75,6 +75,10 @@ typedef struct {
     Values v;
     Host cb;
     char name[128];
+    /* A model that drives a library (MODEL_ENGINE: MujocoPlant's MuJoCo) keeps the library's
+     * objects here, outside the values: an FMU state is the values alone (plain data), and the
+     * model rebuilds what it needs from them. NULL for the others. */
+    void *engine;
 } Instance;
 
 #define R(name) (c->v.real[VR_##name])
@@ -140,6 +144,12 @@ int model_configure(Instance *c);
 void model_start(Instance *c, double start_time);
 void model_after_exchange(Instance *c);
 int model_step(Instance *c, double t, double h);
+#ifdef MODEL_ENGINE
+/* After the instance is allocated and at its start values: load the library (0 after logging
+ * what failed: the instantiation then returns NULL); before it is freed: release it. */
+int model_instantiate(Instance *c);
+void model_free(Instance *c);
+#endif
 #ifdef MODEL_INPUTS_CHANGED
 void model_inputs_changed(Instance *c); /* an input was set: the outputs that depend on it recomputed */
 #endif

@@ -53,10 +53,21 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     snprintf(c->name, sizeof c->name, "%s", name ? name : MODEL_IDENTIFIER);
     c->v.model_exchange = type == fmi2ModelExchange;
     reset_instance(c);
+#ifdef MODEL_ENGINE
+    if (!model_instantiate(c)) {
+        free(c);
+        return NULL;
+    }
+#endif
     return c;
 }
 
-void fmi2FreeInstance(fmi2Component c) { free(c); }
+void fmi2FreeInstance(fmi2Component comp) {
+#ifdef MODEL_ENGINE
+    if (comp != NULL) model_free((Instance *)comp);
+#endif
+    free(comp);
+}
 
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     (void)on; (void)n; (void)cats;

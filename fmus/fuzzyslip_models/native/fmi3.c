@@ -64,6 +64,12 @@ static Instance *new_instance(fmi3String name, fmi3String token, int event_mode_
     snprintf(c->name, sizeof c->name, "%s", name ? name : MODEL_IDENTIFIER);
     c->v.model_exchange = model_exchange;
     reset_instance(c);
+#ifdef MODEL_ENGINE
+    if (!model_instantiate(c)) {
+        free(c);
+        return NULL;
+    }
+#endif
     return c;
 }
 
@@ -90,7 +96,12 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi
 #endif
 }
 
-void fmi3FreeInstance(fmi3Instance c) { free(c); }
+void fmi3FreeInstance(fmi3Instance comp) {
+#ifdef MODEL_ENGINE
+    if (comp != NULL) model_free((Instance *)comp);
+#endif
+    free(comp);
+}
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance comp, fmi3Boolean tolerance_defined, fmi3Float64 tolerance,
                                        fmi3Float64 start, fmi3Boolean stop_defined, fmi3Float64 stop) {
