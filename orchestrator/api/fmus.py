@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..models.build import buildable_models, build_fmus, build_slave_fmu
+from ..models.build import build_fmus, build_slave_fmu, buildable_models
 from ..models.fmu_dirs import DEFAULT_FMU_DIR, versioned_fmu_dir
 from ..paper.run import fmu_paths
 from .scenario import Scenario, as_scenario
@@ -18,7 +18,8 @@ def build(
     missing or stale (``force``: always), into ``fmu_dir`` (default ``~/.cache/fuzzyslip/fmus``
     or ``$FUZZYSLIP_FMU_DIR``; FMI 3.0 ones into its ``fmi3`` folder); returns name -> FMU path."""
     folder = versioned_fmu_dir(fmu_dir or DEFAULT_FMU_DIR, fmi_version)
-    return build_fmus(folder, tuple(models) if models is not None else buildable_models(), force, fmi_version=fmi_version)
+    names = tuple(models) if models is not None else buildable_models()
+    return build_fmus(folder, names, force, fmi_version=fmi_version)
 
 
 def build_fmu(script: str | Path, out: str | Path | None = None) -> Path:

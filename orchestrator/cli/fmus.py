@@ -11,7 +11,7 @@ from .common import FMU_DIR_HELP, LazyHelp
 
 
 def cmd_build(args) -> int:
-    from ..models.build import buildable_models, build_fmus
+    from ..models.build import build_fmus, buildable_models
 
     out = args.out if args.out is not None else versioned_fmu_dir(DEFAULT_FMU_DIR, args.fmi_version)
     build_fmus(

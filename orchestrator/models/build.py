@@ -267,7 +267,8 @@ def buildable_models(report=None) -> tuple[str, ...]:
         return MODEL_NAMES
     if report:
         report(
-            f"{MUJOCO_PLANT.name}: not built, it needs the {MUJOCO_DISTRIBUTION} wheel (pip install 'fuzzyslip[mujoco]')"
+            f"{MUJOCO_PLANT.name}: not built, it needs the {MUJOCO_DISTRIBUTION} wheel "
+            "(pip install 'fuzzyslip[mujoco]')"
         )
     return tuple(model for model in MODEL_NAMES if model != MUJOCO_PLANT.name)
 

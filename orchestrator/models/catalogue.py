@@ -1,9 +1,9 @@
 """Our models by name and the roles the paper layer looks for.
 
 The engine reads any scenario of FMU files (:mod:`fuzzyslip.cosim.scenario`); this catalogue
-adds the names of our components (the Python ones of :mod:`fuzzyslip_models.components`
-and their native C twins, the composed controller, MujocoPlant), the roles the quality indices and the plant contract look for,
-the role each of our models gets by default, and ``[report].paper_case`` (which of the
+adds the names of our components (the Python ones of :mod:`fuzzyslip_models.components`,
+their native C twins, the composed controller, MujocoPlant), the roles the quality indices
+and the plant contract look for, the role each of our models gets by default, and ``[report].paper_case`` (which of the
 paper's tables a run is compared with).
 """
 
