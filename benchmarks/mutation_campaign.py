@@ -3,7 +3,7 @@
 Each module is mutated in a copy of the committed tree of its own (``git archive HEAD``, laid out
 as the installed packages and put first on ``PYTHONPATH``), so that the working tree is never
 touched and two modules run side by side on two cores. mutmut changes one place of the module at a
-time and runs the tests that cover it (``-x``: the first failure kills the mutant); its cache in
+time and runs the tests that cover it, fastest first (``-x``: the first failure kills the mutant); its cache in
 the copy makes a campaign resumable: run the same command again and it goes on where it stopped.
 The report (``OUT/report.json``, ``OUT/report.md``) counts per module the mutants killed, survived,
 timed out and not yet run, and lists every survivor's diff for the review (killed by a sharper
@@ -18,6 +18,7 @@ import argparse
 import io
 import json
 import os
+import re
 import shutil
 import sqlite3
 import subprocess
@@ -59,6 +60,32 @@ def lay_out_copy(folder: Path) -> None:
     shutil.copytree(folder / "fmus" / "fuzzyslip_models", pkg / "fuzzyslip_models")
 
 
+def fastest_first(folder: Path, tests: list, env: dict) -> Path:
+    """The module's tests as node ids, fastest first, in an argument file for pytest (``@file``):
+    with ``-x`` a mutant most tests catch dies in the cheapest one. Measured once on the
+    unmutated copy (which must pass: a campaign against a red suite would count nothing)."""
+    order = folder / "order.txt"
+    if order.exists():
+        return order
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "0", "--durations=0"]
+        + ["--durations-min=0", *tests],
+        cwd=folder,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    if proc.returncode != 0:
+        raise SystemExit(f"{folder}: the unmutated tests fail:\n{proc.stdout[-2000:]}")
+    seconds: dict[str, float] = {}
+    for line in proc.stdout.splitlines():
+        match = re.match(r"\s*([0-9.]+)s (setup|call|teardown)\s+(\S.*)$", line)
+        if match:
+            seconds[match[3]] = seconds.get(match[3], 0.0) + float(match[1])
+    order.write_text("\n".join(sorted(seconds, key=seconds.get)) + "\n")
+    return order
+
+
 def campaign(module: str, out: Path) -> dict:
     """Run (or resume) the mutants of ``module``; their counts and the survivors' diffs."""
     folder = out / module.replace("/", "_").removesuffix(".py")
@@ -69,7 +96,8 @@ def campaign(module: str, out: Path) -> dict:
     # output through a pty until it closes, and the command-line processes a test starts would hold
     # it open after mutmut killed the test of a mutant that hangs (mutmut then waited for ever);
     # timeout kills the test's whole process group first, and mutmut's own limit comes later.
-    tests = f"{sys.executable} -m pytest -x -q -p no:cacheprovider -n 0 {' '.join(MODULES[module])}"
+    order = fastest_first(folder, MODULES[module], env)
+    tests = f"{sys.executable} -m pytest -x -q -p no:cacheprovider -n 0 @{order}"
     runner = f"sh -c 'timeout -k 5 {TEST_LIMIT_S} {tests} > /dev/null 2>&1'"
     mutmut = [sys.executable, "-m", "mutmut"]
     subprocess.run(
