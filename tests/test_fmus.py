@@ -84,6 +84,7 @@ DRIVES = {  # inputs that make each component do something non-trivial
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": -0.2, "v_meas": 0.25, "omega_meas": -0.1},
 }
 DRIVES.update({twin: DRIVES[component] for component, twin in TWIN_OF.items()})
+DRIVES["MujocoPlant"] = {"tau_left": 2.0, "tau_right": 1.2}
 DRIVES["FuzzySlipController"] = {"x": -0.05, "y": 0.02, "phi": 0.05, "v_meas": 0.25, "omega_meas": -0.1}
 
 
@@ -130,6 +131,10 @@ def test_state_round_trip_is_bit_exact(fmu_dir, model, tmp_path):
         ("ReferenceTrajectory", "shape", "spiral"),
         ("KinematicController", "k_F", -2.0),
         ("RobotPlant", "substeps", 0),
+        ("MujocoPlant", "timestep", 0.1),  # out of its declared range
+        ("MujocoPlant", "yaw_inertia", 0.05),  # less than the wheels' own about R
+        ("MujocoPlant", "cone", "round"),
+        ("MujocoPlant", "solver_iterations", 0),
     ],
 )
 def test_invalid_parameters_fail_initialization_naming_the_parameter(fmu_dir, model, parameter, value, tmp_path):

@@ -19,6 +19,7 @@ INPUTS = {
     "AdaptiveFuzzyController": {"v_cmd": 0.3, "omega_cmd": 0.1, "v_meas": 0.2, "robust": False},
 }
 INPUTS.update({twin: INPUTS[component] for component, twin in TWIN_OF.items() if twin not in INPUTS})
+INPUTS["MujocoPlant"] = {"tau_left": 1.5, "tau_right": 0.9, "rolling_resistance": 0.05}
 INPUTS["FuzzySlipController"] = {"x": -0.02, "v_meas": 0.2, "trajectory_shape": "figure_eight", "fuzzy_robust": False}
 
 

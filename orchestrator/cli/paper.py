@@ -15,15 +15,14 @@ from .common import FMU_DIR_HELP, overrides_text, print_results, progress_line
 
 def cmd_reproduce(args) -> int:
     from ..cosim.parallel import map_in_processes
-    from ..models.build import build_fmus
+    from ..models.build import build_fmus, buildable_models
+    from ..models.mujoco import MUJOCO_PLANT
     from ..paper.report import update_document, write_report
-    from ..paper.reproduce import REPRODUCTION, reproduce_run
+    from ..paper.reproduce import reproduce_run, reproduction_tasks
 
-    build_fmus(args.fmu_dir, report=print)  # once here, not in every worker
-    tasks = [
-        (label, str(args.scenarios / file), overrides, args.native, str(args.out / f"{label}.mcap"), str(args.fmu_dir))
-        for label, file, overrides in REPRODUCTION
-    ]
+    models = buildable_models(report=print)
+    build_fmus(args.fmu_dir, models, report=print)  # once here, not in every worker
+    tasks = reproduction_tasks(args.scenarios, args.out, args.native, args.fmu_dir, MUJOCO_PLANT.name in models)
     print(f"running {len(tasks)} FMI runs on {min(len(tasks), os.cpu_count() or 1)} processes ...")
     logs = []
     started = time.monotonic()

@@ -27,6 +27,7 @@ from fuzzyslip_models.component import INPUT, OUTPUT, PARAMETER, output_dependen
 from fuzzyslip_models.components import COMPONENTS
 
 from ..cosim.c_build import WIN64_COMPILER, compile_c, win64_compiler
+from ..cosim.errors import FuzzyslipError
 from .model_description import declare_dependencies, description_root, publish_fmu, unit_definitions
 
 FMUS_DIR = Path(fuzzyslip_models.__file__).parent  # the C sources ship inside the math core package
@@ -483,7 +484,15 @@ def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: i
         for file_name, path in binaries[platforms["linux"]].items():
             if path.parent != library.parent:
                 shutil.copyfile(path, library.parent / file_name)
-        if win64_compiler() is not None:
+        windows_files, no_windows = {}, None
+        if win64_compiler() is None:
+            no_windows = f"no {WIN64_COMPILER} on PATH (apt-get install gcc-mingw-w64-x86-64)"
+        else:
+            try:
+                windows_files = shipped("windows")
+            except FuzzyslipError as error:  # the library it ships for Windows cannot be had here
+                no_windows = str(error)
+        if no_windows is None:
             parts = twin.objects(tmp, win64_compiler(), fmi_version, "_win64") if composed else []
             dll = compile_c(
                 (*sources, *parts),
@@ -493,9 +502,9 @@ def build_native_fmu(twin, out_dir: Path, guid: str, report=None, fmi_version: i
                 libraries=("-lm", *links("windows")),
                 compiler=win64_compiler(),
             )
-            binaries[platforms["windows"]] = {f"{name}.dll": dll, **shipped("windows")}
+            binaries[platforms["windows"]] = {f"{name}.dll": dll, **windows_files}
         elif report:
-            report(f"{name}: no {WIN64_COMPILER} on PATH, so linux64 only (apt-get install gcc-mingw-w64-x86-64)")
+            report(f"{name}: linux64 only: {no_windows}")
         resources = twin.resources(library) if hasattr(twin, "resources") else {}
         built = tmp / f"{name}.fmu"
         with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED) as fmu:

@@ -220,10 +220,13 @@ def compared_pairs(runs: list[Run]) -> tuple[list[tuple[Run, Run]], list[str]]:
     """The (case 1, case 2) pairs that may be compared, and a line for each pair that may not.
 
     A pair is compared when both runs cover the same time span, follow the same reference
-    trajectory and differ from the base run of their case in the same settings (case 1 and
-    case 2 as the paper compares them)."""
+    trajectory and differ from the base run of their case in the same settings, and run the same
+    plant (case 1 and case 2 as the paper compares them)."""
     bases = base_runs(runs)
-    changed = {id(run): {c.split(" = ")[0] for c in _settings_changed(run, bases[run.paper_case])} for run in runs}
+    def setting(change: str) -> str:  # a plant swap is compared with the same plant only
+        return change if change.startswith("plant = ") else change.split(" = ")[0]
+
+    changed = {id(run): {setting(c) for c in _settings_changed(run, bases[run.paper_case])} for run in runs}
     pairs, refused = [], []
     for one in (r for r in runs if r.paper_case == 1):
         for two in (r for r in runs if r.paper_case == 2):
@@ -260,6 +263,32 @@ def case_comparison(runs: list[Run]) -> list[str]:
             + ")"
         )
     return lines + refused
+
+
+def plant_table(runs: list[Run]) -> str:
+    """Both cases on every plant the runs hold with nothing else changed: the indices side by
+    side and on how many of the six case 1 is better ("" unless two plants are there)."""
+    bases = base_runs(runs)
+    by_plant: dict[str, dict[int, Run]] = {}
+    for run in runs:
+        if run.paper_case in (1, 2) and run.span == bases[run.paper_case].span:
+            changed = _settings_changed(run, bases[run.paper_case])
+            if all(c.startswith("plant = ") for c in changed):
+                by_plant.setdefault(run.plant_model, {}).setdefault(run.paper_case, run)
+    complete = {plant: cases for plant, cases in by_plant.items() if len(cases) == 2}
+    if len(complete) < 2:
+        return ""
+    names = [f"{k} {n}" for k in ("RMSE", "max") for n in ERROR_NAMES]
+    rows = ["| plant | case | " + " | ".join(names) + " | case 1 better on |", "|" + "---|" * 9]
+    for plant, cases in complete.items():
+        one, two = cases[1], cases[2]
+        better = sum(1 for r in _ratio_cells(two.indices, one.indices) if r > 1.0)
+        for case, run in ((1, one), (2, two)):
+            cells = " | ".join(f"{run.indices[k][n]:.4g}" for k in ("rmse", "max") for n in ERROR_NAMES)
+            rows.append(
+                f"| {plant} | {case} (`{run.label}`) | {cells} | " + (f"{better} of 6 |" if case == 1 else " |")
+            )
+    return "\n".join(rows)
 
 
 def write_report(logs, out: Path, strict: bool = False, title: str | None = None, progress=None) -> Path:
@@ -310,6 +339,18 @@ def write_report(logs, out: Path, strict: bool = False, title: str | None = None
     comparison = case_comparison(runs)
     if comparison:
         lines += ["## Case 1 against case 2", ""] + comparison + [""]
+    table = plant_table(runs)
+    if table:
+        lines += [
+            "## The controllers on other plants",
+            "",
+            "Both cases, unchanged but for the plant: the slip model they were designed on (RobotPlant or its "
+            "native twin), the robot in the MuJoCo physics engine (MujocoPlant: rigid bodies, Coulomb friction "
+            "cones, soft contacts) and the plant without slip (IdealPlant).",
+            "",
+            table,
+            "",
+        ]
     table = paper_ratio_table(runs)
     if table:
         lines += [

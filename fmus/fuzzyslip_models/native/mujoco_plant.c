@@ -203,6 +203,10 @@ static int write_mjcf(const double *p, const int *n, const char *const *s, char 
     Robot b;
     if (!derive(p, &b, why, why_size)) return -1;
     const double tc = p[VR_contact_time_constant], dr = p[VR_contact_damping_ratio];
+    /* MuJoCo's keywords for the integrators this FMU names in lower case */
+    const char *integrator = strcmp(s[VR_integrator], "euler") == 0 ? "Euler"
+                             : strcmp(s[VR_integrator], "rk4") == 0 ? "RK4"
+                                                                    : s[VR_integrator];
     int k = snprintf(
         buffer, size,
         "<mujoco model=\"fuzzyslip_robot\">\n"
@@ -222,7 +226,7 @@ static int write_mjcf(const double *p, const int *n, const char *const *s, char 
         "      <inertial pos=\"0 0 %.15g\" mass=\"%.15g\" diaginertia=\"%.15g %.15g %.15g\"/>\n"
         "      <geom name=\"platform\" type=\"box\" size=\"%.15g %.15g %.15g\" pos=\"0 0 %.15g\" contype=\"0\" "
         "conaffinity=\"0\" rgba=\"0.15 0.35 0.75 1\"/>\n",
-        p[VR_timestep], -p[VR_gravity], s[VR_integrator], s[VR_cone], n[VR_solver_iterations],
+        p[VR_timestep], -p[VR_gravity], integrator, s[VR_cone], n[VR_solver_iterations],
         p[VR_solver_tolerance], b.mu, tc, dr, tc, dr, p[VR_x0], p[VR_y0], b.r, p[VR_phi0], b.h - b.r, b.m_chassis,
         b.i_chassis[0], b.i_chassis[1], b.i_chassis[2], b.L / 2, b.W / 2 - b.ww, fmin(b.r / 3, 0.05), b.h - b.r);
     for (int i = 0; i < 4; i++)
