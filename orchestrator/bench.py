@@ -22,7 +22,9 @@ import numpy as np
 from .cosim.errors import FuzzyslipError
 from .models.build import build_fmus
 from .models.fmu_dirs import DEFAULT_FMU_DIR
+from .models.mujoco import MUJOCO_PLANT
 from .models.native import TWIN_OF
+from .models.native_host import build_host
 from .models.trivial_fmus import trivial_chain, trivial_loop
 from .paper.inprocess import run_in_process
 from .paper.log_indices import indices_from_log
@@ -151,6 +153,21 @@ def fmu_floor_runner(folder: Path, native, fmu_dir: Path):
             raise FuzzyslipError(f"bench: the C host failed on the native case: {proc.stderr.strip()}")
 
     return run
+
+
+def plant_step_us(host: Path, fmu: Path, folder: Path, repeats: int) -> float:
+    """One plant FMU alone in the minimal C host ``host``, 23 000 steps of 1 ms under a steady
+    turning torque, no table: its own cost per communication step [us] (load and start included)."""
+    from .cosim.archives import safe_extract
+
+    command = [str(host), str(safe_extract(fmu, folder)), "23.0", "0.001", "-", "tau_left=1.2", "tau_right=1.0"]
+
+    def run():
+        proc = subprocess.run(command, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise FuzzyslipError(f"bench: the C host failed on {fmu.name}: {proc.stderr.strip()}")
+
+    return _median_time(run, repeats) / 23000 * 1e6
 
 
 def algebraic_loop_times(folder: Path, repeats: int) -> dict:
@@ -356,6 +373,15 @@ def run_benchmark(
         report("timing the FMI run with all four native C twins and full logging ...")
         native = scenario.with_models(TWIN_OF)
         all_native = _median_time(lambda: run_fmi(native, tmp / "all_native.mcap", fmu_dir, read_back=False), repeats)
+        report("timing the three native controller twins with MujocoPlant and full logging ...")
+        on_mujoco = with_plant(native, MUJOCO_PLANT.name)
+        mujoco_on = _median_time(lambda: run_fmi(on_mujoco, tmp / "mujoco.mcap", fmu_dir, read_back=False), repeats)
+        report("timing NativePlant and MujocoPlant alone in the C host ...")
+        host = build_host(tmp / "host")
+        plant_steps = {
+            model: plant_step_us(host, fmu_dir / f"{model}.fmu", tmp / "plants" / model, repeats)
+            for model in ("NativePlant", MUJOCO_PLANT.name)
+        }
         report("timing the same with the native plant as Model Exchange (CVODE) ...")
         native_me = native.with_interface(scenario.role("plant"), "me")
         plant_me = _median_time(lambda: run_fmi(native_me, tmp / "plant_me.mcap", fmu_dir, read_back=False), repeats)
@@ -411,6 +437,10 @@ def run_benchmark(
         "rtf_native_plant_full_logging": simulated / native_on,
         "fmi_native_full_logging_s": all_native,
         "rtf_native_full_logging": simulated / all_native,
+        "fmi_mujoco_native_full_logging_s": mujoco_on,
+        "rtf_mujoco_native_full_logging": simulated / mujoco_on,
+        "native_plant_step_us": plant_steps["NativePlant"],
+        "mujoco_plant_step_us": plant_steps[MUJOCO_PLANT.name],
         "plant_me_run_s": plant_me,
         "rtf_full_logging": simulated / fmi_on,
         "rtf_inprocess": simulated / inprocess,
@@ -453,6 +483,15 @@ def format_benchmark(result: dict) -> str:
         (
             "FMI, all four native twins, full logging",
             f"{result['fmi_native_full_logging_s']:.2f} s (real-time factor {result['rtf_native_full_logging']:.1f})",
+        ),
+        (
+            "the three native controllers on MujocoPlant, full logging",
+            f"{result['fmi_mujoco_native_full_logging_s']:.2f} s (real-time factor "
+            f"{result['rtf_mujoco_native_full_logging']:.1f})",
+        ),
+        (
+            "a plant's own step in the C host",
+            f"MujocoPlant {result['mujoco_plant_step_us']:.1f} us, NativePlant {result['native_plant_step_us']:.1f} us",
         ),
         (
             "the same, the plant as Model Exchange",

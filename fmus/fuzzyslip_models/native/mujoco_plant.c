@@ -137,13 +137,10 @@ static void release_model(Engine *e) {
     e->m = NULL;
 }
 
+/* The library stays loaded until the process ends: MuJoCo's C++ statics (its plugin and resource
+ * registries, made when it is loaded) are not made to be unloaded and loaded again. */
 static void free_engine(Engine *e) {
     release_model(e);
-#if defined(_WIN32)
-    FreeLibrary((HMODULE)e->library);
-#else
-    dlclose(e->library);
-#endif
     free(e);
 }
 
@@ -499,7 +496,9 @@ int model_step(Instance *c, double t, double h) {
     e->mj.mj_setState(m, d, st->mj, mjSTATE_INTEGRATION);
     memset(d->warning, 0, sizeof d->warning);
     int n = (int)ceil(h / R(timestep) - 1e-9);
-    m->opt.timestep = h / (n > 0 ? n : 1);
+    /* h / n to the femtosecond: a master that passes the same step in other last bits (fmpy's
+     * t_{k+1} - t_k) gets the same substeps, and the same bits (MuJoCo amplifies 1e-19 s) */
+    m->opt.timestep = round(h / (n > 0 ? n : 1) * 1e15) / 1e15;
     const double r = R(wheel_radius), resistance = r * R(rolling_resistance), omega_eps = R(slip_velocity_floor) / r;
     const double left = (R(tau_left) + R(tau_dist_left)) / 2, right = (R(tau_right) + R(tau_dist_right)) / 2;
     for (int k = 0; k < n; k++) {
