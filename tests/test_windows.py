@@ -45,3 +45,24 @@ def test_the_paper_case_on_the_win64_dlls_under_wine_equals_linux(tmp_path, fmi_
     assert not worse, worse
     # some outputs are the same doubles, and not all: the two runs really ran two C runtimes
     assert any(r.bit_equal for r in results) and not all(r.bit_equal for r in results)
+
+
+@pytest.mark.parametrize("fmi_version", (2, 3))
+def test_mujoco_plant_on_its_win64_dll_and_mujoco_dll_under_wine_equals_linux(tmp_path, fmi_version):
+    """MujocoPlant's Windows binaries (its DLL and the mujoco.dll of the Windows wheel, opened from
+    the FMU's own folder) with the native controllers, 5 s of case 1: every output within 1e-8 of
+    its range of the Linux run. Two builds of MuJoCo (MSVC's and gcc's) differ in their last bits;
+    over the arc MuJoCo's sliding contacts amplify that, so the comparison stops on the straight."""
+    assert shutil.which(WIN64_COMPILER) and wine_command(), "mingw-w64 and Wine are needed (.ci/run installs them)"
+    scenario = load_scenario("paper_case1_mujoco").with_models(TWIN_OF)
+    fmus = build_fmus(
+        tmp_path / "fmus", sorted({spec.model for spec in scenario.instances.values()}), fmi_version=fmi_version
+    )
+    results = compare_windows_to_linux(
+        scenario, {name: fmus[spec.model] for name, spec in scenario.instances.items()}, tmp_path / "run", stop_time=5.0
+    )
+    plant_outputs = {v.name for v in model_variables("MujocoPlant") if v.causality == "output"}
+    assert {r.output for r in results if r.instance == "plant"} == plant_outputs
+    worse = [r for r in results if r.relative > 1e-8]
+    assert not worse, worse
+    assert not all(r.bit_equal for r in results)  # two MuJoCo builds really ran
