@@ -2,10 +2,12 @@
 that a known value produced; the outputs; bad configurations."""
 
 import csv
+from pathlib import Path
 
 import pytest
 from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 
+from fuzzyslip.cosim.errors import FuzzyslipError
 from fuzzyslip.paper.inprocess import run_in_process
 from fuzzyslip.paper.scenarios import load_scenario
 from fuzzyslip.studies.calibrate import FAILED_OBJECTIVE
@@ -144,3 +146,20 @@ rmse = {{ e_x = 0.001 }}
     assert {float(row["objective"]) for row in crashed} == {FAILED_OBJECTIVE}
     assert all(row["status"] == "ok" for row in history if float(row["crasher.level"]) <= 1.0)
     assert "best objective" in proc.stdout
+
+
+def test_a_reference_longer_than_the_run_is_compared_inside_the_run_only():
+    """stop_time cuts the runs, not the reference: its later samples are left out (they were
+    once compared with the run's last pose, and a fit ran to its bound)."""
+    import numpy as np
+
+    from fuzzyslip.studies.calibrate import Target, target_error
+
+    t = np.linspace(0.0, 10.0, 101)
+    reference = {"t": t, "x": 0.1 * t, "y": np.zeros_like(t), "phi": np.zeros_like(t)}
+    run = {"t": t[:51], "x": 0.1 * t[:51] + 0.02, "y": np.zeros(51), "phi": np.zeros(51)}  # to 5 s, 2 cm off
+    longer = Target(Path("s.toml"), reference=Path("r.csv"), trajectory=reference)
+    assert target_error(longer, {}, run) == pytest.approx(0.02**2, rel=1e-12)
+    later = {k: v[60:] for k, v in reference.items()}  # 6..10 s: nothing inside the run
+    with pytest.raises(FuzzyslipError, match=r"r.csv: no sample of the reference inside the run's t = 0..5 s"):
+        target_error(Target(Path("s.toml"), reference=Path("r.csv"), trajectory=later), {}, run)

@@ -241,7 +241,14 @@ def run_target(calibration: Calibration, target: Target, values: dict) -> tuple[
 def target_error(target: Target, indices: dict, pose: dict) -> float:
     """One target's share of the objective."""
     if target.trajectory is not None:
-        reference = target.trajectory
+        # the reference's samples inside the run only: a longer reference (the whole run of
+        # another plant, with stop_time cutting ours) is not compared with our last pose
+        inside = (target.trajectory["t"] >= pose["t"][0]) & (target.trajectory["t"] <= pose["t"][-1])
+        if not inside.any():
+            raise FuzzyslipError(
+                f"{target.reference}: no sample of the reference inside the run's t = {pose['t'][0]:g}..{pose['t'][-1]:g} s"
+            )
+        reference = {k: values[inside] for k, values in target.trajectory.items()}
         at = {k: np.interp(reference["t"], pose["t"], pose[k]) for k in ("x", "y", "phi")}
         squared = (
             (at["x"] - reference["x"]) ** 2
