@@ -228,3 +228,46 @@ def test_without_mujoco_core_the_others_are_built_and_the_line_says_what_to_inst
     assert lines == ["MujocoPlant: not built, it needs the mujoco-core wheel (pip install 'fuzzyslip[mujoco]')"]
     with pytest.raises(FuzzyslipError, match=r"^building MujocoPlant needs the mujoco-core wheel: pip install"):
         plant.mujoco_version()
+
+
+def test_the_log_moves_the_robot_s_body_and_wheels_for_foxglove(tmp_path, fmu_dir):
+    """/plant/tf: the body frame at the plant's pose (3D: z, roll, pitch too) and each wheel's frame
+    at its axle, turned by its own spin angle; /plant/scene: the box and wheels drawn in them, once."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from fuzzyslip.cosim.frames import quaternion
+    from fuzzyslip.cosim.log_reader import read_log
+    from fuzzyslip.models.native import TWIN_OF
+    from fuzzyslip.paper.run import run_fmi
+    from fuzzyslip.paper.scenarios import load_scenario
+
+    scenario = load_scenario("paper_case1_mujoco").with_models(TWIN_OF).with_overrides(stop_time=2.0)
+    log_path = run_fmi(scenario, tmp_path / "run.mcap", fmu_dir).log_path
+    signals = read_log(log_path)
+    times = signals.times["plant"]
+    transforms, scenes = [], []
+    with open(log_path, "rb") as handle:
+        for _, channel, message, decoded in make_reader(
+            handle, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages(topics=["/plant/tf", "/plant/scene"]):
+            (transforms if channel.topic == "/plant/tf" else scenes).append(decoded)
+    assert len(transforms) == 201  # every 10 ms (the pose grid), t = 0 .. 2 s
+    assert len(scenes) == 1 and {e.frame_id for e in scenes[0].entities} == {"plant"} | {
+        f"plant/wheel_{i}" for i in range(1, 5)
+    }
+    last = transforms[-1].transforms
+    k = np.searchsorted(times, 2.0)
+    body = last[0]
+    assert (body.parent_frame_id, body.child_frame_id) == ("world", "plant")
+    assert (body.translation.x, body.translation.y, body.translation.z) == tuple(
+        signals.signals[f"plant.{n}"][k] for n in ("x", "y", "z")
+    )
+    expected = quaternion(*(signals.signals[f"plant.{n}"][k] for n in ("roll", "pitch", "phi")))
+    assert (body.rotation.x, body.rotation.y, body.rotation.z, body.rotation.w) == pytest.approx(expected, abs=1e-15)
+    for i, wheel in enumerate(last[1:], start=1):
+        assert (wheel.parent_frame_id, wheel.child_frame_id) == ("plant", f"plant/wheel_{i}")
+        spin = signals.signals[f"plant.theta_wheel_{i}"][k]
+        turned = 2 * np.arctan2(wheel.rotation.y, wheel.rotation.w)
+        assert abs(np.angle(np.exp(1j * (turned - spin)))) < 1e-12 and abs(spin) > 1.0  # it turned
+    assert abs(last[1].translation.x) == DEFAULTS["wheelbase"] / 2

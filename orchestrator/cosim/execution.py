@@ -89,6 +89,8 @@ class RunOptions:
     compiled : bool
         Step in C (:mod:`~fuzzyslip.cosim.compiled`) where the system allows it; False: always the
         Python loop (the same values and log messages, slower).
+    frames : dict or None
+        Instance -> (frames, shapes) of :mod:`~fuzzyslip.cosim.frames` for Foxglove's 3D view.
     """
 
     log_path: Path | None = None
@@ -104,6 +106,7 @@ class RunOptions:
     live_wait: float | None = None
     realtime: float | None = None
     compiled: bool = True
+    frames: dict | None = None
 
 
 def variable_matcher(patterns, names=()):
@@ -272,6 +275,7 @@ def _execute(
         options.poses or {},
         {name: h * math.lcm(scenario.step_ratio(name), scenario.logging.decimation) for name in logged},
         t0,
+        options.frames,
     )
     observers: list[Observer] = []
     live_view = None

@@ -34,10 +34,11 @@ from pathlib import Path
 import foxglove
 import numpy as np
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
-from foxglove.messages import PoseInFrame
+from foxglove.messages import PoseInFrame, SceneUpdate
 from foxglove.websocket import ServerListener
 
 from .errors import FuzzyslipError
+from .frames import FrameEncoder, scene_update
 from .log_file import VARIABLE_MAP_RECORD
 from .log_options import TIME_BASES
 from .signal_codec import SignalCodec, varint
@@ -135,9 +136,15 @@ class LogLayout:
         if they are further apart): on the grid ``start_time + j * pose_every * interval``.
     start_time : float
         The run's start [s], where every grid begins.
+    frames : dict or None
+        Instance name -> (frames, shapes) (:mod:`~fuzzyslip.cosim.frames`): its frame transforms,
+        logged on its pose grid, and the shapes drawn in them (an instance that does not log
+        every output its frames name gets none).
     """
 
-    def __init__(self, channels: dict, poses: dict, log_intervals: dict, start_time: float = 0.0):
+    def __init__(
+        self, channels: dict, poses: dict, log_intervals: dict, start_time: float = 0.0, frames: dict | None = None
+    ):
         self.codecs = {name: SignalCodec(name, signals) for name, signals in channels.items()}
         self.start_time = start_time
         self.log_intervals = dict(log_intervals)
@@ -149,6 +156,11 @@ class LogLayout:
             names = [s.name for s in channels.get(inst, ())]
             if all(v in names for v in variables):
                 self.poses[inst] = [names.index(v) for v in variables]
+        self.frames = {}
+        for inst, (moving, shapes) in (frames or {}).items():
+            encoder = FrameEncoder.of(moving, [s.name for s in channels.get(inst, ())])
+            if encoder is not None:
+                self.frames[inst] = (encoder, shapes)
 
     def on_pose_grid(self, name: str):
         """``t -> bool``: whether simulated time ``t`` (one of the instance's logged points) is on
@@ -186,6 +198,7 @@ class FoxgloveChannels:
         self.layout = layout
         self.encode, self.message, self.pose = {}, {}, {}
         self._pose_log: dict = {}
+        self._frame_log: dict = {}
         for name, codec in layout.codecs.items():
             channel = foxglove.Channel(
                 f"/{name}",
@@ -205,6 +218,9 @@ class FoxgloveChannels:
                 )
                 self.pose[name] = self._pose_on_grid(pose.base.log, layout.poses[name], layout.on_pose_grid(name))
                 self._pose_log[name] = pose.base.log
+            if name in layout.frames:
+                self._frame_log[name] = self._frames_channels(name, context)
+                self.pose[name] = self._frames_on_grid(name, self.pose.get(name), layout.on_pose_grid(name))
 
     def _pose_on_grid(self, log_pose, index, on_grid):
         ix, iy, iphi = index
@@ -214,6 +230,40 @@ class FoxgloveChannels:
                 if stamp_ns != self._stamp:  # one timestamp encoding per step, shared by the poses
                     self._stamp, self._timestamp = stamp_ns, PoseEncoder.timestamp(stamp_ns)
                 log_pose(self._poses.encode(self._timestamp, values[ix], values[iy], values[iphi]), stamp_ns, None)
+
+        return log_step
+
+    def _frames_channels(self, name: str, context):
+        """``/<name>/tf`` and ``/<name>/scene``; what writes a row's transforms (and, the first
+        time, the scene's shapes)."""
+        encoder, shapes = self.layout.frames[name]
+        tf, scene = (
+            foxglove.Channel(
+                f"/{name}/{topic}",
+                message_encoding="protobuf",
+                context=context,
+                schema=foxglove.Schema(name=schema.name, encoding=schema.encoding, data=schema.data),
+            )
+            for topic, schema in (("tf", FrameEncoder.schema), ("scene", SceneUpdate.get_schema()))
+        )
+        pending = [bool(shapes)]  # the scene goes out with the first transforms
+
+        def log_frames(row, stamp_ns):
+            if pending[0]:
+                pending[0] = False
+                scene.base.log(scene_update(name, shapes, stamp_ns), stamp_ns, None)
+            tf.base.log(encoder.encode(stamp_ns, row), stamp_ns, None)
+
+        return log_frames
+
+    def _frames_on_grid(self, name: str, pose, on_grid):
+        log_frames = self._frame_log[name]
+
+        def log_step(t, stamp_ns, values):
+            if pose is not None:
+                pose(t, stamp_ns, values)
+            if on_grid(t):
+                log_frames(values, stamp_ns)
 
         return log_step
 
@@ -234,7 +284,9 @@ class FoxgloveChannels:
         # poses off the grid, and called from C (map), not from a Python loop per message
         times = block[0][2]
         stamps = time_base.stamps(times)
-        functions, payloads, written = [], [], []
+        functions: list = []  # what writes each column's messages: a channel's log, or a frames writer
+        payloads: list = []
+        written: list = []
         timestamps: dict = {}  # a pose timestamp encoded once per point
         for name, _, _, rows in block:
             functions.append(self.message[name])
@@ -244,6 +296,12 @@ class FoxgloveChannels:
                 on_grid = self.layout.pose_grid_mask(name, times)
                 functions.append(self._pose_log[name])
                 payloads.append(self._poses_of_block(name, stamps, rows, on_grid, timestamps))
+                written.append(on_grid)
+            if name in self._frame_log:  # rare (a robot's wheels): a Python call per transform
+                on_grid = self.layout.pose_grid_mask(name, times)
+                log_frames = self._frame_log[name]
+                functions.append(functools.partial(_log_row, log_frames, rows))
+                payloads.append(list(range(len(times))))  # the row's index: rows do not fit a table cell
                 written.append(on_grid)
         table = np.empty((len(times), len(payloads)), dtype=object)
         for column, values in enumerate(payloads):
@@ -263,6 +321,11 @@ class FoxgloveChannels:
                 timestamps[stamp] = PoseEncoder.timestamp(stamp)
             poses[i] = self._poses.encode(timestamps[stamp], rows[i, ix], rows[i, iy], rows[i, iphi])
         return poses
+
+
+def _log_row(log_frames, rows, i: int, stamp_ns: int, _) -> None:
+    """A block's row ``i`` to its frames writer (a column of :meth:`FoxgloveChannels.write_block`)."""
+    log_frames(rows[i], stamp_ns)
 
 
 def shares_points(block) -> bool:

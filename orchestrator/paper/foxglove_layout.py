@@ -1,7 +1,7 @@
 """``fuzzyslip foxglove-layout``: a Foxglove layout for a scenario's log or live view.
 
 Built with the Foxglove SDK's layout classes (``foxglove.layouts``): the 3D view of the
-plant's and the reference's poses beside plots of the three tracking errors, the drive
+plant's and the reference's poses and of the robot's body and wheels beside plots of the three tracking errors, the drive
 torques and their parts, and the wheel slips. Channel names come from the scenario's
 instance names, so the layout fits any scenario that uses our controllers.
 """
@@ -48,12 +48,14 @@ def paper_layout(scenario) -> fl.Layout:
     kinematic = _instance_of(scenario, "KinematicController")
     fuzzy = _instance_of(scenario, "AdaptiveFuzzyController")
     three_d = fl.ThreeDeePanel(
-        title="robot (axes) and reference (arrow), frame world",
+        title="robot (body, wheels and axes) and reference (arrow), frame world",
         config=fl.ThreeDeeConfig(
             follow_tf="world",
             topics={
                 f"/{plant}/pose": fl.BaseRendererPoseTopicSettings(visible=True, type="axis", axis_scale=0.3),
                 f"/{trajectory}/pose": fl.BaseRendererPoseTopicSettings(visible=True, type="arrow", color="#2ca02c"),
+                # the robot's body and wheels, in the frames of /<plant>/tf (paper.robot_frames)
+                f"/{plant}/scene": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
             },
         ),
     )

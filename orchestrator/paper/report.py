@@ -223,6 +223,7 @@ def compared_pairs(runs: list[Run]) -> tuple[list[tuple[Run, Run]], list[str]]:
     trajectory and differ from the base run of their case in the same settings, and run the same
     plant (case 1 and case 2 as the paper compares them)."""
     bases = base_runs(runs)
+
     def setting(change: str) -> str:  # a plant swap is compared with the same plant only
         return change if change.startswith("plant = ") else change.split(" = ")[0]
 

@@ -24,6 +24,7 @@ from ..models.controller import CONTROLLER, REFERENCE
 from ..models.fmu_dirs import DEFAULT_FMU_DIR, versioned_fmu_dir
 from .indices import POSE_SIGNALS, REFERENCE_SIGNALS, reference_signals
 from .log_indices import indices_from_log
+from .robot_frames import robot_frames
 
 # The outputs the quality indices read, by role; they are also the pose channels' sources.
 METRIC_SIGNALS = {"plant": POSE_SIGNALS, "trajectory": REFERENCE_SIGNALS}
@@ -113,6 +114,12 @@ def run_fmi(
     maps = plant_variable_maps(scenario, paths)
     poses = metric_outputs(scenario, maps, paths)
     always = [f"{instance}.{name}" for instance, names in poses.items() for name in names]
+    plant = scenario.role("plant")
+    frames = (  # the robot's body and wheels in the 3D view (a mapped plant's outputs are not ours)
+        robot_frames(plant, load_model_description(paths[plant]), scenario.instances[plant].start)
+        if plant is not None and not maps.get(plant)
+        else {}
+    )
     options = RunOptions(
         log_path,
         logging,
@@ -127,6 +134,7 @@ def run_fmi(
         live_wait,
         realtime,
         compiled,
+        frames,
     )
     result = run_system(scenario, paths, options)
     has_roles = scenario.role("plant") and scenario.role("trajectory")

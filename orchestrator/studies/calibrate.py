@@ -245,9 +245,8 @@ def target_error(target: Target, indices: dict, pose: dict) -> float:
         # another plant, with stop_time cutting ours) is not compared with our last pose
         inside = (target.trajectory["t"] >= pose["t"][0]) & (target.trajectory["t"] <= pose["t"][-1])
         if not inside.any():
-            raise FuzzyslipError(
-                f"{target.reference}: no sample of the reference inside the run's t = {pose['t'][0]:g}..{pose['t'][-1]:g} s"
-            )
+            span = f"{pose['t'][0]:g}..{pose['t'][-1]:g} s"
+            raise FuzzyslipError(f"{target.reference}: no sample of the reference inside the run's t = {span}")
         reference = {k: values[inside] for k, values in target.trajectory.items()}
         at = {k: np.interp(reference["t"], pose["t"], pose[k]) for k in ("x", "y", "phi")}
         squared = (
