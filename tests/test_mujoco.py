@@ -248,9 +248,9 @@ def test_the_log_moves_the_robot_s_body_and_wheels_for_foxglove(tmp_path, fmu_di
     times = signals.times["plant"]
     transforms, scenes = [], []
     with open(log_path, "rb") as handle:
-        for _, channel, message, decoded in make_reader(
-            handle, decoder_factories=[DecoderFactory()]
-        ).iter_decoded_messages(topics=["/plant/tf", "/plant/scene"]):
+        for _, channel, _, decoded in make_reader(handle, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+            topics=["/plant/tf", "/plant/scene"]
+        ):
             (transforms if channel.topic == "/plant/tf" else scenes).append(decoded)
     assert len(transforms) == 201  # every 10 ms (the pose grid), t = 0 .. 2 s
     assert len(scenes) == 1 and {e.frame_id for e in scenes[0].entities} == {"plant"} | {

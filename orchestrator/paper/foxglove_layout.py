@@ -1,8 +1,8 @@
 """``fuzzyslip foxglove-layout``: a Foxglove layout for a scenario's log or live view.
 
 Built with the Foxglove SDK's layout classes (``foxglove.layouts``): the 3D view of the
-plant's and the reference's poses and of the robot's body and wheels beside plots of the three tracking errors, the drive
-torques and their parts, and the wheel slips. Channel names come from the scenario's
+plant's and the reference's poses and of the robot's body and wheels beside plots of the three
+tracking errors, the drive torques and their parts, and the wheel slips. Channel names come from the scenario's
 instance names, so the layout fits any scenario that uses our controllers.
 """
 
