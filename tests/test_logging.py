@@ -20,7 +20,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from test_orchestrator import short_scenario
 
 from fuzzyslip.cosim.log_reader import read_log
-from fuzzyslip.cosim.mcap_log import POSE_PERIOD_S
+from fuzzyslip.cosim.mcap_log import FRAME_PERIOD_S, POSE_PERIOD_S
 from fuzzyslip.cosim.signal_codec import ChannelDecoder, Signal, SignalCodec
 from fuzzyslip.paper.log_indices import indices_from_log
 from fuzzyslip.paper.run import run_fmi
@@ -50,13 +50,25 @@ def test_every_channel_is_protobuf_that_a_generic_decoder_reads_as_we_do(short_l
         reader = make_reader(handle)
         summary = reader.get_summary()
         topics = {c.topic: c for c in summary.channels.values()}
-        assert {"/trajectory", "/kinematic", "/fuzzy", "/plant", "/plant/pose", "/trajectory/pose"} == set(topics)
+        assert {
+            "/trajectory",
+            "/kinematic",
+            "/fuzzy",
+            "/plant",
+            "/plant/pose",
+            "/trajectory/pose",
+            "/plant/tf",
+            "/plant/scene",
+        } == set(topics)
         for channel in topics.values():
             schema = summary.schemas[channel.schema_id]
             assert schema.encoding == "protobuf" and channel.message_encoding == "protobuf"
         assert summary.statistics.channel_message_counts[topics["/plant"].id] == 501
         poses_expected = 1 + 500 // round(POSE_PERIOD_S / 0.001)
         assert summary.statistics.channel_message_counts[topics["/plant/pose"].id] == poses_expected
+        frames_expected = 1 + 500 // round(FRAME_PERIOD_S / 0.001)
+        assert summary.statistics.channel_message_counts[topics["/plant/tf"].id] == frames_expected
+        assert summary.statistics.channel_message_counts[topics["/plant/scene"].id] == 1
         decoded = {}
         for schema, channel, message in reader.iter_messages():
             decoded.setdefault(channel.topic, []).append(decoders.decoder_for("protobuf", schema)(message.data))
@@ -69,6 +81,18 @@ def test_every_channel_is_protobuf_that_a_generic_decoder_reads_as_we_do(short_l
             np.testing.assert_array_equal(
                 [getattr(m, row["field"]) for m in decoded[topic]], data.signals[f"{name}.{row['variable']}"]
             )
+    # the robot's frames: the planar plant's body at axle height, its wheels turned by their side's angle
+    every = round(FRAME_PERIOD_S / 0.001)
+    for k, message in enumerate(decoded["/plant/tf"]):
+        body, *wheels = message.transforms
+        i = k * every
+        assert (body.translation.x, body.translation.y) == (data.signals["plant.x"][i], data.signals["plant.y"][i])
+        assert 2 * math.atan2(body.rotation.z, body.rotation.w) == pytest.approx(
+            data.signals["plant.phi"][i], abs=1e-12
+        )
+        for wheel, side in zip(wheels, ("left", "right", "left", "right")):
+            turned = 2 * math.atan2(wheel.rotation.y, wheel.rotation.w)
+            assert turned == pytest.approx(data.signals[f"plant.theta_{side}"][i], abs=1e-12)
     # the 3D view's poses: foxglove.PoseInFrame in frame "world", the plant's x, y and heading
     poses = decoded["/plant/pose"]
     every = round(POSE_PERIOD_S / 0.001)
@@ -473,7 +497,8 @@ def test_the_shipped_foxglove_layout_is_generated_and_plots_logged_signals(short
         assert field in fields[topic], path
         assert f"{topic[1:]}.{field}" in data.signals
     three_d = next(p for p in panels if p["panelType"] == "ThreeDee")
-    assert set(three_d["config"]["topics"]) == {"/plant/pose", "/trajectory/pose"} <= set(fields)
+    shown = {"/plant/pose", "/trajectory/pose", "/plant/scene"}
+    assert set(three_d["config"]["topics"]) == shown <= set(fields)  # every topic it shows is logged
 
 
 def test_a_damaged_first_chunk_is_skipped_with_a_one_line_warning(short_log, tmp_path):

@@ -252,7 +252,7 @@ def test_the_log_moves_the_robot_s_body_and_wheels_for_foxglove(tmp_path, fmu_di
             topics=["/plant/tf", "/plant/scene"]
         ):
             (transforms if channel.topic == "/plant/tf" else scenes).append(decoded)
-    assert len(transforms) == 201  # every 10 ms (the pose grid), t = 0 .. 2 s
+    assert len(transforms) == 51  # every 40 ms, t = 0 .. 2 s
     assert len(scenes) == 1 and {e.frame_id for e in scenes[0].entities} == {"plant"} | {
         f"plant/wheel_{i}" for i in range(1, 5)
     }

@@ -2,8 +2,8 @@
 
 A :class:`Frame` is a child frame's pose in its parent (translation and roll, pitch, yaw),
 each coordinate a number or the name of one of the instance's logged Real outputs; the log
-writes them as ``foxglove.FrameTransforms`` on ``/<instance>/tf`` on the pose grid of
-:class:`~fuzzyslip.cosim.mcap_log.LogLayout`. :class:`Shape` boxes and cylinders fixed in
+writes them as ``foxglove.FrameTransforms`` on ``/<instance>/tf`` every 40 ms of simulated
+time (``FRAME_PERIOD_S`` of :mod:`~fuzzyslip.cosim.mcap_log`, on its pose grid). :class:`Shape` boxes and cylinders fixed in
 those frames are written once, at the start, as a ``foxglove.SceneUpdate`` on
 ``/<instance>/scene``: Foxglove's 3D panel then draws the moving body (docs/orchestrator.md).
 """
@@ -11,13 +11,14 @@ those frames are written once, at the start, as a ``foxglove.SceneUpdate`` on
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 
+import numpy as np
 from foxglove.messages import (
     Color,
     CubePrimitive,
     CylinderPrimitive,
-    FrameTransform,
     FrameTransforms,
     Pose,
     Quaternion,
@@ -26,6 +27,8 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
+
+from .signal_codec import varint
 
 
 @dataclass(frozen=True)
@@ -69,13 +72,22 @@ def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, flo
 class FrameEncoder:
     """The ``FrameTransforms`` message of one logged row of an instance (``names``: its logged
     signals in row order); a frame naming an output that is not logged makes no encoder
-    (:meth:`of`: None), as a pose without its three outputs makes no pose channel."""
+    (:meth:`of`: None), as a pose without its three outputs makes no pose channel.
+
+    The SDK's message objects cost about 23 us a message of five frames (15 % of a native paper
+    run); this writes the protobuf bytes from precompiled parts, every field present:
+    ``transforms`` (1) repeated, each with ``timestamp`` (1), ``parent_frame_id`` (2),
+    ``child_frame_id`` (3), ``translation`` (4: x, y, z) and ``rotation`` (5: x, y, z, w)."""
 
     schema = FrameTransforms.get_schema()
+    _VALUES = struct.Struct("<BBBdBdBdBBBdBdBdBd")  # translation, then rotation: tags and doubles
 
     def __init__(self, frames: tuple, columns: list):
         self.frames = frames
         self._columns = columns  # per frame: six (index, None) or (None, number)
+        self._names = [
+            _field(2, frame.parent.encode()) + _field(3, frame.child.encode()) for frame in frames
+        ]  # the frame ids' fields, after the timestamp
 
     @classmethod
     def of(cls, frames: tuple, names: list) -> FrameEncoder | None:
@@ -93,21 +105,52 @@ class FrameEncoder:
         return cls(tuple(frames), columns)
 
     def encode(self, stamp_ns: int, row) -> bytes:
-        timestamp = Timestamp(sec=stamp_ns // 1_000_000_000, nsec=stamp_ns % 1_000_000_000)
-        transforms = []
-        for frame, columns in zip(self.frames, self._columns):
-            x, y, z, roll, pitch, yaw = (float(row[i]) if i is not None else v for i, v in columns)
-            qx, qy, qz, qw = quaternion(roll, pitch, yaw)
-            transforms.append(
-                FrameTransform(
-                    timestamp=timestamp,
-                    parent_frame_id=frame.parent,
-                    child_frame_id=frame.child,
-                    translation=Vector3(x=x, y=y, z=z),
-                    rotation=Quaternion(x=qx, y=qy, z=qz, w=qw),
-                )
+        """The message of one row."""
+        return self.encode_rows([stamp_ns], np.asarray(row, dtype=float)[None, :])[0]
+
+    def encode_rows(self, stamps: list, rows) -> list[bytes]:
+        """The messages of many rows (``rows[k]`` at log time ``stamps[k]`` ns): the rotations
+        computed for all at once, then one pack per frame and message."""
+        count = len(stamps)
+        frames = []
+        for names, columns in zip(self._names, self._columns):
+            x, y, z, roll, pitch, yaw = (rows[:, i] if i is not None else np.full(count, v) for i, v in columns)
+            q = quaternions(roll, pitch, yaw)
+            values = [
+                self._VALUES.pack(0x22, 27, 0x09, a, 0x11, b, 0x19, c, 0x2A, 36, 0x09, d, 0x11, e, 0x19, f, 0x21, g)
+                for a, b, c, d, e, f, g in zip(*(column.tolist() for column in (x, y, z, *q)))
+            ]
+            frames.append((names, values))
+        messages = []
+        heads: dict = {}  # a transform's tag and length, by the timestamp's length (all else is fixed)
+        for k, stamp in enumerate(stamps):
+            seconds, nanos = divmod(int(stamp), 1_000_000_000)
+            timestamp = _field(1, b"\x08" + varint(seconds) + b"\x10" + varint(nanos))
+            size = len(timestamp)
+            if size not in heads:
+                heads[size] = [b"\x0a" + varint(size + len(names) + self._VALUES.size) for names, _ in frames]
+            messages.append(
+                b"".join(head + timestamp + names + values[k] for head, (names, values) in zip(heads[size], frames))
             )
-        return FrameTransforms(transforms=transforms).encode()
+        return messages
+
+
+def quaternions(roll, pitch, yaw) -> tuple:
+    """:func:`quaternion` of arrays: the arrays x, y, z, w."""
+    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
+    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
+
+
+def _field(number: int, payload: bytes) -> bytes:
+    """A length-delimited protobuf field."""
+    return varint(number << 3 | 2) + varint(len(payload)) + payload
 
 
 def scene_update(name: str, shapes: tuple, stamp_ns: int) -> bytes:

@@ -51,6 +51,9 @@ POSE_FRAME = "world"
 # The pose channels feed Foxglove's 3D view, for which 100 poses per simulated second are
 # plenty; the signal channels keep every logged step (plots, readers).
 POSE_PERIOD_S = 0.01
+# The frame transforms of a robot's body and wheels: video rate (their messages, five frames
+# each, cost several times a pose's to encode and write)
+FRAME_PERIOD_S = 0.04
 # --live-wait: the run starts once a client's subscriptions have been quiet this long (wall s)
 SUBSCRIPTIONS_SETTLE_S = 0.1
 # [logging].compression -> the SDK's chunk compression
@@ -138,7 +141,7 @@ class LogLayout:
         The run's start [s], where every grid begins.
     frames : dict or None
         Instance name -> (frames, shapes) (:mod:`~fuzzyslip.cosim.frames`): its frame transforms,
-        logged on its pose grid, and the shapes drawn in them (an instance that does not log
+        logged every FRAME_PERIOD_S, and the shapes drawn in them (an instance that does not log
         every output its frames name gets none).
     """
 
@@ -162,21 +165,25 @@ class LogLayout:
             if encoder is not None:
                 self.frames[inst] = (encoder, shapes)
 
-    def on_pose_grid(self, name: str):
+    def on_pose_grid(self, name: str, period: float = POSE_PERIOD_S):
         """``t -> bool``: whether simulated time ``t`` (one of the instance's logged points) is on
-        its pose grid. Decided by the time, not by counting calls, so that the live view, which
-        sends only some steps, puts its poses at the log's pose times."""
-        t0, interval, every = self.start_time, self.log_intervals[name], self.pose_every[name]
+        its pose grid (of ``period``: FRAME_PERIOD_S for its frames). Decided by the time, not by
+        counting calls, so that the live view, which sends only some steps, puts its poses at
+        the log's pose times."""
+        t0, interval, every = self.start_time, self.log_intervals[name], self._every(name, period)
 
         def on_grid(t: float) -> bool:
             return round((t - t0) / interval) % every == 0
 
         return on_grid
 
-    def pose_grid_mask(self, name: str, times) -> np.ndarray:
+    def pose_grid_mask(self, name: str, times, period: float = POSE_PERIOD_S) -> np.ndarray:
         """:meth:`on_pose_grid` of many times at once (numpy rounds half to even, as ``round`` does)."""
-        t0, interval, every = self.start_time, self.log_intervals[name], self.pose_every[name]
+        t0, interval, every = self.start_time, self.log_intervals[name], self._every(name, period)
         return np.rint((np.asarray(times) - t0) / interval) % every == 0
+
+    def _every(self, name: str, period: float) -> int:
+        return self.pose_every[name] * max(1, int(round(period / POSE_PERIOD_S)))
 
 
 class FoxgloveChannels:
@@ -220,7 +227,9 @@ class FoxgloveChannels:
                 self._pose_log[name] = pose.base.log
             if name in layout.frames:
                 self._frame_log[name] = self._frames_channels(name, context)
-                self.pose[name] = self._frames_on_grid(name, self.pose.get(name), layout.on_pose_grid(name))
+                self.pose[name] = self._frames_on_grid(
+                    name, self.pose.get(name), layout.on_pose_grid(name, FRAME_PERIOD_S)
+                )
 
     def _pose_on_grid(self, log_pose, index, on_grid):
         ix, iy, iphi = index
@@ -234,9 +243,9 @@ class FoxgloveChannels:
         return log_step
 
     def _frames_channels(self, name: str, context):
-        """``/<name>/tf`` and ``/<name>/scene``; what writes a row's transforms (and, the first
-        time, the scene's shapes)."""
-        encoder, shapes = self.layout.frames[name]
+        """``/<name>/tf`` and ``/<name>/scene``: the transforms channel's log, and what writes
+        the scene's shapes (once, before the first transforms)."""
+        shapes = self.layout.frames[name][1]
         tf, scene = (
             foxglove.Channel(
                 f"/{name}/{topic}",
@@ -246,24 +255,24 @@ class FoxgloveChannels:
             )
             for topic, schema in (("tf", FrameEncoder.schema), ("scene", SceneUpdate.get_schema()))
         )
-        pending = [bool(shapes)]  # the scene goes out with the first transforms
+        pending = [bool(shapes)]
 
-        def log_frames(row, stamp_ns):
+        def write_scene(stamp_ns):
             if pending[0]:
                 pending[0] = False
                 scene.base.log(scene_update(name, shapes, stamp_ns), stamp_ns, None)
-            tf.base.log(encoder.encode(stamp_ns, row), stamp_ns, None)
 
-        return log_frames
+        return tf.base.log, write_scene
 
     def _frames_on_grid(self, name: str, pose, on_grid):
-        log_frames = self._frame_log[name]
+        (log_tf, write_scene), encoder = self._frame_log[name], self.layout.frames[name][0]
 
         def log_step(t, stamp_ns, values):
             if pose is not None:
                 pose(t, stamp_ns, values)
             if on_grid(t):
-                log_frames(values, stamp_ns)
+                write_scene(stamp_ns)
+                log_tf(encoder.encode(stamp_ns, values), stamp_ns, None)
 
         return log_step
 
@@ -297,11 +306,16 @@ class FoxgloveChannels:
                 functions.append(self._pose_log[name])
                 payloads.append(self._poses_of_block(name, stamps, rows, on_grid, timestamps))
                 written.append(on_grid)
-            if name in self._frame_log:  # rare (a robot's wheels): a Python call per transform
-                on_grid = self.layout.pose_grid_mask(name, times)
-                log_frames = self._frame_log[name]
-                functions.append(functools.partial(_log_row, log_frames, rows))
-                payloads.append(list(range(len(times))))  # the row's index: rows do not fit a table cell
+            if name in self._frame_log:
+                on_grid = self.layout.pose_grid_mask(name, times, FRAME_PERIOD_S)
+                tf, scene = self._frame_log[name]
+                scene(stamps[0])
+                encoded = self.layout.frames[name][0].encode_rows(np.asarray(stamps)[on_grid].tolist(), rows[on_grid])
+                messages: list = [None] * len(times)
+                for i, message in zip(np.flatnonzero(on_grid).tolist(), encoded):
+                    messages[i] = message
+                functions.append(tf)
+                payloads.append(messages)
                 written.append(on_grid)
         table = np.empty((len(times), len(payloads)), dtype=object)
         for column, values in enumerate(payloads):
@@ -321,11 +335,6 @@ class FoxgloveChannels:
                 timestamps[stamp] = PoseEncoder.timestamp(stamp)
             poses[i] = self._poses.encode(timestamps[stamp], rows[i, ix], rows[i, iy], rows[i, iphi])
         return poses
-
-
-def _log_row(log_frames, rows, i: int, stamp_ns: int, _) -> None:
-    """A block's row ``i`` to its frames writer (a column of :meth:`FoxgloveChannels.write_block`)."""
-    log_frames(rows[i], stamp_ns)
 
 
 def shares_points(block) -> bool:
