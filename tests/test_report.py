@@ -126,6 +126,11 @@ def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
     assert all(r < 0.9 for r in variants["case1_lateral_friction_0.5"])
     assert all(0.9 < r < 1.1 for r in variants["case1_learning_rate_3200"])
     assert "`case1` is better than `case2` on 6 of 6 indices" in generated
+    # the controllers on other plants (docs/plants.md, "A physics-engine plant", says these)
+    assert "`case1_mujoco` is better than `case2_mujoco` on 5 of 6 indices" in generated
+    assert "`case1_ideal_plant` is better than `case2_ideal_plant` on 6 of 6 indices" in generated
+    assert all(3.0 < r < 5.0 for r in variants["case1_mujoco"][:3])  # "about four times worse" (RMSE)
+    assert all(r < 0.1 for r in variants["case1_ideal_plant"])  # "two orders of magnitude better"
     # the calibrated plant (docs/calibration.md): 10 of the 12 indices within 1.5x of the
     # tables (the 11 is not reached), case 1 still better than case 2 on all six
     calibrated = against_paper["case1_calibrated"] + against_paper["case2_calibrated"]

@@ -3,9 +3,10 @@
 A :class:`Frame` is a child frame's pose in its parent (translation and roll, pitch, yaw),
 each coordinate a number or the name of one of the instance's logged Real outputs; the log
 writes them as ``foxglove.FrameTransforms`` on ``/<instance>/tf`` every 40 ms of simulated
-time (``FRAME_PERIOD_S`` of :mod:`~fuzzyslip.cosim.mcap_log`, on its pose grid). :class:`Shape` boxes and cylinders fixed in
-those frames are written once, at the start, as a ``foxglove.SceneUpdate`` on
-``/<instance>/scene``: Foxglove's 3D panel then draws the moving body (docs/orchestrator.md).
+time (``FRAME_PERIOD_S`` of :mod:`~fuzzyslip.cosim.mcap_log`, on its pose grid).
+:class:`Shape` boxes and cylinders fixed in those frames are written once, at the start, as a
+``foxglove.SceneUpdate`` on ``/<instance>/scene``: Foxglove's 3D panel then draws the moving
+body (docs/orchestrator.md).
 """
 
 from __future__ import annotations
