@@ -49,11 +49,9 @@ def libcosim_run(ssp_folder):
     return np.array(time_points, dtype=float) / 1e9, samples
 
 
-@pytest.mark.parametrize("native", (False, True), ids=("pythonfmu", "native"))
-def test_libcosim_runs_our_ssp_export_like_our_jacobi_master(tmp_path, fmu_dir, native):
-    scenario = load_scenario("paper_case1")
-    if native:
-        scenario = scenario.with_models(TWIN_OF)
+def libcosim_and_ours(scenario, tmp_path, fmu_dir):
+    """``scenario`` exported as SSP, run by libcosim and by our Jacobi master: the sample times
+    and, per master, the SIGNALS at them."""
     archive = export_ssp(scenario, tmp_path / "paper.ssp", fmu_paths(scenario, fmu_dir))
     times, theirs = libcosim_run(safe_extract(archive, tmp_path / "ssp"))
     ours = dataclasses.replace(
@@ -64,6 +62,15 @@ def test_libcosim_runs_our_ssp_export_like_our_jacobi_master(tmp_path, fmu_dir, 
     np.testing.assert_allclose(log.times["plant"][at], times, rtol=0, atol=1e-12)  # the same sample times
     mine = {name: log.signals[f"{instance}.{name}"][at] for instance, names in SIGNALS.items() for name in names}
     assert len(times) > 10000 and times[-1] > 10.9
+    return times, theirs, mine
+
+
+@pytest.mark.parametrize("native", (False, True), ids=("pythonfmu", "native"))
+def test_libcosim_runs_our_ssp_export_like_our_jacobi_master(tmp_path, fmu_dir, native):
+    scenario = load_scenario("paper_case1")
+    if native:
+        scenario = scenario.with_models(TWIN_OF)
+    times, theirs, mine = libcosim_and_ours(scenario, tmp_path, fmu_dir)
 
     def split(signals):
         return {k: signals[k] for k in SIGNALS["trajectory"]}, {k: signals[k] for k in SIGNALS["plant"]}

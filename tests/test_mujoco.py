@@ -172,28 +172,14 @@ def test_libcosim_runs_the_mujoco_plant_of_our_ssp_export(tmp_path, fmu_dir):
     our Jacobi master does: to 1e-6 over 11 s (on the slip model the two differ by 1e-13 from
     t = 9 ms, the last bits of the controllers' arithmetic; the robot's turn in MuJoCo, sliding
     at its friction cones, amplifies them to 2e-7 rad)."""
-    import dataclasses
+    from test_libcosim import SIGNALS, libcosim_and_ours
 
-    from test_libcosim import SIGNALS, STOP, libcosim_run
-
-    from fuzzyslip.cosim.log_reader import read_log
-    from fuzzyslip.cosim.ssp import export_ssp, scenario_from_ssp
-    from fuzzyslip.models.catalogue import CATALOGUE
     from fuzzyslip.models.native import TWIN_OF
-    from fuzzyslip.paper.run import fmu_paths, run_fmi
     from fuzzyslip.paper.scenarios import load_scenario
 
-    scenario = load_scenario("paper_case1_mujoco").with_models(TWIN_OF)
-    archive = export_ssp(scenario, tmp_path / "paper.ssp", fmu_paths(scenario, fmu_dir))
-    times, theirs = libcosim_run(safe_extract(archive, tmp_path / "ssp"))
-    ours = dataclasses.replace(
-        scenario_from_ssp(archive, tmp_path / "x", stop_time=STOP, catalogue=CATALOGUE), algorithm="jacobi"
-    )
-    log = read_log(run_fmi(ours, tmp_path / "jacobi.mcap", fmu_dir).log_path)
-    at = np.searchsorted(log.times["plant"], times)
-    assert len(times) > 10000
+    _, theirs, mine = libcosim_and_ours(load_scenario("paper_case1_mujoco").with_models(TWIN_OF), tmp_path, fmu_dir)
     for name in SIGNALS["plant"]:
-        np.testing.assert_allclose(theirs[name], log.signals[f"plant.{name}"][at], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(theirs[name], mine[name], rtol=0, atol=1e-6)
 
 
 def test_the_c_host_runs_it_under_valgrind_without_an_error(tmp_path, mujoco_fmu):

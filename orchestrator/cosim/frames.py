@@ -59,15 +59,8 @@ class Shape:
 
 def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """(x, y, z, w) of Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    )
+    x, y, z, w = (float(q) for q in quaternions(np.float64(roll), np.float64(pitch), np.float64(yaw)))
+    return x, y, z, w
 
 
 class FrameEncoder:
@@ -137,7 +130,7 @@ class FrameEncoder:
 
 
 def quaternions(roll, pitch, yaw) -> tuple:
-    """:func:`quaternion` of arrays: the arrays x, y, z, w."""
+    """(x, y, z, w) of Rz(yaw) Ry(pitch) Rx(roll), for arrays (or numpy scalars) of the angles."""
     cr, sr = np.cos(roll / 2), np.sin(roll / 2)
     cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
     cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
