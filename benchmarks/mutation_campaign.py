@@ -47,8 +47,11 @@ STATUSES = ("ok_killed", "bad_survived", "bad_timeout", "ok_suspicious", "untest
 
 def lay_out_copy(folder: Path) -> None:
     """The committed tree in ``folder``, with ``pkg/`` holding the packages as installed."""
-    if (folder / "pkg").exists():
-        return  # a copy of an earlier call: resume in it
+    if (folder / "pkg").exists():  # a copy of an earlier call: resume in it
+        # a campaign killed while a mutant was in place leaves mutmut's backup of the module
+        for backup in (folder / "pkg").rglob("*.py.bak"):
+            backup.replace(backup.with_suffix(""))
+        return
     folder.mkdir(parents=True, exist_ok=True)
     archive = subprocess.run(["git", "archive", "HEAD"], cwd=REPO, capture_output=True, check=True).stdout
     with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
