@@ -41,7 +41,7 @@
 #define MUJOCO_FUNCTIONS(X)                                                                                  \
     X(mj_parseXMLString) X(mj_compile) X(mjs_getError) X(mj_deleteSpec) X(mj_makeData) X(mj_deleteData)      \
     X(mj_deleteModel) X(mj_step) X(mj_forward) X(mj_stateSize) X(mj_getState) X(mj_setState) \
-    X(mj_name2id) X(mj_contactForce)
+    X(mj_name2id) X(mj_contactForce) X(mj_version)
 
 typedef struct {
 #define FUNCTION_FIELD(name) __typeof__(&name) name;
@@ -126,6 +126,12 @@ int model_instantiate(Instance *c) {
         return 0;                                                                            \
     }
     MUJOCO_FUNCTIONS(LOAD_FUNCTION)
+    if (e->mj.mj_version() != mjVERSION_HEADER) { /* the structs this file reads are the build's */
+        log_error(c, "%s: %s is MuJoCo %d, the FMU was built for %d", MODEL_IDENTIFIER, path, e->mj.mj_version(),
+                  mjVERSION_HEADER);
+        free_engine(e);
+        return 0;
+    }
     c->engine = e;
     return 1;
 }
@@ -496,9 +502,11 @@ int model_step(Instance *c, double t, double h) {
     e->mj.mj_setState(m, d, st->mj, mjSTATE_INTEGRATION);
     memset(d->warning, 0, sizeof d->warning);
     int n = (int)ceil(h / R(timestep) - 1e-9);
+    if (n < 1) n = 1;
     /* h / n to the femtosecond: a master that passes the same step in other last bits (fmpy's
      * t_{k+1} - t_k) gets the same substeps, and the same bits (MuJoCo amplifies 1e-19 s) */
-    m->opt.timestep = round(h / (n > 0 ? n : 1) * 1e15) / 1e15;
+    double substep = round(h / n * 1e15) / 1e15;
+    m->opt.timestep = substep > 0 ? substep : h / n;
     const double r = R(wheel_radius), resistance = r * R(rolling_resistance), omega_eps = R(slip_velocity_floor) / r;
     const double left = (R(tau_left) + R(tau_dist_left)) / 2, right = (R(tau_right) + R(tau_dist_right)) / 2;
     for (int k = 0; k < n; k++) {
