@@ -176,3 +176,41 @@ def test_an_unreachable_dask_scheduler(tmp_path):
     )
     proc = run_cli("sweep", design, "--out", tmp_path / "study", "--dask", "tcp://127.0.0.1:9")
     assert_one_line_error(proc, "--dask tcp://127.0.0.1:9: cannot reach the scheduler")
+
+
+def _file_size_limit():
+    """The child process may write files of at most 1 MB (a full disk, as a write sees it): a
+    write beyond fails with EFBIG instead of raising SIGXFSZ."""
+    import resource
+    import signal
+
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (1_000_000, 1_000_000))
+
+
+def test_a_log_write_failing_mid_run_stops_the_run_with_one_line_and_a_readable_log(tmp_path, fmu_dir):
+    """The disk fills mid-run: one line naming the log and the failure, exit 3, no internal error
+    and no panic of the SDK at exit; the log is read as far as it was written, the loss named."""
+    import os
+    import subprocess
+    import sys
+
+    log = tmp_path / "full.mcap"
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzyslip", "run", "paper_case1", "--native", "--fmu-dir", fmu_dir, "--log", log],
+        capture_output=True,
+        text=True,
+        preexec_fn=_file_size_limit,
+        env=os.environ,
+        timeout=600,
+    )
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "panicked" not in proc.stderr, proc.stderr
+    assert proc.stderr.startswith(f"error: {log}: writing the log failed by t = ")
+    assert "(File too large); the run stopped, the log holds the steps written before" in proc.stderr
+    assert log.stat().st_size == 1_000_000  # everything up to the limit was written
+    data = read_log(log)
+    assert 0.5 < data.times["plant"][-1] < 23.0  # the steps before the failure, not the run's end
+    np.testing.assert_array_equal(np.diff(data.times["plant"]) > 0, True)
+    metrics = run_cli("metrics", log)
+    assert metrics.returncode == 0 and "is incomplete" in metrics.stderr, metrics.stderr

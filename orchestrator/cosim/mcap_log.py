@@ -41,6 +41,7 @@ from .errors import FuzzyslipError
 from .frames import FrameEncoder, scene_update
 from .log_file import VARIABLE_MAP_RECORD
 from .log_options import TIME_BASES
+from .log_sink import LogSink
 from .signal_codec import SignalCodec, varint
 
 PROFILE = "fuzzyslip"
@@ -428,9 +429,10 @@ class McapLogger:
             compression_threads=0,
         )
         try:
-            self._writer = foxglove.open_mcap(
-                self.path, allow_overwrite=True, context=self._context, writer_options=options
-            )
+            self._sink = LogSink(self.path)
+            self._writer = foxglove.open_mcap(self._sink, context=self._context, writer_options=options)
+        except OSError as exc:
+            raise FuzzyslipError(f"{self.path}: cannot write the log ({exc.strerror})") from None
         except Exception as exc:  # the SDK raises its own error types for I/O failures
             raise FuzzyslipError(f"{self.path}: cannot write the log ({exc})") from None
         self._time = time_base
@@ -493,16 +495,32 @@ class McapLogger:
         pose = self._pose.get(name)
         if pose is not None:
             pose(t, self._stamp, values)
+        if self._sink.error is not None:
+            self._failed(t)
 
     def observe_block(self, block) -> None:
         """Log a block of points (:meth:`~fuzzyslip.cosim.interfaces.Observer.observe_block`): the
         messages :meth:`observe` would write, encoded a block at a time."""
         self._channels.write_block(block, self._time)
         self._t = None  # the next observe computes its stamp again
+        if self._sink.error is not None:
+            self._failed(max(times[-1] for _, _, times, _ in block))
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to disk (the log is readable up to here)."""
         self._writer.flush()
+        if self._sink.error is not None:
+            self._failed(self._t)
+
+    def _failed(self, t: float | None) -> None:
+        """A write failed (:class:`~fuzzyslip.cosim.log_sink.LogSink`): the run stops here."""
+        at = f" by t = {t:g} s" if t is not None else ""
+        error = self._sink.error
+        raise FuzzyslipError(
+            f"{self.path}: writing the log failed{at} ({error.strerror if error else 'unknown'}); the run "
+            "stopped, the log holds the steps written before (fuzzyslip metrics reads them)",
+            category="incomplete",
+        )
 
     def close(self, status: str, message: str = "", steps: int = 0, details: dict | None = None) -> None:
         """Record how the run ended (and ``details``, e.g. a paced run's overruns) and write the
@@ -513,7 +531,8 @@ class McapLogger:
         record = {"status": status, "message": message, "steps": str(steps)}
         record.update({key: str(value) for key, value in (details or {}).items()})
         self._writer.write_metadata("fuzzyslip.result", record)
-        self._writer.close()
+        self._writer.close()  # after a failed write, into the sink that drops it
+        self._sink.close()
 
 
 class _SubscriptionListener(ServerListener):
