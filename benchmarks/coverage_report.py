@@ -22,7 +22,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / "orchestrator"
-ERRORS = {"FuzzyslipError", "RunStopped", "LoopFailure", "ParameterError"}  # ours and its subclasses
+ERRORS = {"FuzzyslipError", "RunStopped", "LoopFailure"}  # the one error type and its subclasses
 
 
 def raises(path: Path) -> list[tuple[int, str]]:
