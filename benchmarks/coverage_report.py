@@ -75,7 +75,7 @@ def main(argv=None) -> int:
             f"{s['covered_branches']} | {s['percent_covered']:.1f} % |"
         )
         executed = set(entry["executed_lines"])
-        for line, error in raises(path):
+        for line, error in sorted(raises(path)):
             if line not in executed:
                 unreached.append(
                     f"- `{module.as_posix()}:{line}` ({error}): `{path.read_text().splitlines()[line - 1].strip()}`"
