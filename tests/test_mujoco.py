@@ -257,3 +257,41 @@ def test_the_log_moves_the_robot_s_body_and_wheels_for_foxglove(tmp_path, fmu_di
         turned = 2 * np.arctan2(wheel.rotation.y, wheel.rotation.w)
         assert abs(np.angle(np.exp(1j * (turned - spin)))) < 1e-12 and abs(spin) > 1.0  # it turned
     assert abs(last[1].translation.x) == DEFAULTS["wheelbase"] / 2
+
+
+def test_a_serialized_state_continues_in_another_instance_to_the_same_bits(tmp_path, mujoco_fmu):
+    """The FMU state is MuJoCo's integration state inside the values: serialized in one instance,
+    set into a second one (its own MuJoCo model and data), both go on identically."""
+    from fuzzyslip.cosim.fmu import FmuInstance
+
+    def started(name):
+        inst = FmuInstance(name, mujoco_fmu, tmp_path / name)
+        inst.instantiate()
+        inst.call("setupExperiment", None, 0.0)
+        inst.call("enterInitializationMode")
+        inst.call("exitInitializationMode")
+        inst.initialized = True
+        return inst
+
+    def drive(inst, steps):
+        outputs = [o.variable.valueReference for o in inst.model_description.outputs]
+        rows = []
+        for k in steps:
+            inst.set_value("tau_left", 3.0 * np.sin(0.01 * k))
+            inst.set_value("tau_right", 2.0)
+            inst.call("doStep", k * 1e-3, 1e-3)
+            rows.append(inst.call("getReal", outputs))
+        return rows
+
+    first, second = started("a"), started("b")
+    drive(first, range(300))
+    state = first.call("getFMUstate")
+    serialized = first.call("serializeFMUstate", state)
+    first.call("freeFMUstate", state)
+    restored = second.call("deSerializeFMUstate", serialized)
+    second.call("setFMUstate", restored)
+    second.call("freeFMUstate", restored)
+    ahead, behind = drive(first, range(300, 800)), drive(second, range(300, 800))
+    first.close()
+    second.close()
+    assert ahead == behind and ahead[0] != ahead[-1]
