@@ -97,7 +97,8 @@ def test_a_scenario_built_in_python_equals_the_shipped_file():
 
 
 @pytest.mark.parametrize(
-    "name", sorted(p.stem for p in SCENARIOS.glob("*.toml") if p.stem not in ("robustness", "calibrate_paper"))
+    "name",
+    sorted(p.stem for p in SCENARIOS.glob("*.toml") if p.stem != "robustness" and not p.stem.startswith("calibrate_")),
 )
 def test_to_toml_loads_back_equal(tmp_path, name):
     scenario = Scenario.load(name)

@@ -310,10 +310,12 @@ class FoxgloveChannels:
             if name in self._frame_log:
                 on_grid = self.layout.pose_grid_mask(name, times, FRAME_PERIOD_S)
                 tf, scene = self._frame_log[name]
-                scene(stamps[0])
-                encoded = self.layout.frames[name][0].encode_rows(np.asarray(stamps)[on_grid].tolist(), rows[on_grid])
+                points = np.flatnonzero(on_grid).tolist()
+                if points:  # the scene goes out with the first transforms
+                    scene(stamps[points[0]])
+                encoded = self.layout.frames[name][0].encode_rows([stamps[i] for i in points], rows[on_grid])
                 messages: list = [None] * len(times)
-                for i, message in zip(np.flatnonzero(on_grid).tolist(), encoded):
+                for i, message in zip(points, encoded):
                     messages[i] = message
                 functions.append(tf)
                 payloads.append(messages)
