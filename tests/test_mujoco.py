@@ -143,10 +143,11 @@ def test_the_rolling_resistance_is_tunable_and_acts_at_the_next_step(mujoco_fmu)
 
 
 def test_the_paper_case_runs_on_mujoco_from_the_command_line_fmi3_as_fmi2(tmp_path, fmu_dir):
-    """The issue's commands: build it, run case 1 with the native controllers on it, FMI 2.0 and 3.0."""
-    env = {"FUZZYSLIP_FMU_DIR": str(tmp_path / "fmus")}
+    """The issue's commands: build it, run case 1 with the native controllers on it, FMI 2.0 and 3.0
+    (in the session's FMU folder, where the fixture built it from scratch with the same builder)."""
+    env = {"FUZZYSLIP_FMU_DIR": str(fmu_dir)}
     built = run_cli("build", "MujocoPlant", env=env)
-    assert built.returncode == 0 and "built" in built.stdout, built.stderr
+    assert built.returncode == 0 and f"{fmu_dir / 'MujocoPlant.fmu'}" in built.stdout, built.stderr
     indices = {}
     for version in ("2", "3"):
         args = ("run", "paper_case1", "--native", "--plant", "MujocoPlant", "--fmi-version", version)

@@ -47,12 +47,13 @@ def test_the_paper_case_on_the_win64_dlls_under_wine_equals_linux(tmp_path, fmi_
     assert any(r.bit_equal for r in results) and not all(r.bit_equal for r in results)
 
 
-@pytest.mark.parametrize("fmi_version", (2, 3))
-def test_mujoco_plant_on_its_win64_dll_and_mujoco_dll_under_wine_equals_linux(tmp_path, fmi_version):
+def test_mujoco_plant_on_its_win64_dll_and_mujoco_dll_under_wine_equals_linux(tmp_path, fmi_version=2):
     """MujocoPlant's Windows binaries (its DLL and the mujoco.dll of the Windows wheel, opened from
     the FMU's own folder) with the native controllers, 5 s of case 1: every output within 1e-8 of
     its range of the Linux run. Two builds of MuJoCo (MSVC's and gcc's) differ in their last bits;
-    over the arc MuJoCo's sliding contacts amplify that, so the comparison stops on the straight."""
+    over the arc MuJoCo's sliding contacts amplify that, so the comparison stops on the straight.
+    FMI 2.0 only: the DLL's FMI 3.0 API is the twins' (run under Wine above), and MujocoPlant's
+    FMI 3.0 build equals its FMI 2.0 one on Linux (tests/test_mujoco.py)."""
     assert shutil.which(WIN64_COMPILER) and wine_command(), "mingw-w64 and Wine are needed (.ci/run installs them)"
     scenario = load_scenario("paper_case1_mujoco").with_models(TWIN_OF)
     fmus = build_fmus(
