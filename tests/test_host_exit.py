@@ -150,3 +150,51 @@ def test_our_fmi3_pythonfmu_fmus_release_python_in_order_at_exit(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "finalizePythonInterpreter" not in proc.stderr, proc.stderr[-3000:]
     assert "Invalid read" not in proc.stderr and "Invalid free" not in proc.stderr
+
+
+ENGINE_LOAD_AND_EXIT = """
+import sys, tempfile
+from pathlib import Path
+from fuzzyslip.cosim.fmu import FmuInstance
+
+instance = FmuInstance("plant", Path(sys.argv[1]), Path(tempfile.mkdtemp()))
+instance.instantiate()
+instance.setup_experiment(0.0, 1.0)
+instance.enter_initialization()
+instance.call("exitInitializationMode")
+instance.initialized = True
+instance.call("doStep", 0.0, 0.001)
+instance.close()
+"""
+
+
+def test_a_foreign_pythonfmu_fmu_in_our_engine_releases_python_in_order_at_exit(tmp_path):
+    """An FMU built by pythonfmu itself (no shim of ours: a user's, as docs/plants.md's route 2
+    builds it) loaded by the engine in a Python process that exits normally, under memcheck: the
+    engine registers the library's finalizePythonInterpreter as an exit handler
+    (fuzzyslip.cosim.exit_order), so pythonfmu's destructor no longer reads the freed control block
+    (without it valgrind shows that read in every such process, and about one run of the command
+    line in fifteen aborted with "corrupted double-linked list")."""
+    build = subprocess.run(
+        [sys.executable, "-m", "pythonfmu", "build", "-f", REPO / "examples" / "foreign_unicycle.py", "-d", tmp_path],
+        capture_output=True,
+        text=True,
+    )
+    assert build.returncode == 0, build.stderr
+    script = tmp_path / "load_and_exit.py"
+    script.write_text(ENGINE_LOAD_AND_EXIT)
+    proc = subprocess.run(
+        [
+            "valgrind",
+            f"--suppressions={SUPPRESSIONS}",
+            sys.executable,
+            str(script),
+            str(tmp_path / "ForeignUnicycle.fmu"),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONMALLOC": "malloc"},
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "ERROR SUMMARY" in proc.stderr and "finalizePythonInterpreter" not in proc.stderr, proc.stderr[-3000:]

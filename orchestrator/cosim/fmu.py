@@ -34,6 +34,7 @@ from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from .archives import safe_extract
 from .errors import FuzzyslipError, RunStopped, close_match_hint
+from .exit_order import release_pythonfmu_in_order
 from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature, value_kind, variable_shape
 from .model_exchange import ModelExchangeOptions, ModelExchangeStepper
 from .signal_codec import FMI3_INTEGERS, NUMPY_TYPES
@@ -193,6 +194,7 @@ class FmuInstance:
             ) from None
         finally:  # and does not change back when the library fails to load
             os.chdir(working_folder)
+        release_pythonfmu_in_order(self.slave.dll)  # a known defect of pythonfmu's FMUs at exit
         self.instantiated = False
         self.initialized = False
         self.failed = False  # a call returned error or fatal
