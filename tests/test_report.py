@@ -106,7 +106,9 @@ def test_docs_reproduction_is_what_reproduce_writes(tmp_path, fmu_dir):
     copy = tmp_path / "docs" / "reproduction.md"
     copy.parent.mkdir()
     copy.write_text(document.read_text())
-    proc = run_cli("reproduce", "--out", tmp_path / "out", "--fmu-dir", fmu_dir, "--update-docs", copy, timeout=1200)
+    out = tmp_path / "out"
+    # the figures are the other report tests' (drawing them for 13 runs takes a minute)
+    proc = run_cli("reproduce", "--out", out, "--fmu-dir", fmu_dir, "--update-docs", copy, "--no-figures", timeout=1200)
     assert proc.returncode == 0, proc.stderr
     assert copy.read_text() == document.read_text(), "rerun `fuzzyslip reproduce --update-docs docs/reproduction.md`"
     generated = copy.read_text().split(GENERATED_BEGIN)[1].split(GENERATED_END)[0]

@@ -35,8 +35,10 @@ def cmd_reproduce(args) -> int:
         print(f"{label}: {info['scenario']}{' with ' + changes if changes else ''} (log {info['log']})")
         print_results(info, print)
         logs.append(Path(info["log"]))
-    print("drawing the figures and writing the report ...")
-    report = write_report(logs, args.out, title="Reproduction report", progress=progress_line)
+    print("writing the report ..." if args.no_figures else "drawing the figures and writing the report ...")
+    report = write_report(
+        logs, args.out, title="Reproduction report", progress=progress_line, draw_figures=not args.no_figures
+    )
     print(f"logs in {args.out}; wrote {report} and its figures")
     if args.update_docs:
         print(f"updated the generated part of {update_document(report, args.update_docs)} and its figures")
@@ -78,6 +80,12 @@ def add_commands(sub) -> None:
         metavar="MARKDOWN",
         help="also put the report's tables and claims into this document's generated part "
         "(docs/reproduction.md) and copy the case figures beside it",
+    )
+    reproduce.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="write the report's tables, ratios and claims without drawing its figures (a minute less; "
+        "with --update-docs the document's figures are left as they are)",
     )
     reproduce.set_defaults(handler=cmd_reproduce)
 

@@ -292,24 +292,27 @@ def plant_table(runs: list[Run]) -> str:
     return "\n".join(rows)
 
 
-def write_report(logs, out: Path, strict: bool = False, title: str | None = None, progress=None) -> Path:
+def write_report(
+    logs, out: Path, strict: bool = False, title: str | None = None, progress=None, draw_figures: bool = True
+) -> Path:
     """Draw every figure for every log and write ``report.md`` (tables, ratios, claims, figures).
 
     ``strict``: refuse an incomplete log instead of marking it. ``title``: the report's
     title (default: the logs' names). ``progress(line)`` is told what is being drawn.
+    ``draw_figures=False``: the tables, ratios and claims only (a minute less for 13 runs).
     """
     out = Path(out)
     runs = [load_run(Path(p), strict) for p in logs]
     out.mkdir(parents=True, exist_ok=True)
     figures = []  # (path, caption)
-    for run in runs:
+    for run in runs if draw_figures else ():
         if progress:
             progress(f"report: drawing the figures of {run.path}")
         for draw, caption in FIGURES:
             path = draw(run, out)
             if path is not None:
                 figures.append((path, f"{run.heading}: {caption}"))
-    for one, two in compared_pairs(runs)[0]:
+    for one, two in compared_pairs(runs)[0] if draw_figures else ():
         caption = f"{one.title} and {two.title} on shared axes: tracking errors and paths"
         figures.append((figure_errors([one, two], out, f"cases_{one.label}_vs_{two.label}.png", caption), caption))
     title = title or "Report on " + ", ".join(r.label for r in runs)
@@ -391,7 +394,7 @@ def write_report(logs, out: Path, strict: bool = False, title: str | None = None
         if checks:
             lines.append(f"- {counted.count(HOLDS)} of {len(counted)} applicable claims hold")
         lines.append("")
-    lines += ["## Figures", ""]
+    lines += ["## Figures", ""] + ([] if draw_figures else ["(not drawn: `--no-figures`)", ""])
     for path, caption in figures:
         lines += [f"![{caption}]({path.name})", "", f"*{caption}*", ""]
     report = out / "report.md"
