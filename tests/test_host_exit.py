@@ -123,6 +123,20 @@ fmu.freeInstance()
 """
 
 
+def python_under_memcheck(script_text: str, fmu: Path, tmp_path: Path) -> subprocess.CompletedProcess:
+    """``script_text`` run with ``fmu`` as its argument by a Python under valgrind's memcheck
+    (Python's own allocator off, so that memcheck sees every block)."""
+    script = tmp_path / "load_and_exit.py"
+    script.write_text(script_text)
+    return subprocess.run(
+        ["valgrind", f"--suppressions={SUPPRESSIONS}", sys.executable, str(script), str(fmu)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONMALLOC": "malloc"},
+        timeout=600,
+    )
+
+
 def test_our_fmi3_pythonfmu_fmus_release_python_in_order_at_exit(tmp_path):
     """An FMI 3.0 FMU of ours (pythonfmu3 behind the exit guard, fuzzyslip.models.exit_guard) in a
     Python process that exits normally, under memcheck: pythonfmu3's finalizePythonInterpreter no
@@ -132,21 +146,7 @@ def test_our_fmi3_pythonfmu_fmus_release_python_in_order_at_exit(tmp_path):
 
     fmus = tmp_path / "fmus"
     build_fmus(fmus, models=("KinematicController",), fmi_version=3)
-    script = tmp_path / "load_and_exit.py"
-    script.write_text(LOAD_AND_EXIT)
-    proc = subprocess.run(
-        [
-            "valgrind",
-            f"--suppressions={SUPPRESSIONS}",
-            sys.executable,
-            str(script),
-            str(fmus / "KinematicController.fmu"),
-        ],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONMALLOC": "malloc"},
-        timeout=600,
-    )
+    proc = python_under_memcheck(LOAD_AND_EXIT, fmus / "KinematicController.fmu", tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "finalizePythonInterpreter" not in proc.stderr, proc.stderr[-3000:]
     assert "Invalid read" not in proc.stderr and "Invalid free" not in proc.stderr
@@ -181,20 +181,6 @@ def test_a_foreign_pythonfmu_fmu_in_our_engine_releases_python_in_order_at_exit(
         text=True,
     )
     assert build.returncode == 0, build.stderr
-    script = tmp_path / "load_and_exit.py"
-    script.write_text(ENGINE_LOAD_AND_EXIT)
-    proc = subprocess.run(
-        [
-            "valgrind",
-            f"--suppressions={SUPPRESSIONS}",
-            sys.executable,
-            str(script),
-            str(tmp_path / "ForeignUnicycle.fmu"),
-        ],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONMALLOC": "malloc"},
-        timeout=600,
-    )
+    proc = python_under_memcheck(ENGINE_LOAD_AND_EXIT, tmp_path / "ForeignUnicycle.fmu", tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "ERROR SUMMARY" in proc.stderr and "finalizePythonInterpreter" not in proc.stderr, proc.stderr[-3000:]
