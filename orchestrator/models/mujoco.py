@@ -18,6 +18,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -265,8 +266,6 @@ def windows_library(version: str) -> Path:
                 f"MujocoPlant (win64): the Windows wheel of {MUJOCO_DISTRIBUTION} {version} could not be "
                 f"downloaded ({(proc.stderr.strip().splitlines() or ['no wheel'])[-1]})"
             )
-        import zipfile
-
         with zipfile.ZipFile(wheels[0]) as wheel:
             with wheel.open("mujoco/mujoco.dll") as source, open(dll.with_suffix(".part"), "wb") as target:
                 shutil.copyfileobj(source, target)

@@ -144,13 +144,13 @@ def native_guid(name: str, digest: str) -> str:
 
 
 def _bound(value, unbounded: str) -> str:
-    """A parameter's range bound as C (``getattr``: a model's table may predate ranges)."""
+    """A parameter's range bound as C (``unbounded`` where the table declares none)."""
     return unbounded if value is None else repr(float(value))
 
 
 def _range(v) -> dict:
     """The FMI ``min``/``max`` attributes of a Real variable with a declared range."""
-    bounds = {"min": getattr(v, "minimum", None), "max": getattr(v, "maximum", None)}
+    bounds = {"min": v.minimum, "max": v.maximum}
     return {key: repr(float(value)) for key, value in bounds.items() if value is not None}
 
 

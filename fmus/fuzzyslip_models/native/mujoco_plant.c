@@ -522,9 +522,10 @@ int model_step(Instance *c, double t, double h) {
                       k + 1, n);
             return 0;
         }
-        double normal[4], unused[4], unused2[4];
-        wheel_forces(e, st->phi, normal, unused, unused2);
-        for (int i = 0; i < 4; i++) st->normal[i] = normal[i];
+        if (k + 1 < n) { /* the next substep's loads; after the last, outputs() keeps them */
+            double longitudinal[4], lateral[4];
+            wheel_forces(e, st->phi, st->normal, longitudinal, lateral);
+        }
     }
     d->time = t + h; /* MuJoCo's time in the state: the communication point, not a sum of substeps */
     e->mj.mj_getState(m, d, st->mj, mjSTATE_INTEGRATION);
