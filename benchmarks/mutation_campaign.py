@@ -3,11 +3,15 @@
 Each module is mutated in a copy of the committed tree of its own (``git archive HEAD``, laid out
 as the installed packages and put first on ``PYTHONPATH``), so that the working tree is never
 touched and two modules run side by side on two cores. mutmut changes one place of the module at a
-time and runs the tests that cover it, fastest first (``-x``: the first failure kills the mutant); its cache in
-the copy makes a campaign resumable: run the same command again and it goes on where it stopped.
-The report (``OUT/report.json``, ``OUT/report.md``) counts per module the mutants killed, survived,
-timed out and not yet run, and lists every survivor's diff for the review (killed by a sharper
-test, or listed in docs/testing.md as equivalent with the reason).
+time and runs tests on it (``-x``: the first failure kills the mutant). First the tests that ran
+the mutated line's function on the unmutated copy (measured once under coverage.py, each test its
+own context), fastest first; a mutant they let live is run against all the module's tests
+(mutmut's ``--rerun-all``), so that the selection only saves time and never a mutant. The suite's
+FMUs are built once per copy. mutmut's cache in the copy makes a campaign resumable: run the same
+command again and it goes on where it stopped. The report (``OUT/report.json``,
+``OUT/report.md``) counts per module the mutants killed, survived, timed out and not yet run, and
+lists every survivor's diff for the review (killed by a sharper test, or listed in
+docs/testing.md as equivalent with the reason).
 
     python benchmarks/mutation_campaign.py [--modules cosim/units.py ...] [--jobs 2] [--out DIR]
 """
@@ -15,6 +19,7 @@ test, or listed in docs/testing.md as equivalent with the reason).
 from __future__ import annotations
 
 import argparse
+import ast
 import io
 import json
 import os
@@ -27,6 +32,8 @@ import tarfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import coverage
+
 REPO = Path(__file__).resolve().parents[1]
 # module (under orchestrator/) -> the test files that cover it, fast ones first
 MODULES = {
@@ -36,12 +43,11 @@ MODULES = {
     "cosim/manipulators.py": ["tests/test_manipulators.py"],
     "cosim/scenario_reader.py": ["tests/test_scenario.py", "tests/test_bad_input.py"],
     "cosim/system.py": ["tests/test_cosim.py", "tests/test_bad_input.py"],
-    "cosim/algorithm.py": ["tests/test_compiled.py", "tests/test_coupling.py"],
+    "cosim/algorithm.py": ["tests/test_compiled.py", "tests/test_coupling.py", "tests/test_reliability.py"],
     "cosim/ssp.py": ["tests/test_ssp.py"],
     "cosim/log_reader.py": ["tests/test_streaming.py", "tests/test_logging.py"],
     "paper/indices.py": ["tests/test_indices.py"],
 }
-TEST_LIMIT_S = 300  # one run of a module's tests; a mutant that makes them take longer counts as caught
 STATUSES = ("ok_killed", "bad_survived", "bad_timeout", "ok_suspicious", "untested", "skipped")
 
 
@@ -63,18 +69,95 @@ def lay_out_copy(folder: Path) -> None:
     shutil.copytree(folder / "fmus" / "fuzzyslip_models", pkg / "fuzzyslip_models")
 
 
-def fastest_first(folder: Path, tests: list, env: dict) -> Path:
-    """The module's tests as node ids, fastest first, in an argument file for pytest (``@file``):
-    with ``-x`` a mutant most tests catch dies in the cheapest one. Measured once on the
-    unmutated copy (which must pass: a campaign against a red suite would count nothing)."""
-    order = folder / "order.txt"
-    if order.exists():
-        return order
+CONTEXTS_PLUGIN = """
+import coverage, pytest
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    current = coverage.Coverage.current()
+    current.switch_context(item.nodeid)
+    yield
+    current.switch_context("")
+"""
+
+MUTMUT_CONFIG = """
+import json
+from pathlib import Path
+
+_HERE = Path(__file__).parent
+_SELECTION = json.loads((_HERE / "selection.json").read_text())
+
+
+def pre_mutation(context):
+    # the tests that ran the function of the mutated line (else the default: all of them)
+    chosen = _SELECTION["by_line"].get(str(context.current_line_index + 1))
+    if chosen is not None:
+        context.config.test_command = _SELECTION["commands"][chosen]
+"""
+
+
+def runner(tests_file: Path, limit_s: float) -> str:
+    """The shell command mutmut runs for a mutant: pytest on the node ids of ``tests_file``.
+
+    mutmut counts a mutant killed only on exit status 1. Failing tests (1), a collection error
+    (2: the mutant broke an import) and the time limit (124, 137: the mutant made a test hang)
+    are caught; pytest's other statuses (no test found, an internal error) count as survived, so
+    that a doubt lowers the score. The tests run under timeout(1) with their output to
+    /dev/null: mutmut reads the runner's output through a pty until it closes, and the command-line
+    processes a test starts would hold it open after the test of a hanging mutant was killed.
+    """
+    tests = f"{sys.executable} -m pytest -x -q -p no:cacheprovider -n 0 @{tests_file}"
+    script = (
+        f"timeout -k 5 {limit_s:.0f} {tests} > /dev/null 2>&1; s=$?; "
+        "case $s in 0) exit 0;; 1|2|124|137) exit 1;; *) exit 0;; esac"
+    )
+    return f"sh -c '{script}'"
+
+
+def prebuilt_fmus(folder: Path, env: dict) -> None:
+    """The suite's five FMUs built once for the campaign (``FUZZYSLIP_TEST_FMUS``, read by the
+    ``fmu_dir`` fixture) instead of once per mutant: the builder is not among the mutated modules.
+    The folder is made read-only, so that a test writing into it fails the unmutated run."""
+    fmus = folder / "fmus"
+    env["FUZZYSLIP_TEST_FMUS"] = str(fmus)
+    if fmus.exists():
+        return
+    build = "import sys, pathlib; from fuzzyslip.models.build import build_fmus; build_fmus(pathlib.Path(sys.argv[1]))"
+    subprocess.run([sys.executable, "-c", build, str(fmus)], env=env, check=True, capture_output=True)
+    for path in [fmus, *fmus.iterdir()]:
+        path.chmod(path.stat().st_mode & ~0o222)
+
+
+def function_spans(source: str) -> list[tuple[int, int]]:
+    """``(first, last)`` lines of every function of a module, innermost last for each line."""
+    spans = [
+        (node.lineno, node.end_lineno or node.lineno)
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+    ]
+    return sorted(spans, key=lambda span: (span[0], -span[1]))
+
+
+def measure(folder: Path, target: str, tests: list, env: dict) -> None:
+    """One run of the module's tests on the unmutated copy (which must pass: a campaign against a
+    red suite would count nothing), under coverage.py with each test's node id as its context.
+
+    Writes ``order.txt`` (every test, fastest first: with ``-x`` a mutant most tests catch dies in
+    the cheapest one; mutmut's default command, and its rerun of a mutant that survived its
+    selection: ``--rerun-all``) and ``selection.json``: for each line inside a function, the
+    tests that executed that function, fastest first. A line outside any function (run on import)
+    or of a function no test ran in the test process (only in a command-line subprocess, or not
+    at all) keeps the full list."""
+    if (folder / "selection.json").exists():
+        return
+    (folder / "campaign_contexts.py").write_text(CONTEXTS_PLUGIN)
+    rc = folder / "contexts.coveragerc"
+    rc.write_text(f"[run]\ndata_file = {folder / '.coverage.contexts'}\ninclude = {folder / target}\n")
     proc = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "0", "--durations=0"]
-        + ["--durations-min=0", *tests],
+        [sys.executable, "-m", "coverage", "run", f"--rcfile={rc}", "-m", "pytest", "-q", "-p", "no:cacheprovider"]
+        + ["-p", "campaign_contexts", "-n", "0", "--durations=0", "--durations-min=0", *tests],
         cwd=folder,
-        env=env,
+        env={**env, "PYTHONPATH": f"{env['PYTHONPATH']}:{folder}"},
         capture_output=True,
         text=True,
     )
@@ -85,8 +168,26 @@ def fastest_first(folder: Path, tests: list, env: dict) -> Path:
         match = re.match(r"\s*([0-9.]+)s (setup|call|teardown)\s+(\S.*)$", line)
         if match:
             seconds[match[3]] = seconds.get(match[3], 0.0) + float(match[1])
-    order.write_text("\n".join(sorted(seconds, key=seconds.get)) + "\n")
-    return order
+    order = sorted(seconds, key=seconds.get)
+    (folder / "order.txt").write_text("\n".join(order) + "\n")
+    data = coverage.CoverageData(basename=str(folder / ".coverage.contexts"))
+    data.read()
+    ran = {line: set(ids) - {""} for line, ids in data.contexts_by_lineno(str(folder / target)).items()}
+    commands = {"all": runner(folder / "order.txt", 60 + 5 * sum(seconds.values()))}
+    by_line: dict[str, str] = {}
+    source = (folder / target).read_text()
+    for first, last in function_spans(source):
+        chosen = set().union(*(ran.get(line, set()) for line in range(first, last + 1)))
+        if not chosen:
+            continue  # nested spans come later: a line keeps its innermost function's choice
+        key = f"{first}-{last}"
+        selected = [test for test in order if test in chosen]
+        (folder / "select").mkdir(exist_ok=True)
+        (folder / "select" / f"{key}.txt").write_text("\n".join(selected) + "\n")
+        commands[key] = runner(folder / "select" / f"{key}.txt", 60 + 5 * sum(seconds[t] for t in selected))
+        by_line.update({str(line): key for line in range(first, last + 1)})
+    (folder / "selection.json").write_text(json.dumps({"commands": commands, "by_line": by_line}, indent=1))
+    (folder / "mutmut_config.py").write_text(MUTMUT_CONFIG)
 
 
 def campaign(module: str, out: Path) -> dict:
@@ -95,13 +196,9 @@ def campaign(module: str, out: Path) -> dict:
     lay_out_copy(folder)
     target = f"pkg/fuzzyslip/{module}"
     env = {**os.environ, "PYTHONPATH": str(folder / "pkg"), "XDG_CACHE_HOME": str(folder / "cache")}
-    # The tests run under timeout(1) with their output to /dev/null: mutmut reads the runner's
-    # output through a pty until it closes, and the command-line processes a test starts would hold
-    # it open after mutmut killed the test of a mutant that hangs (mutmut then waited for ever);
-    # timeout kills the test's whole process group first, and mutmut's own limit comes later.
-    order = fastest_first(folder, MODULES[module], env)
-    tests = f"{sys.executable} -m pytest -x -q -p no:cacheprovider -n 0 @{order}"
-    runner = f"sh -c 'timeout -k 5 {TEST_LIMIT_S} {tests} > /dev/null 2>&1'"
+    prebuilt_fmus(folder, env)
+    measure(folder, target, MODULES[module], env)
+    selection = json.loads((folder / "selection.json").read_text())
     mutmut = [sys.executable, "-m", "mutmut"]
     subprocess.run(
         [
@@ -110,11 +207,12 @@ def campaign(module: str, out: Path) -> dict:
             "--paths-to-mutate",
             target,
             "--runner",
-            runner,
+            selection["commands"]["all"],
+            "--rerun-all",
             "--tests-dir",
             "tests",
             "--test-time-base",
-            str(TEST_LIMIT_S + 30),
+            "60",
             "--no-progress",
         ],
         cwd=folder,
@@ -132,7 +230,7 @@ def campaign(module: str, out: Path) -> dict:
         shown = subprocess.run([*mutmut, "show", str(mutant)], cwd=folder, env=env, capture_output=True, text=True)
         survivors.append({"id": mutant, "diff": shown.stdout.strip()})
     tested = counts["ok_killed"] + counts["bad_survived"] + counts["bad_timeout"] + counts["ok_suspicious"]
-    killed = counts["ok_killed"] + counts["bad_timeout"]  # a mutant that hangs the tests is caught
+    killed = counts["ok_killed"] + counts["bad_timeout"] + counts["ok_suspicious"]
     return {
         "module": module,
         "tests": MODULES[module],

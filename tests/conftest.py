@@ -42,9 +42,15 @@ def scenario_dir():
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
-    """The five FMUs, built once per test session by the real builder."""
+    """The five FMUs, built once per test session by the real builder.
+
+    The mutation campaign (benchmarks/mutation_campaign.py) runs the tests once per mutant: it
+    builds them once from the same tree into a read-only folder it names in
+    ``FUZZYSLIP_TEST_FMUS``."""
     from fuzzyslip.models.build import build_fmus
 
+    if os.environ.get("FUZZYSLIP_TEST_FMUS"):
+        return Path(os.environ["FUZZYSLIP_TEST_FMUS"])
     out = tmp_path_factory.mktemp("fmus")
     build_fmus(out)
     return out
