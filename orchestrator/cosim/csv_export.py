@@ -49,8 +49,10 @@ def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = Fa
     rows = UnionTimes(source.channels, TIME_FIELD)
     last: dict[str, np.ndarray] = {}
     written = 0
+    opened = False  # the partial file is ours to remove only once we made it
     try:
         with open(partial, "w", newline="") as handle:
+            opened = True
             writer = csv.writer(handle)
             writer.writerow(["time"] + [column for _, _, column, _ in names])
             for batch in source.batches({name: None for name in source.channels}):
@@ -68,7 +70,8 @@ def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = Fa
     except OSError as exc:  # a full disk, a folder that vanished
         raise FuzzyslipError(f"--out {out}: cannot write the table ({exc.strerror or exc})") from None
     finally:
-        partial.unlink(missing_ok=True)
+        if opened:
+            partial.unlink(missing_ok=True)
     if reason is not None and warn is not None:
         warn(reason, written)
     if replaced and note is not None:

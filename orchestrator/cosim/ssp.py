@@ -250,9 +250,6 @@ def _check_annotation(path: Path, extra: dict, names: list, events, start_time: 
     order = extra.get("order", names)
     if not isinstance(order, list) or sorted(map(str, order)) != sorted(names) or len(set(order)) != len(order):
         raise FuzzyslipError(f"{where} order {order!r} is not every component once ({', '.join(names)})")
-    for key in ("roles", "steps", "report"):
-        if not isinstance(extra.get(key, {}), dict):
-            raise FuzzyslipError(f"{where} {key} is not a table")
     for role, instance in extra.get("roles", {}).items():
         if instance not in names:
             raise FuzzyslipError(f"{where} role {role!r} names no component ({instance!r})")
@@ -357,6 +354,9 @@ def scenario_from_ssp(
         raise FuzzyslipError(f"{path}: the fuzzyslip annotation of SystemStructure.ssd is not JSON ({exc})") from None
     if not isinstance(extra, dict):
         raise FuzzyslipError(f"{path}: the fuzzyslip annotation of SystemStructure.ssd is not a JSON object")
+    for key in ("roles", "steps", "report"):  # read before the rest is checked
+        if not isinstance(extra.get(key, {}), dict):
+            raise FuzzyslipError(f"{path}: the fuzzyslip annotation's {key} is not a table")
     experiment = root.find(f"{{{SSD}}}DefaultExperiment")
     start_time = _time_attribute(path, experiment, "startTime", 0.0)
     stop = stop_time if stop_time is not None else _time_attribute(path, experiment, "stopTime", None)
@@ -386,7 +386,7 @@ def scenario_from_ssp(
     steps = extra.get("steps", {})
     instances = {}
     for element in system.elements:
-        if element.source is None:
+        if getattr(element, "source", None) is None:  # fmpy's nested System has no source at all
             raise FuzzyslipError(
                 f"{path}: element '{element.name}' is not an FMU component (nested systems "
                 f"and signal dictionaries are not supported)"

@@ -87,10 +87,7 @@ def pose_sources(log: LogFile) -> tuple[str, str, dict]:
 def indices_of_file(log: LogFile) -> LogIndices:
     """:func:`log_indices` of a log already opened."""
     plant, trajectory, sources = pose_sources(log)
-    try:
-        start = float(log.metadata["fuzzyslip.scenario"]["start_time"])
-    except (KeyError, ValueError, TypeError):
-        raise FuzzyslipError(f"{log.path}: the log's scenario record has no start_time") from None
+    start = float(log.metadata["fuzzyslip.scenario"]["start_time"])  # LogFile refuses a record without it
     counts = log.message_counts or {}
     guess = min(counts.get(plant, 0), counts.get(trajectory, 0)) - 1 if plant in counts else None
     # the samples after the start: every common time but the first, if the counts are right
