@@ -35,7 +35,7 @@ from fmpy.fmi3 import FMU3Model, FMU3Slave
 from .archives import safe_extract
 from .errors import FuzzyslipError, RunStopped, close_match_hint
 from .exit_order import release_pythonfmu_in_order
-from .fmu_info import FMI_VERSIONS, load_model_description, unsupported_feature, value_kind, variable_shape
+from .fmu_info import load_model_description, unsupported_feature, value_kind, variable_shape
 from .model_exchange import ModelExchangeOptions, ModelExchangeStepper
 from .signal_codec import FMI3_INTEGERS, NUMPY_TYPES
 
@@ -132,12 +132,7 @@ class FmuInstance:
         solver: ModelExchangeOptions | None = None,
     ):
         self.name, self.path = name, Path(path)
-        md = load_model_description(self.path)
-        if md.fmiVersion not in FMI_VERSIONS:
-            raise FuzzyslipError(
-                f"{self.path}: FMI version {md.fmiVersion}; instance '{name}' needs an FMI "
-                f"{' or '.join(FMI_VERSIONS)} FMU"
-            )
+        md = load_model_description(self.path)  # an FMI version other than 2.0 and 3.0 is refused there
         problem = unsupported_feature(md)
         if problem:
             raise FuzzyslipError(f"{self.path}: {problem}; instance '{name}' cannot run it")

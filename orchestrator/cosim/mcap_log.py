@@ -420,6 +420,8 @@ class McapLogger:
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:  # what mkdir says when a part of the folder is a file
+            raise FuzzyslipError(f"{self.path}: cannot write the log (a part of its folder is a file)") from None
         except OSError as exc:
             raise FuzzyslipError(f"{self.path}: cannot write the log ({exc.strerror})") from None
         self._context = foxglove.Context()

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cosim.errors import FuzzyslipError
 from ..cosim.log_file import LogFile
 from ..cosim.log_reader import incomplete_warning
 from ..cosim.signal_codec import TIME_FIELD
@@ -222,8 +221,7 @@ def _reduce(log: LogFile, run: Run, read: LogIndices, sources: dict) -> None:
                 thinned[role].add({n: columns[found[role, n][0]] for n in keys})
         errors(*pairs.feed(batch.get(run.plant), batch.get(run.trajectory)))
     errors(*pairs.finish())
-    if not np.isfinite(covered[0]):
-        raise FuzzyslipError(f"{run.path}: no sample of both the plant and the trajectory to report on")
+    # (a common sample after the start exists: indices_of_file refused the log otherwise)
     run.span = (covered[0], covered[1])
     if run.incomplete:
         run.stop_time = covered[1]
