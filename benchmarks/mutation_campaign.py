@@ -7,11 +7,11 @@ time and runs tests on it (``-x``: the first failure kills the mutant). First th
 the mutated line's function on the unmutated copy (measured once under coverage.py, each test its
 own context), fastest first; a mutant they let live is run against all the module's tests
 (mutmut's ``--rerun-all``), so that the selection only saves time and never a mutant. The suite's
-FMUs are built once per copy. mutmut's cache in the copy makes a campaign resumable: run the same
-command again and it goes on where it stopped. The report (``OUT/report.json``,
-``OUT/report.md``) counts per module the mutants killed, survived, timed out and not yet run, and
-lists every survivor's diff for the review (killed by a sharper test, or listed in
-docs/testing.md as equivalent with the reason).
+FMUs are built once per copy. Each mutant is one ``mutmut run ID`` process, its status kept in
+mutmut's cache in the copy: run the same command again and the campaign goes on where it stopped.
+The report (``OUT/report.json``, ``OUT/report.md``) counts per module the mutants killed, survived,
+timed out and not yet run, and lists every survivor's diff for the review (killed by a sharper
+test, or listed in docs/testing.md as equivalent with the reason).
 
     python benchmarks/mutation_campaign.py [--modules cosim/units.py ...] [--jobs 2] [--out DIR]
 """
@@ -25,6 +25,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import sqlite3
 import subprocess
 import sys
@@ -41,11 +42,16 @@ MODULES = {
     "cosim/loop_solver.py": ["tests/test_coupling.py"],
     "cosim/coupling.py": ["tests/test_coupling.py"],
     "cosim/manipulators.py": ["tests/test_manipulators.py"],
-    "cosim/scenario_reader.py": ["tests/test_scenario.py", "tests/test_bad_input.py"],
-    "cosim/system.py": ["tests/test_cosim.py", "tests/test_bad_input.py"],
+    "cosim/scenario_reader.py": [
+        "tests/test_scenario.py",
+        "tests/test_refusals.py",
+        "tests/test_error_paths.py",
+        "tests/test_bad_input.py",
+    ],
+    "cosim/system.py": ["tests/test_cosim.py", "tests/test_refusals.py", "tests/test_bad_input.py"],
     "cosim/algorithm.py": ["tests/test_compiled.py", "tests/test_coupling.py", "tests/test_reliability.py"],
-    "cosim/ssp.py": ["tests/test_ssp.py"],
-    "cosim/log_reader.py": ["tests/test_streaming.py", "tests/test_logging.py"],
+    "cosim/ssp.py": ["tests/test_ssp.py", "tests/test_refusals.py"],
+    "cosim/log_reader.py": ["tests/test_streaming.py", "tests/test_logging.py", "tests/test_refusals.py"],
     "paper/indices.py": ["tests/test_indices.py"],
 }
 STATUSES = ("ok_killed", "bad_survived", "bad_timeout", "ok_suspicious", "untested", "skipped")
@@ -190,6 +196,34 @@ def measure(folder: Path, target: str, tests: list, env: dict) -> None:
     (folder / "mutmut_config.py").write_text(MUTMUT_CONFIG)
 
 
+REGISTER = """
+import sys
+from mutmut import add_mutations_by_file
+from mutmut.cache import update_line_numbers
+
+update_line_numbers(sys.argv[1])
+add_mutations_by_file({}, sys.argv[1], [], None)
+"""
+
+
+def register_mutants(folder: Path, target: str, env: dict) -> None:
+    """Every mutant of ``target`` in mutmut's cache of the copy, untested (once per copy)."""
+    if not untested(folder) and not (folder / ".mutmut-cache").exists():
+        subprocess.run([sys.executable, "-c", REGISTER, target], cwd=folder, env=env, check=True, capture_output=True)
+
+
+def untested(folder: Path) -> list[int]:
+    if not (folder / ".mutmut-cache").exists():
+        return []
+    with sqlite3.connect(folder / ".mutmut-cache") as db:
+        return [row[0] for row in db.execute("SELECT id FROM Mutant WHERE status = 'untested' ORDER BY id")]
+
+
+def set_status(folder: Path, mutant: int, status: str) -> None:
+    with sqlite3.connect(folder / ".mutmut-cache") as db:
+        db.execute("UPDATE Mutant SET status = ? WHERE id = ?", (status, mutant))
+
+
 def campaign(module: str, out: Path) -> dict:
     """Run (or resume) the mutants of ``module``; their counts and the survivors' diffs."""
     folder = out / module.replace("/", "_").removesuffix(".py")
@@ -200,26 +234,25 @@ def campaign(module: str, out: Path) -> dict:
     measure(folder, target, MODULES[module], env)
     selection = json.loads((folder / "selection.json").read_text())
     mutmut = [sys.executable, "-m", "mutmut"]
-    subprocess.run(
-        [
-            *mutmut,
-            "run",
-            "--paths-to-mutate",
-            target,
-            "--runner",
-            selection["commands"]["all"],
-            "--rerun-all",
-            "--tests-dir",
-            "tests",
-            "--test-time-base",
-            "60",
-            "--no-progress",
-        ],
-        cwd=folder,
-        env=env,
-        capture_output=True,
-        text=True,
-    )
+    register_mutants(folder, target, env)
+    run = [*mutmut, "run", "--paths-to-mutate", target, "--runner", selection["commands"]["all"], "--rerun-all"]
+    run += ["--tests-dir", "tests", "--test-time-base", "60", "--no-progress"]
+    # one mutmut process per mutant: mutmut 2.5's loop over a file's mutants lost its worker and
+    # then waited for ever (a status it could not store), so a campaign is driven from here
+    limit = 2 * float(selection["commands"]["all"].split("timeout -k 5 ")[1].split()[0]) + 120
+    for mutant in untested(folder):
+        with open(folder / "mutmut.log", "a") as log:
+            proc = subprocess.Popen(
+                [*run, str(mutant)], cwd=folder, env=env, start_new_session=True, stdout=log, stderr=subprocess.STDOUT
+            )
+        try:
+            proc.wait(timeout=limit)
+        except subprocess.TimeoutExpired:  # past both runs' limits: the mutant hung the tests
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            set_status(folder, mutant, "bad_timeout")
+        for backup in (folder / "pkg").rglob("*.py.bak"):  # a mutmut killed with its mutant in place
+            backup.replace(backup.with_suffix(""))
     counts = dict.fromkeys(STATUSES, 0)
     survivors = []
     with sqlite3.connect(folder / ".mutmut-cache") as db:

@@ -14,6 +14,7 @@ import re
 import shutil
 import socket
 import sys
+import sysconfig
 import zipfile
 from pathlib import Path
 
@@ -56,6 +57,7 @@ from fuzzyslip.models.model_description import complete_model_description
 from fuzzyslip.models.native_host import format_environment
 from fuzzyslip.models.trivial_fmus import algebraic, build_trivial_fmu
 from fuzzyslip.models.typed_fmus import FEEDTHROUGH, build_typed_fmu
+from fuzzyslip.models.wine import wine_command
 from fuzzyslip.paper.foxglove_layout import paper_layout
 from fuzzyslip.paper.inprocess import run_in_process
 from fuzzyslip.paper.log_indices import log_indices
@@ -1042,3 +1044,30 @@ def test_a_slave_script_pythonfmu_cannot_build(tmp_path):
         "    def __init__(self, **kw):\n        raise RuntimeError('no')\n"
     )
     refused(lambda: build_slave_fmu(script, tmp_path / "out"), f"{script}: pythonfmu could not build it: ")
+
+
+# --- machines without a tool (fault injection: the tools are there on this one) -------------------
+
+
+def test_machines_without_the_tools(tmp_path, monkeypatch):
+    import fuzzyslip.models.mujoco as mujoco
+    import fuzzyslip.models.native_host as native_host
+
+    refused(
+        lambda: mujoco.installed_file("no/such/file.h"), "the installed mujoco-core wheel has no mujoco/no/such/file.h"
+    )
+    monkeypatch.setattr(mujoco, "installed_mujoco_version", lambda: None)
+    refused(
+        lambda: mujoco.mujoco_version(),
+        "building MujocoPlant needs the mujoco-core wheel: pip install 'fuzzyslip[mujoco]'",
+    )
+    monkeypatch.setattr(native_host, "win64_compiler", lambda: None)
+    refused(
+        lambda: native_host.build_host(tmp_path, windows=True),
+        "building the Windows C host needs x86_64-w64-mingw32-gcc on PATH",
+    )
+    monkeypatch.setattr(sysconfig, "get_config_var", lambda name: None)
+    refused(lambda: native_host.libpython(), "this Python is built without a shared libpython")
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    monkeypatch.setattr(Path, "exists", lambda self: False)
+    refused(lambda: wine_command(), "running the win64 binaries needs Wine (apt-get install wine64)")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,10 +33,10 @@ class LogData:
     times: dict  # instance -> np.ndarray of simulated time [s]
     signals: dict  # "instance.variable" -> np.ndarray: (n,), or (n, *shape) for an array; numbers and
     # booleans in their own numpy types, strings and bytes as object arrays
-    complete: bool = True
-    units: dict = field(default_factory=dict)  # "instance.variable" -> unit ("" if none)
-    descriptions: dict = field(default_factory=dict)  # "instance.variable" -> description
-    losses: list = field(default_factory=list)
+    complete: bool
+    units: dict  # "instance.variable" -> unit ("" if none)
+    descriptions: dict  # "instance.variable" -> description
+    losses: list
 
     @property
     def incomplete(self) -> str | None:
