@@ -208,8 +208,11 @@ add_mutations_by_file({}, sys.argv[1], [], None)
 
 def register_mutants(folder: Path, target: str, env: dict) -> None:
     """Every mutant of ``target`` in mutmut's cache of the copy, untested (once per copy)."""
-    if not untested(folder) and not (folder / ".mutmut-cache").exists():
-        subprocess.run([sys.executable, "-c", REGISTER, target], cwd=folder, env=env, check=True, capture_output=True)
+    if (folder / ".mutmut-cache").exists() and (folder / ".mutmut-cache").stat().st_size:
+        return
+    proc = subprocess.run([sys.executable, "-c", REGISTER, target], cwd=folder, env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"{folder}: mutmut could not list the mutants of {target}:\n{proc.stderr[-2000:]}")
 
 
 def untested(folder: Path) -> list[int]:

@@ -19,10 +19,11 @@ from fuzzyslip.paper.scenarios import load_scenario
 LOOSER = {("plant", "a_x"): 1e-8, ("plant", "a_y"): 1e-8}
 
 
-@pytest.mark.parametrize("fmi_version", (2, 3))
-@pytest.mark.parametrize("case", ("paper_case1", "paper_case1_controller"))
+@pytest.mark.parametrize("case, fmi_version", [("paper_case1", 2), ("paper_case1_controller", 3)])
 def test_the_paper_case_on_the_win64_dlls_under_wine_equals_linux(tmp_path, fmi_version, case):
-    """The four native twins, and the controller FMU with the native plant."""
+    """The four native twins through FMI 2.0, and the controller FMU with the native plant through
+    FMI 3.0: each DLL's C code and each FMI API once under Wine (the four combinations cost the
+    suite a minute more and ran the same code twice)."""
     assert shutil.which(WIN64_COMPILER) and wine_command(), "mingw-w64 and Wine are needed (.ci/run installs them)"
     scenario = load_scenario(case).with_models(TWIN_OF)
     fmus = build_fmus(
