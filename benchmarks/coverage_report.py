@@ -25,16 +25,82 @@ PACKAGE = REPO / "orchestrator"
 ERRORS = {"FuzzyslipError", "RunStopped", "LoopFailure"}  # the one error type and its subclasses
 
 
-def raises(path: Path) -> list[tuple[int, str]]:
-    """``(line, error name)`` of every ``raise`` of one of our error types in the module."""
+def raises(path: Path) -> list[tuple[int, str, str]]:
+    """``(line, error name, source text)`` of every ``raise`` of one of our error types in the module."""
+    source = path.read_text()
     found = []
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in ast.walk(ast.parse(source, str(path))):
         if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call):
             func = node.exc.func
             name = func.id if isinstance(func, ast.Name) else func.attr if isinstance(func, ast.Attribute) else ""
             if name in ERRORS:
-                found.append((node.lineno, name))
+                found.append((node.lineno, name, " ".join((ast.get_source_segment(source, node) or "").split())))
     return found
+
+
+# Raises the suite does not reach, and why: module -> (a fragment of the raise's text, the reason).
+# A raise unreached and not listed here is reported as lacking both a test and a reason.
+BENCH_TOOLS = (
+    "the bench's own tools failing (libcosim, the C host, a scale run): `fuzzyslip bench` runs outside the suite"
+)
+ZIP_GUARD = (
+    "a guard: zipfile stops a member at its declared size and checks its CRC, so the bytes read cannot "
+    "pass the declared ones (tested: a size that lies fails its CRC)"
+)
+WHY_UNREACHED = {
+    "bench.py": [
+        ("libcosim did not run", BENCH_TOOLS),
+        ("the C host failed on the native case", BENCH_TOOLS),
+        ("the C host failed on {fmu.name}", BENCH_TOOLS),
+        ("scale: ", BENCH_TOOLS),
+    ],
+    "cosim/algorithm.py": [
+        (
+            "a NULL FMI function pointer",
+            "defensive: fmpy hands over every function of the FMI API, or fails to load the FMU first",
+        ),
+    ],
+    "cosim/archives.py": [
+        ("holds more than the", ZIP_GUARD),
+        ("decompresses past the", ZIP_GUARD),
+    ],
+    "cosim/executors.py": [
+        (
+            "cannot read the file to send to the workers",
+            "a race: the file was read when its scenario was loaded, and removed before the Dask workers were sent it",
+        ),
+    ],
+    "cosim/model_exchange.py": [
+        ("the solver's time is", "defensive: scipy's solvers return finite times between finite bounds"),
+    ],
+    "models/mujoco.py": [
+        (
+            "the Windows wheel of",
+            "needs pip to fail fetching the Windows wheel (no network) where the suite just used it",
+        ),
+        (
+            "the robot's MJCF could not be written",
+            "defensive: the MJCF of the defaults is always written (the buffer is sized by the same call)",
+        ),
+    ],
+    "models/native_host.py": [
+        (
+            "the C host did not run it with this environment",
+            "needs a host environment that breaks a pythonfmu FMU, which the suite's machine does not have",
+        ),
+    ],
+    "models/wine.py": [
+        ("the C host (", "needs the C host to fail under Wine, which runs it in the suite"),
+        (
+            "the Windows run gave",
+            "a Windows run of another length than the Linux one: a defect the Wine tests would show as this error",
+        ),
+    ],
+}
+
+
+def why_unreached(module: str, text: str) -> str | None:
+    return next((why for fragment, why in WHY_UNREACHED.get(module, ()) if fragment in text), None)
 
 
 def main(argv=None) -> int:
@@ -75,10 +141,12 @@ def main(argv=None) -> int:
             f"{s['covered_branches']} | {s['percent_covered']:.1f} % |"
         )
         executed = set(entry["executed_lines"])
-        for line, error in sorted(raises(path)):
+        for line, error, text in sorted(raises(path)):
             if line not in executed:
+                why = why_unreached(module.as_posix(), text)
                 unreached.append(
-                    f"- `{module.as_posix()}:{line}` ({error}): `{path.read_text().splitlines()[line - 1].strip()}`"
+                    f"- `{module.as_posix()}:{line}` ({error}): "
+                    + (why if why else f"**no test and no reason**: `{text[:160]}`")
                 )
     total = json.loads(report.read_text())["totals"]
     text = "\n".join(
@@ -87,7 +155,8 @@ def main(argv=None) -> int:
             "",
             *rows,
             "",
-            f"{len(unreached)} raise statements of our error types no test reached:",
+            f"{len(unreached)} raise statements of our error types no test reached, "
+            f"{sum('no test and no reason' in line for line in unreached)} of them without a reason:",
             "",
             *unreached,
         ]

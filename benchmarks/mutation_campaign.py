@@ -11,9 +11,10 @@ FMUs are built once per copy. Each mutant is one ``mutmut run ID`` process, its 
 mutmut's cache in the copy: run the same command again and the campaign goes on where it stopped.
 The report (``OUT/report.json``, ``OUT/report.md``) counts per module the mutants killed, survived,
 timed out and not yet run, and lists every survivor's diff for the review (killed by a sharper
-test, or listed in docs/testing.md as equivalent with the reason).
+test, or listed in docs/testing.md as equivalent with the reason). ``--recheck`` puts the tests
+committed since into the copies and runs their survivors again.
 
-    python benchmarks/mutation_campaign.py [--modules cosim/units.py ...] [--jobs 2] [--out DIR]
+    python benchmarks/mutation_campaign.py [--modules cosim/units.py ...] [--jobs 2] [--out DIR] [--recheck]
 """
 
 from __future__ import annotations
@@ -215,11 +216,9 @@ def register_mutants(folder: Path, target: str, env: dict) -> None:
         raise SystemExit(f"{folder}: mutmut could not list the mutants of {target}:\n{proc.stderr[-2000:]}")
 
 
-def untested(folder: Path) -> list[int]:
-    if not (folder / ".mutmut-cache").exists():
-        return []
+def with_status(folder: Path, status: str) -> list[int]:
     with sqlite3.connect(folder / ".mutmut-cache") as db:
-        return [row[0] for row in db.execute("SELECT id FROM Mutant WHERE status = 'untested' ORDER BY id")]
+        return [row[0] for row in db.execute("SELECT id FROM Mutant WHERE status = ? ORDER BY id", (status,))]
 
 
 def set_status(folder: Path, mutant: int, status: str) -> None:
@@ -227,13 +226,26 @@ def set_status(folder: Path, mutant: int, status: str) -> None:
         db.execute("UPDATE Mutant SET status = ? WHERE id = ?", (status, mutant))
 
 
-def campaign(module: str, out: Path) -> dict:
-    """Run (or resume) the mutants of ``module``; their counts and the survivors' diffs."""
+def refresh_tests(folder: Path) -> None:
+    """The copy's tests replaced by the committed ones (its modules kept), measured again."""
+    archive = subprocess.run(["git", "archive", "HEAD", "tests"], cwd=REPO, capture_output=True, check=True).stdout
+    shutil.rmtree(folder / "tests")
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(folder, filter="data")
+    for measured in ("selection.json", "order.txt", "mutmut_config.py"):
+        (folder / measured).unlink(missing_ok=True)
+
+
+def campaign(module: str, out: Path, recheck: bool = False) -> dict:
+    """Run (or resume) the mutants of ``module``; their counts and the survivors' diffs. With
+    ``recheck``, the survivors of a campaign run again against the tests committed since."""
     folder = out / module.replace("/", "_").removesuffix(".py")
     lay_out_copy(folder)
     target = f"pkg/fuzzyslip/{module}"
     env = {**os.environ, "PYTHONPATH": str(folder / "pkg"), "XDG_CACHE_HOME": str(folder / "cache")}
     prebuilt_fmus(folder, env)
+    if recheck:
+        refresh_tests(folder)
     measure(folder, target, MODULES[module], env)
     selection = json.loads((folder / "selection.json").read_text())
     mutmut = [sys.executable, "-m", "mutmut"]
@@ -243,7 +255,7 @@ def campaign(module: str, out: Path) -> dict:
     # one mutmut process per mutant: mutmut 2.5's loop over a file's mutants lost its worker and
     # then waited for ever (a status it could not store), so a campaign is driven from here
     limit = 2 * float(selection["commands"]["all"].split("timeout -k 5 ")[1].split()[0]) + 120
-    for mutant in untested(folder):
+    for mutant in with_status(folder, "bad_survived") if recheck else with_status(folder, "untested"):
         with open(folder / "mutmut.log", "a") as log:
             proc = subprocess.Popen(
                 [*run, str(mutant)], cwd=folder, env=env, start_new_session=True, stdout=log, stderr=subprocess.STDOUT
@@ -300,10 +312,13 @@ def main(argv=None) -> int:
     parser.add_argument("--modules", nargs="+", default=list(MODULES), choices=list(MODULES))
     parser.add_argument("--jobs", type=int, default=2, help="modules mutated side by side (default: 2 cores)")
     parser.add_argument("--out", type=Path, default=REPO / "benchmarks" / "out" / "mutation")
+    parser.add_argument(
+        "--recheck", action="store_true", help="run the survivors again against the tests committed since"
+    )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        results = list(pool.map(lambda module: campaign(module, args.out), args.modules))
+        results = list(pool.map(lambda module: campaign(module, args.out, args.recheck), args.modules))
     print(report(results, args.out))
     return 0
 
