@@ -24,6 +24,7 @@ import ast
 import io
 import json
 import os
+import random
 import re
 import shutil
 import signal
@@ -255,7 +256,11 @@ def campaign(module: str, out: Path, recheck: bool = False) -> dict:
     # one mutmut process per mutant: mutmut 2.5's loop over a file's mutants lost its worker and
     # then waited for ever (a status it could not store), so a campaign is driven from here
     limit = 2 * float(selection["commands"]["all"].split("timeout -k 5 ")[1].split()[0]) + 120
-    for mutant in with_status(folder, "bad_survived") if recheck else with_status(folder, "untested"):
+    # in a seeded random order: a campaign stopped early has run a uniform sample of the mutants,
+    # so its score so far estimates the module's
+    pending = with_status(folder, "bad_survived") if recheck else with_status(folder, "untested")
+    random.Random(module).shuffle(pending)
+    for mutant in pending:
         with open(folder / "mutmut.log", "a") as log:
             proc = subprocess.Popen(
                 [*run, str(mutant)], cwd=folder, env=env, start_new_session=True, stdout=log, stderr=subprocess.STDOUT
