@@ -15,6 +15,7 @@ test, or listed in docs/testing.md as equivalent with the reason). ``--recheck``
 committed since into the copies and runs their survivors again.
 
     python benchmarks/mutation_campaign.py [--modules cosim/units.py ...] [--jobs 2] [--out DIR] [--recheck]
+        [--limit N]
 """
 
 from __future__ import annotations
@@ -237,7 +238,7 @@ def refresh_tests(folder: Path) -> None:
         (folder / measured).unlink(missing_ok=True)
 
 
-def campaign(module: str, out: Path, recheck: bool = False) -> dict:
+def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = None) -> dict:
     """Run (or resume) the mutants of ``module``; their counts and the survivors' diffs. With
     ``recheck``, the survivors of a campaign run again against the tests committed since."""
     folder = out / module.replace("/", "_").removesuffix(".py")
@@ -260,7 +261,7 @@ def campaign(module: str, out: Path, recheck: bool = False) -> dict:
     # so its score so far estimates the module's
     pending = with_status(folder, "bad_survived") if recheck else with_status(folder, "untested")
     random.Random(module).shuffle(pending)
-    for mutant in pending:
+    for mutant in pending[:limit]:
         with open(folder / "mutmut.log", "a") as log:
             proc = subprocess.Popen(
                 [*run, str(mutant)], cwd=folder, env=env, start_new_session=True, stdout=log, stderr=subprocess.STDOUT
@@ -320,10 +321,11 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--recheck", action="store_true", help="run the survivors again against the tests committed since"
     )
+    parser.add_argument("--limit", type=int, help="run at most this many mutants of each module now (then resume)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        results = list(pool.map(lambda module: campaign(module, args.out, args.recheck), args.modules))
+        results = list(pool.map(lambda module: campaign(module, args.out, args.recheck, args.limit), args.modules))
     print(report(results, args.out))
     return 0
 
