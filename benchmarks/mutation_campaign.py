@@ -256,7 +256,7 @@ def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = 
     run += ["--tests-dir", "tests", "--test-time-base", "60", "--no-progress"]
     # one mutmut process per mutant: mutmut 2.5's loop over a file's mutants lost its worker and
     # then waited for ever (a status it could not store), so a campaign is driven from here
-    limit = 2 * float(selection["commands"]["all"].split("timeout -k 5 ")[1].split()[0]) + 120
+    wait_s = 2 * float(selection["commands"]["all"].split("timeout -k 5 ")[1].split()[0]) + 120
     # in a seeded random order: a campaign stopped early has run a uniform sample of the mutants,
     # so its score so far estimates the module's
     pending = with_status(folder, "bad_survived") if recheck else with_status(folder, "untested")
@@ -267,7 +267,7 @@ def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = 
                 [*run, str(mutant)], cwd=folder, env=env, start_new_session=True, stdout=log, stderr=subprocess.STDOUT
             )
         try:
-            proc.wait(timeout=limit)
+            proc.wait(timeout=wait_s)
         except subprocess.TimeoutExpired:  # past both runs' limits: the mutant hung the tests
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()

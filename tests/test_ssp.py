@@ -24,13 +24,24 @@ def short(case=1, stop=1.0):
     return load_scenario(SCENARIOS / f"paper_case{case}.toml").with_overrides(stop_time=stop)
 
 
+SSD_NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+}
+
+
 def test_export_is_a_valid_ssp(tmp_path, fmu_dir):
+    """The layout docs/ssp.md gives (its names written out here: another tool reads them)."""
     archive = export(short(), tmp_path, fmu_dir)
     with zipfile.ZipFile(archive) as z:
         names = set(z.namelist())
         root = etree.fromstring(z.read("SystemStructure.ssd"))
-        ssv = etree.fromstring(z.read(SSV_PATH))
-    assert {"SystemStructure.ssd", SSV_PATH, "resources/RobotPlant.fmu"} <= names
+        ssv = etree.fromstring(z.read("resources/start_values.ssv"))
+    assert {"SystemStructure.ssd", "resources/start_values.ssv", "resources/RobotPlant.fmu"} <= names
+    binding = root.find("ssd:System/ssd:ParameterBindings/ssd:ParameterBinding", SSD_NS)
+    assert binding.get("source") == "resources/start_values.ssv"
+    annotation = root.find("ssd:Annotations/ssc:Annotation[@type='org.fuzzyslip.scenario']", SSD_NS)
+    assert annotation is not None and annotation[0].tag == "{https://fuzzyslip.invalid/ssp/1}Scenario"
     validate_tree(root, "SystemStructureDescription.xsd")
     validate_tree(ssv, "SystemStructureParameterValues.xsd")
     ssd = read_ssd(str(archive))
