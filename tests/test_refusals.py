@@ -1071,3 +1071,41 @@ def test_machines_without_the_tools(tmp_path, monkeypatch):
     monkeypatch.setattr(shutil, "which", lambda name: None)
     monkeypatch.setattr(Path, "exists", lambda self: False)
     refused(lambda: wine_command(), "running the win64 binaries needs Wine (apt-get install wine64)")
+
+
+def test_a_role_key_naming_no_model():
+    data = edited(a__role="plant") | {"plant": "RobotPlnt"}
+    refused(
+        lambda: scenario_from_dict(data, SOURCE, CATALOGUE), f"{SOURCE}: plant RobotPlnt: neither one of the models ("
+    )
+
+
+# --- what the mutation campaign found untested in the SSP round trip --------------------------------
+
+
+def test_events_survive_the_ssp_round_trip(blocks_ssp, tmp_path):
+    folder = blocks_ssp.parent
+    events = [
+        {"time": 0.25, "variable": "b.k", "value": 2.0},
+        {"time": 0.5, "variable": "b.k", "action": "ramp", "value": 3.0, "duration": 0.1},
+    ]
+    instances = {"a": {"fmu": str(folder / "BlockA.fmu")}, "b": {"fmu": str(folder / "BlockB.fmu")}}
+    scenario = scenario_from_dict(SCENARIO | {"instances": instances, "events": events}, folder / "blocks.toml")
+    paths = {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"}
+    back = scenario_from_ssp(export_ssp(scenario, tmp_path / "events.ssp", paths), tmp_path / "x")
+    assert back.events == scenario.events and len(back.events) == 2
+
+
+@pytest.mark.parametrize(
+    "start, fragment",
+    [({"Binary_input": "0102"}, "Binary_input = '0102'"), ({"Int64_input": 2**40}, "Int64_input = 1099511627776")],
+)
+def test_start_values_ssp_cannot_hold(feedthrough, tmp_path, start, fragment):
+    folder, scenario = feedthrough
+    a = dataclasses.replace(scenario.instances["a"], start=start)
+    scenario = dataclasses.replace(scenario, connections=(), instances={**scenario.instances, "a": a})
+    fmu = folder / "Feedthrough.fmu"
+    refused(
+        lambda: export_ssp(scenario, tmp_path / "typed.ssp", {"a": fmu, "b": fmu}),
+        f"[instances.a.start].{fragment} has no SSP 1.0 parameter value",
+    )

@@ -307,12 +307,10 @@ def _linear_transformations(path: Path, root) -> dict:
     """(start element, start connector, end element, end connector) -> (factor, offset) of each
     connection's ``LinearTransformation``. Read here: the standard puts the element in the
     SystemStructureCommon namespace (``ssc:``), where fmpy's reader (which looks for ``ssd:``) does
-    not see it; an ``ssd:`` one, which fmpy would read, is taken too."""
+    not see it (an ``ssd:`` one is refused by the schema validation before)."""
     found = {}
     for c in root.iterfind(f"{{{SSD}}}System/{{{SSD}}}Connections/{{{SSD}}}Connection"):
         t = c.find(f"{{{SSC}}}LinearTransformation")
-        if t is None:
-            t = c.find(f"{{{SSD}}}LinearTransformation")
         if t is None:
             continue
         key = (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
