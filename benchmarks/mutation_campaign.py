@@ -244,7 +244,13 @@ def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = 
     folder = out / module.replace("/", "_").removesuffix(".py")
     lay_out_copy(folder)
     target = f"pkg/fuzzyslip/{module}"
+    # No bytecode of the packages: a mutant of the same size written within the second of the
+    # module's last write (`<` for `>`) has the same mtime and size, and Python would run the
+    # unmutated module from its stale .pyc (the mutant then "survives" every test).
     env = {**os.environ, "PYTHONPATH": str(folder / "pkg"), "XDG_CACHE_HOME": str(folder / "cache")}
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    for cached in (folder / "pkg").rglob("__pycache__"):
+        shutil.rmtree(cached)
     prebuilt_fmus(folder, env)
     if recheck:
         refresh_tests(folder)
