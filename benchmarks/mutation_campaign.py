@@ -108,18 +108,15 @@ def pre_mutation(context):
 def runner(tests_file: Path, limit_s: float) -> str:
     """The shell command mutmut runs for a mutant: pytest on the node ids of ``tests_file``.
 
-    mutmut counts a mutant killed only on exit status 1. Failing tests (1), a collection error
-    (2: the mutant broke an import) and the time limit (124, 137: the mutant made a test hang)
-    are caught; pytest's other statuses (no test found, an internal error) count as survived, so
-    that a doubt lowers the score. The tests run under timeout(1) with their output to
-    /dev/null: mutmut reads the runner's output through a pty until it closes, and the command-line
-    processes a test starts would hold it open after the test of a hanging mutant was killed.
+    mutmut counts a mutant killed only on exit status 1; here every way the tests fail to pass is
+    one: failing tests, a collection error or node ids pytest no longer finds (the mutant broke an
+    import: the same ids ran on the unmutated copy), the time limit (the mutant made a test hang).
+    The tests run under timeout(1) with their output to /dev/null: mutmut reads the runner's
+    output through a pty until it closes, and the command-line processes a test starts would hold
+    it open after the test of a hanging mutant was killed.
     """
     tests = f"{sys.executable} -m pytest -x -q -p no:cacheprovider -n 0 @{tests_file}"
-    script = (
-        f"timeout -k 5 {limit_s:.0f} {tests} > /dev/null 2>&1; s=$?; "
-        "case $s in 0) exit 0;; 1|2|124|137) exit 1;; *) exit 0;; esac"
-    )
+    script = f"timeout -k 5 {limit_s:.0f} {tests} > /dev/null 2>&1 || exit 1"
     return f"sh -c '{script}'"
 
 
