@@ -401,6 +401,7 @@ def with_keys(**changes):
         (with_keys(order=["a"]), "the fuzzyslip annotation's order ['a'] is not every component once (a, b)"),
         (with_keys(roles=["plant"]), "the fuzzyslip annotation's roles is not a table"),
         (with_keys(report="case 1"), "the fuzzyslip annotation's report is not a table"),
+        (with_keys(steps=[0.01]), "the fuzzyslip annotation's steps is not a table"),
         (with_keys(roles={"plant": "c"}), "the fuzzyslip annotation's role 'plant' names no component ('c')"),
         (with_keys(steps={"a": 0}), "the fuzzyslip annotation's steps['a'] = 0 is not a step > 0 of a component"),
         (with_keys(loop_max_iterations=2.5), "the fuzzyslip annotation's loop_max_iterations = 2.5 is not of its kind"),
@@ -1109,3 +1110,17 @@ def test_start_values_ssp_cannot_hold(feedthrough, tmp_path, start, fragment):
         lambda: export_ssp(scenario, tmp_path / "typed.ssp", {"a": fmu, "b": fmu}),
         f"[instances.a.start].{fragment} has no SSP 1.0 parameter value",
     )
+
+
+def test_an_instance_interface_survives_the_ssp_round_trip(blocks_ssp, tmp_path):
+    folder = blocks_ssp.parent
+    instances = {"a": {"fmu": str(folder / "BlockA.fmu"), "interface": "cs"}, "b": {"fmu": str(folder / "BlockB.fmu")}}
+    scenario = scenario_from_dict(SCENARIO | {"instances": instances}, folder / "blocks.toml")
+    archive = export_ssp(scenario, tmp_path / "cs.ssp", {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"})
+    with zipfile.ZipFile(archive) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+    # the standard's word for the interface (SSP 1.0, ssd:Component implementation); b gives none
+    assert re.search(r'<ssd:Component name="a" [^>]*implementation="CoSimulation"', ssd), ssd
+    assert not re.search(r'<ssd:Component name="b" [^>]*implementation=', ssd), ssd
+    back = scenario_from_ssp(archive, tmp_path / "x")
+    assert (back.instances["a"].interface, back.instances["b"].interface) == ("cs", None)
