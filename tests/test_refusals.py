@@ -434,6 +434,13 @@ def test_ssp_annotations_refused(blocks_ssp, tmp_path, annotation, fragment):
             "DefaultExperiment stopTime = 'INF' is not a finite number",
         ),
         (
+            lambda t: t.replace(
+                'endConnector="u"/>', 'endConnector="u"><ssc:LinearTransformation factor="-INF"/></ssd:Connection>'
+            ),
+            None,
+            "connection a.y -> b.u: LinearTransformation factor = '-INF' is not a finite number",
+        ),
+        (
             lambda t: t.replace('source="resources/BlockA.fmu"', 'source="../BlockA.fmu"'),
             None,
             "component 'a' names '../BlockA.fmu', outside the archive",
@@ -1084,17 +1091,19 @@ def test_a_role_key_naming_no_model():
 # --- what the mutation campaign found untested in the SSP round trip --------------------------------
 
 
-def test_events_survive_the_ssp_round_trip(blocks_ssp, tmp_path):
+def test_events_and_description_survive_the_ssp_round_trip(blocks_ssp, tmp_path):
     folder = blocks_ssp.parent
     events = [
         {"time": 0.25, "variable": "b.k", "value": 2.0},
         {"time": 0.5, "variable": "b.k", "action": "ramp", "value": 3.0, "duration": 0.1},
     ]
     instances = {"a": {"fmu": str(folder / "BlockA.fmu")}, "b": {"fmu": str(folder / "BlockB.fmu")}}
-    scenario = scenario_from_dict(SCENARIO | {"instances": instances, "events": events}, folder / "blocks.toml")
+    data = SCENARIO | {"instances": instances, "events": events, "description": "two blocks, two events"}
+    scenario = scenario_from_dict(data, folder / "blocks.toml")
     paths = {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"}
     back = scenario_from_ssp(export_ssp(scenario, tmp_path / "events.ssp", paths), tmp_path / "x")
     assert back.events == scenario.events and len(back.events) == 2
+    assert back.description == "two blocks, two events"
 
 
 @pytest.mark.parametrize(
