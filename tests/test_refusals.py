@@ -38,6 +38,7 @@ from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.cosim.fmu_info import load_model_description
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.mcap_log import LiveView, LogLayout, TimeBase
+from fuzzyslip.cosim.model_exchange import ModelExchangeOptions
 from fuzzyslip.cosim.scenario import Connection, Event, MapEntry, check_time_grid
 from fuzzyslip.cosim.scenario_reader import (
     check_event_target,
@@ -450,7 +451,7 @@ def test_ssp_annotations_refused(blocks_ssp, tmp_path, annotation, fragment):
         (
             lambda t: re.sub(r'<ssd:Component name="b".*?</ssd:Component>', '<ssd:System name="b"/>', t, flags=re.S),
             None,
-            "element 'b' is not an FMU component (nested systems",
+            "element 'b' is not an FMU component (nested systems and signal dictionaries are not supported)",
         ),
     ],
 )
@@ -1088,7 +1089,7 @@ def test_a_role_key_naming_no_model():
     )
 
 
-# --- what the mutation campaign found untested in the SSP round trip --------------------------------
+# --- what the mutation campaign found untested: keys read, the SSP round trip -------------------------------
 
 
 def test_events_and_description_survive_the_ssp_round_trip(blocks_ssp, tmp_path):
@@ -1133,3 +1134,19 @@ def test_an_instance_interface_survives_the_ssp_round_trip(blocks_ssp, tmp_path)
     assert not re.search(r'<ssd:Component name="b" [^>]*implementation=', ssd), ssd
     back = scenario_from_ssp(archive, tmp_path / "x")
     assert (back.instances["a"].interface, back.instances["b"].interface) == ("cs", None)
+
+
+def test_model_exchange_and_loop_keys_are_read():
+    solver = {"interface": "me", "solver": "cvode", "rtol": 1e-7, "atol": 1e-9, "max_step": 0.002, "log_states": True}
+    run = {"stop_time": 1.0, "step": 0.01, "loops": "solve", "loop_tolerance": 1e-6, "loop_max_iterations": 7}
+    data = edited(run=run | {"loop_bound": 5.0}, a__interface="me")
+    data["instances"]["a"] |= solver
+    scenario = scenario_from_dict(data, SOURCE)
+    assert scenario.instances["a"].interface == "me"
+    assert scenario.instances["a"].solver == ModelExchangeOptions("cvode", 1e-7, 1e-9, 0.002, True)
+    assert (scenario.loops, scenario.loop_tolerance, scenario.loop_max_iterations, scenario.loop_bound) == (
+        "solve",
+        1e-6,
+        7,
+        5.0,
+    )
