@@ -54,7 +54,11 @@ MODULES = {
     "cosim/system.py": ["tests/test_cosim.py", "tests/test_refusals.py", "tests/test_bad_input.py"],
     "cosim/algorithm.py": ["tests/test_compiled.py", "tests/test_coupling.py", "tests/test_reliability.py"],
     "cosim/ssp.py": ["tests/test_ssp.py", "tests/test_refusals.py"],
-    "cosim/log_reader.py": ["tests/test_streaming.py", "tests/test_logging.py", "tests/test_refusals.py"],
+    "cosim/log_reader.py": [
+        "tests/test_streaming.py",
+        "tests/test_logging.py",
+        "tests/test_refusals_of_logs_and_studies.py",
+    ],
     "paper/indices.py": ["tests/test_indices.py"],
 }
 STATUSES = ("ok_killed", "bad_survived", "bad_timeout", "ok_suspicious", "untested", "skipped")

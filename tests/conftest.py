@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import os
 import subprocess
 import sys
@@ -54,6 +55,60 @@ def fmu_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("fmus")
     build_fmus(out)
     return out
+
+
+# The refusal tests' small systems (tests/crafted.py edits them one place at a time)
+
+
+@pytest.fixture(scope="session")
+def blocks_ssp(tmp_path_factory):
+    """Two algebraic blocks (a.y -> b.u, a start value) exported as an SSP archive."""
+    from crafted import SCENARIO
+
+    from fuzzyslip.cosim.scenario_reader import scenario_from_dict
+    from fuzzyslip.cosim.ssp import export_ssp
+    from fuzzyslip.models.trivial_fmus import algebraic, build_trivial_fmu
+
+    folder = tmp_path_factory.mktemp("ssp")
+    paths = {name: build_trivial_fmu(algebraic(name), folder) for name in ("BlockA", "BlockB")}
+    data = copy.deepcopy(SCENARIO) | {
+        "instances": {"a": {"fmu": str(paths["BlockA"]), "start": {"k": 2.0}}, "b": {"fmu": str(paths["BlockB"])}}
+    }
+    scenario = scenario_from_dict(data, folder / "blocks.toml")
+    return export_ssp(scenario, folder / "blocks.ssp", {"a": paths["BlockA"], "b": paths["BlockB"]})
+
+
+@pytest.fixture(scope="session")
+def feedthrough(tmp_path_factory):
+    """Two instances of the FMI 3.0 FMU with an input and an output of every type."""
+    from crafted import SCENARIO
+
+    from fuzzyslip.cosim.scenario_reader import scenario_from_dict
+    from fuzzyslip.models.typed_fmus import FEEDTHROUGH, build_typed_fmu
+
+    folder = tmp_path_factory.mktemp("typed")
+    fmu = build_typed_fmu(FEEDTHROUGH, folder)
+    data = copy.deepcopy(SCENARIO) | {"instances": {"a": {"fmu": str(fmu)}, "b": {"fmu": str(fmu)}}}
+    return folder, scenario_from_dict(data, folder / "typed.toml")
+
+
+@pytest.fixture(scope="session")
+def block_log(tmp_path_factory, blocks_ssp):
+    """A real fuzzyslip log of the two blocks (1 s, 100 steps), written by the engine."""
+    from crafted import SCENARIO
+
+    from fuzzyslip.cosim.execution import RunOptions, run_system
+    from fuzzyslip.cosim.scenario_reader import scenario_from_dict
+    from fuzzyslip.cosim.system import resolve_fmu_paths
+
+    folder = blocks_ssp.parent
+    data = copy.deepcopy(SCENARIO) | {
+        "instances": {"a": {"fmu": str(folder / "BlockA.fmu")}, "b": {"fmu": str(folder / "BlockB.fmu")}}
+    }
+    scenario = scenario_from_dict(data, folder / "blocks.toml")
+    log = tmp_path_factory.mktemp("log") / "blocks.mcap"
+    run_system(scenario, resolve_fmu_paths(scenario), RunOptions(log))
+    return log
 
 
 # The files holding the longest tests (the Radau reference run, the parameter box, the
