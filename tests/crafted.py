@@ -16,13 +16,13 @@ from mcap.writer import Writer
 from fuzzyslip.cosim.errors import FuzzyslipError
 
 
-def refused(call, *fragments):
-    """``call()`` raises a FuzzyslipError of the user's kind (exit 2) whose one line holds
-    every fragment; returns the message."""
+def refused(call, *fragments, prefix: str = ""):
+    """``call()`` raises a FuzzyslipError whose one line starts with ``prefix`` and holds every
+    fragment; returns the message."""
     with pytest.raises(FuzzyslipError) as error:
         call()
     message = str(error.value)
-    assert "\n" not in message, message
+    assert "\n" not in message and message.startswith(prefix), message
     for fragment in fragments:
         assert fragment in message, message
     return message

@@ -74,7 +74,7 @@ def test_scenario_mistakes_name_what_is_wrong(blocks, run, extra, fragment):
     path = scenario_file(blocks, "mistake", run=run, extra=extra)
     with pytest.raises(FuzzyslipError) as error:
         load_engine_scenario(path)
-    assert fragment in str(error.value) and str(path) in str(error.value)
+    assert fragment in str(error.value) and str(error.value).startswith(f"{path}: "), error.value
     assert error.value.exit_code == 2
 
 

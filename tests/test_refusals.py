@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import os
 import re
 import zipfile
@@ -298,7 +299,7 @@ def test_connections_the_engine_does_not_make(feedthrough, tmp_path, connection,
 )
 def test_ssp_annotations_refused(blocks_ssp, tmp_path, annotation, fragment):
     archive = rewritten(blocks_ssp, tmp_path / "edited.ssp", annotation=annotation)
-    refused(lambda: scenario_from_ssp(archive, tmp_path / "x"), f"{archive}: ", fragment)
+    refused(lambda: scenario_from_ssp(archive, tmp_path / "x"), fragment, prefix=f"{archive}: ")
 
 
 @pytest.mark.parametrize(
@@ -332,7 +333,7 @@ def test_ssp_annotations_refused(blocks_ssp, tmp_path, annotation, fragment):
 )
 def test_ssp_structures_refused(blocks_ssp, tmp_path, ssd, members, fragment):
     archive = rewritten(blocks_ssp, tmp_path / "edited.ssp", ssd=ssd, members=members)
-    refused(lambda: scenario_from_ssp(archive, tmp_path / "x"), f"{archive}: ", fragment)
+    refused(lambda: scenario_from_ssp(archive, tmp_path / "x"), fragment, prefix=f"{archive}: ")
 
 
 def test_an_ssp_parameter_naming_no_component(blocks_ssp, tmp_path):
@@ -420,3 +421,26 @@ def test_model_exchange_and_loop_keys_are_read():
         7,
         5.0,
     )
+
+
+def test_roles_report_and_loop_options_survive_the_ssp_round_trip(blocks_ssp, tmp_path):
+    folder = blocks_ssp.parent
+    instances = {
+        "a": {"fmu": str(folder / "BlockA.fmu"), "role": "plant"},
+        "b": {"fmu": str(folder / "BlockB.fmu"), "role": "trajectory"},
+    }
+    run = {"stop_time": 1.0, "step": 0.01, "loops": "solve", "loop_tolerance": 1e-6, "loop_max_iterations": 7}
+    data = SCENARIO | {"instances": instances, "report": {"paper_case": 2}, "run": run | {"loop_bound": 5.0}}
+    scenario = scenario_from_dict(data, folder / "blocks.toml", CATALOGUE)
+    paths = {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"}
+    archive = export_ssp(scenario, tmp_path / "roles.ssp", paths)
+    back = scenario_from_ssp(archive, tmp_path / "x", catalogue=CATALOGUE)
+    assert back.roles() == {"plant": "a", "trajectory": "b"} and back.report == {"paper_case": 2}
+    assert (back.loops, back.loop_tolerance, back.loop_max_iterations, back.loop_bound) == ("solve", 1e-6, 7, 5.0)
+    # an archive of 0.1 carries paper_case at the top of the annotation
+    old = rewritten(
+        archive,
+        tmp_path / "old.ssp",
+        annotation=lambda extra: json.dumps({k: v for k, v in extra.items() if k != "report"} | {"paper_case": 1}),
+    )
+    assert scenario_from_ssp(old, tmp_path / "y", catalogue=CATALOGUE).report == {"paper_case": 1}
