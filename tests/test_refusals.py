@@ -325,6 +325,11 @@ def test_ssp_annotations_refused(blocks_ssp, tmp_path, annotation, fragment):
         (None, {"resources/BlockA.fmu": b"not a zip"}, "resources/BlockA.fmu (component 'a'): not an FMU"),
         (lambda t: t.replace("<ssd:Elements>", "<ssd:Elements><ssd:Bogus/>"), None, "invalid SystemStructure.ssd ("),
         (
+            lambda t: t.replace('endElement="b" endConnector="u"', 'endElement="c" endConnector="u"'),
+            None,
+            "connection a.y -> c.u names no component 'c' (dangling connection)",
+        ),
+        (
             lambda t: re.sub(r'<ssd:Component name="b".*?</ssd:Component>', '<ssd:System name="b"/>', t, flags=re.S),
             None,
             "element 'b' is not an FMU component (nested systems and signal dictionaries are not supported)",
@@ -423,19 +428,20 @@ def test_model_exchange_and_loop_keys_are_read():
     )
 
 
-def test_roles_report_and_loop_options_survive_the_ssp_round_trip(blocks_ssp, tmp_path):
+def test_roles_report_steps_and_loop_options_survive_the_ssp_round_trip(blocks_ssp, tmp_path):
     folder = blocks_ssp.parent
     instances = {
-        "a": {"fmu": str(folder / "BlockA.fmu"), "role": "plant"},
+        "a": {"fmu": str(folder / "BlockA.fmu"), "role": "plant", "step": 0.02},
         "b": {"fmu": str(folder / "BlockB.fmu"), "role": "trajectory"},
     }
     run = {"stop_time": 1.0, "step": 0.01, "loops": "solve", "loop_tolerance": 1e-6, "loop_max_iterations": 7}
     data = SCENARIO | {"instances": instances, "report": {"paper_case": 2}, "run": run | {"loop_bound": 5.0}}
     scenario = scenario_from_dict(data, folder / "blocks.toml", CATALOGUE)
     paths = {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"}
-    archive = export_ssp(scenario, tmp_path / "roles.ssp", paths)
+    archive = export_ssp(scenario, tmp_path / "new" / "folder" / "roles.ssp", paths)  # made with its folders
     back = scenario_from_ssp(archive, tmp_path / "x", catalogue=CATALOGUE)
     assert back.roles() == {"plant": "a", "trajectory": "b"} and back.report == {"paper_case": 2}
+    assert (back.instances["a"].step, back.instances["b"].step) == (0.02, None)
     assert (back.loops, back.loop_tolerance, back.loop_max_iterations, back.loop_bound) == ("solve", 1e-6, 7, 5.0)
     # an archive of 0.1 carries paper_case at the top of the annotation
     old = rewritten(
