@@ -450,3 +450,18 @@ def test_roles_report_steps_and_loop_options_survive_the_ssp_round_trip(blocks_s
         annotation=lambda extra: json.dumps({k: v for k, v in extra.items() if k != "report"} | {"paper_case": 1}),
     )
     assert scenario_from_ssp(old, tmp_path / "y", catalogue=CATALOGUE).report == {"paper_case": 1}
+
+
+def test_set_events_of_other_types_logging_keys_and_the_instances_an_order_misses():
+    events = [{"time": 0.5, "variable": "b.on", "value": True}, {"time": 0.6, "variable": "b.name", "value": "x"}]
+    data = edited(events=events, logging={"compression": "none", "precision": "single"})
+    scenario = scenario_from_dict(data, SOURCE)
+    assert [e.value for e in scenario.events] == [True, "x"]
+    assert (scenario.logging.compression, scenario.logging.precision) == ("none", "single")
+    three = edited(
+        run={"stop_time": 1.0, "step": 0.01, "order": ["a"]}, instances=SCENARIO["instances"] | {"c": {"fmu": "C.fmu"}}
+    )
+    refused(
+        lambda: scenario_from_dict(three, SOURCE),
+        "[run].order must list every instance exactly once (missing or repeated: b, c)",
+    )

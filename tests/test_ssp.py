@@ -40,6 +40,10 @@ def test_export_is_a_valid_ssp(tmp_path, fmu_dir):
     assert {"SystemStructure.ssd", "resources/start_values.ssv", "resources/RobotPlant.fmu"} <= names
     binding = root.find("ssd:System/ssd:ParameterBindings/ssd:ParameterBinding", SSD_NS)
     assert binding.get("source") == "resources/start_values.ssv"
+    plant_x = root.find(
+        "ssd:System/ssd:Elements/ssd:Component[@name='plant']/ssd:Connectors/ssd:Connector[@name='x']", SSD_NS
+    )
+    assert plant_x.find("ssc:Real", SSD_NS).get("unit") == "m"  # a connector carries its variable's unit
     annotation = root.find("ssd:Annotations/ssc:Annotation[@type='org.fuzzyslip.scenario']", SSD_NS)
     assert annotation is not None and annotation[0].tag == "{https://fuzzyslip.invalid/ssp/1}Scenario"
     validate_tree(root, "SystemStructureDescription.xsd")
