@@ -7,7 +7,7 @@ writes ``OUT/coverage.md``: statements, branches and their coverage for each mod
 ``fuzzyslip`` package, and each ``raise`` of ``FuzzyslipError`` (or of a subclass) in
 ``orchestrator/`` whose line no test executed.
 
-    python benchmarks/coverage_report.py [--out DIR] [pytest arguments ...]
+    python benchmarks/coverage_report.py [--out DIR] [--report-only] [pytest arguments ...]
 """
 
 from __future__ import annotations
@@ -70,6 +70,13 @@ WHY_UNREACHED = {
             "a race: the file was read when its scenario was loaded, and removed before the Dask workers were sent it",
         ),
     ],
+    "cosim/mcap_log.py": [
+        (
+            "cannot write the log ({exc})",
+            "defensive: the SDK writes through LogSink, which takes every I/O failure (tested), and its "
+            "writer options are ours, from checked values",
+        ),
+    ],
     "cosim/model_exchange.py": [
         ("the solver's time is", "defensive: scipy's solvers return finite times between finite bounds"),
     ],
@@ -106,6 +113,9 @@ def why_unreached(module: str, text: str) -> str | None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=REPO / "benchmarks" / "out" / "coverage")
+    parser.add_argument(
+        "--report-only", action="store_true", help="write the report from the data of the last run in OUT"
+    )
     args, pytest_args = parser.parse_known_args(argv)
     out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -116,14 +126,18 @@ def main(argv=None) -> int:
         "[json]\nshow_contexts = false\n"
     )
     env = {**os.environ, "COVERAGE_RCFILE": str(rc)}
-    for stale in out.glob(".coverage*"):
-        stale.unlink()
-    tests = subprocess.run(
-        [sys.executable, "-m", "coverage", "run", "-m", "pytest", *pytest_args], cwd=REPO, env=env
-    ).returncode
-    subprocess.run([sys.executable, "-m", "coverage", "combine", "--quiet"], cwd=REPO, env=env, check=True)
     report = out / "coverage.json"
-    subprocess.run([sys.executable, "-m", "coverage", "json", "--quiet", "-o", str(report)], cwd=REPO, env=env)
+    if args.report_only:
+        tests = json.loads((out / "status.json").read_text())["suite_exit_status"]
+    else:
+        for stale in out.glob(".coverage*"):
+            stale.unlink()
+        tests = subprocess.run(
+            [sys.executable, "-m", "coverage", "run", "-m", "pytest", *pytest_args], cwd=REPO, env=env
+        ).returncode
+        (out / "status.json").write_text(json.dumps({"suite_exit_status": tests}))
+        subprocess.run([sys.executable, "-m", "coverage", "combine", "--quiet"], cwd=REPO, env=env, check=True)
+        subprocess.run([sys.executable, "-m", "coverage", "json", "--quiet", "-o", str(report)], cwd=REPO, env=env)
     data = json.loads(report.read_text())["files"]
     rows = ["| module | statements | covered | branches | covered | cover |", "|---|---|---|---|---|---|"]
     unreached = []
