@@ -24,6 +24,7 @@ import argparse
 import ast
 import io
 import json
+import math
 import os
 import random
 import re
@@ -301,14 +302,28 @@ def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = 
     }
 
 
+def wilson_interval(killed: int, tested: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % interval of a module's score estimated from ``tested`` mutants drawn at random."""
+    p = killed / tested
+    centre = (p + z * z / (2 * tested)) / (1 + z * z / tested)
+    half = z * math.sqrt(p * (1 - p) / tested + z * z / (4 * tested * tested)) / (1 + z * z / tested)
+    return centre - half, centre + half
+
+
 def report(results: list, out: Path) -> str:
-    lines = ["| module | mutants | killed | survived | timed out | not run | score |", "|---|---|---|---|---|---|---|"]
+    header = "| module | mutants | killed | survived | timed out | not run | score | 95 % interval (a sample) |"
+    lines = [header, "|---|---|---|---|---|---|---|---|"]
     for r in results:
         total = sum(r[s] for s in STATUSES)
+        tested = total - r["untested"] - r["skipped"]
         score = "-" if r["score"] is None else f"{100 * r['score']:.1f} %"
+        interval = "-"
+        if r["untested"] and tested:
+            low, high = wilson_interval(round(r["score"] * tested), tested)
+            interval = f"{100 * low:.0f} to {100 * high:.0f} %"
         lines.append(
             f"| `{r['module']}` | {total} | {r['ok_killed']} | {r['bad_survived']} | {r['bad_timeout']} | "
-            f"{r['untested']} | {score} |"
+            f"{r['untested']} | {score} | {interval} |"
         )
     lines.append("")
     for r in results:

@@ -171,7 +171,7 @@ def test_extraction_that_cannot_write(tmp_path):
         (edited(a__interface="fmi"), None, "[instances.a].interface = 'fmi' must be one of cs, me"),
         (edited(a__interface="me", a__rtol=0.0), None, "[instances.a].rtol must be > 0, got 0.0"),
         (edited(a__interface="me", a__max_step=-1.0), None, "[instances.a].max_step must be > 0, got -1.0"),
-        (edited(a__role="plnt"), CATALOGUE, "[instances.a].role = 'plnt' must be one of"),
+        (edited(a__role="plnt"), CATALOGUE, f"[instances.a].role = 'plnt' must be one of {', '.join(CATALOGUE.roles)}"),
         (edited(a__start={"k": {"x": 1}}), None, "[instances.a.start].k must be a number, boolean or string"),
         (
             edited(instances={"a": {"model": "RobotPlant", "map": {"v": "speed"}}, "b": {"fmu": "B.fmu"}}),
