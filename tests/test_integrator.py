@@ -50,7 +50,10 @@ def test_chatter_free_at_1ms_from_rest():
 
 @pytest.fixture(scope="module")
 def paper_runs():
-    scenario = load_scenario(SCENARIOS / "paper_case1.toml")
+    """The paper run's first 15 s (the start from rest, the arc from 6 to 14 s, the rolling
+    resistance's step at 12 s): the reference costs a second of Radau per 125 ms simulated, and
+    ``fuzzyslip bench`` compares the whole run (docs/model.md)."""
+    scenario = load_scenario(SCENARIOS / "paper_case1.toml").with_overrides(stop_time=15.0)
     ros2 = run_in_process(scenario)
     radau = run_in_process(scenario, {**COMPONENTS, "RobotPlant": RadauRobotPlant})
     return ros2, radau
@@ -63,7 +66,7 @@ def test_paper_run_pose_matches_radau_reference(paper_runs):
     position_error = np.hypot(dx, dy)
     heading_error = np.abs(ros2.signals["plant.phi"] - radau.signals["plant.phi"])
     print(
-        f"ROS2 vs Radau over the paper run: max position error {position_error.max():.3e} m, "
+        f"ROS2 vs Radau over the paper run's first 15 s: max position error {position_error.max():.3e} m, "
         f"final {position_error[-1]:.3e} m, max heading error {heading_error.max():.3e} rad"
     )
     assert position_error.max() < POSE_TOLERANCE_M
