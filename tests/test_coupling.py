@@ -403,3 +403,21 @@ def test_newton_step_and_broyden_update_against_numpy():
         assert np.allclose(updated, expected, rtol=1e-12, atol=1e-14)
         assert np.allclose(np.array(updated) @ step, dr)  # the secant condition
     assert newton_step([[0.0, 0.0], [0.0, 1.0]], [1.0, 1.0]) is None
+
+
+def test_an_fmu_whose_output_feeds_its_own_input_is_a_loop_of_one(blocks, tmp_path):
+    """a.y -> a.u with y = k u + sin 2t: y = sin 2t / (1 - k) at every point, from t0 = 0.25 (the
+    initialization solves the loop of one too: its group is cyclic)."""
+    path = write_scenario(
+        blocks,
+        "self",
+        {"a": ("GainA2.fmu", {"k": 0.5, "b": 1.0, "w": 2.0})},
+        ["a.y -> a.u"],
+        stop=0.5,
+        run="start_time = 0.25",
+    )
+    outcome, data = run(path, tmp_path)
+    assert outcome.algebraic_loops == ("algebraic loop 1 (a.y -> a.u)",)
+    t = data.times["a"]
+    assert t[0] == 0.25
+    np.testing.assert_allclose(data.signals["a.y"], np.sin(2.0 * t) / 0.5, rtol=1e-9, atol=1e-12)
