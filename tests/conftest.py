@@ -63,19 +63,17 @@ def fmu_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def blocks_ssp(tmp_path_factory):
     """Two algebraic blocks (a.y -> b.u, a start value) exported as an SSP archive."""
-    from crafted import SCENARIO
+    from crafted import block_paths, on_blocks
 
     from fuzzyslip.cosim.scenario_reader import scenario_from_dict
     from fuzzyslip.cosim.ssp import export_ssp
     from fuzzyslip.models.trivial_fmus import algebraic, build_trivial_fmu
 
     folder = tmp_path_factory.mktemp("ssp")
-    paths = {name: build_trivial_fmu(algebraic(name), folder) for name in ("BlockA", "BlockB")}
-    data = copy.deepcopy(SCENARIO) | {
-        "instances": {"a": {"fmu": str(paths["BlockA"]), "start": {"k": 2.0}}, "b": {"fmu": str(paths["BlockB"])}}
-    }
-    scenario = scenario_from_dict(data, folder / "blocks.toml")
-    return export_ssp(scenario, folder / "blocks.ssp", {"a": paths["BlockA"], "b": paths["BlockB"]})
+    for name in ("BlockA", "BlockB"):
+        build_trivial_fmu(algebraic(name), folder)
+    scenario = scenario_from_dict(on_blocks(folder, a={"start": {"k": 2.0}}), folder / "blocks.toml")
+    return export_ssp(scenario, folder / "blocks.ssp", block_paths(folder))
 
 
 @pytest.fixture(scope="session")
@@ -95,17 +93,14 @@ def feedthrough(tmp_path_factory):
 @pytest.fixture(scope="session")
 def block_log(tmp_path_factory, blocks_ssp):
     """A real fuzzyslip log of the two blocks (1 s, 100 steps), written by the engine."""
-    from crafted import SCENARIO
+    from crafted import on_blocks
 
     from fuzzyslip.cosim.execution import RunOptions, run_system
     from fuzzyslip.cosim.scenario_reader import scenario_from_dict
     from fuzzyslip.cosim.system import resolve_fmu_paths
 
     folder = blocks_ssp.parent
-    data = copy.deepcopy(SCENARIO) | {
-        "instances": {"a": {"fmu": str(folder / "BlockA.fmu")}, "b": {"fmu": str(folder / "BlockB.fmu")}}
-    }
-    scenario = scenario_from_dict(data, folder / "blocks.toml")
+    scenario = scenario_from_dict(on_blocks(folder), folder / "blocks.toml")
     log = tmp_path_factory.mktemp("log") / "blocks.mcap"
     run_system(scenario, resolve_fmu_paths(scenario), RunOptions(log))
     return log

@@ -47,6 +47,19 @@ SCENARIO = {
 }
 
 
+def block_paths(folder: Path) -> dict:
+    """Instance -> FMU file of the two algebraic blocks the ``blocks_ssp`` fixture builds in ``folder``."""
+    return {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"}
+
+
+def on_blocks(folder: Path, a=None, b=None, **top) -> dict:
+    """SCENARIO's table on those two blocks: ``a`` and ``b`` the extra keys of each instance,
+    ``top`` top-level keys."""
+    paths = block_paths(folder)
+    instances = {"a": {"fmu": str(paths["a"]), **(a or {})}, "b": {"fmu": str(paths["b"]), **(b or {})}}
+    return copy.deepcopy(SCENARIO) | {"instances": instances} | top
+
+
 def edited(**changes):
     """A copy of SCENARIO: ``key=value`` replaces a top-level key, ``a__key=value`` a key of
     instance a."""

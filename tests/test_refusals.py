@@ -6,7 +6,6 @@ campaign found untested in the same readers."""
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import os
@@ -18,7 +17,9 @@ import pytest
 from crafted import (
     SCENARIO,
     SOURCE,
+    block_paths,
     edited,
+    on_blocks,
     refused,
     rewritten,
     with_keys,
@@ -354,12 +355,9 @@ def test_an_ssp_parameter_naming_no_component(blocks_ssp, tmp_path):
 
 def test_an_export_naming_a_variable_the_fmu_lacks(blocks_ssp, tmp_path):
     folder = blocks_ssp.parent
-    paths = {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"}
-    data = copy.deepcopy(SCENARIO) | {"instances": {"a": {"fmu": str(paths["a"])}, "b": {"fmu": str(paths["b"])}}}
-    data["connections"] = ["a.yy -> b.u"]
-    scenario = scenario_from_dict(data, folder / "blocks.toml")
+    scenario = scenario_from_dict(on_blocks(folder, connections=["a.yy -> b.u"]), folder / "blocks.toml")
     refused(
-        lambda: export_ssp(scenario, tmp_path / "x.ssp", paths),
+        lambda: export_ssp(scenario, tmp_path / "x.ssp", block_paths(folder)),
         "connection 'a.yy -> b.u': instance 'a' has no variable 'yy'",
         "did you mean 'y'",
     )
@@ -374,11 +372,9 @@ def test_events_and_description_survive_the_ssp_round_trip(blocks_ssp, tmp_path)
         {"time": 0.25, "variable": "b.k", "value": 2.0},
         {"time": 0.5, "variable": "b.k", "action": "ramp", "value": 3.0, "duration": 0.1},
     ]
-    instances = {"a": {"fmu": str(folder / "BlockA.fmu")}, "b": {"fmu": str(folder / "BlockB.fmu")}}
-    data = SCENARIO | {"instances": instances, "events": events, "description": "two blocks, two events"}
+    data = on_blocks(folder, events=events, description="two blocks, two events")
     scenario = scenario_from_dict(data, folder / "blocks.toml")
-    paths = {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"}
-    back = scenario_from_ssp(export_ssp(scenario, tmp_path / "events.ssp", paths), tmp_path / "x")
+    back = scenario_from_ssp(export_ssp(scenario, tmp_path / "events.ssp", block_paths(folder)), tmp_path / "x")
     assert back.events == scenario.events and len(back.events) == 2
     assert back.description == "two blocks, two events"
 
@@ -400,9 +396,8 @@ def test_start_values_ssp_cannot_hold(feedthrough, tmp_path, start, fragment):
 
 def test_an_instance_interface_survives_the_ssp_round_trip(blocks_ssp, tmp_path):
     folder = blocks_ssp.parent
-    instances = {"a": {"fmu": str(folder / "BlockA.fmu"), "interface": "cs"}, "b": {"fmu": str(folder / "BlockB.fmu")}}
-    scenario = scenario_from_dict(SCENARIO | {"instances": instances}, folder / "blocks.toml")
-    archive = export_ssp(scenario, tmp_path / "cs.ssp", {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"})
+    scenario = scenario_from_dict(on_blocks(folder, a={"interface": "cs"}), folder / "blocks.toml")
+    archive = export_ssp(scenario, tmp_path / "cs.ssp", block_paths(folder))
     with zipfile.ZipFile(archive) as z:
         ssd = z.read("SystemStructure.ssd").decode()
     # the standard's word for the interface (SSP 1.0, ssd:Component implementation); b gives none
@@ -430,15 +425,18 @@ def test_model_exchange_and_loop_keys_are_read():
 
 def test_roles_report_steps_and_loop_options_survive_the_ssp_round_trip(blocks_ssp, tmp_path):
     folder = blocks_ssp.parent
-    instances = {
-        "a": {"fmu": str(folder / "BlockA.fmu"), "role": "plant", "step": 0.02},
-        "b": {"fmu": str(folder / "BlockB.fmu"), "role": "trajectory"},
-    }
     run = {"stop_time": 1.0, "step": 0.01, "loops": "solve", "loop_tolerance": 1e-6, "loop_max_iterations": 7}
-    data = SCENARIO | {"instances": instances, "report": {"paper_case": 2}, "run": run | {"loop_bound": 5.0}}
+    data = on_blocks(
+        folder,
+        a={"role": "plant", "step": 0.02},
+        b={"role": "trajectory"},
+        report={"paper_case": 2},
+        run=run | {"loop_bound": 5.0},
+    )
     scenario = scenario_from_dict(data, folder / "blocks.toml", CATALOGUE)
-    paths = {"a": folder / "BlockA.fmu", "b": folder / "BlockB.fmu"}
-    archive = export_ssp(scenario, tmp_path / "new" / "folder" / "roles.ssp", paths)  # made with its folders
+    archive = export_ssp(
+        scenario, tmp_path / "new" / "folder" / "roles.ssp", block_paths(folder)
+    )  # made with its folders
     back = scenario_from_ssp(archive, tmp_path / "x", catalogue=CATALOGUE)
     assert back.roles() == {"plant": "a", "trajectory": "b"} and back.report == {"paper_case": 2}
     assert (back.instances["a"].step, back.instances["b"].step) == (0.02, None)

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 from conftest import REPO
 from crafted import (
+    block_paths,
     refused,
     remade,
     with_roles,
@@ -175,7 +176,7 @@ def test_a_design_point_whose_system_has_no_roles(blocks_ssp, tmp_path):
     (tmp_path / "blocks.toml").write_text(text)
     study = design_from_dict({"sweep": {"scenario": "blocks.toml"}, "parameters": {"a.k": [1.0]}}, tmp_path / "d.toml")
     prepared = prepared_point(study, {"a.k": 1.0})
-    staged = {str(folder / name): str(folder / name) for name in ("BlockA.fmu", "BlockB.fmu")}
+    staged = {str(path): str(path) for path in block_paths(folder).values()}
     row = run_point((study, 0, {"a.k": 1.0}, prepared, staged, str(tmp_path / "no_models"), None))
     assert row["status"] == f"{tmp_path / 'blocks.toml'}: no plant and trajectory roles, so no quality indices"
 

@@ -4,7 +4,6 @@ reaching (docs/testing.md, "Coverage"), each with its message."""
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import re
 import shutil
@@ -15,10 +14,10 @@ from pathlib import Path
 import pytest
 from conftest import REPO
 from crafted import (
-    SCENARIO,
     SOURCE,
     edited,
     fmu_with_model_description,
+    on_blocks,
     refused,
     remade,
 )
@@ -256,10 +255,7 @@ def test_a_comparison_whose_plant_does_not_run(fmu_dir, tmp_path):
 
 def test_a_log_that_cannot_be_opened(blocks_ssp, tmp_path):
     folder = blocks_ssp.parent
-    data = copy.deepcopy(SCENARIO) | {
-        "instances": {"a": {"fmu": str(folder / "BlockA.fmu")}, "b": {"fmu": str(folder / "BlockB.fmu")}}
-    }
-    scenario = scenario_from_dict(data, folder / "blocks.toml")
+    scenario = scenario_from_dict(on_blocks(folder), folder / "blocks.toml")
     a_file = tmp_path / "file"
     a_file.write_text("")
     log = a_file / "run.mcap"
