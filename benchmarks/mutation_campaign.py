@@ -65,12 +65,16 @@ MODULES = {
 STATUSES = ("ok_killed", "bad_survived", "bad_timeout", "ok_suspicious", "untested", "skipped")
 
 
+def restore_modules(folder: Path) -> None:
+    """The copy's modules unmutated: a mutmut killed with its mutant in place leaves its backup."""
+    for backup in (folder / "pkg").rglob("*.py.bak"):
+        backup.replace(backup.with_suffix(""))
+
+
 def lay_out_copy(folder: Path) -> None:
     """The committed tree in ``folder``, with ``pkg/`` holding the packages as installed."""
     if (folder / "pkg").exists():  # a copy of an earlier call: resume in it
-        # a campaign killed while a mutant was in place leaves mutmut's backup of the module
-        for backup in (folder / "pkg").rglob("*.py.bak"):
-            backup.replace(backup.with_suffix(""))
+        restore_modules(folder)
         return
     folder.mkdir(parents=True, exist_ok=True)
     archive = subprocess.run(["git", "archive", "HEAD"], cwd=REPO, capture_output=True, check=True).stdout
@@ -184,7 +188,12 @@ def measure(folder: Path, target: str, tests: list, env: dict) -> None:
     data = coverage.CoverageData(basename=str(folder / ".coverage.contexts"))
     data.read()
     ran = {line: set(ids) - {""} for line, ids in data.contexts_by_lineno(str(folder / target)).items()}
-    commands = {"all": runner(folder / "order.txt", 60 + 5 * sum(seconds.values()))}
+
+    def limit_s(tests) -> float:  # a test run's time limit: 60 s plus five times its unmutated time
+        return 60 + 5 * sum(seconds[t] for t in tests)
+
+    limits = {"all": limit_s(order)}
+    commands = {"all": runner(folder / "order.txt", limits["all"])}
     by_line: dict[str, str] = {}
     source = (folder / target).read_text()
     for first, last in function_spans(source):
@@ -195,9 +204,11 @@ def measure(folder: Path, target: str, tests: list, env: dict) -> None:
         selected = [test for test in order if test in chosen]
         (folder / "select").mkdir(exist_ok=True)
         (folder / "select" / f"{key}.txt").write_text("\n".join(selected) + "\n")
-        commands[key] = runner(folder / "select" / f"{key}.txt", 60 + 5 * sum(seconds[t] for t in selected))
+        limits[key] = limit_s(selected)
+        commands[key] = runner(folder / "select" / f"{key}.txt", limits[key])
         by_line.update({str(line): key for line in range(first, last + 1)})
-    (folder / "selection.json").write_text(json.dumps({"commands": commands, "by_line": by_line}, indent=1))
+    selection = {"commands": commands, "limits": limits, "by_line": by_line}
+    (folder / "selection.json").write_text(json.dumps(selection, indent=1))
     (folder / "mutmut_config.py").write_text(MUTMUT_CONFIG)
 
 
@@ -246,9 +257,9 @@ def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = 
     folder = out / module.replace("/", "_").removesuffix(".py")
     lay_out_copy(folder)
     target = f"pkg/fuzzyslip/{module}"
-    # No bytecode of the packages: a mutant of the same size written within the second of the
-    # module's last write (`<` for `>`) has the same mtime and size, and Python would run the
-    # unmutated module from its stale .pyc (the mutant then "survives" every test).
+    # No bytecode of the packages: a .pyc is checked by the source's mtime in whole seconds and
+    # its size, so a mutant of the same size (`<` for `>`) written within the second of the
+    # module's last write could run as the unmutated module (a hazard, guarded; not observed).
     env = {**os.environ, "PYTHONPATH": str(folder / "pkg"), "XDG_CACHE_HOME": str(folder / "cache")}
     env["PYTHONDONTWRITEBYTECODE"] = "1"
     for cached in (folder / "pkg").rglob("__pycache__"):
@@ -264,7 +275,7 @@ def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = 
     run += ["--tests-dir", "tests", "--test-time-base", "60", "--no-progress"]
     # one mutmut process per mutant: mutmut 2.5's loop over a file's mutants lost its worker and
     # then waited for ever (a status it could not store), so a campaign is driven from here
-    wait_s = 2 * float(selection["commands"]["all"].split("timeout -k 5 ")[1].split()[0]) + 120
+    wait_s = 2 * selection["limits"]["all"] + 120  # past the selection's and the full rerun's limits
     # in a seeded random order: a campaign stopped early has run a uniform sample of the mutants,
     # so its score so far estimates the module's
     pending = with_status(folder, "bad_survived") if recheck else with_status(folder, "untested")
@@ -280,8 +291,7 @@ def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = 
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
             set_status(folder, mutant, "bad_timeout")
-        for backup in (folder / "pkg").rglob("*.py.bak"):  # a mutmut killed with its mutant in place
-            backup.replace(backup.with_suffix(""))
+        restore_modules(folder)
     counts = dict.fromkeys(STATUSES, 0)
     survivors = []
     with sqlite3.connect(folder / ".mutmut-cache") as db:
