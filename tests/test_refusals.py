@@ -353,6 +353,17 @@ def test_an_ssp_parameter_naming_no_component(blocks_ssp, tmp_path):
     refused(lambda: scenario_from_ssp(archive, tmp_path / "x"), f"{archive}: parameter 'c.k' names no component")
 
 
+def test_an_export_under_a_file(blocks_ssp, tmp_path):
+    folder = blocks_ssp.parent
+    scenario = scenario_from_dict(on_blocks(folder), folder / "blocks.toml")
+    (tmp_path / "file").write_text("")
+    out = tmp_path / "file" / "x.ssp"
+    refused(
+        lambda: export_ssp(scenario, out, block_paths(folder)),
+        f"{out}: cannot write the SSP archive (a part of its folder is a file)",
+    )
+
+
 def test_an_export_naming_a_variable_the_fmu_lacks(blocks_ssp, tmp_path):
     folder = blocks_ssp.parent
     scenario = scenario_from_dict(on_blocks(folder, connections=["a.yy -> b.u"]), folder / "blocks.toml")

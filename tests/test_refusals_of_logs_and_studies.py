@@ -85,7 +85,7 @@ def test_csv_exports_that_cannot_be_written(block_log, tmp_path):
     a_file.write_text("")
     refused(
         lambda: export_csv(block_log, a_file / "sub" / "x.csv"),
-        f"--out {a_file / 'sub' / 'x.csv'}: cannot make its folder",
+        f"--out {a_file / 'sub' / 'x.csv'}: cannot make its folder (a part of its folder is a file)",
     )
     (tmp_path / ".x.csv.partial").mkdir()  # where the table is written before it takes its name
     refused(lambda: export_csv(block_log, tmp_path / "x.csv"), f"--out {tmp_path / 'x.csv'}: cannot write the table (")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FuzzyslipError
+from .errors import FuzzyslipError, folder_failure
 from .log_file import VARIABLE_MAP_RECORD, LogFile
 from .log_reader import element_columns, incompleteness
 from .signal_codec import TIME_FIELD
@@ -44,7 +44,7 @@ def export_csv(log: Path | str, out: Path | str | None = None, strict: bool = Fa
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise FuzzyslipError(f"--out {out}: cannot make its folder ({exc.strerror or exc})") from None
+        raise FuzzyslipError(f"--out {out}: cannot make its folder ({folder_failure(exc)})") from None
     replaced = out.exists()
     rows = UnionTimes(source.channels, TIME_FIELD)
     last: dict[str, np.ndarray] = {}

@@ -70,3 +70,11 @@ def close_match_hint(word: str, candidates) -> str:
     scored = [(closeness(c), c) for c in candidates]
     close = [item for item in scored if item[0][0] >= 0.6]
     return f" (did you mean '{max(close, key=lambda item: item[0])[1]}'?)" if close else ""
+
+
+def folder_failure(exc: OSError) -> str:
+    """Why a folder could not be made, in words: mkdir says "File exists" or "Not a directory" when
+    a file stands where a folder of the path should be."""
+    if isinstance(exc, (FileExistsError, NotADirectoryError)):
+        return "a part of its folder is a file"
+    return exc.strerror or str(exc)

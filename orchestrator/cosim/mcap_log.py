@@ -37,7 +37,7 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import PoseInFrame, SceneUpdate
 from foxglove.websocket import ServerListener
 
-from .errors import FuzzyslipError
+from .errors import FuzzyslipError, folder_failure
 from .frames import FrameEncoder, scene_update
 from .log_file import VARIABLE_MAP_RECORD
 from .log_options import TIME_BASES
@@ -420,10 +420,8 @@ class McapLogger:
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-        except FileExistsError:  # what mkdir says when a part of the folder is a file
-            raise FuzzyslipError(f"{self.path}: cannot write the log (a part of its folder is a file)") from None
         except OSError as exc:
-            raise FuzzyslipError(f"{self.path}: cannot write the log ({exc.strerror})") from None
+            raise FuzzyslipError(f"{self.path}: cannot write the log ({folder_failure(exc)})") from None
         self._context = foxglove.Context()
         # compression on the logging thread: measured faster than the SDK's zstd worker threads here
         options = MCAPWriteOptions(

@@ -21,7 +21,7 @@ from fmpy.ssp.ssd import read_ssd, validate_tree
 from lxml import etree
 
 from .archives import checked_xml, open_archive, safe_extract
-from .errors import FuzzyslipError, close_match_hint
+from .errors import FuzzyslipError, close_match_hint, folder_failure
 from .fmu_info import load_model_description
 from .scenario import (
     ALGORITHMS,
@@ -208,6 +208,9 @@ def export_ssp(scenario: Scenario, out: Path, paths: dict) -> Path:
 
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FuzzyslipError(f"{out}: cannot write the SSP archive ({folder_failure(exc)})") from None
+    try:
         archive = zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED)
     except OSError as exc:
         raise FuzzyslipError(f"{out}: cannot write the SSP archive ({exc.strerror})") from None
