@@ -29,6 +29,7 @@ from fuzzyslip.models.native import TWIN_OF
 from fuzzyslip.models.trivial_fmus import algebraic, build_trivial_fmu, pass_through
 from fuzzyslip.paper.run import fmu_paths
 from fuzzyslip.paper.scenarios import load_scenario
+from fuzzyslip_models.component import out
 
 LOOP = """
 name = "{name}"
@@ -43,8 +44,9 @@ algorithm = "{algorithm}"
 
 @pytest.fixture(scope="module")
 def blocks(tmp_path_factory):
-    """Algebraic blocks (y = k u + b sin(w t) of both FMI versions, y = k cos(u) + b sin(w t)), a
-    sampled pass-through and a Model Exchange lag."""
+    """Algebraic blocks (y = k u + b sin(w t) of both FMI versions, y = k cos(u) + b sin(w t), one
+    that also keeps the input it had as initialization ended), a sampled pass-through and a Model
+    Exchange lag."""
     folder = tmp_path_factory.mktemp("blocks")
     for version, names in ((2, "ABC"), (3, "AB")):
         for name in names:
@@ -52,6 +54,11 @@ def blocks(tmp_path_factory):
     build_trivial_fmu(algebraic("Cosine2", "R(k) * cos(R(u))", "y = k cos(u)"), folder)
     build_trivial_fmu(pass_through("Sampled"), folder)
     build_me_fmu(LAG, folder)
+    latch = algebraic("Latch2")
+    latched = out("u_exit", "the input as Initialization Mode ended", "1")
+    build_trivial_fmu(
+        dataclasses.replace(latch, variables=(*latch.variables, latched), exit_code="R(u_exit) = R(u);"), folder
+    )
     return folder
 
 
@@ -406,12 +413,13 @@ def test_newton_step_and_broyden_update_against_numpy():
 
 
 def test_an_fmu_whose_output_feeds_its_own_input_is_a_loop_of_one(blocks, tmp_path):
-    """a.y -> a.u with y = k u + sin 2t: y = sin 2t / (1 - k) at every point, from t0 = 0.25 (the
-    initialization solves the loop of one too: its group is cyclic)."""
+    """a.y -> a.u with y = k u + sin 2t: y = sin 2t / (1 - k) at every point, from t0 = 0.25; the
+    initialization solves the loop of one too (its group is cyclic), so the input the FMU keeps
+    as Initialization Mode ends is already the solution, not a single sweep's sin 2t0."""
     path = write_scenario(
         blocks,
         "self",
-        {"a": ("GainA2.fmu", {"k": 0.5, "b": 1.0, "w": 2.0})},
+        {"a": ("Latch2.fmu", {"k": 0.5, "b": 1.0, "w": 2.0})},
         ["a.y -> a.u"],
         stop=0.5,
         run="start_time = 0.25",
@@ -421,3 +429,4 @@ def test_an_fmu_whose_output_feeds_its_own_input_is_a_loop_of_one(blocks, tmp_pa
     t = data.times["a"]
     assert t[0] == 0.25
     np.testing.assert_allclose(data.signals["a.y"], np.sin(2.0 * t) / 0.5, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(data.signals["a.u_exit"], np.sin(0.5) / 0.5, rtol=1e-9)

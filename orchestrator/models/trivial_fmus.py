@@ -42,6 +42,8 @@ class TrivialModel:
     # C run whenever an input is set (and at the start): outputs with direct feedthrough
     # recomputed at once, as a tool's algebraic FMU does; "" for a sampled model
     outputs_code: str = ""
+    # C run as Initialization Mode ends: what the FMU computes from the inputs it was given there
+    exit_code: str = ""
 
     @property
     def origin(self) -> str:
@@ -59,7 +61,7 @@ class TrivialModel:
             )
             + "int model_configure(Instance *c) { (void)c; return 1; }\n"
             f"void model_start(Instance *c, double start_time) {{ (void)start_time; {self.start_code} }}\n"
-            "void model_after_exchange(Instance *c) { (void)c; }\n"
+            f"void model_after_exchange(Instance *c) {{ (void)c; {self.exit_code} }}\n"
             f"int model_step(Instance *c, double t, double h) {{ (void)t; (void)h; {self.step_code} return 1; }}\n"
         )
 
