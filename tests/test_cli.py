@@ -72,6 +72,8 @@ def odd_cases(f, fmu_dir):
         ("compare-plants", f / "missing.toml", "RobotPlant"),
         ("compare-plants", scenario, f / "missing.fmu"),
         ("reproduce", "--scenarios", f / "sub", "--fmu-dir", fmu_dir, "--out", f / "repro"),
+        ("reproduce", "--fmu-dir", fmu_dir, "--out", unwritable),
+        ("reproduce", "--fmu-dir", fmu_dir, "--out", f / "a_file"),
         ("robustness", "--box", "--scenarios", f / "sub"),
         ("robustness", "--scenarios", f / "sub"),
         ("sweep", f / "sub"),

@@ -246,25 +246,25 @@ def test_the_paper_case_run_reset_and_run_again_repeats_to_the_bit(extracted, ve
     assert math.hypot(first[-1][0], first[-1][1]) > 2.0  # the robot went somewhere: the run is the real one
 
 
-def test_the_native_cases_run_clean_under_valgrind(host, extracted):
-    """Every misuse case on every native FMU, FMI 2.0 and 3.0: no invalid read or write."""
+# under valgrind, every case on the FMUs whose C holds every model's (the one-FMU controller is
+# built from the three controller twins' sources, the plant from its own); on those twins alone,
+# the case that runs their whole lifecycle (initialization, 200 steps, reset, again). The state
+# machine and the error paths are one C skeleton for all, which the full cases run twice per
+# FMI version already; every case on every twin cost about a minute of the suite
+EVERY_CASE_UNDER_VALGRIND = (CONTROLLER.name, "NativePlant")
+
+
+@pytest.mark.parametrize("model, version", [(m, v) for m in NATIVE for v in (2, 3)])
+def test_the_native_cases_run_clean_under_valgrind(host, extracted, model, version):
+    """The misuse cases on the native FMUs, FMI 2.0 and 3.0: no invalid read or write."""
     assert shutil.which("valgrind"), "valgrind is needed (apt-get install valgrind; .ci/run installs it)"
     wrapper = ("valgrind", "--error-exitcode=99", f"--suppressions={SUPPRESSIONS}", "-q")
-    for model in NATIVE:
-        for version in (2, 3):
-            for case in (*CASES, "call_after_error", "reset"):
-                needs = CASES[case][1] if case in CASES else None
-                if needs is not None and needs(model) is None:
-                    continue
-                names = [needs(model)] if needs else []
-                proc, _, _ = run_case(
-                    host,
-                    extracted,
-                    model,
-                    version,
-                    case,
-                    names,
-                    wrapper,
-                    [real_input(model)] if case == "reset" and real_input(model) else [],
-                )
-                assert proc.returncode == 0, (model, version, case, proc.stderr[-3000:])
+    cases = (*CASES, "call_after_error", "reset") if model in EVERY_CASE_UNDER_VALGRIND else ("reset",)
+    for case in cases:
+        needs = CASES[case][1] if case in CASES else None
+        if needs is not None and needs(model) is None:
+            continue
+        names = [needs(model)] if needs else []
+        inputs = [real_input(model)] if case == "reset" and real_input(model) else []
+        proc, _, _ = run_case(host, extracted, model, version, case, names, wrapper, inputs)
+        assert proc.returncode == 0, (model, version, case, proc.stderr[-3000:])

@@ -99,6 +99,30 @@ def test_option_checks_of_the_command_line(capsys, argv, fragment):
     assert err.startswith("error: ") and err.count("\n") == 1 and fragment in err, err
 
 
+def test_reproduce_refuses_its_folders_before_it_builds_or_runs(tmp_path, capsys):
+    """A wrong --scenarios or --out is named at once: no FMU is built (the --fmu-dir folder is not
+    made), no run starts."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("a file\n")
+    (tmp_path / "empty").mkdir()
+    fmus = tmp_path / "fmus"
+    for options, fragment in (
+        (
+            ["--scenarios", str(tmp_path / "empty")],
+            f"{tmp_path / 'empty' / 'paper_case1.toml'}: scenario file not found",
+        ),
+        (["--out", str(a_file)], f"--out {a_file}: is a file; give a folder for the logs and the report"),
+        (
+            ["--out", str(a_file / "x")],
+            f"--out {a_file / 'x'}: cannot make the folder (a part of its folder is a file)",
+        ),
+    ):
+        assert main(["reproduce", "--fmu-dir", str(fmus), *options]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and err.count("\n") == 1 and fragment in err, err
+        assert not fmus.exists()
+
+
 def test_run_options_that_do_not_apply_to_an_ssp_archive(blocks_ssp, capsys):
     assert main(["run", str(blocks_ssp), "--native"]) == 2
     err = capsys.readouterr().err

@@ -7,7 +7,7 @@ import os
 import time
 from pathlib import Path
 
-from ..cosim.errors import FuzzyslipError
+from ..cosim.errors import FuzzyslipError, folder_failure
 from ..models.fmu_dirs import DEFAULT_FMU_DIR
 from ..paper.shipped import shipped_scenarios
 from .common import FMU_DIR_HELP, overrides_text, print_results, progress_line
@@ -18,11 +18,18 @@ def cmd_reproduce(args) -> int:
     from ..models.build import build_fmus, buildable_models
     from ..models.mujoco import MUJOCO_PLANT
     from ..paper.report import update_document, write_report
-    from ..paper.reproduce import reproduce_run, reproduction_tasks
+    from ..paper.reproduce import check_scenarios, reproduce_run, reproduction_tasks
 
     models = buildable_models(report=print)
-    build_fmus(args.fmu_dir, models, report=print)  # once here, not in every worker
     tasks = reproduction_tasks(args.scenarios, args.out, args.native, args.fmu_dir, MUJOCO_PLANT.name in models)
+    check_scenarios(tasks)
+    if args.out.exists() and not args.out.is_dir():
+        raise FuzzyslipError(f"--out {args.out}: is a file; give a folder for the logs and the report")
+    try:  # before the build and the runs, each of which would meet it later
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FuzzyslipError(f"--out {args.out}: cannot make the folder ({folder_failure(exc)})") from None
+    build_fmus(args.fmu_dir, models, report=print)  # once here, not in every worker
     print(f"running {len(tasks)} FMI runs on {min(len(tasks), os.cpu_count() or 1)} processes ...")
     logs = []
     started = time.monotonic()

@@ -41,6 +41,13 @@ def reproduction_tasks(scenarios: Path, out: Path, native: bool, fmu_dir: Path, 
     return tasks
 
 
+def check_scenarios(tasks) -> None:
+    """Read (and so check) the scenario files of ``tasks`` before any FMU is built or run: a
+    wrong ``--scenarios`` folder is named at once, not after the build and a pool's start."""
+    for file in dict.fromkeys(task[1] for task in tasks):
+        load_scenario(file)
+
+
 def reproduce_run(task):
     """One run of the reproduction, ``(label, scenario file, overrides, plant or None, native, log,
     fmu folder)``: its label and summary (a picklable task for a process pool)."""
