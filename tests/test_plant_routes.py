@@ -13,10 +13,11 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from conftest import REPO, run_cli
 
-from fuzzyslip.cosim.log_reader import read_log_metadata
+from fuzzyslip.cosim.log_reader import read_log, read_log_metadata
 from fuzzyslip.paper.log_indices import indices_from_log
 
 DOC = REPO / "docs" / "plants.md"
@@ -71,6 +72,11 @@ def test_route_2_the_foreign_plant_tracks_as_the_si_one(workspace):
                 assert foreign[kind][name] == pytest.approx(value, rel=1e-9), (log, kind, name)
     recorded = read_log_metadata(workspace / "out" / "foreign_case1.mcap")["fuzzyslip.variable_map"]
     assert json.loads(recorded["plant"])["x"] == {"variable": "PosX", "factor": 0.001, "offset": 0.0, "unit": "m"}
+    # read back: the FMU's own signals in its units, and beside them the contract's names in ours
+    data = read_log(workspace / "out" / "foreign_case1.mcap", instances=["plant"])
+    assert (data.units["plant.PosX"], data.units["plant.x"], data.units["plant.phi"]) == ("mm", "m", "rad")
+    np.testing.assert_array_equal(data.signals["plant.x"], 0.001 * data.signals["plant.PosX"])
+    assert data.signals["plant.x"][-1] > 0.5  # the robot moved: the values compared are not zeros
 
 
 def test_route_3_compare_plants_writes_the_table_and_the_figure(workspace):

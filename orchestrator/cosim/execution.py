@@ -195,11 +195,16 @@ def logged_signals(system, observed: dict, scenario: Scenario, exact=(), typed=N
     def precision(instance: str, variable: str) -> str:
         return "double" if spec.precision == "double" or kept_exact(instance, variable) else "single"
 
+    # a variable map's unit for an FMU variable that declares none: what the user said it is
+    stated_units = {
+        (name, m.theirs): m.their_unit for name, maps in system.variable_maps.items() for m in maps.values()
+    }
+
     def signal(name: str, v, fast: bool) -> Signal:
         items = v.declaredType.items if v.type == "Enumeration" and v.declaredType is not None else ()
         return Signal(
             v.name,
-            variable_unit(v) or "",
+            variable_unit(v) or stated_units.get((name, v.name), ""),
             v.description or "",
             precision(name, v.name) if fast else "double",
             alias_names(system.instances[name].model_description, v),

@@ -22,7 +22,8 @@ from .scenario_reader import check_event_target, check_start_value
 class VariableMap:
     """The FMU variable behind a name the scenario uses: ``ours = factor * theirs + offset``.
 
-    ``unit`` is the unit of ``ours`` (the FMU's own variable has its own unit).
+    ``unit`` is the unit of ``ours``; ``their_unit`` that of ``theirs``: the FMU's own, or where
+    the FMU declares none, the one the map gives (else the two are taken to be the same).
     """
 
     ours: str
@@ -30,6 +31,7 @@ class VariableMap:
     factor: float = 1.0
     offset: float = 0.0
     unit: str = ""
+    their_unit: str = ""
 
     def to_theirs(self, value: float) -> float:
         return (value - self.offset) / self.factor

@@ -118,7 +118,7 @@ def resolve_plant_map(md, entries, path, warn=None) -> dict:
                     f"warning: {where}: '{entry.theirs}' declares no unit and the map gives none; taken to be "
                     f"in the contract's unit '{requirement.unit}'"
                 )
-            unit = contract
+            unit_name, unit = requirement.unit, contract
         elif not unit.same_dimension(contract):
             raise FuzzyslipError(
                 f"{where}: unit '{unit_name}' of '{entry.theirs}' is not compatible with "
@@ -130,6 +130,7 @@ def resolve_plant_map(md, entries, path, warn=None) -> dict:
             unit.factor / contract.factor,
             (unit.offset - contract.offset) / contract.factor,
             requirement.unit,
+            unit_name,
         )
         used[entry.theirs] = entry.ours
     return mapped
