@@ -14,11 +14,14 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fuzzyslip.cosim.errors import FuzzyslipError
+from fuzzyslip.cosim.execution import RunOptions, run_system
 from fuzzyslip.cosim.fmu import FmuInstance
 from fuzzyslip.cosim.log_reader import read_log
+from fuzzyslip.cosim.scenario_reader import load_scenario as load_engine_scenario
+from fuzzyslip.cosim.system import VariableMap, resolve_fmu_paths
 from fuzzyslip.models.catalogue import MODEL_NAMES
 from fuzzyslip.models.native import TWIN_OF
-from fuzzyslip.models.trivial_fmus import COUNTER, INTEGRATOR, TYPED_SINK, build_trivial_fmu
+from fuzzyslip.models.trivial_fmus import COUNTER, INTEGRATOR, TYPED_SINK, algebraic, build_trivial_fmu
 from fuzzyslip.paper.inprocess import run_in_process
 from fuzzyslip.paper.run import run_fmi
 from fuzzyslip.paper.scenarios import load_scenario
@@ -371,3 +374,42 @@ def test_aliases_are_logged_once_under_the_variables_name(tmp_path, other_fmus, 
     x = next(row for row in rows if row["variable"] == "x")
     assert x["aliases"] == (["x_ft", "height"] if version == 3 else ["x_ft"])
     assert run_cli("export-csv", log, "--out", tmp_path / "alias.csv").returncode == 0
+
+
+MAPPED = """
+name = "mapped"
+connections = ["a.distance -> b.target"]
+[run]
+stop_time = 0.05
+step = 0.001
+[instances.a]
+fmu = "MapSource.fmu"
+start = { k = 0.0, b = 1.0, w = 2.0 }
+[instances.b]
+fmu = "MapTarget.fmu"
+start = { k = 1.0 }
+"""
+
+
+@pytest.mark.parametrize("compiled", (True, False))
+def test_a_connection_between_two_mapped_variables_converts_both_ends(tmp_path, compiled):
+    """a's y (a.y = sin 2t) is the scenario's ``distance`` = 1000 y + 273.15, b's u the scenario's
+    ``target`` = 0.001 u + 5 (b.y = u): b.y = (1000 sin 2t + 273.15 - 5) / 0.001 at every point;
+    the log holds a's own y and, beside it, the scenario's distance."""
+    for name in ("MapSource", "MapTarget"):
+        build_trivial_fmu(algebraic(name), tmp_path)
+    path = tmp_path / "mapped.toml"
+    path.write_text(MAPPED)
+    maps = {
+        "a": {"distance": VariableMap("distance", "y", 1000.0, 273.15, "m")},
+        "b": {"target": VariableMap("target", "u", 0.001, 5.0, "m")},
+    }
+    scenario = load_engine_scenario(path)
+    log = tmp_path / "mapped.mcap"
+    run_system(scenario, resolve_fmu_paths(scenario), RunOptions(log, compiled=compiled, variable_maps=maps))
+    data = read_log(log)
+    t = data.times["b"]
+    expected = (1000.0 * np.sin(2.0 * t) + 273.15 - 5.0) / 0.001
+    np.testing.assert_allclose(data.signals["b.y"], expected, rtol=1e-12)
+    np.testing.assert_allclose(data.signals["a.distance"], 1000.0 * data.signals["a.y"] + 273.15, rtol=1e-15)
+    assert t[0] == 0.0 and data.signals["b.y"][0] == pytest.approx(268.15 / 0.001, rel=1e-12)
