@@ -11,8 +11,8 @@ FMUs are built once per copy. Each mutant is one ``mutmut run ID`` process, its 
 mutmut's cache in the copy: run the same command again and the campaign goes on where it stopped.
 The report (``OUT/report.json``, ``OUT/report.md``) counts per module the mutants killed, survived,
 timed out and not yet run, and lists every survivor's diff for the review (killed by a sharper
-test, or listed in docs/testing.md as equivalent with the reason). ``--recheck`` puts the tests
-committed since into the copies and runs their survivors again.
+test, or listed in docs/testing.md as equivalent with the reason). ``--recheck`` puts the tree
+committed since (tests and the other modules) into the copies and runs their survivors again.
 
     python benchmarks/mutation_campaign.py [--modules cosim/units.py ...] [--jobs 2] [--out DIR] [--recheck]
         [--limit N]
@@ -59,6 +59,8 @@ MODULES = {
         "tests/test_streaming.py",
         "tests/test_logging.py",
         "tests/test_refusals_of_logs_and_studies.py",
+        "tests/test_types.py",  # every type's dtype and an array's columns, read back
+        "tests/test_plant_routes.py",  # a log through a variable map, read under both names
     ],
     "paper/indices.py": ["tests/test_indices.py"],
 }
@@ -133,7 +135,7 @@ def prebuilt_fmus(folder: Path, env: dict) -> None:
     """The suite's five FMUs built once for the campaign (``FUZZYSLIP_TEST_FMUS``, read by the
     ``fmu_dir`` fixture) instead of once per mutant: the builder is not among the mutated modules.
     The folder is made read-only, so that a test writing into it fails the unmutated run."""
-    fmus = folder / "fmus"
+    fmus = folder / "prebuilt_fmus"  # beside the tree's own fmus/ (the sources)
     env["FUZZYSLIP_TEST_FMUS"] = str(fmus)
     if fmus.exists():
         return
@@ -241,12 +243,23 @@ def set_status(folder: Path, mutant: int, status: str) -> None:
         db.execute("UPDATE Mutant SET status = ? WHERE id = ?", (status, mutant))
 
 
-def refresh_tests(folder: Path) -> None:
-    """The copy's tests replaced by the committed ones (its modules kept), measured again."""
-    archive = subprocess.run(["git", "archive", "HEAD", "tests"], cwd=REPO, capture_output=True, check=True).stdout
-    shutil.rmtree(folder / "tests")
-    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
-        tar.extractall(folder, filter="data")
+def refresh_tree(folder: Path, target: str) -> None:
+    """The copy's tree replaced by the committed one but for the mutated module, which must be
+    the committed one still (the cache's mutants are its lines); measured again."""
+    module = target.removeprefix("pkg/fuzzyslip/")
+    committed = subprocess.run(
+        ["git", "show", f"HEAD:orchestrator/{module}"], cwd=REPO, capture_output=True, check=True
+    ).stdout
+    if committed != (folder / target).read_bytes():
+        raise SystemExit(f"{folder}: {module} changed since its campaign began: start a new one (another --out)")
+    shutil.rmtree(folder / "pkg")
+    for part in ("orchestrator", "fmus", "scenarios", "tests"):
+        shutil.rmtree(folder / part)
+    lay_out_copy(folder)
+    prebuilt = folder / "prebuilt_fmus"  # built again from the new tree
+    if prebuilt.exists():
+        prebuilt.chmod(0o755)
+        shutil.rmtree(prebuilt)
     for measured in ("selection.json", "order.txt", "mutmut_config.py"):
         (folder / measured).unlink(missing_ok=True)
 
@@ -262,11 +275,11 @@ def campaign(module: str, out: Path, recheck: bool = False, limit: int | None = 
     # module's last write could run as the unmutated module (a hazard, guarded; not observed).
     env = {**os.environ, "PYTHONPATH": str(folder / "pkg"), "XDG_CACHE_HOME": str(folder / "cache")}
     env["PYTHONDONTWRITEBYTECODE"] = "1"
+    if recheck:
+        refresh_tree(folder, target)
     for cached in (folder / "pkg").rglob("__pycache__"):
         shutil.rmtree(cached)
     prebuilt_fmus(folder, env)
-    if recheck:
-        refresh_tests(folder)
     measure(folder, target, MODULES[module], env)
     selection = json.loads((folder / "selection.json").read_text())
     mutmut = [sys.executable, "-m", "mutmut"]
@@ -351,7 +364,7 @@ def main(argv=None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="modules mutated side by side (default: 2 cores)")
     parser.add_argument("--out", type=Path, default=REPO / "benchmarks" / "out" / "mutation")
     parser.add_argument(
-        "--recheck", action="store_true", help="run the survivors again against the tests committed since"
+        "--recheck", action="store_true", help="run the survivors again against the tree committed since"
     )
     parser.add_argument("--limit", type=int, help="run at most this many mutants of each module now (then resume)")
     args = parser.parse_args(argv)
