@@ -22,7 +22,12 @@ from fuzzyslip.cosim.csv_export import export_csv
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.cosim.mcap_log import TimeBase
 from fuzzyslip.paper.log_indices import log_indices
-from fuzzyslip.studies.calibrate import calibrated_scenario_text, calibration_from_dict, reference_trajectory
+from fuzzyslip.studies.calibrate import (
+    calibrated_scenario_text,
+    calibration_from_dict,
+    reference_trajectory,
+    run_calibration,
+)
 from fuzzyslip.studies.compare import PlantChoice
 from fuzzyslip.studies.sweep import design_from_dict, prepared_point, run_point
 
@@ -261,10 +266,11 @@ def test_a_calibrated_value_with_no_table_to_go_into(tmp_path):
         )
     )
     fit = calibration_from_dict(calibration(targets__scenario=str(scenario)), tmp_path / "c.toml")
-    refused(
-        lambda: calibrated_scenario_text(fit.targets[0], {"plant.rolling_resistance": 0.05}, fit),
-        f"{scenario}: no [instances.plant] table to write plant.rolling_resistance into",
-    )
+    message = f"{scenario}: no [instances.plant] table to write plant.rolling_resistance into"
+    refused(lambda: calibrated_scenario_text(fit.targets[0], {"plant.rolling_resistance": 0.05}, fit), message)
+    # said before the fit: no evaluation ran, nothing was written
+    refused(lambda: run_calibration(fit, tmp_path / "out"), message)
+    assert not (tmp_path / "out").exists()
 
 
 def test_plant_choices_refused(tmp_path):

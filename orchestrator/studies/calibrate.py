@@ -308,9 +308,11 @@ def run_calibration(
     and writes ``out/`` (docs/calibration.md)."""
     from scipy.optimize import differential_evolution, minimize
 
+    names = list(calibration.parameters)
+    for target in calibration.targets:  # the fitted values must have a place: said before the fit
+        calibrated_scenario_text(target, dict.fromkeys(names, 0.0), calibration)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    names = list(calibration.parameters)
     bounds = [calibration.parameters[name] for name in names]
     history = _History(calibration, out / "history.csv")
     pool = make_executor(workers, dask)
