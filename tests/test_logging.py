@@ -19,7 +19,7 @@ from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory
 from test_orchestrator import short_scenario
 
-from fuzzyslip.cosim.log_reader import read_log
+from fuzzyslip.cosim.log_reader import incompleteness, read_log
 from fuzzyslip.cosim.mcap_log import FRAME_PERIOD_S, POSE_PERIOD_S
 from fuzzyslip.cosim.signal_codec import ChannelDecoder, Signal, SignalCodec
 from fuzzyslip.paper.log_indices import indices_from_log
@@ -518,3 +518,43 @@ def test_a_damaged_first_chunk_is_skipped_with_a_one_line_warning(short_log, tmp
     )
     assert "t = 0..0 s lost); indices over 500 samples\n" in proc.stderr and proc.stderr.count("\n") == 1
     assert run_cli("metrics", damaged, "--strict").returncode == 3
+
+
+SIX_SECONDS = {"fuzzyslip.scenario": {"stop_time": "6"}}
+TIMES = {"a": np.array([0.0, 1.0, 2.5]), "b": np.array([0.0, 2.0]), "empty": np.array([])}
+
+
+def ended(status=None, message=None, stop="6"):
+    result = {"status": status} if status else {}
+    return {
+        "fuzzyslip.scenario": {"stop_time": stop},
+        "fuzzyslip.result": result | ({"message": message} if message else {}),
+    }
+
+
+@pytest.mark.parametrize(
+    "metadata, complete, losses, times, expected",
+    [
+        (ended("completed"), True, [], TIMES, None),
+        (ended("completed"), True, ["x", "y"], TIMES, "skipped: x; y"),
+        (SIX_SECONDS, False, [], TIMES, "the file ends before the run's end record; messages up to t = 2.5 s of 6 s"),
+        (SIX_SECONDS, True, [], {}, "the file ends before the run's end record; no messages of 6 s"),
+        # an end record, but the file did not end cleanly after it
+        (
+            ended("completed"),
+            False,
+            ["x"],
+            TIMES,
+            "the file ends before the run's end record; messages up to t = 2.5 s of 6 s; skipped: x",
+        ),
+        (ended("failed", "boom"), True, ["x"], TIMES, "the run failed at t = 2.5 s of 6 s: boom; skipped: x"),
+        (ended("failed"), True, [], TIMES, "the run failed at t = 2.5 s of 6 s"),
+        (ended(message="boom"), True, [], {}, "the run ended, no messages of 6 s: boom"),
+        (ended("interrupted", "ctrl-c"), True, ["x"], TIMES, "interrupted at t = 2.5 s of 6 s; skipped: x"),
+        (ended("interrupted", stop="soon"), True, [], TIMES, "interrupted at t = 2.5 s"),
+        (ended("interrupted", stop=None), True, [], {}, "interrupted, no messages"),
+    ],
+)
+def test_why_a_log_does_not_cover_its_run_in_every_case(metadata, complete, losses, times, expected):
+    """The reader's one sentence for each way a log can end, written out by hand."""
+    assert incompleteness(metadata, complete, losses, times) == expected

@@ -59,7 +59,7 @@ def incompleteness(metadata: dict, complete: bool, losses: list, times: dict) ->
         last = f"messages up to t = {covered:g} s{of}" if covered is not None else f"no messages{of}"
         return f"the file ends before the run's end record; {last}{lost}"
     status, message = result.get("status", "ended"), result.get("message", "")
-    reached = f" at t = {covered:g} s{of}" if covered is not None else of
+    reached = f" at t = {covered:g} s{of}" if covered is not None else f", no messages{of}"
     if status == "interrupted":
         return f"interrupted{reached}{lost}"
     return (f"the run {status}{reached}: {message}" if message else f"the run {status}{reached}") + lost
