@@ -19,7 +19,7 @@ from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory
 from test_orchestrator import short_scenario
 
-from fuzzyslip.cosim.log_reader import incompleteness, read_log
+from fuzzyslip.cosim.log_reader import element_columns, incompleteness, read_log, typed_values
 from fuzzyslip.cosim.mcap_log import FRAME_PERIOD_S, POSE_PERIOD_S
 from fuzzyslip.cosim.signal_codec import ChannelDecoder, Signal, SignalCodec
 from fuzzyslip.paper.log_indices import indices_from_log
@@ -558,3 +558,36 @@ def ended(status=None, message=None, stop="6"):
 def test_why_a_log_does_not_cover_its_run_in_every_case(metadata, complete, losses, times, expected):
     """The reader's one sentence for each way a log can end, written out by hand."""
     assert incompleteness(metadata, complete, losses, times) == expected
+
+
+def test_a_chosen_part_of_a_log_is_read_as_the_same_part_of_the_whole(short_log):
+    """Instances by name or by a callable on the metadata, variables by name: those and only those,
+    with the same values as in the whole log."""
+    whole = read_log(short_log)
+    by_name = read_log(short_log, instances=["plant", "fuzzy"])
+    by_callable = read_log(
+        short_log, instances=lambda meta: [n for n in ("plant", "fuzzy") if n in meta["fuzzyslip.fmus"]]
+    )
+    for part in (by_name, by_callable):
+        assert set(part.times) == {"plant", "fuzzy"}
+        expected = {key for key in whole.signals if key.split(".")[0] in ("plant", "fuzzy")}
+        assert set(part.signals) == expected and set(part.units) == expected
+        for key in expected:
+            np.testing.assert_array_equal(part.signals[key], whole.signals[key])
+    fields = read_log(short_log, instances=["plant"], fields={"plant": ["x", "phi"]})
+    assert set(fields.signals) == {"plant.x", "plant.phi"}
+    np.testing.assert_array_equal(fields.signals["plant.phi"], whole.signals["plant.phi"])
+
+
+def test_a_matrix_is_read_in_its_shape_and_its_columns_named_from_one():
+    """An FMI 3.0 2 x 3 Int16 matrix logged row after row: (n, 2, 3) in its type, its columns
+    named with FMI's 1-based indices, row first."""
+    logged = np.arange(12, dtype=np.int32).reshape(2, 6)  # two samples, as decoded from sfixed32
+    values = typed_values({"type": "Int16", "shape": [2, 3]}, logged)
+    assert values.dtype == np.int16 and values.shape == (2, 2, 3)
+    columns = element_columns("m.A", values)
+    assert [name for name, _ in columns] == ["m.A[1,1]", "m.A[1,2]", "m.A[1,3]", "m.A[2,1]", "m.A[2,2]", "m.A[2,3]"]
+    np.testing.assert_array_equal(columns[5][1], [5, 11])  # A[2,3]: the last of each sample's six
+    vector = typed_values({"type": "Float64", "shape": [3]}, np.ones((4, 3)))
+    assert vector.shape == (4, 3) and [n for n, _ in element_columns("v", vector)] == ["v[1]", "v[2]", "v[3]"]
+    assert element_columns("s", np.zeros(4))[0][0] == "s"
