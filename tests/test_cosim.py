@@ -413,3 +413,5 @@ def test_a_connection_between_two_mapped_variables_converts_both_ends(tmp_path, 
     np.testing.assert_allclose(data.signals["b.y"], expected, rtol=1e-12)
     np.testing.assert_allclose(data.signals["a.distance"], 1000.0 * data.signals["a.y"] + 273.15, rtol=1e-15)
     assert t[0] == 0.0 and data.signals["b.y"][0] == pytest.approx(268.15 / 0.001, rel=1e-12)
+    rename = VariableMap("distance", "y")  # without factor and offset: another name, the same values
+    assert (rename.to_theirs(2.5), rename.factor * 2.5 + rename.offset) == (2.5, 2.5)
