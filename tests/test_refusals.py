@@ -269,6 +269,18 @@ def test_connections_the_engine_does_not_make(feedthrough, tmp_path, connection,
     )
 
 
+def test_start_values_the_fmus_refuse_name_where_they_were_written(blocks_ssp, tmp_path):
+    """A start value is named by the table it came from, or by the --set that gave it."""
+    folder = blocks_ssp.parent
+    source = folder / "blocks.toml"
+    scenario = scenario_from_dict(on_blocks(folder, a={"start": {"kk": 1.0}}), source)
+    message = f"{source}: [instances.a.start]: instance 'a' (BlockA.fmu) has no variable 'kk' (did you mean 'k'?)"
+    assert refused(lambda: build_system(scenario, tmp_path / "file", block_paths(folder)), prefix=message) == message
+    typed = scenario_from_dict(on_blocks(folder), source).with_overrides(start_values=[("a", "k", "fast")])
+    # its own extraction folder: the first system's libraries may still be mapped from the first
+    refused(lambda: build_system(typed, tmp_path / "set", block_paths(folder)), prefix="--set a.k=fast: ")
+
+
 # --- SSP archives -------------------------------------------------------------------------------
 
 

@@ -37,10 +37,9 @@ from fuzzyslip.studies.sweep import design_from_dict, prepared_point, run_point
 def test_logs_without_the_scenario_record(block_log, tmp_path):
     log = remade(block_log, tmp_path / "foreign.mcap", metadata=without_scenario)
     not_ours = f"{log}: not a fuzzyslip log (no fuzzyslip.scenario metadata)"
-    refused(lambda: export_csv(log, tmp_path / "x.csv"), not_ours)
-    refused(lambda: read_log(log), not_ours)
-    refused(lambda: log_indices(log), not_ours)
-    refused(lambda: result_of_log(log), not_ours)
+    for reading in (lambda: export_csv(log, tmp_path / "x.csv"), lambda: read_log(log), lambda: log_indices(log)):
+        assert refused(reading) == not_ours
+    assert refused(lambda: result_of_log(log)) == not_ours
 
 
 def test_a_log_whose_scenario_record_is_damaged(block_log, tmp_path):
