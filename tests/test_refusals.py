@@ -281,6 +281,17 @@ def test_start_values_the_fmus_refuse_name_where_they_were_written(blocks_ssp, t
     refused(lambda: build_system(typed, tmp_path / "set", block_paths(folder)), prefix="--set a.k=fast: ")
 
 
+@pytest.mark.parametrize(
+    "connection, wrong", [("a.u -> b.u", "'a.u' is an input"), ("a.y -> b.y", "'b.y' is an output")]
+)
+def test_a_connection_against_the_flow_is_named_whole(blocks_ssp, tmp_path, connection, wrong):
+    folder = blocks_ssp.parent
+    source = folder / "blocks.toml"
+    scenario = scenario_from_dict(on_blocks(folder, connections=[connection]), source)
+    message = f"{source}: connection '{connection}': {wrong}, a connection must go from an output to an input"
+    assert refused(lambda: build_system(scenario, tmp_path, block_paths(folder))) == message
+
+
 # --- SSP archives -------------------------------------------------------------------------------
 
 
