@@ -243,6 +243,14 @@ def test_role_and_interface_changes_refused():
     refused(lambda: scenario.with_interface("a", "fmu"), "interface 'fmu' must be one of cs, me")
 
 
+def test_an_fmu_file_that_is_not_there(tmp_path):
+    (tmp_path / "A.fmu").write_bytes(b"")  # a is there (resolving reads no FMU), b is not
+    missing = tmp_path / "Gone.fmu"
+    scenario = scenario_from_dict(edited(a__fmu=str(tmp_path / "A.fmu"), b__fmu=str(missing)), SOURCE)
+    message = f"{SOURCE}: [instances.b].fmu: file not found: {missing}"
+    assert refused(lambda: resolve_fmu_paths(scenario)) == message
+
+
 def test_models_without_a_builder(tmp_path):
     data = edited(instances={"a": {"model": "RobotPlant"}, "b": {"model": "RobotPlant"}})
     scenario = scenario_from_dict(data, SOURCE, CATALOGUE)
