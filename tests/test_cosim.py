@@ -5,6 +5,7 @@ import ast
 import dataclasses
 import json
 import zipfile
+from csv import reader
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,8 @@ from conftest import REPO, SCENARIOS, assert_one_line_error, run_cli
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
+import fuzzyslip
+from fuzzyslip.cosim.csv_export import export_csv
 from fuzzyslip.cosim.errors import FuzzyslipError
 from fuzzyslip.cosim.execution import RunOptions, run_system
 from fuzzyslip.cosim.fmu import FmuInstance
@@ -395,14 +398,15 @@ start = { k = 1.0 }
 def test_a_connection_between_two_mapped_variables_converts_both_ends(tmp_path, compiled):
     """a's y (a.y = sin 2t) is the scenario's ``distance`` = 1000 y + 273.15, b's u the scenario's
     ``target`` = 0.001 u + 5 (b.y = u): b.y = (1000 sin 2t + 273.15 - 5) / 0.001 at every point;
-    the log holds a's own y and, beside it, the scenario's distance."""
+    the log holds a's own y and, beside it, the scenario's distance. b's y is also the scenario's
+    y, in other units (y = 2 y_fmu): read back, b.y is the scenario's, as the run meant it."""
     for name in ("MapSource", "MapTarget"):
         build_trivial_fmu(algebraic(name), tmp_path)
     path = tmp_path / "mapped.toml"
     path.write_text(MAPPED)
     maps = {
         "a": {"distance": VariableMap("distance", "y", 1000.0, 273.15, "m")},
-        "b": {"target": VariableMap("target", "u", 0.001, 5.0, "m")},
+        "b": {"target": VariableMap("target", "u", 0.001, 5.0, "m"), "y": VariableMap("y", "y", 2.0, 0.0, "m")},
     }
     scenario = load_engine_scenario(path)
     log = tmp_path / "mapped.mcap"
@@ -410,8 +414,20 @@ def test_a_connection_between_two_mapped_variables_converts_both_ends(tmp_path, 
     data = read_log(log)
     t = data.times["b"]
     expected = (1000.0 * np.sin(2.0 * t) + 273.15 - 5.0) / 0.001
-    np.testing.assert_allclose(data.signals["b.y"], expected, rtol=1e-12)
+    np.testing.assert_allclose(data.signals["b.y"], 2.0 * expected, rtol=1e-12)
+    assert (data.units["b.y"], data.descriptions["b.y"]) == ("m", data.descriptions["a.y"])
+    np.testing.assert_array_equal(read_log(log, fields={"b": ["y"]}).signals["b.y"], data.signals["b.y"])
+    lazy = fuzzyslip.read_log(log).signals["b"]  # the API's lazy Result, chunk by chunk: the same
+    np.testing.assert_array_equal(lazy["y"].values, data.signals["b.y"])
+    assert lazy["y"].unit == "m"
+    csv = export_csv(log, tmp_path / "mapped.csv")  # the same view, and the same columns in order
+    with open(csv, newline="") as handle:
+        rows = list(reader(handle))
+    assert rows[0][1:] == list(data.signals)
+    column = rows[0].index("b.y")
+    np.testing.assert_allclose([float(row[column]) for row in rows[1:]], data.signals["b.y"], rtol=1e-12)
     np.testing.assert_allclose(data.signals["a.distance"], 1000.0 * data.signals["a.y"] + 273.15, rtol=1e-15)
-    assert t[0] == 0.0 and data.signals["b.y"][0] == pytest.approx(268.15 / 0.001, rel=1e-12)
+    assert data.units["a.distance"] == "m" and data.descriptions["a.distance"] == data.descriptions["a.y"]
+    assert t[0] == 0.0 and data.signals["b.y"][0] == pytest.approx(2.0 * 268.15 / 0.001, rel=1e-12)
     rename = VariableMap("distance", "y")  # without factor and offset: another name, the same values
     assert (rename.to_theirs(2.5), rename.factor * 2.5 + rename.offset) == (2.5, 2.5)

@@ -99,7 +99,7 @@ class _LogStore(_Store):
         assert source is not None
         row = self.log.channels[instance].row(source[0])
         mapped = json.loads(self.log.metadata.get(VARIABLE_MAP_RECORD, {}).get(instance, "{}")).get(variable)
-        if mapped and row["variable"] != variable:
+        if mapped and mapped.get("variable") == row["variable"]:  # through the map (which comes first)
             return mapped.get("unit", ""), row["description"]
         return row["unit"], row["description"]
 
@@ -116,7 +116,7 @@ class _LogStore(_Store):
                 if columns is None:
                     continue
                 values = typed_values(self.log.channels[instance].row(field_name), columns[field_name])
-                if self.log.channels[instance].row(field_name)["variable"] != variable:  # through a variable map
+                if (factor, offset) != (1.0, 0.0):  # through a variable map that converts
                     values = factor * values + offset
                 out.setdefault(instance, {TIME_FIELD: columns[TIME_FIELD]})[variable] = values
             yield out

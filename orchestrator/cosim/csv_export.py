@@ -94,13 +94,16 @@ def _columns(log: LogFile) -> list[tuple[str, str, str, tuple]]:
             template = np.zeros((1, *shape))
             for column, _ in element_columns(f"{instance}.{row['variable']}", template):
                 columns.append((instance, field, column, shape))
-    taken = {column for _, _, column, _ in columns}
     for instance, text in log.metadata.get(VARIABLE_MAP_RECORD, {}).items():
         for ours in json.loads(text):
             found = log.source(instance, ours)
-            if found is not None and f"{instance}.{ours}" not in taken:
+            if found is not None:
                 mapped.append((instance, found[0], f"{instance}.{ours}", ("map", found[1], found[2])))
-    return columns + mapped
+    # a scenario name that is also the FMU's own (a map x = "x:mm"): the column, in its place, is
+    # the scenario's (as read_log's signal of that name)
+    by_column = {entry[2]: entry for entry in mapped}
+    own = {entry[2] for entry in columns}
+    return [by_column.get(entry[2], entry) for entry in columns] + [e for e in mapped if e[2] not in own]
 
 
 def _write_rows(writer, names, times: np.ndarray, parts: dict) -> int:

@@ -280,21 +280,22 @@ class LogFile:
 
     def source(self, instance: str, variable: str) -> tuple[str, float, float] | None:
         """Where a signal ``instance.variable`` comes from: ``(field, factor, offset)`` of the
-        channel's field (factor 1, offset 0), or of the field an instance logged through a
-        variable map holds it in (the scenario's name, the FMU's values: ``factor * value +
-        offset``); None if the log has no such signal."""
+        field an instance logged through a variable map holds it in (the scenario's name, the
+        FMU's values: ``factor * value + offset``), or else of the channel's own field (factor 1,
+        offset 0); None if the log has no such signal. The map comes first: where the FMU has a
+        variable of the scenario's name too, the run meant the scenario's."""
         info = self.channels.get(instance)
         if info is None:
             return None
         by_variable = {info.row(f)["variable"]: f for f in info.fields if f != TIME_FIELD}
-        if variable in by_variable:
-            return by_variable[variable], 1.0, 0.0
         try:
             mapped = json.loads(self.metadata.get(VARIABLE_MAP_RECORD, {}).get(instance, "{}")).get(variable)
         except ValueError:
-            return None
+            mapped = None
         if mapped and mapped.get("variable") in by_variable:
             return by_variable[mapped["variable"]], float(mapped["factor"]), float(mapped["offset"])
+        if variable in by_variable:
+            return by_variable[variable], 1.0, 0.0
         return None
 
     def _learn_json_fields(self) -> None:

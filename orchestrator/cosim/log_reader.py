@@ -122,7 +122,7 @@ def read_log(path: Path | str, instances=None, fields=None) -> LogData:
             key = f"{name}.{row['variable']}"
             values = typed_values(row, np.concatenate(pieces))
             signals[key], units[key], descriptions[key] = values, row["unit"], row["description"]
-    _add_mapped_signals(meta, signals, units)
+    _add_mapped_signals(meta, signals, units, descriptions)
     return LogData(meta, times, signals, log.complete, units, descriptions, list(log.losses))
 
 
@@ -137,14 +137,20 @@ def element_columns(name: str, values: np.ndarray) -> list:
     ]
 
 
-def _add_mapped_signals(meta: dict, signals: dict, units: dict) -> None:
-    """An instance logged through a variable map: its outputs also under the scenario's names and units."""
+def _add_mapped_signals(meta: dict, signals: dict, units: dict, descriptions: dict) -> None:
+    """An instance logged through a variable map: its outputs also under the scenario's names and
+    units. Those win over an FMU variable of the same name (a map ``x = "x:mm"``, or the FMU's own
+    ``x`` beside ``x = "PosX"``): the run meant the scenario's ``x``, and so does every reader.
+    All are computed from the FMU's values first, so that one map's name may be another's FMU name."""
     for inst, text in meta.get(VARIABLE_MAP_RECORD, {}).items():
+        scenario_view = {}
         for ours, mapped in json.loads(text).items():
-            theirs = signals.get(f"{inst}.{mapped['variable']}")
-            if theirs is not None and f"{inst}.{ours}" not in signals:
-                signals[f"{inst}.{ours}"] = mapped["factor"] * theirs + mapped["offset"]
-                units[f"{inst}.{ours}"] = mapped["unit"]
+            theirs = f"{inst}.{mapped['variable']}"
+            if theirs in signals:
+                values = mapped["factor"] * signals[theirs] + mapped["offset"]
+                scenario_view[f"{inst}.{ours}"] = (values, mapped["unit"], descriptions[theirs])
+        for key, (values, unit, description) in scenario_view.items():
+            signals[key], units[key], descriptions[key] = values, unit, description
 
 
 def incomplete_warning(path, data: LogData, covered: str, strict: bool) -> None:
