@@ -29,12 +29,12 @@ def faulty_dir(tmp_path_factory):
     return folder
 
 
-def run_faulty(faulty_dir, tmp_path, mode, **kwargs):
+def run_faulty(faulty_dir, tmp_path, mode, options=(), **kwargs):
     scenario = faulty_scenario(faulty_dir, mode, **kwargs)
     log = tmp_path / f"{mode}.mcap"
     env = dict(os.environ, TMPDIR=str(tmp_path))
     proc = subprocess.run(
-        [sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
+        [sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log), *options],
         capture_output=True,
         text=True,
         cwd=REPO,
@@ -142,11 +142,12 @@ def test_an_fmi3_request_to_terminate_ends_the_run_cleanly(tmp_path):
     assert data.times["faulty"][-1] == pytest.approx(0.499, abs=1e-9)
 
 
-def test_hanging_fmu_is_stopped_by_the_step_timeout(faulty_dir, tmp_path):
+@pytest.mark.parametrize("options", [(), ("--realtime", "50")], ids=["compiled loop", "python loop (paced)"])
+def test_hanging_fmu_is_stopped_by_the_step_timeout(faulty_dir, tmp_path, options):
     start = time.monotonic()
-    proc, log = run_faulty(faulty_dir, tmp_path, "hang", timeout=1.0)
+    proc, log = run_faulty(faulty_dir, tmp_path, "hang", options, timeout=1.0)
     assert time.monotonic() - start < 30
-    assert proc.returncode == 3
+    assert proc.returncode == 3, proc.stderr
     assert "instance 'faulty' did not finish the step from t = 0.5 within the step timeout of 1 s" in proc.stderr
     data = assert_log_holds_steps_until(log, 0.5)
     assert data.metadata["fuzzyslip.result"]["status"] == "failed"
