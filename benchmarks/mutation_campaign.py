@@ -52,7 +52,12 @@ MODULES = {
         "tests/test_error_paths.py",
         "tests/test_bad_input.py",
     ],
-    "cosim/system.py": ["tests/test_cosim.py", "tests/test_refusals.py", "tests/test_bad_input.py"],
+    "cosim/system.py": [
+        "tests/test_cosim.py",
+        "tests/test_refusals.py",
+        "tests/test_bad_input.py",
+        "tests/test_types.py",
+    ],
     "cosim/algorithm.py": ["tests/test_compiled.py", "tests/test_coupling.py", "tests/test_reliability.py"],
     "cosim/ssp.py": ["tests/test_ssp.py", "tests/test_refusals.py"],
     "cosim/log_reader.py": [

@@ -198,7 +198,7 @@ def test_start_values_and_events_of_the_wrong_kind():
     event = Event(0.5, "b", "u", "set", "fast", 0.0)
     refused(
         lambda: check_event_target(event, "Float64", "input", False, "here"),
-        "here: event at t = 0.5 targets 'b.u', a Float64: its value must be a number, got 'fast'",
+        "here: event at t = 0.5 targets 'b.u' (Float64): its value must be a number, got 'fast'",
     )
     refused(lambda: check_keys([1], ("a",), "[logging]", "f.toml"), "f.toml: [logging] must be a table")
 

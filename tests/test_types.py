@@ -176,36 +176,46 @@ start = {{ A = [[0.0, 1.0], [-1.0, -0.1]], x0 = [0.5, 0.25] }}"""
 
 
 @pytest.mark.parametrize(
-    "body, fragments",
+    "body, message",
     [
         (
             '[instances.ss]\nfmu = "{ss}"\nstart = {{ A = [1.0, 2.0, 3.0] }}',
-            ["A is a 2x2 array of Float64", "[1.0, 2.0, 3.0]"],
+            "[instances.ss.start]: A is a 2x2 array of Float64, got [1.0, 2.0, 3.0] (a list of shape 3)",
         ),
-        ('[instances.ss]\nfmu = "{ss}"\nstart = {{ x0 = [[1.0], [2.0, 3.0]] }}', ["x0 is a 2 array of Float64"]),
-        ('[instances.ss]\nfmu = "{ss}"\nstart = {{ u = [1.0] }}', ["u is Float64 (a scalar)"]),
+        (
+            '[instances.ss]\nfmu = "{ss}"\nstart = {{ x0 = [[1.0], [2.0, 3.0]] }}',
+            "[instances.ss.start]: x0 is a 2 array of Float64, got [[1.0], [2.0, 3.0]] (a list of shape none)",
+        ),
+        (
+            '[instances.ss]\nfmu = "{ss}"\nstart = {{ u = [1.0] }}',
+            "[instances.ss.start]: u is Float64 (a scalar), got [1.0]",
+        ),
         (
             '[instances.feed]\nfmu = "{feed}"\nstart = {{ Int8_input = 300 }}',
-            ["Int8_input is Int8, 300 is outside [-128, 127]"],
+            "[instances.feed.start]: Int8_input is Int8, 300 is outside [-128, 127]",
         ),
-        ('[instances.feed]\nfmu = "{feed}"\nstart = {{ Boolean_input = 1 }}', ["Boolean_input is Boolean, got 1"]),
+        (
+            '[instances.feed]\nfmu = "{feed}"\nstart = {{ Boolean_input = 1 }}',
+            "[instances.feed.start]: Boolean_input is Boolean, got 1",
+        ),
         (
             'connections = ["ss.x -> feed.Float64_input"]\n[instances.ss]\nfmu = "{ss}"\n'
             '[instances.feed]\nfmu = "{feed}"',
-            ["connection 'ss.x -> feed.Float64_input'", "shapes differ (2 -> scalar)"],
+            "connection 'ss.x -> feed.Float64_input': shapes differ (2 -> scalar); connect arrays of one shape",
         ),
         (
             'events = [{{ time = 0.1, variable = "feed.Int32_input", action = "ramp", value = 3, duration = 0.05 }}]\n'
             '[instances.feed]\nfmu = "{feed}"',
-            ["feed.Int32_input", "only 'set' events write variables that are not floating-point"],
+            "event at t = 0.1 targets 'feed.Int32_input' (Int32): only 'set' events write variables that are not "
+            "floating-point",
         ),
         (
             'events = [{{ time = 0.1, variable = "feed.Int32_input", value = 2.5 }}]\n[instances.feed]\nfmu = "{feed}"',
-            ["feed.Int32_input", "Int32_input is Int32, got 2.5"],
+            "event at t = 0.1 targets 'feed.Int32_input' (Int32): Int32_input is Int32, got 2.5",
         ),
         (
             'events = [{{ time = 0.1, variable = "ss.w", value = 1.0 }}]\n[instances.ss]\nfmu = "{ss}"',
-            ["'ss.w' is an array; events write scalars"],
+            "event at t = 0.1: 'ss.w' is an array; events write scalars",
         ),
     ],
     ids=[
@@ -220,10 +230,10 @@ start = {{ A = [[0.0, 1.0], [-1.0, -0.1]], x0 = [0.5, 0.25] }}"""
         "event-array",
     ],
 )
-def test_bad_typed_input_is_one_line_naming_the_variable(tmp_path, fmus, body, fragments):
+def test_bad_typed_input_is_one_line_naming_the_variable(tmp_path, fmus, body, message):
     path = scenario(tmp_path, fmus, body, "bad")
     proc = run_cli("run", path, "--log", tmp_path / "bad.mcap")
-    assert_one_line_error(proc, *fragments)
+    assert proc.returncode == 2 and proc.stderr == f"error: {path}: {message}\n", proc.stderr
     assert not (tmp_path / "bad.mcap").exists()  # nothing ran
 
 

@@ -177,10 +177,10 @@ def check_event_target(event: Event, kind: str, causality: str, tunable: bool, w
         raise FuzzyslipError(f"{what}, which is not an input or tunable parameter")
     if kind in FLOAT_TYPES:
         if isinstance(event.value, (bool, str)):
-            raise FuzzyslipError(f"{what}, a {kind}: its value must be a number, got {event.value!r}")
+            raise FuzzyslipError(f"{what} ({kind}): its value must be a number, got {event.value!r}")
         return event
     if event.action != "set":
-        raise FuzzyslipError(f"{what}, a {kind}: only 'set' events write variables that are not floating-point")
+        raise FuzzyslipError(f"{what} ({kind}): only 'set' events write variables that are not floating-point")
     value = event.value
     if kind in INTEGER_RANGES and isinstance(value, float) and value.is_integer():
         value = int(value)
