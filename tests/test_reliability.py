@@ -44,9 +44,9 @@ def run_faulty(faulty_dir, tmp_path, mode, options=(), **kwargs):
     return proc, log
 
 
-def assert_log_holds_steps_until(log, t_last, complete=True):
+def assert_log_holds_steps_until(log, t_last, complete=True, instance="faulty"):
     data = read_log(log)
-    t = data.times["faulty"]
+    t = data.times[instance]
     assert data.complete is complete
     np.testing.assert_allclose(t, np.arange(len(t)) * 0.001, atol=1e-12)  # every step, no gap
     assert t[-1] == pytest.approx(t_last, abs=1e-9)
@@ -151,6 +151,49 @@ def test_hanging_fmu_is_stopped_by_the_step_timeout(faulty_dir, tmp_path, option
     assert "instance 'faulty' did not finish the step from t = 0.5 within the step timeout of 1 s" in proc.stderr
     data = assert_log_holds_steps_until(log, 0.5)
     assert data.metadata["fuzzyslip.result"]["status"] == "failed"
+    assert no_leftovers(tmp_path)
+
+
+HANG3 = """
+name = "hang3"
+[run]
+stop_time = 2.0
+step = 0.001
+step_timeout = 1.0
+[instances.before]
+fmu = "Integrator.fmu"
+[instances.stuck]
+fmu = "Hang.fmu"
+"""
+
+
+def test_a_hanging_fmi3_fmu_is_named_by_the_step_timeout(tmp_path):
+    """An FMI 3.0 C FMU that spins from t = 0.5 on, after another instance in the order: the
+    timeout names the one that hangs (FMI 3.0 steps through fmpy's own doStep)."""
+    from fuzzyslip.models.trivial_fmus import INTEGRATOR, TrivialModel, build_trivial_fmu
+
+    hang = TrivialModel(
+        "Hang",
+        "spins for ever from t = 0.5 s on",
+        INTEGRATOR.variables,
+        "R(x) = 0.0;",
+        "if (t >= 0.5) { volatile int spinning = 1; while (spinning) {} }",
+    )
+    for model in (INTEGRATOR, hang):
+        build_trivial_fmu(model, tmp_path, 3)
+    (tmp_path / "hang3.toml").write_text(HANG3)
+    log = tmp_path / "hang3.mcap"
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzyslip", "run", str(tmp_path / "hang3.toml"), "--log", str(log)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=dict(os.environ, TMPDIR=str(tmp_path)),
+        timeout=120,
+    )
+    assert proc.returncode == 3, proc.stderr
+    assert "instance 'stuck' did not finish the step from t = 0.5 within the step timeout of 1 s" in proc.stderr
+    assert_log_holds_steps_until(log, 0.5, instance="stuck")
     assert no_leftovers(tmp_path)
 
 
