@@ -167,9 +167,11 @@ fmu = "Hang.fmu"
 """
 
 
-def test_a_hanging_fmi3_fmu_is_named_by_the_step_timeout(tmp_path):
+@pytest.mark.parametrize("options", [(), ("--realtime", "50")], ids=["compiled loop", "python loop (paced)"])
+def test_a_hanging_fmi3_fmu_is_named_by_the_step_timeout(tmp_path, options):
     """An FMI 3.0 C FMU that spins from t = 0.5 on, after another instance in the order: the
-    timeout names the one that hangs (FMI 3.0 steps through fmpy's own doStep)."""
+    timeout names the one that hangs, in either loop (the Python loop steps FMI 3.0 through
+    fmpy's own doStep)."""
     from fuzzyslip.models.trivial_fmus import INTEGRATOR, TrivialModel, build_trivial_fmu
 
     hang = TrivialModel(
@@ -184,7 +186,7 @@ def test_a_hanging_fmi3_fmu_is_named_by_the_step_timeout(tmp_path):
     (tmp_path / "hang3.toml").write_text(HANG3)
     log = tmp_path / "hang3.mcap"
     proc = subprocess.run(
-        [sys.executable, "-m", "fuzzyslip", "run", str(tmp_path / "hang3.toml"), "--log", str(log)],
+        [sys.executable, "-m", "fuzzyslip", "run", str(tmp_path / "hang3.toml"), "--log", str(log), *options],
         capture_output=True,
         text=True,
         cwd=tmp_path,
