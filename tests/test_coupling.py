@@ -261,6 +261,18 @@ def test_a_loop_of_three_with_a_unit_map(blocks, tmp_path):
     assert np.array_equal(signals[True], signals[False])
 
 
+def test_a_loop_without_solution_in_a_multi_rate_system_names_its_common_point(blocks, tmp_path):
+    """a = b + sin 2t, b = a, b every 2 ms: the loop is solved first at t = 0.002, where it fails."""
+    path = two_gains(blocks, k=1.0, run_keys="loop_max_iterations = 20", name="nosolution_multirate")
+    path.write_text(path.read_text() + "step = 0.002\n")
+    for compiled in (True, False):
+        with pytest.raises(LoopFailure) as failure:
+            run(path, tmp_path, compiled, "c" if compiled else "py")
+        assert str(failure.value).startswith(
+            "algebraic loop 1 (a.y -> b.u, b.y -> a.u) did not converge at t = 0.002: residual "
+        ), str(failure.value)
+
+
 def test_a_loop_in_a_multi_rate_system_is_solved_at_its_common_points(blocks, tmp_path):
     """b steps every 2 ms: the loop is solved every 2 ms (a = 2 sin 2t there); between, b holds
     its output and a follows it (a = 0.5 b_held + sin 2t)."""
