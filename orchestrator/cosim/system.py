@@ -46,8 +46,8 @@ class Link:
     target: FmuInstance
     target_variable: object
     text: str
-    factor: float = 1.0
-    offset: float = 0.0
+    factor: float
+    offset: float
 
 
 @dataclass
