@@ -128,7 +128,7 @@ class TypedReader:
 class Slot:
     """One instance in the stepping order with its resolved buffers."""
 
-    def __init__(self, instance, ratio: int = 1):
+    def __init__(self, instance, ratio: int):
         self.instance = instance
         self.name = instance.name
         self.ratio = ratio  # its own step in run steps (multi-rate)
