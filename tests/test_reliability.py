@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, SCENARIOS
+from conftest import REPO, SCENARIOS, run_cli
 from faulty import build_faulty, faulty_scenario
 
 # Imported at collection, before any FMU is loaded in this process: pythonfmu3's loader puts an
@@ -20,6 +20,7 @@ from pythonfmu3 import FmuBuilder
 from fuzzyslip.cosim.log_reader import read_log
 from fuzzyslip.models.build import rewrite_model_description
 from fuzzyslip.models.exit_guard import build_exit_guard
+from fuzzyslip.models.trivial_fmus import INTEGRATOR, TrivialModel, build_trivial_fmu
 
 
 @pytest.fixture(scope="module")
@@ -32,15 +33,7 @@ def faulty_dir(tmp_path_factory):
 def run_faulty(faulty_dir, tmp_path, mode, options=(), **kwargs):
     scenario = faulty_scenario(faulty_dir, mode, **kwargs)
     log = tmp_path / f"{mode}.mcap"
-    env = dict(os.environ, TMPDIR=str(tmp_path))
-    proc = subprocess.run(
-        [sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log), *options],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        env=env,
-        timeout=120,
-    )
+    proc = run_cli("run", scenario, "--log", log, *options, env={"TMPDIR": str(tmp_path)}, timeout=120)
     return proc, log
 
 
@@ -125,13 +118,7 @@ def test_an_fmi3_request_to_terminate_ends_the_run_cleanly(tmp_path):
         'name = "terminating"\n[run]\nstop_time = 2.0\nstep = 0.001\n[instances.faulty]\nfmu = "Terminating.fmu"\n'
     )
     log = tmp_path / "terminating.mcap"
-    proc = subprocess.run(
-        [sys.executable, "-m", "fuzzyslip", "run", str(scenario), "--log", str(log)],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=120,
-    )
+    proc = run_cli("run", scenario, "--log", log, timeout=120)
     assert proc.returncode == 4, proc.stderr
     assert proc.stderr.startswith(
         "stopped: instance 'faulty' (Terminating.fmu): fmi3DoStep asked to end the "
@@ -172,8 +159,6 @@ def test_a_hanging_fmi3_fmu_is_named_by_the_step_timeout(tmp_path, options):
     """An FMI 3.0 C FMU that spins from t = 0.5 on, after another instance in the order: the
     timeout names the one that hangs, in either loop (the Python loop steps FMI 3.0 through
     fmpy's own doStep)."""
-    from fuzzyslip.models.trivial_fmus import INTEGRATOR, TrivialModel, build_trivial_fmu
-
     hang = TrivialModel(
         "Hang",
         "spins for ever from t = 0.5 s on",
@@ -185,14 +170,7 @@ def test_a_hanging_fmi3_fmu_is_named_by_the_step_timeout(tmp_path, options):
         build_trivial_fmu(model, tmp_path, 3)
     (tmp_path / "hang3.toml").write_text(HANG3)
     log = tmp_path / "hang3.mcap"
-    proc = subprocess.run(
-        [sys.executable, "-m", "fuzzyslip", "run", str(tmp_path / "hang3.toml"), "--log", str(log), *options],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        env=dict(os.environ, TMPDIR=str(tmp_path)),
-        timeout=120,
-    )
+    proc = run_cli("run", tmp_path / "hang3.toml", "--log", log, *options, env={"TMPDIR": str(tmp_path)}, timeout=120)
     assert proc.returncode == 3, proc.stderr
     assert "instance 'stuck' did not finish the step from t = 0.5 within the step timeout of 1 s" in proc.stderr
     assert_log_holds_steps_until(log, 0.5, instance="stuck")
@@ -277,23 +255,8 @@ def test_failed_run_cleans_up_extraction_folders(tmp_path, fmu_dir):
     )
     env_tmp = tmp_path / "tmp"
     env_tmp.mkdir()
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "fuzzyslip",
-            "run",
-            str(bad),
-            "--fmu-dir",
-            str(fmu_dir),
-            "--log",
-            str(tmp_path / "b.mcap"),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        env=dict(os.environ, TMPDIR=str(env_tmp)),
-        timeout=120,
+    proc = run_cli(
+        "run", bad, "--fmu-dir", fmu_dir, "--log", tmp_path / "b.mcap", env={"TMPDIR": str(env_tmp)}, timeout=120
     )
     assert proc.returncode == 2 and "k_F" in proc.stderr
     assert list(env_tmp.iterdir()) == []
